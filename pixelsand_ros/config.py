@@ -1,0 +1,146 @@
+"""Simulation configuration and the validation every entry point shares.
+
+Each ``check_*`` function raises :class:`ValueError` naming the value and what
+is accepted; the library, the CLI and the node all validate through them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from .model import BORDER_CODES
+
+PRECISIONS = ("float", "rgba8")
+BACKENDS = ("gl", "numpy")
+BORDER_KINDS = tuple(BORDER_CODES)
+
+MAX_SPEED_RANGE = (1.0, 100_000.0)        # px/s; the step is 1/max_speed s
+GRAVITY_LIMIT = 1e9                        # px/s², per component
+#: Canvas side limit without a GL context; the GL backend also checks its
+#: context's GL_MAX_TEXTURE_SIZE.
+MAX_SIDE = 16384
+#: Upper bound on pixels, whatever the side limits allow (memory guard).
+MAX_PIXELS = 16384 * 16384
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return ``value`` as float; ValueError unless it is a finite number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+    if isinstance(value, bool) or not math.isfinite(number):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return number
+
+
+def check_range(name: str, value: float, low: float, high: float) -> float:
+    """Return ``value`` as float; ValueError unless finite and in [low, high]."""
+    number = check_finite(name, value)
+    if not low <= number <= high:
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {number:g}")
+    return number
+
+
+def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
+    """Return ``value``; ValueError unless it is one of ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def check_size(width: int, height: int, max_side: int = MAX_SIDE) -> tuple[int, int]:
+    """Return (width, height); ValueError unless both are ints in [1, max_side]."""
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+        if not 1 <= value <= max_side:
+            raise ValueError(f"{name} must be in [1, {max_side}], got {value}")
+    if width * height > MAX_PIXELS:
+        raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {width * height}")
+    return width, height
+
+
+def check_vector(name: str, value: Sequence[float], limit: float) -> tuple[float, float]:
+    """Return a finite 2-vector with components within ±limit."""
+    try:
+        x, y = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair [x, y], got {value!r}") from None
+    return (check_range(f"{name}[0]", x, -limit, limit),
+            check_range(f"{name}[1]", y, -limit, limit))
+
+
+def check_borders(value: Sequence[str]) -> tuple[str, str, str, str]:
+    """Return 4 border kinds (left, right, top, bottom); one kind means all four."""
+    if isinstance(value, str):
+        value = (value,)
+    kinds = tuple(value)
+    if len(kinds) == 1:
+        kinds = kinds * 4
+    if len(kinds) != 4:
+        raise ValueError("borders must be 1 or 4 kinds (left, right, top, bottom), "
+                         f"got {len(kinds)}")
+    for side, kind in zip(("left", "right", "top", "bottom"), kinds):
+        check_choice(f"borders ({side})", kind, BORDER_KINDS)
+    return kinds  # type: ignore[return-value]
+
+
+def check_seed(seed: int) -> int:
+    """Return ``seed``; ValueError unless it is a non-negative 63-bit int."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be an integer in [0, 2**63), got {seed!r}")
+    return seed
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything that defines a simulation. Validated on construction.
+
+    Parameters
+    ----------
+    width, height
+        Canvas size in pixels.
+    max_speed
+        Bound on |v| in px/s; one step lasts 1/max_speed s.
+    precision
+        ``"float"`` (32-bit speed and move) or ``"rgba8"`` (the original's
+        8-bit encoding).
+    gravity
+        Uniform acceleration (x right, y down) in px/s².
+    transfer_ratio
+        Share of a blocked mover's speed passed to the particle it hits.
+    seed
+        Seeds the tie-break rotation; same seed, same inputs, same state.
+    borders
+        Kind of each side (left, right, top, bottom): closed, open or bounce.
+    bounce
+        Factor applied to the reflected speed component at bounce sides.
+    backend
+        ``"gl"`` (OpenGL compute) or ``"numpy"`` (the CPU reference).
+    """
+
+    width: int = 320
+    height: int = 240
+    max_speed: float = 240.0
+    precision: str = "float"
+    gravity: tuple[float, float] = (0.0, 300.0)
+    transfer_ratio: float = 0.4
+    seed: int = 0
+    borders: tuple[str, str, str, str] = field(default=("closed",) * 4)
+    bounce: float = 0.5
+    backend: str = "gl"
+
+    def __post_init__(self) -> None:
+        check_size(self.width, self.height)
+        set_ = object.__setattr__  # frozen: normalise in place once
+        set_(self, "max_speed", check_range("max_speed", self.max_speed, *MAX_SPEED_RANGE))
+        check_choice("precision", self.precision, PRECISIONS)
+        set_(self, "gravity", check_vector("gravity", self.gravity, GRAVITY_LIMIT))
+        set_(self, "transfer_ratio", check_range("transfer_ratio", self.transfer_ratio, 0.0, 1.0))
+        check_seed(self.seed)
+        set_(self, "borders", check_borders(self.borders))
+        set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
+        check_choice("backend", self.backend, BACKENDS)

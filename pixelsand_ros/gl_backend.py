@@ -1,0 +1,197 @@
+"""The OpenGL backend: the step as compute-shader passes over image textures.
+
+State lives in textures and never leaves the GPU except through the read_*
+methods. Colours ping-pong between two textures; the speed/move state goes
+state → scratch (intent pass) → state (delete pass), so it needs no swap.
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import moderngl
+import numpy as np
+
+from .config import SimConfig
+from .gl_context import create_context
+from .model import CODE_OFFSET, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, step_dt
+from .shaders import assemble
+from .step_params import Explosion, StepParams
+
+LOCAL_SIZE = (16, 8)
+MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
+
+_shared_ctx: moderngl.Context | None = None
+
+
+def shared_context() -> moderngl.Context:
+    """One EGL context per process, created on first use (≈0.3 s here)."""
+    global _shared_ctx
+    if _shared_ctx is None:
+        _shared_ctx = create_context()
+    return _shared_ctx
+
+
+def max_texture_size() -> int:
+    return int(shared_context().info["GL_MAX_TEXTURE_SIZE"])
+
+
+class GLBackend:
+    """State in GL textures; :meth:`step` dispatches the passes of one step."""
+
+    name = "gl"
+
+    def __init__(self, cfg: SimConfig):
+        self.cfg = cfg
+        self.ctx = ctx = shared_context()
+        self.codes = cfg.precision == "rgba8"
+        w, h = cfg.width, cfg.height
+        state_dtype = "u1" if self.codes else "f4"
+        self._textures = {
+            "color0": ctx.texture((w, h), 4, dtype="u1"),
+            "color1": ctx.texture((w, h), 4, dtype="u1"),
+            "state": ctx.texture((w, h), 4, dtype=state_dtype),
+            "scratch": ctx.texture((w, h), 4, dtype=state_dtype),
+            "vel": ctx.texture((w, h), 2, dtype=state_dtype),
+            "intent": ctx.texture((w, h), 1, dtype="u1"),
+            "src": ctx.texture((w, h), 1, dtype="u1"),
+        }
+        self._gone = ctx.buffer(reserve=4)
+        self._gone.write(np.zeros(1, np.uint32).tobytes())
+        self._cur = 0
+        self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
+        self._programs = {name: self._program(name) for name in ("intent", "move", "delete")}
+        self._explode: moderngl.ComputeShader | None = None  # compiled on first explosion
+        self._uniform_cache: dict[tuple[str, str], object] = {}
+        for name in self._programs:
+            self._set_static_uniforms(name)
+        self.load(np.zeros((h, w, 4), np.uint8))
+
+    # -- programs and uniforms ---------------------------------------------
+    def _program(self, name: str) -> moderngl.ComputeShader:
+        defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
+                   "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS}
+        return self.ctx.compute_shader(assemble(name, defines))
+
+    def _set(self, prog_name: str, uniform: str, value) -> None:
+        """Set a uniform if the program uses it and it changed."""
+        prog = self._explode if prog_name == "explode" else self._programs[prog_name]
+        key = (prog_name, uniform)
+        if uniform in prog and self._uniform_cache.get(key) != value:
+            prog[uniform].value = value
+            self._uniform_cache[key] = value
+
+    def _set_static_uniforms(self, name: str) -> None:
+        """Uniforms fixed by the configuration, set once per program."""
+        cfg = self.cfg
+        self._set(name, "u_size", (cfg.width, cfg.height))
+        self._set(name, "u_dt", float(step_dt(cfg.max_speed)))
+        self._set(name, "u_max2", float(np.float32(cfg.max_speed) ** 2))
+        self._set(name, "u_clamp_target", float(clamp_target(cfg.max_speed)))
+        self._set(name, "u_code_scale", float(np.float32(SPEED_CODE_MAX / cfg.max_speed)))
+        self._set(name, "u_push_cap", float(np.float32(2.0) * np.float32(cfg.max_speed)))
+
+    def _tex(self, name: str) -> moderngl.Texture:
+        return self._textures[name]
+
+    def _color(self, which: int) -> moderngl.Texture:
+        return self._textures[f"color{(self._cur + which) % 2}"]
+
+    def _bind(self, *textures: moderngl.Texture) -> None:
+        for unit, tex in enumerate(textures):
+            tex.bind_to_image(unit, read=True, write=True)
+
+    def _run(self, prog: moderngl.ComputeShader) -> None:
+        prog.run(*self._groups)
+        self.ctx.memory_barrier()
+
+    # -- state in and out ----------------------------------------------------
+    def load(self, rgba: np.ndarray) -> None:
+        zero_state = np.full((self.cfg.height, self.cfg.width, 4), CODE_OFFSET if self.codes else 0,
+                             np.uint8 if self.codes else np.float32)
+        self._color(0).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
+        self._tex("state").write(zero_state.tobytes())
+
+    def _read(self, tex: moderngl.Texture, dtype, channels: int) -> np.ndarray:
+        data = np.frombuffer(tex.read(), dtype)
+        return data.reshape(self.cfg.height, self.cfg.width, channels)
+
+    def read_color(self) -> np.ndarray:
+        return self._read(self._color(0), np.uint8, 4).copy()
+
+    def _read_state(self) -> np.ndarray:
+        if self.codes:
+            return self._read(self._tex("state"), np.uint8, 4).astype(np.int32) - CODE_OFFSET
+        return self._read(self._tex("state"), np.float32, 4)
+
+    def read_speed(self) -> np.ndarray:
+        v = self._read_state()[..., :2]
+        return codes_to_speed(v, self.cfg.max_speed) if self.codes else v.copy()
+
+    def read_move(self) -> np.ndarray:
+        m = self._read_state()[..., 2:]
+        return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
+
+    def read_intent(self) -> np.ndarray:
+        return self._read(self._tex("intent"), np.uint8, 1)[..., 0].copy()
+
+    def read_delete(self) -> np.ndarray:
+        return self._read(self._tex("src"), np.uint8, 1)[..., 0].copy()
+
+    def particle_count(self) -> int:
+        return int(np.count_nonzero(self._read(self._color(0), np.uint8, 4)[..., 3]))
+
+    @property
+    def gone(self) -> int:
+        return int(np.frombuffer(self._gone.read(), np.uint32)[0])
+
+    def close(self) -> None:
+        for tex in self._textures.values():
+            tex.release()
+        self._gone.release()
+        for prog in self._programs.values():
+            prog.release()
+        if self._explode is not None:
+            self._explode.release()
+        self._textures.clear()
+        self._programs.clear()
+
+    # -- the step --------------------------------------------------------------
+    def step(self, p: StepParams) -> None:
+        color, state, scratch = self._color(0), self._tex("state"), self._tex("scratch")
+        intent, vel, src = self._tex("intent"), self._tex("vel"), self._tex("src")
+        for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
+            self._run_explosions(chunk, color, state)
+
+        gravity = tuple(int(g) for g in p.gravity) if self.codes else tuple(float(g) for g in p.gravity)
+        self._set("intent", "u_gravity", gravity)
+        self._set("intent", "u_borders", tuple(p.borders))
+        self._set("intent", "u_bounce", float(np.float32(p.bounce)))
+        self._bind(color, state, scratch, intent)
+        self._run(self._programs["intent"])
+
+        self._set("move", "u_rotation", p.rotation)
+        self._set("move", "u_ratio", float(np.float32(p.transfer_ratio)))
+        self._bind(color, scratch, intent, vel, src)
+        self._run(self._programs["move"])
+
+        self._gone.bind_to_storage_buffer(0)
+        self._bind(color, scratch, intent, vel, src, self._color(1), state)
+        self._run(self._programs["delete"])
+        self._cur ^= 1
+
+    def _run_explosions(self, chunk: list[Explosion], color, state) -> None:
+        if self._explode is None:
+            self._explode = self._program("explode")
+            self._set_static_uniforms("explode")
+        data = np.zeros((MAX_EXPLOSIONS, 4), np.float32)
+        data[:len(chunk)] = [(e.x, e.y, e.strength, e.radius) for e in chunk]
+        self._explode["u_explosions"].write(data.tobytes())
+        self._set("explode", "u_count", len(chunk))
+        self._bind(color, state)
+        self._run(self._explode)
+
+
+def _chunks(items: tuple, size: int) -> Iterator[list]:
+    for start in range(0, len(items), size):
+        yield list(items[start:start + size])

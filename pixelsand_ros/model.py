@@ -1,0 +1,89 @@
+"""Constants and small rules of the step shared by every backend.
+
+Both backends (GL and numpy) import these so that they cannot drift apart:
+the neighbour ring, the intent codes, the tie-break rotation and the 8-bit
+speed/move encoding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: The 8 neighbour offsets (dx, dy), y down, in ring order. The gather scan
+#: starts at a rotating position of this ring, so no direction is favoured.
+RING: tuple[tuple[int, int], ...] = (
+    (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
+)
+
+#: Intent / delete-signal codes besides a ring index 0..7.
+NONE = 8      # no move (or a move blocked by a wall)
+LEAVE = 9     # moves out through an open side and is gone
+
+#: Border kinds, in the order the shaders encode them.
+BORDER_CODES = {"closed": 0, "open": 1, "bounce": 2}
+SIDES = ("left", "right", "top", "bottom")
+
+#: 8-bit mode: speed codes s in [-127, 127] (1 code = max_speed/127 px/s),
+#: move codes m (1 code = 1/254 px, so one step of speed s moves 2s codes
+#: exactly); both stored as byte = code + 128.
+SPEED_CODE_MAX = 127
+MOVE_CODES_PER_PX = 254
+CODE_OFFSET = 128
+
+
+def ring_index(dx: int, dy: int) -> int:
+    """Index of offset (dx, dy) in :data:`RING`."""
+    return RING.index((dx, dy))
+
+
+def opposite(index: int) -> int:
+    """Ring index of the offset pointing the other way."""
+    return (index + 4) % 8
+
+
+def scan_rotation(seed: int, step: int) -> int:
+    """Start position of the gather scan for a step: a hash of seed and step.
+
+    A splitmix64-style mix, so consecutive steps get unrelated rotations and
+    the same (seed, step) always gives the same one.
+    """
+    z = (seed * 0x9E3779B97F4A7C15 + step * 0xBF58476D1CE4E5B9 + 0x94D049BB133111EB)
+    z &= 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    return int((z ^ (z >> 31)) % 8)
+
+
+def step_dt(max_speed: float) -> np.float32:
+    """The step length 1/max_speed as the float32 both backends use."""
+    return np.float32(1.0 / max_speed)
+
+
+def clamp_target(max_speed: float) -> np.float32:
+    """Speed a clamped particle is scaled to: a hair under max_speed, so the
+    float32 rounding of the scaling can never leave |v| above the bound."""
+    return np.float32(max_speed * (1.0 - 1e-6))
+
+
+def speed_to_codes(v: np.ndarray, max_speed: float) -> np.ndarray:
+    """px/s → 8-bit speed codes (round to nearest, clipped to the code range)."""
+    codes = np.floor(np.asarray(v, np.float64) * SPEED_CODE_MAX / max_speed + 0.5)
+    return np.clip(codes, -SPEED_CODE_MAX, SPEED_CODE_MAX).astype(np.int32)
+
+
+def codes_to_speed(codes: np.ndarray, max_speed: float) -> np.ndarray:
+    """8-bit speed codes → px/s as float32."""
+    return (codes.astype(np.float32) * np.float32(max_speed / SPEED_CODE_MAX)).astype(np.float32)
+
+
+def speed_color(speed: np.ndarray, max_speed: float) -> np.ndarray:
+    """The original's colour encoding of speed: r, g = 0.5 + v/(2·max_speed).
+
+    Returns HxWx4 uint8 (b = 0, a = 255) from HxWx2 float px/s.
+    """
+    h, w = speed.shape[:2]
+    out = np.zeros((h, w, 4), np.uint8)
+    rg = 0.5 + speed.astype(np.float32) / np.float32(2.0 * max_speed)
+    out[..., :2] = np.clip(np.rint(rg * 255.0), 0, 255).astype(np.uint8)
+    out[..., 3] = 255
+    return out

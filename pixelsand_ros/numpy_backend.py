@@ -1,0 +1,291 @@
+"""The CPU reference: DESIGN.md §2 in vectorised numpy.
+
+It is the oracle of the tests, so it is written for clarity and mirrors the
+GL shaders operation by operation (same float32 operations in the same order),
+which is what lets the two agree exactly on occupancy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import SimConfig
+from .model import (CODE_OFFSET, LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX,
+                    clamp_target, codes_to_speed, opposite, step_dt)
+from .step_params import Explosion, StepParams
+
+F32 = np.float32
+#: ring index of the unit move (ix, iy), looked up at (iy + 1) * 3 + (ix + 1)
+_MOVE_INDEX = np.full(9, NONE, np.int32)
+for _i, (_dx, _dy) in enumerate(RING):
+    _MOVE_INDEX[(_dy + 1) * 3 + (_dx + 1)] = _i
+
+
+def neighbour(a: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
+    """b[y, x] = a[y + dy, x + dx], ``fill`` where that lies off the canvas."""
+    h, w = a.shape[:2]
+    out = np.full_like(a, fill)
+    ys, yd = (slice(dy, h), slice(0, h - dy)) if dy >= 0 else (slice(0, h + dy), slice(-dy, h))
+    xs, xd = (slice(dx, w), slice(0, w - dx)) if dx >= 0 else (slice(0, w + dx), slice(-dx, w))
+    out[yd, xd] = a[ys, xs]
+    return out
+
+
+def round_half_away(x: np.ndarray) -> np.ndarray:
+    """Round to nearest, halves away from zero (as the shaders do)."""
+    return np.sign(x) * np.floor(np.abs(x) + F32(0.5))
+
+
+class FloatArith:
+    """Speed in px/s and move in px, both float32."""
+
+    def __init__(self, cfg: SimConfig):
+        self.max_speed = F32(cfg.max_speed)
+        self.max2 = self.max_speed * self.max_speed
+        self.target = clamp_target(cfg.max_speed)
+        self.dt = step_dt(cfg.max_speed)
+        self.zero = F32(0)
+
+    def empty_state(self, h: int, w: int) -> np.ndarray:
+        return np.zeros((h, w, 2), np.float32)
+
+    def explosion_push(self, f, ux, uy):
+        return f * ux, f * uy
+
+    def clamp(self, vx, vy):
+        m2 = vx * vx + vy * vy
+        over = m2 > self.max2
+        s = self.target / np.sqrt(m2)
+        return np.where(over, vx * s, vx), np.where(over, vy * s, vy)
+
+    def reflect(self, v, factor: float):
+        return -(F32(factor) * v)
+
+    def accumulate(self, m, v):
+        """move += v·dt; returns (intent −1/0/1, move after giving up that pixel)."""
+        m = m + v * self.dt
+        step = (m >= F32(0.5)).astype(np.int32) - (m <= F32(-0.5)).astype(np.int32)
+        return step, m - step.astype(np.float32)
+
+    def transfer(self, ratio: float, v):
+        return F32(ratio) * v
+
+    def to_speed(self, v):
+        return v
+
+    def to_move(self, m):
+        return m
+
+
+class CodeArith:
+    """The 8-bit mode: integer speed and move codes (see model.py)."""
+
+    def __init__(self, cfg: SimConfig):
+        self.max_speed = F32(cfg.max_speed)
+        self.scale = F32(SPEED_CODE_MAX / cfg.max_speed)   # px/s → codes
+        self.zero = 0
+
+    def empty_state(self, h: int, w: int) -> np.ndarray:
+        return np.zeros((h, w, 2), np.int32)
+
+    def explosion_push(self, f, ux, uy):
+        # Cap the push at 2·max_speed: anything beyond clamps the same way,
+        # and it keeps the integer codes small.
+        cap = F32(2) * self.max_speed
+        f = np.minimum(np.maximum(f, -cap), cap)
+        return (round_half_away(f * ux * self.scale).astype(np.int32),
+                round_half_away(f * uy * self.scale).astype(np.int32))
+
+    def clamp(self, vx, vy):
+        fx, fy = vx.astype(np.float32), vy.astype(np.float32)
+        m2 = fx * fx + fy * fy
+        over = m2 > F32(SPEED_CODE_MAX * SPEED_CODE_MAX)
+        s = F32(SPEED_CODE_MAX) / np.sqrt(m2)
+        return (np.where(over, np.trunc(fx * s).astype(np.int32), vx),
+                np.where(over, np.trunc(fy * s).astype(np.int32), vy))
+
+    def reflect(self, v, factor: float):
+        return -round_half_away(F32(factor) * v.astype(np.float32)).astype(np.int32)
+
+    def accumulate(self, m, v):
+        half = MOVE_CODES_PER_PX // 2
+        m = m + 2 * v
+        step = (m >= half).astype(np.int32) - (m <= -half).astype(np.int32)
+        return step, m - step * MOVE_CODES_PER_PX
+
+    def transfer(self, ratio: float, v):
+        return round_half_away(F32(ratio) * v.astype(np.float32)).astype(np.int32)
+
+    def to_speed(self, v):
+        return codes_to_speed(v, float(self.max_speed))
+
+    def to_move(self, m):
+        return (m.astype(np.float32) / F32(MOVE_CODES_PER_PX)).astype(np.float32)
+
+
+class NumpyBackend:
+    """State as numpy arrays; one :meth:`step` per simulation step."""
+
+    name = "numpy"
+
+    def __init__(self, cfg: SimConfig):
+        self.cfg = cfg
+        self.arith = FloatArith(cfg) if cfg.precision == "float" else CodeArith(cfg)
+        h, w = cfg.height, cfg.width
+        self.color = np.zeros((h, w, 4), np.uint8)
+        self.vel = self.arith.empty_state(h, w)
+        self.move = self.arith.empty_state(h, w)
+        self.intent = np.full((h, w), NONE, np.int32)
+        self.delete = np.full((h, w), NONE, np.int32)
+        self.gone = 0
+        # pixel centres, float32, as the shaders compute them
+        self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
+        self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
+
+    # -- state in and out ------------------------------------------------
+    def load(self, rgba: np.ndarray) -> None:
+        self.color = np.ascontiguousarray(rgba, np.uint8).copy()
+        self.vel = self.arith.empty_state(*rgba.shape[:2])
+        self.move = self.arith.empty_state(*rgba.shape[:2])
+        self.intent.fill(NONE)
+        self.delete.fill(NONE)
+
+    def read_color(self) -> np.ndarray:
+        return self.color.copy()
+
+    def read_speed(self) -> np.ndarray:
+        return self.arith.to_speed(self.vel).astype(np.float32)
+
+    def read_move(self) -> np.ndarray:
+        return self.arith.to_move(self.move)
+
+    def read_intent(self) -> np.ndarray:
+        return self.intent.astype(np.uint8)
+
+    def read_delete(self) -> np.ndarray:
+        return self.delete.astype(np.uint8)
+
+    def particle_count(self) -> int:
+        return int(np.count_nonzero(self.color[..., 3]))
+
+    def close(self) -> None:
+        pass
+
+    # -- the step ----------------------------------------------------------
+    def step(self, p: StepParams) -> None:
+        # NaN/inf appear only in lanes that np.where then discards
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._step(p)
+
+    def _step(self, p: StepParams) -> None:
+        filled = self.color[..., 3] > 0
+        vx, vy = self._forces(p, filled)
+        mx, my, intent = self._intent(p, filled, vx, vy)
+        nvx, nvy, src = self._move(p, filled, intent, vx, vy)
+        self._delete(filled, intent, src, nvx, nvy, mx, my)
+
+    def _forces(self, p: StepParams, filled):
+        a = self.arith
+        vx, vy = self.vel[..., 0].copy(), self.vel[..., 1].copy()
+        for e in p.explosions:
+            self._explode(e, filled, vx, vy)
+        vx = vx + p.gravity[0]
+        vy = vy + p.gravity[1]
+        left, right, top, bottom = p.borders
+        for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
+                                          (right, vx, (slice(None), -1), 1),
+                                          (top, vy, (0, slice(None)), -1),
+                                          (bottom, vy, (-1, slice(None)), 1)):
+            if kind == 1:       # open: nothing
+                continue
+            strip = axis[edge]
+            out = strip * outward > 0
+            factor = 0.0 if kind == 0 else p.bounce
+            axis[edge] = np.where(out, a.reflect(strip, factor), strip)
+        vx, vy = a.clamp(vx, vy)
+        return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
+
+    def _explode(self, e: Explosion, filled, vx, vy) -> None:
+        """Add one explosion to vx, vy in place, then clamp; inside its bounding box only."""
+        h, w = filled.shape
+        x0, x1 = max(0, int(np.floor(e.x - e.radius)) - 1), min(w, int(np.ceil(e.x + e.radius)) + 1)
+        y0, y1 = max(0, int(np.floor(e.y - e.radius)) - 1), min(h, int(np.ceil(e.y + e.radius)) + 1)
+        if x0 >= x1 or y0 >= y1:
+            return
+        win = (slice(y0, y1), slice(x0, x1))
+        dx = self.xc[:, x0:x1] - F32(e.x)
+        dy = self.yc[y0:y1, :] - F32(e.y)
+        d = np.sqrt(dx * dx + dy * dy)
+        r = F32(e.radius)
+        hit = filled[win] & (d < r) & (d > 0)
+        f = (F32(1) - d / r) * F32(e.strength)
+        px, py = self.arith.explosion_push(f, dx / d, dy / d)
+        cx, cy = self.arith.clamp(vx[win] + px, vy[win] + py)
+        vx[win] = np.where(hit, cx, vx[win])
+        vy[win] = np.where(hit, cy, vy[win])
+
+    def _intent(self, p: StepParams, filled, vx, vy):
+        a = self.arith
+        ix, mx = a.accumulate(self.move[..., 0], vx)
+        iy, my = a.accumulate(self.move[..., 1], vy)
+        mx, my = np.where(filled, mx, a.zero), np.where(filled, my, a.zero)
+        ix, iy = np.where(filled, ix, 0), np.where(filled, iy, 0)
+        h, w = filled.shape
+        tx = np.arange(w)[None, :] + ix
+        ty = np.arange(h)[:, None] + iy
+        left, right, top, bottom = (k != 1 for k in p.borders)   # True = not open
+        blocked = ((tx < 0) & left) | ((tx >= w) & right) | ((ty < 0) & top) | ((ty >= h) & bottom)
+        outside = (tx < 0) | (tx >= w) | (ty < 0) | (ty >= h)
+        intent = _MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
+        intent = np.where(outside, np.where(blocked, NONE, LEAVE), intent)
+        self.intent = intent
+        return mx, my, intent
+
+    def _move(self, p: StepParams, filled, intent, vx, vy):
+        """Gather: empty pixels pick a source; filled ones take pushes."""
+        a = self.arith
+        nvx, nvy = vx.copy(), vy.copy()
+        src = np.full(filled.shape, NONE, np.int32)
+        for k, (dx, dy) in enumerate(RING):
+            toward = neighbour(intent, dx, dy, NONE) == opposite(k)
+            hit = filled & toward
+            nvx = np.where(hit, nvx + a.transfer(p.transfer_ratio, neighbour(vx, dx, dy, a.zero)), nvx)
+            nvy = np.where(hit, nvy + a.transfer(p.transfer_ratio, neighbour(vy, dx, dy, a.zero)), nvy)
+        for j in range(8):
+            k = (j + p.rotation) % 8
+            dx, dy = RING[k]
+            toward = neighbour(intent, dx, dy, NONE) == opposite(k)
+            src = np.where(~filled & (src == NONE) & toward, k, src)
+        # a mover blocked by a particle gives up exactly what it pushed
+        target_filled = np.zeros_like(filled)
+        for k, (dx, dy) in enumerate(RING):
+            target_filled |= (intent == k) & neighbour(filled, dx, dy, False)
+        nvx = np.where(target_filled, nvx - a.transfer(p.transfer_ratio, vx), nvx)
+        nvy = np.where(target_filled, nvy - a.transfer(p.transfer_ratio, vy), nvy)
+        nvx, nvy = a.clamp(nvx, nvy)
+        return np.where(filled, nvx, a.zero), np.where(filled, nvy, a.zero), src
+
+    def _delete(self, filled, intent, src, nvx, nvy, mx, my) -> None:
+        a = self.arith
+        moved = np.zeros_like(filled)
+        for k, (dx, dy) in enumerate(RING):
+            moved |= (intent == k) & (neighbour(src, dx, dy, NONE) == opposite(k))
+        leaving = intent == LEAVE
+        self.gone += int(np.count_nonzero(leaving))
+        stays = filled & ~moved & ~leaving
+        color = np.where(stays[..., None], self.color, 0).astype(np.uint8)
+        fvx, fvy = np.where(stays, nvx, a.zero), np.where(stays, nvy, a.zero)
+        fmx, fmy = np.where(stays, mx, a.zero), np.where(stays, my, a.zero)
+        for k, (dx, dy) in enumerate(RING):
+            arrived = src == k
+            if not arrived.any():
+                continue
+            color[arrived] = neighbour(self.color, dx, dy, 0)[arrived]
+            fvx = np.where(arrived, neighbour(nvx, dx, dy, a.zero), fvx)
+            fvy = np.where(arrived, neighbour(nvy, dx, dy, a.zero), fvy)
+            fmx = np.where(arrived, neighbour(mx, dx, dy, a.zero), fmx)
+            fmy = np.where(arrived, neighbour(my, dx, dy, a.zero), fmy)
+        self.color = color
+        self.vel = np.stack([fvx, fvy], axis=-1).astype(self.vel.dtype)
+        self.move = np.stack([fmx, fmy], axis=-1).astype(self.move.dtype)
+        self.delete = src

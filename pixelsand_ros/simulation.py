@@ -1,0 +1,255 @@
+"""The public API: :class:`Simulation` over a GL or numpy backend.
+
+It owns what is the same for both backends: validation, the per-step inputs
+(tie-break rotation, gravity increment, queued explosions) and frame timing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_range,
+                     check_vector, GRAVITY_LIMIT)
+from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt
+from .step_params import Explosion, StepParams
+
+__all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
+
+COORD_LIMIT = 1e7       # px: explosion centres beyond this are refused
+STRENGTH_LIMIT = 1e9    # px/s
+MAX_STEPS_PER_CALL = 10_000_000
+#: rgba8: at most this many speed codes of gravity in one step (2·max_speed)
+GRAVITY_CODES_CAP = 2 * SPEED_CODE_MAX
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """What :meth:`Simulation.advance` did: steps run and simulated time dropped."""
+
+    steps: int
+    dropped_s: float
+
+
+def _make_backend(cfg: SimConfig):
+    if cfg.backend == "numpy":
+        from .numpy_backend import NumpyBackend
+        return NumpyBackend(cfg)
+    from .gl_backend import GLBackend, max_texture_size
+    limit = min(MAX_SIDE, max_texture_size())
+    if cfg.width > limit or cfg.height > limit:
+        raise ValueError(f"width and height must be at most {limit} (GL_MAX_TEXTURE_SIZE of this "
+                         f"context), got {cfg.width}x{cfg.height}")
+    return GLBackend(cfg)
+
+
+class Simulation:
+    """A pixel-sand canvas that steps on the chosen backend.
+
+    Parameters
+    ----------
+    config
+        The configuration; defaults to ``SimConfig()``.
+
+    Raises
+    ------
+    ValueError
+        If the configuration does not fit the backend (e.g. larger than the GL
+        context allows).
+    pixelsand_ros.gl_context.GLUnavailableError
+        If the GL backend is chosen and no GL context can be made.
+    """
+
+    def __init__(self, config: SimConfig | None = None):
+        self._config = config if config is not None else SimConfig()
+        self._backend = _make_backend(self._config)
+        self._steps = 0
+        self._carry = 0.0                      # fraction of a step carried between frames
+        self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
+        self._pending: list[Explosion] = []
+
+    # -- configuration ---------------------------------------------------------
+    @property
+    def config(self) -> SimConfig:
+        """The configuration, including live changes made with the set_* methods."""
+        return self._config
+
+    @property
+    def width(self) -> int:
+        return self._config.width
+
+    @property
+    def height(self) -> int:
+        return self._config.height
+
+    @property
+    def steps(self) -> int:
+        """Steps run since construction."""
+        return self._steps
+
+    @property
+    def dt(self) -> float:
+        """Length of one step in seconds (1/max_speed)."""
+        return float(step_dt(self._config.max_speed))
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since construction."""
+        return self._steps / self._config.max_speed
+
+    @property
+    def backend_name(self) -> str:
+        return self._backend.name
+
+    def set_gravity(self, gravity: Sequence[float]) -> None:
+        """Change the uniform acceleration (px/s², x right, y down)."""
+        self._config = replace(self._config, gravity=check_vector("gravity", gravity, GRAVITY_LIMIT))
+
+    def set_transfer_ratio(self, ratio: float) -> None:
+        self._config = replace(self._config, transfer_ratio=check_range("transfer_ratio", ratio, 0, 1))
+
+    def set_borders(self, borders: Sequence[str]) -> None:
+        """Border kinds, (left, right, top, bottom) or one for all sides."""
+        self._config = replace(self._config, borders=check_borders(borders))
+
+    def set_bounce(self, factor: float) -> None:
+        self._config = replace(self._config, bounce=check_range("bounce", factor, 0, 1))
+
+    # -- state in --------------------------------------------------------------
+    def load_image(self, rgba: np.ndarray) -> None:
+        """Reset the canvas to an image: HxWx4 uint8, row 0 on top, alpha>0 = particle.
+
+        Speeds and moves are zeroed and queued explosions dropped.
+        """
+        self._check_image(rgba)
+        self._backend.load(rgba)
+        self._pending.clear()
+        self._gravity_carry[:] = 0.0
+
+    def _check_image(self, rgba) -> None:
+        want = (self.height, self.width, 4)
+        if not isinstance(rgba, np.ndarray):
+            raise ValueError(f"image must be a numpy array of shape {want} and dtype uint8, "
+                             f"got {type(rgba).__name__}")
+        if rgba.dtype != np.uint8:
+            raise ValueError(f"image must have dtype uint8, got {rgba.dtype}")
+        if rgba.shape != want:
+            raise ValueError(f"image must have shape {want} (height, width, RGBA), got {rgba.shape}")
+
+    def explode(self, x: float, y: float, strength: float, radius: float) -> None:
+        """Queue an explosion for the next step.
+
+        Parameters
+        ----------
+        x, y
+            Centre in pixels (pixel (i, j) has its centre at (i + 0.5, j + 0.5)).
+        strength
+            Speed gained at the centre, px/s, falling off linearly to 0 at ``radius``.
+        radius
+            Radius in pixels, > 0.
+        """
+        x = check_range("explosion x", x, -COORD_LIMIT, COORD_LIMIT)
+        y = check_range("explosion y", y, -COORD_LIMIT, COORD_LIMIT)
+        strength = check_range("explosion strength", strength, -STRENGTH_LIMIT, STRENGTH_LIMIT)
+        radius = check_range("explosion radius", radius, 0.0, COORD_LIMIT)
+        if radius <= 0:
+            raise ValueError(f"explosion radius must be > 0, got {radius:g}")
+        self._pending.append(Explosion(x, y, strength, radius))
+
+    # -- stepping --------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Run ``n`` steps of 1/max_speed seconds each."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_STEPS_PER_CALL:
+            raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {n!r}")
+        for _ in range(int(n)):
+            self._backend.step(self._next_params())
+            self._steps += 1
+
+    def _next_params(self) -> StepParams:
+        cfg = self._config
+        explosions, self._pending = tuple(self._pending), []
+        return StepParams(rotation=scan_rotation(cfg.seed, self._steps),
+                          gravity=self._gravity_increment(),
+                          explosions=explosions,
+                          borders=tuple(BORDER_CODES[b] for b in cfg.borders),
+                          bounce=cfg.bounce,
+                          transfer_ratio=cfg.transfer_ratio)
+
+    def _gravity_increment(self) -> np.ndarray:
+        cfg = self._config
+        dt = step_dt(cfg.max_speed)
+        if cfg.precision == "float":
+            return np.array(cfg.gravity, np.float32) * dt
+        # 8-bit speeds: carry what is below one code until it adds up to one,
+        # so small accelerations still act (DESIGN.md §1).
+        self._gravity_carry += np.array(cfg.gravity) * (float(dt) * SPEED_CODE_MAX / cfg.max_speed)
+        whole = np.clip(np.trunc(self._gravity_carry), -GRAVITY_CODES_CAP, GRAVITY_CODES_CAP)
+        self._gravity_carry -= np.trunc(self._gravity_carry)
+        return whole.astype(np.int32)
+
+    def advance(self, seconds: float, time_scale: float = 1.0,
+                max_substeps: int | None = None) -> FrameResult:
+        """Advance by a frame of ``seconds`` real time.
+
+        Runs seconds·time_scale·max_speed steps, carrying the fraction to the
+        next frame. At most ``max_substeps`` run; the rest is dropped and
+        reported, so a slow machine falls behind by a bounded amount instead
+        of spiralling.
+        """
+        seconds = check_range("seconds", seconds, 0.0, 1e6)
+        time_scale = check_range("time_scale", time_scale, 0.0, 1e3)
+        wanted = seconds * time_scale * self._config.max_speed + self._carry
+        n = math.floor(wanted)
+        self._carry = wanted - n
+        dropped = 0.0
+        if max_substeps is not None and n > max_substeps:
+            dropped = (n - max_substeps) / self._config.max_speed
+            n = max_substeps
+        self.step(n)
+        return FrameResult(steps=n, dropped_s=dropped)
+
+    # -- state out -------------------------------------------------------------
+    def read_image(self) -> np.ndarray:
+        """The canvas, HxWx4 uint8, row 0 on top."""
+        return self._backend.read_color()
+
+    def read_speed(self) -> np.ndarray:
+        """Speeds, HxWx2 float32 px/s (x right, y down); 0 where empty."""
+        return self._backend.read_speed()
+
+    def read_speed_color(self) -> np.ndarray:
+        """Speeds in the original's colour encoding, HxWx4 uint8."""
+        return speed_color(self.read_speed(), self._config.max_speed)
+
+    def read_move(self) -> np.ndarray:
+        """Sub-pixel move accumulators, HxWx2 float32 px."""
+        return self._backend.read_move()
+
+    def read_intent(self) -> np.ndarray:
+        """Last step's intents, HxW uint8: ring index 0..7 (model.RING), 8 none, 9 leaving."""
+        return self._backend.read_intent()
+
+    def read_delete(self) -> np.ndarray:
+        """Last step's delete signals, HxW uint8: ring index of the source, 8 none."""
+        return self._backend.read_delete()
+
+    def particle_count(self) -> int:
+        """Number of filled pixels."""
+        return self._backend.particle_count()
+
+    def particles_gone(self) -> int:
+        """Particles that have left through open sides since construction."""
+        return int(self._backend.gone)
+
+    def close(self) -> None:
+        """Release the backend's resources (GL textures and programs)."""
+        self._backend.close()
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,111 @@
+// Shared by every pass. The assembler prepends #version and the feature
+// #defines (PRECISION_RGBA8 or not, LOCAL_X/LOCAL_Y), so each pass is
+// compiled only with what the configuration uses.
+//
+// Float arithmetic is `precise` wherever the CPU reference must reproduce it
+// bit for bit: no fused multiply-add, same operation order as numpy_backend.
+
+layout(local_size_x = LOCAL_X, local_size_y = LOCAL_Y) in;
+
+uniform ivec2 u_size;
+
+const ivec2 RING[8] = ivec2[8](ivec2(1, 0), ivec2(1, 1), ivec2(0, 1), ivec2(-1, 1),
+                               ivec2(-1, 0), ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1));
+// ring index of a unit move (dx, dy), at (dy + 1) * 3 + (dx + 1)
+const uint MOVE_INDEX[9] = uint[9](5u, 6u, 7u, 4u, 8u, 0u, 3u, 2u, 1u);
+const uint NONE = 8u;
+const uint LEAVE = 9u;
+const int OPEN = 1;
+
+bool inside(ivec2 p) {
+    return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, u_size));
+}
+
+uint opposite(uint k) { return (k + 4u) & 7u; }
+
+float round_half_away(float x) { return sign(x) * floor(abs(x) + 0.5); }
+vec2 round_half_away(vec2 x) { return sign(x) * floor(abs(x) + 0.5); }
+
+#ifdef PRECISION_RGBA8
+// 8-bit mode: integer speed codes (1 = max_speed/127 px/s) and move codes
+// (1 = 1/254 px), stored as code + 128.
+#define SVEC2 ivec2
+#define SVEC4 ivec4
+#define SCALAR int
+#define STATE_FMT rgba8ui
+#define STATE_IMG uimage2D
+#define VEL_FMT rg8ui
+#define VEL_IMG uimage2D
+SVEC4 decode(uvec4 b) { return ivec4(b) - 128; }
+uvec4 encode(SVEC4 s) { return uvec4(s + 128); }
+
+SVEC2 clamp_speed(SVEC2 v) {
+    precise vec2 f = vec2(v);
+    precise float m2 = f.x * f.x + f.y * f.y;
+    if (m2 > 16129.0) {
+        precise float s = 127.0 / sqrt(m2);
+        precise vec2 scaled = f * s;
+        return ivec2(trunc(scaled));
+    }
+    return v;
+}
+
+SCALAR reflect_speed(SCALAR v, float factor) {
+    precise float r = factor * float(v);
+    return -int(round_half_away(r));
+}
+
+SVEC2 transfer(float ratio, SVEC2 v) {
+    precise vec2 t = ratio * vec2(v);
+    return ivec2(round_half_away(t));
+}
+
+// move += 2v codes; returns the whole-pixel step and leaves the remainder in m
+int accumulate(inout int m, int v) {
+    m = m + 2 * v;
+    int step = int(m >= 127) - int(m <= -127);
+    m = m - step * 254;
+    return step;
+}
+#else
+#define SVEC2 vec2
+#define SVEC4 vec4
+#define SCALAR float
+#define STATE_FMT rgba32f
+#define STATE_IMG image2D
+#define VEL_FMT rg32f
+#define VEL_IMG image2D
+uniform float u_dt;
+uniform float u_max2;          // max_speed²
+uniform float u_clamp_target;  // a hair under max_speed
+SVEC4 decode(vec4 b) { return b; }
+vec4 encode(SVEC4 s) { return s; }
+
+SVEC2 clamp_speed(SVEC2 v) {
+    precise float m2 = v.x * v.x + v.y * v.y;
+    if (m2 > u_max2) {
+        precise float s = u_clamp_target / sqrt(m2);
+        precise vec2 scaled = v * s;
+        return scaled;
+    }
+    return v;
+}
+
+SCALAR reflect_speed(SCALAR v, float factor) {
+    precise float r = factor * v;
+    return -r;
+}
+
+SVEC2 transfer(float ratio, SVEC2 v) {
+    precise vec2 t = ratio * v;
+    return t;
+}
+
+int accumulate(inout float m, float v) {
+    precise float moved = m + v * u_dt;
+    int step = int(moved >= 0.5) - int(moved <= -0.5);
+    precise float rest = moved - float(step);
+    m = rest;
+    return step;
+}
+#endif
