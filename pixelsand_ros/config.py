@@ -120,6 +120,9 @@ class SimConfig:
         Factor applied to the reflected speed component at bounce sides.
     backend
         ``"gl"`` (OpenGL compute) or ``"numpy"`` (the CPU reference).
+    sliding
+        Granular sliding: a particle whose vertical move is blocked by a
+        particle may take a free diagonal instead, so sand forms piles.
     """
 
     width: int = 320
@@ -132,6 +135,7 @@ class SimConfig:
     borders: tuple[str, str, str, str] = field(default=("closed",) * 4)
     bounce: float = 0.5
     backend: str = "gl"
+    sliding: bool = False
 
     def __post_init__(self) -> None:
         check_size(self.width, self.height)
@@ -144,3 +148,5 @@ class SimConfig:
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
         check_choice("backend", self.backend, BACKENDS)
+        if not isinstance(self.sliding, bool):
+            raise ValueError(f"sliding must be true or false, got {self.sliding!r}")

@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import SimConfig
 from .gl_context import create_context
-from .model import CODE_OFFSET, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, step_dt
+from .model import CODE_OFFSET, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
 from .shaders import assemble
 from .step_params import Explosion, StepParams
 
@@ -65,12 +65,13 @@ class GLBackend:
         self._uniform_cache: dict[tuple[str, str], object] = {}
         for name in self._programs:
             self._set_static_uniforms(name)
-        self.load(np.zeros((h, w, 4), np.uint8))
+        self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
 
     # -- programs and uniforms ---------------------------------------------
     def _program(self, name: str) -> moderngl.ComputeShader:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
-                   "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS}
+                   "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
+                   "SLIDING": self.cfg.sliding}
         return self.ctx.compute_shader(assemble(name, defines))
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
@@ -106,11 +107,15 @@ class GLBackend:
         self.ctx.memory_barrier()
 
     # -- state in and out ----------------------------------------------------
-    def load(self, rgba: np.ndarray) -> None:
-        zero_state = np.full((self.cfg.height, self.cfg.width, 4), CODE_OFFSET if self.codes else 0,
-                             np.uint8 if self.codes else np.float32)
+    def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
+        state = np.zeros((self.cfg.height, self.cfg.width, 4), np.int32 if self.codes else np.float32)
+        if self.codes:
+            state[..., :2] = speed_to_codes(speed, self.cfg.max_speed)
+            state = (state + CODE_OFFSET).astype(np.uint8)
+        else:
+            state[..., :2] = speed
         self._color(0).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
-        self._tex("state").write(zero_state.tobytes())
+        self._tex("state").write(state.tobytes())
 
     def _read(self, tex: moderngl.Texture, dtype, channels: int) -> np.ndarray:
         data = np.frombuffer(tex.read(), dtype)
@@ -167,6 +172,7 @@ class GLBackend:
         self._set("intent", "u_gravity", gravity)
         self._set("intent", "u_borders", tuple(p.borders))
         self._set("intent", "u_bounce", float(np.float32(p.bounce)))
+        self._set("intent", "u_salt", p.salt)
         self._bind(color, state, scratch, intent)
         self._run(self._programs["intent"])
 

@@ -54,6 +54,23 @@ def scan_rotation(seed: int, step: int) -> int:
     return int((z ^ (z >> 31)) % 8)
 
 
+def step_salt(seed: int, step: int) -> int:
+    """32-bit per-step salt of the per-pixel hash (granular sliding's coin)."""
+    return (scan_rotation(seed, step) * 0x01000193 + (step * 0x9E3779B1) + seed * 0x85EBCA77) & 0xFFFFFFFF
+
+
+def pixel_coin(x, y, salt: int):
+    """One pseudo-random bit per pixel: 0 or 1, the same in numpy and GLSL
+    (uint32 arithmetic that wraps)."""
+    with np.errstate(over="ignore"):
+        h = (np.uint32(x) * np.uint32(0x9E3779B1) + np.uint32(y) * np.uint32(0x85EBCA77)
+             + np.uint32(salt))
+        h = h ^ (h >> np.uint32(15))
+        h = h * np.uint32(0x2C1B3C6D)
+        h = h ^ (h >> np.uint32(12))
+    return ((h >> np.uint32(16)) & np.uint32(1)).astype(np.int32)
+
+
 def step_dt(max_speed: float) -> np.float32:
     """The step length 1/max_speed as the float32 both backends use."""
     return np.float32(1.0 / max_speed)

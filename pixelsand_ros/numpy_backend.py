@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimConfig
-from .model import (CODE_OFFSET, LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX,
-                    clamp_target, codes_to_speed, opposite, step_dt)
+from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target,
+                    codes_to_speed, opposite, pixel_coin, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
 
 F32 = np.float32
@@ -48,6 +48,9 @@ class FloatArith:
 
     def empty_state(self, h: int, w: int) -> np.ndarray:
         return np.zeros((h, w, 2), np.float32)
+
+    def from_speed(self, v: np.ndarray) -> np.ndarray:
+        return v.astype(np.float32).copy()
 
     def explosion_push(self, f, ux, uy):
         return f * ux, f * uy
@@ -87,6 +90,9 @@ class CodeArith:
 
     def empty_state(self, h: int, w: int) -> np.ndarray:
         return np.zeros((h, w, 2), np.int32)
+
+    def from_speed(self, v: np.ndarray) -> np.ndarray:
+        return speed_to_codes(v, float(self.max_speed))
 
     def explosion_push(self, f, ux, uy):
         # Cap the push at 2·max_speed: anything beyond clamps the same way,
@@ -143,9 +149,9 @@ class NumpyBackend:
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
 
     # -- state in and out ------------------------------------------------
-    def load(self, rgba: np.ndarray) -> None:
+    def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
         self.color = np.ascontiguousarray(rgba, np.uint8).copy()
-        self.vel = self.arith.empty_state(*rgba.shape[:2])
+        self.vel = self.arith.from_speed(speed)
         self.move = self.arith.empty_state(*rgba.shape[:2])
         self.intent.fill(NONE)
         self.delete.fill(NONE)
@@ -238,8 +244,32 @@ class NumpyBackend:
         outside = (tx < 0) | (tx >= w) | (ty < 0) | (ty >= h)
         intent = _MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
         intent = np.where(outside, np.where(blocked, NONE, LEAVE), intent)
+        if self.cfg.sliding:
+            intent = self._slide(p, filled, intent, ix, iy)
         self.intent = intent
         return mx, my, intent
+
+    def _slide(self, p: StepParams, filled, intent, ix, iy):
+        """A vertical move blocked by a particle takes a free diagonal instead,
+        the left or right one first by a per-pixel coin."""
+        h, w = filled.shape
+        ys, xs = np.mgrid[0:h, 0:w]
+        vertical = (ix == 0) & (iy != 0) & (intent < 8)
+        ahead = np.zeros_like(filled)
+        for dy in (-1, 1):
+            ahead |= vertical & (iy == dy) & neighbour(filled, 0, dy, False)
+        coin = pixel_coin(xs, ys, p.salt)
+        result = intent.copy()
+        decided = ~ahead
+        for first in (True, False):
+            side = np.where(coin == 1, 1, -1) * (1 if first else -1)
+            for dx in (-1, 1):
+                for dy in (-1, 1):
+                    free = neighbour(~filled, dx, dy, False)
+                    take = ~decided & (side == dx) & (iy == dy) & free
+                    result = np.where(take, _MOVE_INDEX[(dy + 1) * 3 + (dx + 1)], result)
+                    decided |= take
+        return result
 
     def _move(self, p: StepParams, filled, intent, vx, vy):
         """Gather: empty pixels pick a source; filled ones take pushes."""

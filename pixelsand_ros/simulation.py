@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_range,
                      check_vector, GRAVITY_LIMIT)
-from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt
+from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
 from .step_params import Explosion, StepParams
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
@@ -119,15 +119,38 @@ class Simulation:
         self._config = replace(self._config, bounce=check_range("bounce", factor, 0, 1))
 
     # -- state in --------------------------------------------------------------
-    def load_image(self, rgba: np.ndarray) -> None:
+    def load_image(self, rgba: np.ndarray, speed: np.ndarray | None = None) -> None:
         """Reset the canvas to an image: HxWx4 uint8, row 0 on top, alpha>0 = particle.
 
-        Speeds and moves are zeroed and queued explosions dropped.
+        Parameters
+        ----------
+        rgba
+            The new canvas.
+        speed
+            Optional initial speeds, HxWx2 float px/s with |v| <= max_speed;
+            zero where not given or where the pixel is empty. Moves are zeroed
+            and queued explosions dropped.
         """
         self._check_image(rgba)
-        self._backend.load(rgba)
+        speed = self._check_speed(speed, rgba)
+        self._backend.load(rgba, speed)
         self._pending.clear()
         self._gravity_carry[:] = 0.0
+
+    def _check_speed(self, speed, rgba: np.ndarray) -> np.ndarray:
+        h, w = self.height, self.width
+        if speed is None:
+            return np.zeros((h, w, 2), np.float32)
+        if not isinstance(speed, np.ndarray) or speed.shape != (h, w, 2) or speed.dtype.kind != "f":
+            raise ValueError(f"speed must be a float numpy array of shape {(h, w, 2)}, got "
+                             f"{getattr(speed, 'shape', type(speed).__name__)} {getattr(speed, 'dtype', '')}")
+        speed = speed.astype(np.float32)
+        if not np.isfinite(speed).all():
+            raise ValueError("speed must be finite everywhere")
+        top = float(np.sqrt((speed.astype(np.float64) ** 2).sum(-1)).max(initial=0.0))
+        if top > self._config.max_speed:
+            raise ValueError(f"speed magnitudes must be at most max_speed={self._config.max_speed:g}, got {top:g}")
+        return np.where(rgba[..., 3:4] > 0, speed, np.float32(0)).astype(np.float32)
 
     def _check_image(self, rgba) -> None:
         want = (self.height, self.width, 4)
@@ -173,6 +196,7 @@ class Simulation:
         explosions, self._pending = tuple(self._pending), []
         return StepParams(rotation=scan_rotation(cfg.seed, self._steps),
                           gravity=self._gravity_increment(),
+                          salt=step_salt(cfg.seed, self._steps),
                           explosions=explosions,
                           borders=tuple(BORDER_CODES[b] for b in cfg.borders),
                           bounce=cfg.bounce,

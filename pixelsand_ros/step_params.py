@@ -29,6 +29,7 @@ class StepParams:
 
     rotation: int
     gravity: np.ndarray
+    salt: int = 0
     explosions: tuple[Explosion, ...] = field(default=())
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5

@@ -11,6 +11,32 @@ uniform SVEC2 u_gravity;     // speed increment of this step
 uniform ivec4 u_borders;     // left, right, top, bottom: 0 closed, 1 open, 2 bounce
 uniform float u_bounce;
 
+#ifdef SLIDING
+uniform uint u_salt;
+
+// one pseudo-random bit per pixel and step (model.pixel_coin)
+int pixel_coin(ivec2 p) {
+    uint h = uint(p.x) * 0x9E3779B1u + uint(p.y) * 0x85EBCA77u + u_salt;
+    h ^= h >> 15;
+    h *= 0x2C1B3C6Du;
+    h ^= h >> 12;
+    return int((h >> 16) & 1u);
+}
+
+bool empty_at(ivec2 q) { return inside(q) && imageLoad(u_color, q).a == 0u; }
+
+// granular sliding: a vertical move blocked by a particle takes a free diagonal
+uint slide(ivec2 p, ivec2 step, uint code) {
+    if (step.x != 0 || step.y == 0 || code >= 8u || empty_at(p + step)) return code;
+    int first = pixel_coin(p) == 1 ? 1 : -1;
+    for (int i = 0; i < 2; ++i) {
+        ivec2 d = ivec2(i == 0 ? first : -first, step.y);
+        if (empty_at(p + d)) return MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
+    }
+    return code;
+}
+#endif
+
 float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
 
 void main() {
@@ -42,6 +68,9 @@ void main() {
             code = blocked ? NONE : LEAVE;
         }
     }
+#ifdef SLIDING
+    code = slide(p, step, code);
+#endif
     imageStore(u_state_out, p, encode(SVEC4(v, mx, my)));
     imageStore(u_intent, p, uvec4(code));
 }

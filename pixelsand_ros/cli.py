@@ -1,0 +1,166 @@
+"""The ``pixelsand`` command line: render a scene, benchmark the backends."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import images
+from .config import BACKENDS, PRECISIONS
+from .gl_context import GLUnavailableError
+from .scenes import SceneRunner, load_scene
+from .simulation import Simulation
+
+
+def _process_age() -> float:
+    """Seconds since this process started (Linux /proc; 0 elsewhere)."""
+    try:
+        import os
+        ticks = os.sysconf("SC_CLK_TCK")
+        start = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19]) / ticks
+        return float(Path("/proc/uptime").read_text().split()[0]) - start
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+# -- render -------------------------------------------------------------------
+def _render(args: argparse.Namespace) -> dict:
+    scene = load_scene(args.scene)
+    changes = {k: v for k, v in (("backend", args.backend), ("precision", args.precision),
+                                 ("seed", args.seed)) if v is not None}
+    scene = scene.with_config(**changes)
+    out = Path(args.out)
+    frames: list[np.ndarray] = []
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        start_count = sim.particle_count()
+        started = time.perf_counter()
+        for _ in range(args.frames):
+            runner.advance(1.0 / args.fps)
+            frames.append(images.on_background(sim.read_image()))
+        wall = time.perf_counter() - started
+        stats = {"scene": scene.name, "backend": sim.backend_name, "precision": sim.config.precision,
+                 "width": sim.width, "height": sim.height, "frames": args.frames,
+                 "steps": sim.steps, "sim_seconds": round(sim.sim_time, 4),
+                 "particles_start": start_count, "particles_end": sim.particle_count(),
+                 "steps_per_s": round(sim.steps / wall, 2) if wall > 0 else None,
+                 "wall_s": round(wall, 3)}
+    stats["out"] = _write_frames(out, frames, args.fps)
+    return stats
+
+
+def _write_frames(out: Path, frames: list[np.ndarray], fps: float) -> str:
+    from PIL import Image
+    if out.suffix.lower() == ".gif":
+        out.parent.mkdir(parents=True, exist_ok=True)
+        pics = [Image.fromarray(f, "RGB") for f in frames]
+        pics[0].save(out, save_all=True, append_images=pics[1:], duration=round(1000 / fps), loop=0)
+        return str(out)
+    if out.suffix.lower() == ".png":   # the last frame only
+        out.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(frames[-1], "RGB").save(out)
+        return str(out)
+    out.mkdir(parents=True, exist_ok=True)   # a folder: every frame
+    for i, f in enumerate(frames):
+        Image.fromarray(f, "RGB").save(out / f"frame_{i:04d}.png")
+    return str(out)
+
+
+# -- bench --------------------------------------------------------------------
+def _time_steps(sim: Simulation, steps: int, repeats: int) -> float:
+    """Median steps/s over ``repeats`` runs of ``steps`` steps, synchronised."""
+    rates = []
+    for _ in range(repeats):
+        sim.particle_count()  # flush queued GL work before timing
+        t = time.perf_counter()
+        sim.step(steps)
+        sim.particle_count()  # and wait for this run's
+        rates.append(steps / (time.perf_counter() - t))
+    return float(np.median(rates))
+
+
+def _bench(args: argparse.Namespace) -> dict:
+    from .config import SimConfig
+    sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+    results = []
+    first_step_s = None
+    for w, h in sizes:
+        row = {"size": f"{w}x{h}", "pixels": w * h}
+        for backend in ("gl", "numpy"):
+            cfg = SimConfig(width=w, height=h, backend=backend, precision=args.precision, seed=1)
+            with Simulation(cfg) as sim:
+                sim.load_image(images.dense(w, h, seed=1))
+                sim.step(2)                       # warm-up: shader compile, first touch
+                if first_step_s is None and backend == "gl":
+                    sim.particle_count()
+                    first_step_s = _process_age()
+                steps = args.steps if backend == "gl" else max(1, args.steps * 64 * 64 // (w * h) // 4)
+                rate = _time_steps(sim, max(2, steps), args.repeats)
+            row[f"{backend}_steps_per_s"] = round(rate, 2)
+            row[f"{backend}_msteps"] = round(rate * w * h / 1e6, 3)
+        row["ratio"] = round(row["gl_msteps"] / row["numpy_msteps"], 2)
+        results.append(row)
+        if not args.json:
+            print(f"{row['size']:>10}  gl {row['gl_steps_per_s']:9.1f} steps/s {row['gl_msteps']:7.2f} M cell-steps/s"
+                  f" | numpy {row['numpy_steps_per_s']:8.2f} steps/s {row['numpy_msteps']:6.2f} M"
+                  f" | ratio {row['ratio']:.2f}", file=sys.stderr)
+    return {"precision": args.precision, "repeats": args.repeats, "first_step_s": round(first_step_s or 0, 3),
+            "results": results,
+            "gl_msteps": {r["size"]: r["gl_msteps"] for r in results},
+            "numpy_msteps": {r["size"]: r["numpy_msteps"] for r in results},
+            "ratio": {r["size"]: r["ratio"] for r in results}}
+
+
+# -- entry point -----------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pixelsand", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    render = sub.add_parser("render", help="run a scene and write a GIF or PNG frames, print JSON stats")
+    render.add_argument("--scene", default="default", help="scene name (default: %(default)s)")
+    render.add_argument("--out", default="out/render.gif",
+                        help="a .gif, a .png (last frame) or a folder for PNG frames (default: %(default)s)")
+    render.add_argument("--frames", type=_positive_int, default=150, help="frames to render (default: %(default)s)")
+    render.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default: %(default)s)")
+    render.add_argument("--backend", choices=BACKENDS, help="override the scene's backend")
+    render.add_argument("--precision", choices=PRECISIONS, help="override the scene's precision")
+    render.add_argument("--seed", type=int, help="override the scene's seed")
+
+    bench = sub.add_parser("bench", help="steps/s of the GL path beside the CPU reference")
+    bench.add_argument("--sizes", default="256x256,512x512,1920x1080", help="WxH list (default: %(default)s)")
+    bench.add_argument("--steps", type=_positive_int, default=40, help="GL steps per repetition at 64x64 scale")
+    bench.add_argument("--repeats", type=_positive_int, default=5, help="repetitions; the median is reported")
+    bench.add_argument("--precision", choices=PRECISIONS, default="float")
+    bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+    return parser
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "render":
+            print(json.dumps(_render(args)))
+        else:
+            result = _bench(args)
+            print(json.dumps(result) if args.json else json.dumps(result, indent=1))
+    except (GLUnavailableError, ValueError) as exc:
+        print(f"pixelsand: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""Initial images: built-in generators, PNG files, and fitting to a canvas."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .config import MAX_PIXELS
+
+#: Sand tones (RGB) the built-in images are layered from.
+SAND_PALETTE = np.array([(237, 201, 150), (214, 170, 110), (196, 146, 88), (229, 186, 128),
+                         (168, 116, 70), (245, 222, 179), (186, 132, 80)], np.int16)
+
+
+def _sand(h: int, w: int, rng: np.random.Generator, mask: np.ndarray) -> np.ndarray:
+    """Layered sand colours where ``mask`` is set, transparent elsewhere."""
+    img = np.zeros((h, w, 4), np.uint8)
+    band = np.maximum(2, h // 24)
+    rows = (np.arange(h) // band) % len(SAND_PALETTE)
+    rgb = SAND_PALETTE[rng.permutation(len(SAND_PALETTE))][rows][:, None, :]
+    rgb = rgb + rng.integers(-14, 15, (h, w, 1)) + rng.integers(-5, 6, (h, w, 3))
+    img[..., :3] = np.clip(rgb, 0, 255).astype(np.uint8)
+    img[..., 3] = np.where(mask, 255, 0)
+    img[~mask, :3] = 0
+    return img
+
+
+def pour(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """A tall, loose column of layered sand above a shallow floor layer: it pours down."""
+    rng = np.random.default_rng(seed)
+    x = np.arange(w)[None, :]
+    y = np.arange(h)[:, None]
+    half = max(1, w // 14)
+    column = (np.abs(x - w // 2) < half) & (y < int(h * 0.7)) & (rng.random((h, w)) < 0.8)
+    floor = y >= h - max(1, h // 12)
+    return _sand(h, w, rng, column | floor)
+
+
+def heap(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """A settled triangular heap on the floor."""
+    rng = np.random.default_rng(seed)
+    x = np.arange(w)[None, :]
+    y = np.arange(h)[:, None]
+    top = h - (h * 0.55) * np.maximum(0.0, 1.0 - np.abs(x - w / 2) / (w * 0.4))
+    return _sand(h, w, rng, y >= top)
+
+
+def full(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """Every pixel a particle."""
+    return _sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
+
+
+def empty(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """No particles."""
+    return np.zeros((h, w, 4), np.uint8)
+
+
+def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """The benchmark scene: the lower 60 % about half filled with loose sand."""
+    rng = np.random.default_rng(seed)
+    mask = (rng.random((h, w)) < 0.5) & (np.arange(h)[:, None] >= int(h * 0.4))
+    return _sand(h, w, rng, mask)
+
+
+BUILTINS: dict[str, Callable[..., np.ndarray]] = {
+    "pour": pour, "heap": heap, "full": full, "empty": empty, "dense": dense,
+}
+
+
+def builtin(name: str, w: int, h: int, seed: int = 0) -> np.ndarray:
+    """A built-in image by name (see :data:`BUILTINS`)."""
+    if name not in BUILTINS:
+        raise ValueError(f"unknown built-in image {name!r}; known: {', '.join(sorted(BUILTINS))}")
+    return BUILTINS[name](w, h, seed)
+
+
+def fit_to_canvas(rgba: np.ndarray, w: int, h: int) -> np.ndarray:
+    """Fit an image to a w×h canvas: scaled to fit inside it (keeping its aspect,
+    nearest neighbour, so colours stay exact), centred, the rest empty.
+    An image of the canvas size is returned unchanged."""
+    ih, iw = rgba.shape[:2]
+    if (iw, ih) == (w, h):
+        return rgba
+    scale = min(w / iw, h / ih)
+    nw, nh = max(1, min(w, round(iw * scale))), max(1, min(h, round(ih * scale)))
+    ys = np.minimum((np.arange(nh) + 0.5) * ih / nh, ih - 1).astype(np.intp)
+    xs = np.minimum((np.arange(nw) + 0.5) * iw / nw, iw - 1).astype(np.intp)
+    out = np.zeros((h, w, 4), np.uint8)
+    y0, x0 = (h - nh) // 2, (w - nw) // 2
+    out[y0:y0 + nh, x0:x0 + nw] = rgba[ys][:, xs]
+    return out
+
+
+def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
+    """Read an image file as HxWx4 uint8.
+
+    The size is checked from the header before decoding, so an image that
+    would decode to more than ``max_pixels`` is refused without allocating it.
+    """
+    from PIL import Image
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"image file {str(path)!r} does not exist")
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+            if w * h > max_pixels:
+                raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
+            return np.asarray(im.convert("RGBA"), np.uint8).copy()
+    except ValueError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+        raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+
+
+def resolve_image(spec: str, w: int, h: int, seed: int = 0) -> np.ndarray:
+    """``builtin:NAME`` or a file path → an HxWx4 image fitted to the canvas."""
+    if spec.startswith("builtin:"):
+        return builtin(spec[len("builtin:"):], w, h, seed)
+    return fit_to_canvas(read_png(spec), w, h)
+
+
+BACKGROUND = (24, 26, 32)
+
+
+def on_background(rgba: np.ndarray, bg: tuple[int, int, int] = BACKGROUND) -> np.ndarray:
+    """RGB for display: particles over a dark background."""
+    filled = rgba[..., 3:4] > 0
+    return np.where(filled, rgba[..., :3], np.array(bg, np.uint8)).astype(np.uint8)
+
+
+def write_png(path: str | Path, rgba: np.ndarray) -> None:
+    from PIL import Image
+    Image.fromarray(rgba, "RGBA").save(path)

@@ -1,0 +1,32 @@
+from glob import glob
+
+from setuptools import setup
+
+PACKAGE = "pixelsand_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Pixel-particle sand simulation on off-screen OpenGL, as a ROS 2 node and a library",
+    license="Apache-2.0",
+    packages=[PACKAGE],
+    python_requires=">=3.10",
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/shaders", glob("shaders/*.glsl")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml"],
+    extras_require={
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        "test": ["pytest"],
+    },
+    zip_safe=False,
+    entry_points={
+        "console_scripts": [
+            "pixelsand = pixelsand_ros.cli:main",
+            "pixelsand_node = pixelsand_ros.node:main",
+        ],
+    },
+)

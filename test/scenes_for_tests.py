@@ -1,0 +1,169 @@
+"""Small scenes that stress the invariants, and a checker that tracks every
+particle by a unique colour from one step to the next."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pixelsand_ros.simulation import SimConfig, Simulation
+
+
+def unique_colours(mask: np.ndarray) -> np.ndarray:
+    """An image with one unique opaque colour per True pixel of ``mask``."""
+    h, w = mask.shape
+    img = np.zeros((h, w, 4), np.uint8)
+    ids = np.arange(1, int(mask.sum()) + 1, dtype=np.uint32)
+    img[mask, 0] = ids >> 16
+    img[mask, 1] = (ids >> 8) & 255
+    img[mask, 2] = ids & 255
+    img[mask, 3] = 255
+    return img
+
+
+@dataclass
+class Case:
+    """A canvas, its config overrides, initial speeds and timed explosions."""
+
+    name: str
+    mask: np.ndarray
+    config: dict = field(default_factory=dict)
+    speed: np.ndarray | None = None
+    explosions: dict = field(default_factory=dict)   # step -> [(x, y, strength, radius)]
+    closed: bool = True
+
+    def build(self, backend: str, precision: str, **extra) -> Simulation:
+        h, w = self.mask.shape
+        cfg = SimConfig(width=w, height=h, backend=backend, precision=precision,
+                        **{"seed": 7, **self.config, **extra})
+        sim = Simulation(cfg)
+        sim.load_image(unique_colours(self.mask), self.speed)
+        return sim
+
+
+def _rows(h, w):
+    return np.arange(h)[:, None] * np.ones((1, w), int), np.ones((h, 1), int) * np.arange(w)[None, :]
+
+
+def dense_pile(w=48, h=40) -> Case:
+    rng = np.random.default_rng(1)
+    y, _ = _rows(h, w)
+    return Case("dense_pile", (rng.random((h, w)) < 0.7) & (y >= h // 3), {"sliding": True})
+
+
+def streams(w=48, h=24) -> Case:
+    """Two dense streams fired head-on (the original's walls-in-mid-air case)."""
+    y, x = _rows(h, w)
+    mask = (np.abs(y - h // 2) < 5) & ((x < w // 3) | (x >= w - w // 3))
+    speed = np.zeros((h, w, 2), np.float32)
+    speed[..., 0] = np.where(x < w // 2, 200.0, -200.0)
+    return Case("streams", mask, {"gravity": (0.0, 0.0)}, speed)
+
+
+def exploded_box(w=40, h=32) -> Case:
+    return Case("exploded_box", np.ones((h, w), bool) & (_rows(h, w)[0] >= 4),
+                {"gravity": (0.0, 120.0)}, explosions={3: [(w / 2, h * 0.6, 5000.0, 30.0)]})
+
+
+def full_canvas(w=24, h=20) -> Case:
+    return Case("full", np.ones((h, w), bool), explosions={0: [(w / 2, h / 2, 400.0, 12.0)]})
+
+
+def empty_canvas(w=24, h=20) -> Case:
+    return Case("empty", np.zeros((h, w), bool))
+
+
+def one_by_one() -> Case:
+    return Case("1x1", np.ones((1, 1), bool), explosions={0: [(0.0, 0.0, 1000.0, 5.0)]})
+
+
+def one_by_n(n=40) -> Case:
+    mask = np.zeros((1, n), bool)
+    mask[0, ::3] = True
+    return Case("1xN", mask, {"gravity": (150.0, 0.0)})
+
+
+def n_by_one(n=40) -> Case:
+    mask = np.zeros((n, 1), bool)
+    mask[::2, 0] = True
+    return Case("Nx1", mask)
+
+
+def wall_at_max_speed(w=40, h=16) -> Case:
+    """A one-pixel wall of particles hit by a block moving at max speed."""
+    y, x = _rows(h, w)
+    wall = x == w // 2
+    block = (x >= 4) & (x < 14) & (y >= 3) & (y < h - 3)
+    speed = np.zeros((h, w, 2), np.float32)
+    speed[..., 0] = np.where(block, 239.9, 0.0)
+    return Case("wall", wall | block, {"gravity": (0.0, 0.0)}, speed)
+
+
+def borders_case(kind: str, w=32, h=28) -> Case:
+    """Particles thrown at every side at max speed."""
+    y, x = _rows(h, w)
+    mask = (np.abs(x - w // 2) < 6) & (np.abs(y - h // 2) < 6)
+    speed = np.zeros((h, w, 2), np.float32)
+    speed[..., 0] = np.sign(x - w / 2 + 0.5) * 160.0
+    speed[..., 1] = np.sign(y - h / 2 + 0.5) * 160.0
+    return Case(f"borders_{kind}", mask, {"gravity": (0.0, 0.0), "borders": (kind,) * 4, "bounce": 0.8},
+                speed, closed=kind != "open")
+
+
+INVARIANT_CASES = [dense_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
+                   one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
+                   borders_case("closed"), borders_case("bounce"), borders_case("open")]
+
+
+def ids(img: np.ndarray) -> np.ndarray:
+    return (img[..., 0].astype(np.int64) << 16) | (img[..., 1].astype(np.int64) << 8) | img[..., 2]
+
+
+def positions(img: np.ndarray) -> dict[int, tuple[int, int]]:
+    filled = img[..., 3] > 0
+    ys, xs = np.nonzero(filled)
+    return dict(zip(ids(img)[filled].tolist(), zip(xs.tolist(), ys.tolist())))
+
+
+class InvariantChecker:
+    """Checks DESIGN.md §2's invariants between consecutive states."""
+
+    def __init__(self, sim: Simulation, closed: bool):
+        self.sim = sim
+        self.closed = closed
+        self.prev = sim.read_image()
+        self.start_ids = set(positions(self.prev))
+
+    def check(self, label: str) -> None:
+        sim = self.sim
+        img, speed, move = sim.read_image(), sim.read_speed(), sim.read_move()
+        assert np.isfinite(speed).all() and np.isfinite(move).all(), f"{label}: non-finite state"
+        mag = np.sqrt((speed.astype(np.float64) ** 2).sum(-1))
+        assert mag.max(initial=0) <= sim.config.max_speed, f"{label}: |v| {mag.max()} > max_speed"
+        assert np.abs(move).max(initial=0) <= 0.5 + 1e-6, f"{label}: move accumulator out of range"
+        filled = img[..., 3] > 0
+        assert not speed[~filled].any(), f"{label}: speed left in empty pixels"
+        now, before = positions(img), positions(self.prev)
+        assert len(now) == int(filled.sum()), f"{label}: a colour is duplicated"
+        if self.closed:
+            assert set(now) == self.start_ids, f"{label}: particles lost or duplicated"
+        else:
+            assert set(now) <= self.start_ids, f"{label}: a particle appeared"
+            assert len(now) + sim.particles_gone() == len(self.start_ids), f"{label}: gone count wrong"
+        prev_filled = self.prev[..., 3] > 0
+        for pid, (x, y) in now.items():
+            px, py = before[pid]
+            assert abs(x - px) <= 1 and abs(y - py) <= 1, f"{label}: particle jumped {px,py}->{x,y}"
+            if (x, y) != (px, py):
+                assert not prev_filled[y, x], f"{label}: particle entered occupied pixel {x,y}"
+        self.prev = img
+
+
+def run_case(case: Case, sim: Simulation, steps: int, checker: InvariantChecker | None = None) -> None:
+    for i in range(steps):
+        for e in case.explosions.get(i, []):
+            sim.explode(*e)
+        sim.step()
+        if checker is not None:
+            checker.check(f"{case.name} step {i}")
