@@ -1,0 +1,112 @@
+"""Bad input to every public function: a ValueError that says what is
+accepted, and the state unchanged."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import BACKENDS
+from scenes_for_tests import dense_pile
+from pixelsand_ros import gl_context
+from pixelsand_ros.simulation import SimConfig, Simulation
+
+BAD_CONFIGS = [
+    ({"width": 0}, "width"), ({"height": -3}, "height"), ({"width": 2.5}, "width"),
+    ({"width": 20000}, "width"), ({"max_speed": 0.0}, "max_speed"), ({"max_speed": math.nan}, "max_speed"),
+    ({"max_speed": math.inf}, "max_speed"), ({"precision": "half"}, "precision"),
+    ({"gravity": (0.0, math.nan)}, "gravity"), ({"gravity": (1.0,)}, "gravity"),
+    ({"transfer_ratio": 1.5}, "transfer_ratio"), ({"borders": ("closed", "wall")}, "borders"),
+    ({"borders": ("closed", "sticky", "open", "open")}, "borders"), ({"bounce": -0.1}, "bounce"),
+    ({"seed": -1}, "seed"), ({"backend": "cuda"}, "backend"), ({"sliding": "yes"}, "sliding"),
+]
+
+
+@pytest.mark.parametrize("changes,word", BAD_CONFIGS, ids=[str(c[0]) for c in BAD_CONFIGS])
+def test_bad_config_is_refused(changes, word):
+    with pytest.raises(ValueError, match=word):
+        SimConfig(**changes)
+
+
+def test_gl_side_limit_names_the_context_limit(monkeypatch):
+    from pixelsand_ros import gl_backend
+    monkeypatch.setattr(gl_backend, "max_texture_size", lambda: 64)
+    with pytest.raises(ValueError, match="GL_MAX_TEXTURE_SIZE"):
+        Simulation(SimConfig(width=65, height=8))
+
+
+@pytest.fixture(params=BACKENDS)
+def sim(request):
+    case = dense_pile(24, 20)
+    s = case.build(request.param, "float")
+    s.step(5)
+    yield s
+    s.close()
+
+
+def snapshot(sim):
+    return sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes()
+
+
+def _call_bad(sim, call, word):
+    before = snapshot(sim)
+    with pytest.raises(ValueError, match=word):
+        call(sim)
+    assert snapshot(sim) == before
+    sim.step(1)   # still works afterwards
+
+
+@pytest.mark.parametrize("call,word", [
+    (lambda s: s.load_image(np.zeros((20, 24, 3), np.uint8)), "shape"),
+    (lambda s: s.load_image(np.zeros((20, 25, 4), np.uint8)), "shape"),
+    (lambda s: s.load_image(np.zeros((20, 24, 4), np.float32)), "uint8"),
+    (lambda s: s.load_image([[0, 0, 0, 0]]), "numpy array"),
+    (lambda s: s.load_image(np.zeros((20, 24, 4), np.uint8), np.full((20, 24, 2), np.nan, np.float32)), "finite"),
+    (lambda s: s.load_image(np.zeros((20, 24, 4), np.uint8), np.full((20, 24, 2), 1e5, np.float32)), "max_speed"),
+    (lambda s: s.load_image(np.zeros((20, 24, 4), np.uint8), np.zeros((20, 24), np.float32)), "speed"),
+    (lambda s: s.explode(math.nan, 1, 100, 5), "x"),
+    (lambda s: s.explode(1, math.inf, 100, 5), "y"),
+    (lambda s: s.explode(1, 1, math.nan, 5), "strength"),
+    (lambda s: s.explode(1, 1, 100, 0), "radius"),
+    (lambda s: s.explode(1, 1, 100, -2), "radius"),
+    (lambda s: s.explode(1e12, 1, 100, 2), "x"),
+    (lambda s: s.explode("a", 1, 100, 2), "x"),
+    (lambda s: s.step(-1), "n"),
+    (lambda s: s.step(1.5), "n"),
+    (lambda s: s.advance(math.nan), "seconds"),
+    (lambda s: s.advance(0.1, time_scale=-1), "time_scale"),
+    (lambda s: s.set_gravity((math.inf, 0)), "gravity"),
+    (lambda s: s.set_transfer_ratio(2), "transfer_ratio"),
+    (lambda s: s.set_borders(("open", "lava", "closed", "closed")), "borders"),
+    (lambda s: s.set_bounce(math.nan), "bounce"),
+])
+def test_bad_call_changes_nothing(sim, call, word):
+    _call_bad(sim, call, word)
+
+
+def test_live_setters_apply(sim):
+    sim.set_gravity((10.0, -20.0))
+    sim.set_transfer_ratio(0.25)
+    sim.set_borders("open")
+    sim.set_bounce(0.9)
+    assert sim.config.gravity == (10.0, -20.0)
+    assert sim.config.transfer_ratio == 0.25
+    assert sim.config.borders == ("open",) * 4
+    assert sim.config.bounce == 0.9
+
+
+def test_advance_carries_fractions_and_caps():
+    with Simulation(SimConfig(width=8, height=8, max_speed=100.0, backend="numpy")) as sim:
+        steps = [sim.advance(1 / 30).steps for _ in range(30)]
+        assert sum(steps) == 100 and set(steps) <= {3, 4}
+        capped = sim.advance(1.0, max_substeps=10)
+        assert capped.steps == 10 and capped.dropped_s == pytest.approx(0.9)
+        assert sim.advance(0.1, time_scale=2.0).steps == 20
+
+
+def test_no_gl_gives_install_hint(monkeypatch):
+    def fail(**_):
+        raise Exception("eglGetDisplay failed")
+    monkeypatch.setattr(gl_context.moderngl, "create_standalone_context", fail)
+    with pytest.raises(gl_context.GLUnavailableError, match="libegl1 libgl1-mesa-dri"):
+        gl_context.create_context()

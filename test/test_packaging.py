@@ -1,0 +1,52 @@
+"""The package installs the ROS way too: colcon build, the ament index, the
+executable where `ros2 run` looks, shaders and config under share/."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_shaders_found_from_the_source_tree():
+    from pixelsand_ros.resources import share_dir
+    assert (share_dir() / "shaders" / "common.glsl").is_file()
+
+
+@pytest.mark.slow
+def test_colcon_build_installs_node_and_share(tmp_path):
+    colcon = Path(sys.executable).with_name("colcon")
+    if not colcon.exists():
+        pytest.fail("colcon is not installed in this environment (make installs it)")
+    src = tmp_path / "ws" / "src" / "pixelsand_ros"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "out",
+                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
+    ws = tmp_path / "ws"
+    env = {**os.environ, "PATH": f"{colcon.parent}:{os.environ['PATH']}"}
+    res = subprocess.run([str(colcon), "build"], cwd=ws, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    prefix = ws / "install" / "pixelsand_ros"
+    node = prefix / "lib" / "pixelsand_ros" / "pixelsand_node"
+    assert node.is_file() and os.access(node, os.X_OK)
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "pixelsand_ros").is_file()
+    share = prefix / "share" / "pixelsand_ros"
+    assert (share / "package.xml").is_file()
+    assert sorted(p.name for p in (share / "shaders").iterdir()) == sorted(
+        p.name for p in (ROOT / "shaders").glob("*.glsl"))
+    assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").glob("*.yaml")}
+
+    # the installed package finds its own share/ folder through the ament index
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    probe = ("import pixelsand_ros.resources as r, ament_index_python.packages as a;"
+             "print(r.share_dir()); print(a.get_package_share_directory('pixelsand_ros'))")
+    run_env = {**os.environ, "PYTHONPATH": str(site), "AMENT_PREFIX_PATH": str(prefix),
+               "PIXELSAND_SHARE": ""}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=run_env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(share), str(share)]
