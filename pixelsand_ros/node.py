@@ -31,6 +31,7 @@ from . import config as C
 from .gl_context import GLUnavailableError
 from .image_codec import OUTPUT_ENCODINGS, decode_image, encode_frame, speed_bytes
 from .images import fit_to_canvas, read_png, resolve_image
+from .resources import share_dir
 from .scenes import Scene, SceneRunner, load_scene
 from .simulation import SimConfig, Simulation
 
@@ -152,7 +153,7 @@ class PixelSandNode(Node):
         self._force = (0.0, 0.0)
         self._explosions: deque[tuple[float, float, float, float]] = deque(maxlen=MAX_QUEUED_EXPLOSIONS)
         self.counters = {"frames": 0, "readback_image": 0, "readback_speed": 0, "readback_speed_color": 0,
-                         "refused": 0, "explosions_dropped": 0}
+                         "refused": 0, "explosions_received": 0, "explosions_dropped": 0}
         self._make_interfaces()
         self._last_tick = self.get_clock().now()
         self._window = (time.perf_counter(), self.sim.sim_time, 0)
@@ -163,7 +164,8 @@ class PixelSandNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
             f"pixelsand: {self.sim.width}x{self.sim.height} {self.sim.config.precision} on "
-            f"{self.sim.backend_name}, {self.sim.particle_count()} particles, {self.p('rate'):g} Hz")
+            f"{self.sim.backend_name}, {self.sim.particle_count()} particles, {self.p('rate'):g} Hz; "
+            f"shaders from {share_dir()}")
 
     # -- parameters ------------------------------------------------------------
     def p(self, name: str) -> Any:
@@ -296,6 +298,7 @@ class PixelSandNode(Node):
         strength = z if z > 0 else self.p("explosion_strength")
         if strength > C.GRAVITY_LIMIT:
             return self._refuse("explosion", f"strength {strength:g} above {C.GRAVITY_LIMIT:g} px/s")
+        self.counters["explosions_received"] += 1
         if len(self._explosions) == self._explosions.maxlen:
             self.counters["explosions_dropped"] += 1
         self._explosions.append((x, y, strength, self.p("explosion_radius")))

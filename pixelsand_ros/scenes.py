@@ -15,7 +15,11 @@ from .images import resolve_image
 
 @dataclass(frozen=True)
 class TimedExplosion:
-    """An explosion at simulated time ``at`` s, repeated every ``every`` s if given."""
+    """An explosion at simulated time ``at`` s, repeated every ``every`` s if given.
+
+    ``x``, ``y`` and ``radius`` are fractions of the canvas (radius of its
+    width), so a scene keeps its look at any canvas size; strength is px/s.
+    """
 
     at: float
     x: float
@@ -23,6 +27,9 @@ class TimedExplosion:
     strength: float
     radius: float
     every: float | None = None
+
+    def in_pixels(self, width: int, height: int) -> tuple[float, float, float, float]:
+        return self.x * width, self.y * height, self.strength, self.radius * width
 
     def fires_in(self, t0: float, t1: float) -> int:
         """How many times it fires in the simulated interval (t0, t1]."""
@@ -58,9 +65,9 @@ def default_scene() -> Scene:
         config=cfg,
         image="builtin:pour",
         explosions=(
-            TimedExplosion(at=2.5, x=160.0, y=215.0, strength=3000.0, radius=80.0, every=6.0),
-            TimedExplosion(at=4.5, x=100.0, y=228.0, strength=700.0, radius=45.0, every=6.0),
-            TimedExplosion(at=6.5, x=220.0, y=228.0, strength=700.0, radius=45.0, every=6.0),
+            TimedExplosion(at=2.5, x=0.5, y=0.9, strength=3000.0, radius=0.25, every=6.0),
+            TimedExplosion(at=4.5, x=0.31, y=0.95, strength=700.0, radius=0.14, every=6.0),
+            TimedExplosion(at=6.5, x=0.69, y=0.95, strength=700.0, radius=0.14, every=6.0),
         ),
     )
 
@@ -81,22 +88,23 @@ class SceneRunner:
     def __init__(self, scene: Scene, sim) -> None:
         self.scene = scene
         self.sim = sim
-        self._until = sim.sim_time   # explosions up to this simulated time are queued
+        self.restart()
 
     def schedule(self, t0: float, t1: float) -> None:
-        """Queue the explosions that fire in the simulated interval (t0, t1]."""
+        """Queue the explosions that fire in the interval (t0, t1] of scene time."""
         for e in self.scene.explosions:
             for _ in range(e.fires_in(t0, t1)):
-                self.sim.explode(e.x, e.y, e.strength, e.radius)
+                self.sim.explode(*e.in_pixels(self.sim.width, self.sim.height))
 
     def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None):
         """Queue what fires during the frame, then advance the simulation by it."""
-        end = self.sim.sim_time + seconds * time_scale
+        end = self.sim.sim_time - self._origin + seconds * time_scale
         if end > self._until:   # time dropped by a capped frame is not replayed
             self.schedule(self._until, end)
             self._until = end
         return self.sim.advance(seconds, time_scale, max_substeps)
 
     def restart(self) -> None:
-        """Start the timeline again from the simulation's current time."""
-        self._until = self.sim.sim_time
+        """Scene time 0 is now: the timeline starts again (after a reset)."""
+        self._origin = self.sim.sim_time
+        self._until = 0.0    # explosions up to this scene time are queued

@@ -50,3 +50,19 @@ def test_colcon_build_installs_node_and_share(tmp_path):
                          text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == [str(share), str(share)]
+
+    # what `ros2 run pixelsand_ros pixelsand_node` starts: the installed script publishes frames
+    from ros_harness import ROS_ENV, Client, stop_node
+    from sensor_msgs.msg import Image
+    proc = subprocess.Popen([str(node), "--ros-args", "-p", "width:=40", "-p", "height:=30"],
+                            env={**run_env, **ROS_ENV, "PYTHONPATH": f"{site}:{os.environ.get('PYTHONPATH', '')}"},
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    client = Client("colcon_check")
+    try:
+        client.subscribe(Image, "/pixelsand/image", "image")
+        client.wait_for(lambda: client.received["image"], 30, "a frame from the colcon-installed node")
+    finally:
+        client.close()
+        status, _, log = stop_node(proc)
+    assert status == 0, log
+    assert f"shaders from {share}" in log    # it ran from the install tree, not the source

@@ -1,0 +1,120 @@
+"""Start the node as its own process through its installed executable, and a
+real rclpy client in the test process to talk to it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+NODE_EXE = Path(sys.executable).with_name("pixelsand_node")
+ROOT_PARAMS = Path(__file__).resolve().parents[1] / "config" / "pixelsand.params.yaml"
+#: one DDS domain per test run, kept on this host
+DOMAIN_ID = str(10 + os.getpid() % 200)
+ROS_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": DOMAIN_ID}
+os.environ.update(ROS_ENV)
+
+
+def start_node(*params: str, name: str = "pixelsand", extra_args: tuple = ()) -> subprocess.Popen:
+    """Run pixelsand_node with ``-p`` params ('name:=value')."""
+    args = [str(NODE_EXE), "--ros-args", "-r", f"__node:={name}"]
+    for p in params:
+        args += ["-p", p]
+    args += list(extra_args)
+    return subprocess.Popen(args, env={**os.environ, **ROS_ENV}, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def stop_node(proc: subprocess.Popen, sig=signal.SIGINT, timeout: float = 5.0) -> tuple[int, float, str]:
+    """Signal the process; return (exit status, seconds to exit, its output)."""
+    t = time.monotonic()
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        return -9, time.monotonic() - t, out
+    return proc.returncode, time.monotonic() - t, out
+
+
+def wait_exit(proc: subprocess.Popen, timeout: float = 30.0) -> tuple[int, str]:
+    """Wait for the process to end by itself; (exit status, output)."""
+    out, _ = proc.communicate(timeout=timeout)
+    return proc.returncode, out
+
+
+class Client:
+    """A client node in its own rclpy context."""
+
+    def __init__(self, name: str = "pixelsand_test_client"):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received: dict[str, list] = {}
+        self._subs: dict[str, object] = {}
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def wait_for(self, predicate, timeout: float = 10.0, what: str = "condition") -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return
+            self.executor.spin_once(timeout_sec=0.02)
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def subscribe(self, msg_type, topic: str, key: str | None = None, reliable: bool = True, depth: int = 5):
+        """Collect (receive time, message) in ``received[key]``; replaces an earlier one of that key."""
+        key = key or topic
+        self.unsubscribe(key)
+        self.received[key] = []
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
+                         else ReliabilityPolicy.BEST_EFFORT)
+        self._subs[key] = self.node.create_subscription(
+            msg_type, topic, lambda m: self.received[key].append((time.monotonic(), m)), qos)
+
+    def unsubscribe(self, key: str) -> None:
+        if key in self._subs:
+            self.node.destroy_subscription(self._subs.pop(key))
+
+    def call(self, srv_type, name: str, request, timeout: float = 10.0):
+        client = self.node.create_client(srv_type, name)
+        self.wait_for(lambda: client.service_is_ready(), timeout, f"service {name}")
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout, f"reply from {name}")
+        self.node.destroy_client(client)
+        return future.result()
+
+
+def image_array(msg) -> np.ndarray:
+    """sensor_msgs/Image → numpy (rgba8 → HxWx4 uint8; 32FC2 → HxWx2 float32)."""
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if msg.encoding == "32FC2":
+        return data.view("<f4").reshape(msg.height, msg.width, 2)
+    channels = {"rgba8": 4, "rgb8": 3, "bgr8": 3, "mono8": 1}[msg.encoding]
+    return data.reshape(msg.height, msg.step)[:, :msg.width * channels].reshape(msg.height, msg.width, channels)
+
+
+def stats(msg) -> dict[str, float]:
+    return {kv.key: float(kv.value) for kv in msg.values}

@@ -1,0 +1,344 @@
+"""The node through its executable, driven by a real rclpy client: frames,
+inputs, services, parameters, bad input, QoS and readback economy."""
+
+from __future__ import annotations
+
+import math
+import struct
+import time
+import zlib
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import AccelStamped, PointStamped
+from rcl_interfaces.msg import Parameter as ParamMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from ros_harness import Client, image_array, start_node, stats, stop_node
+from pixelsand_ros.image_codec import decode_image
+from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png
+
+W, H, RATE, MAX_SPEED = 160, 120, 15.0, 240.0
+STEPS_PER_FRAME = int(MAX_SPEED / RATE)
+NODE = "/pixelsand"
+
+
+@pytest.fixture(scope="module")
+def node():
+    proc = start_node(f"width:={W}", f"height:={H}", f"rate:={RATE}", "seed:=1")
+    yield proc
+    status, _, out = stop_node(proc)
+    assert status == 0, out
+
+
+@pytest.fixture(scope="module")
+def client(node):
+    c = Client()
+    c.subscribe(Image, f"{NODE}/image", "image")
+    c.subscribe(DiagnosticStatus, f"{NODE}/stats", "stats", depth=10)
+    c.wait_for(lambda: c.received["image"], 30, "the first frame")
+    yield c
+    c.close()
+
+
+def latest_stats(c: Client) -> dict:
+    c.received["stats"].clear()
+    c.wait_for(lambda: c.received["stats"], 5, "stats")
+    return stats(c.received["stats"][-1][1])
+
+
+def next_frame(c: Client, key: str = "image"):
+    c.received[key].clear()
+    c.wait_for(lambda: c.received[key], 5, f"a frame on {key}")
+    return c.received[key][-1][1]
+
+
+def pause(c: Client, on: bool = True) -> None:
+    assert c.call(SetBool, f"{NODE}/pause", SetBool.Request(data=on)).success
+
+
+def set_param(c: Client, name: str, value) -> tuple[bool, str]:
+    v = ParameterValue()
+    if isinstance(value, bool):
+        v.type, v.bool_value = ParameterType.PARAMETER_BOOL, value
+    elif isinstance(value, int):
+        v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, value
+    elif isinstance(value, float):
+        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
+    elif isinstance(value, str):
+        v.type, v.string_value = ParameterType.PARAMETER_STRING, value
+    elif isinstance(value, list) and all(isinstance(x, float) for x in value):
+        v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, value
+    else:
+        v.type, v.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, value
+    req = SetParameters.Request(parameters=[ParamMsg(name=name, value=v)])
+    res = c.call(SetParameters, f"{NODE}/set_parameters", req).results[0]
+    return res.successful, res.reason
+
+
+def test_frames_at_rate_with_monotonic_stamps(client):
+    pause(client, False)
+    client.received["image"].clear()
+    client.spin_for(3.0)
+    frames = client.received["image"]
+    span = frames[-1][0] - frames[0][0]
+    rate = (len(frames) - 1) / span
+    assert 0.8 * RATE <= rate <= 1.2 * RATE, rate
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in frames]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    msg = frames[-1][1]
+    assert (msg.width, msg.height, msg.encoding, msg.step, msg.is_bigendian) == (W, H, "rgba8", W * 4, 0)
+    assert msg.header.frame_id == "pixelsand"
+    assert len(msg.data) == H * W * 4
+    # the picture changes under gravity
+    assert not np.array_equal(image_array(frames[0][1]), image_array(msg))
+
+
+def test_speed_map_is_finite_and_bounded(client):
+    client.subscribe(Image, f"{NODE}/speed", "speed")
+    msg = next_frame(client, "speed")
+    v = image_array(msg)
+    assert msg.encoding == "32FC2" and msg.step == W * 8 and v.shape == (H, W, 2)
+    assert np.isfinite(v).all() and np.abs(v).max() <= MAX_SPEED
+    assert np.abs(v).max() > 0
+
+
+def test_speed_color_is_rgba8(client):
+    client.subscribe(Image, f"{NODE}/speed_color", "speed_color")
+    msg = next_frame(client, "speed_color")
+    assert msg.encoding == "rgba8" and (msg.width, msg.height) == (W, H)
+    # zero speed is 0.5 → 128 in r and g
+    img = image_array(msg)
+    assert (img[..., 3] == 255).all() and np.median(img[..., 0]) in (127, 128)
+    client.unsubscribe("speed_color")
+
+
+def test_reset_restores_initial_image_byte_for_byte(client):
+    pause(client)
+    assert client.call(Trigger, f"{NODE}/reset", Trigger.Request()).success
+    frame = image_array(next_frame(client))
+    np.testing.assert_array_equal(frame, builtin("pour", W, H, seed=1))
+    pause(client, False)
+    client.unsubscribe("speed")
+
+
+def test_pause_freezes_and_step_advances_one_frame(client):
+    pause(client)
+    a = image_array(next_frame(client))
+    client.spin_for(0.5)
+    b = image_array(next_frame(client))
+    np.testing.assert_array_equal(a, b)
+    steps = latest_stats(client)["steps"]
+    res = client.call(Trigger, f"{NODE}/step", Trigger.Request())
+    assert res.success, res.message
+    after = latest_stats(client)
+    assert after["steps"] - steps == STEPS_PER_FRAME
+    assert after["paused"] == 1
+    pause(client, False)
+    assert not client.call(Trigger, f"{NODE}/step", Trigger.Request()).success   # only while paused
+
+
+def _wait_received(client, counter: str, before: float) -> dict:
+    end = time.monotonic() + 5
+    while time.monotonic() < end:
+        s = latest_stats(client)
+        if s[counter] > before:
+            return s
+    raise AssertionError(f"{counter} never increased")
+
+
+def test_explosion_shows_in_next_frame(client):
+    pause(client)
+    client.call(Trigger, f"{NODE}/reset", Trigger.Request())
+    before = latest_stats(client)["explosions_received"]
+    pub = client.node.create_publisher(PointStamped, f"{NODE}/explosion", 10)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "explosion subscriber")
+    msg = PointStamped()
+    msg.point.x, msg.point.y, msg.point.z = W / 2, H * 0.4, 2000.0
+    pub.publish(msg)
+    _wait_received(client, "explosions_received", before)
+    client.subscribe(Image, f"{NODE}/speed", "speed")
+    client.call(Trigger, f"{NODE}/step", Trigger.Request())
+    v = image_array(next_frame(client, "speed"))
+    near = v[int(H * 0.4) - 15:int(H * 0.4) + 15, W // 2 - 15:W // 2 + 15]
+    assert np.abs(near[..., 0]).max() > 100        # pushed sideways, away from the centre
+    assert np.abs(v[:, :20, 0]).max() == 0          # far away: untouched (falling straight)
+    client.node.destroy_publisher(pub)
+    pause(client, False)
+
+
+def test_force_changes_the_drift(client):
+    client.call(Trigger, f"{NODE}/reset", Trigger.Request())
+    pub = client.node.create_publisher(AccelStamped, f"{NODE}/force", 10)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "force subscriber")
+    client.subscribe(Image, f"{NODE}/speed", "speed")
+    msg = AccelStamped()
+    msg.accel.linear.x, msg.accel.linear.y = 400.0, -300.0    # sideways, cancels gravity
+    pub.publish(msg)
+    client.spin_for(1.0)
+    v = image_array(next_frame(client, "speed"))
+    moving = np.abs(v).sum(-1) > 0
+    assert v[moving][:, 0].mean() > 20
+    msg.accel.linear.x = msg.accel.linear.y = 0.0      # zero clears the force
+    pub.publish(msg)
+    client.call(Trigger, f"{NODE}/reset", Trigger.Request())
+    client.spin_for(1.0)
+    v = image_array(next_frame(client, "speed"))
+    assert np.abs(v[..., 0]).max() < 1.0 and v[..., 1].max() > 50
+    client.node.destroy_publisher(pub)
+
+
+def _image_msg(img: np.ndarray, encoding: str) -> Image:
+    m = Image()
+    m.height, m.width = img.shape[:2]
+    m.encoding = encoding
+    m.step = img.shape[1] * (img.shape[2] if img.ndim == 3 else 1)
+    m.data = np.ascontiguousarray(img).tobytes()
+    return m
+
+
+def test_reset_image_loads_and_fits(client):
+    pause(client)
+    pub = client.node.create_publisher(Image, f"{NODE}/reset_image", 2)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "reset_image subscriber")
+    rng = np.random.default_rng(3)
+    small = rng.integers(0, 256, (60, 80, 3), dtype=np.uint8)
+    small[:20] = 0
+    pub.publish(_image_msg(small, "bgr8"))
+    expected = fit_to_canvas(decode_image("bgr8", 80, 60, 240, small.tobytes(), 10**6), W, H)
+    client.wait_for(lambda: any(np.array_equal(image_array(m), expected) for _, m in client.received["image"]),
+                    10, "the new image")
+    client.node.destroy_publisher(pub)
+    pause(client, False)
+
+
+def test_image_parameter_loads_a_png(client, tmp_path):
+    pause(client)
+    img = np.zeros((30, 40, 4), np.uint8)
+    img[10:20, 5:35] = (200, 40, 40, 255)
+    path = tmp_path / "red.png"
+    write_png(path, img)
+    ok, reason = set_param(client, "image", str(path))
+    assert ok, reason
+    expected = fit_to_canvas(read_png(path), W, H)
+    np.testing.assert_array_equal(image_array(next_frame(client)), expected)
+    ok, _ = set_param(client, "image", "builtin:pour")
+    assert ok
+    pause(client, False)
+
+
+def _bomb_png(path, w=60000, h=60000):
+    """A tiny PNG whose header claims w×h pixels."""
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64))
+                     + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("name,value,word", [
+    ("rate", 1000.0, ""), ("rate", "fast", ""), ("transfer_ratio", 1.5, ""),
+    ("gravity", [0.0, math.nan], "gravity"), ("gravity", [1.0], "gravity"),
+    ("borders", ["closed", "lava", "open", "open"], "borders"), ("bounce", -1.0, ""),
+    ("encoding", "yuv422", "encoding"), ("width", 64, ""), ("precision", "rgba8", ""),
+    ("image", "/nonexistent/file.png", "does not exist"), ("image", "builtin:nothing", "unknown"),
+    ("image", "NOTAPNG", "not a readable image"), ("image", "BOMB", "pixels"),
+    ("explosion_radius", 0.0, ""), ("time_scale", math.inf, ""),
+])
+def test_bad_parameter_is_refused_and_changes_nothing(client, tmp_path, name, value, word):
+    if value == "NOTAPNG":
+        value = str(tmp_path / "text.png")
+        (tmp_path / "text.png").write_text("not an image")
+    elif value == "BOMB":
+        value = str(tmp_path / "bomb.png")
+        _bomb_png(tmp_path / "bomb.png")
+    pause(client)
+    before = image_array(next_frame(client))
+    ok, reason = set_param(client, name, value)
+    assert not ok
+    assert word in reason
+    client.spin_for(0.3)
+    np.testing.assert_array_equal(image_array(next_frame(client)), before)
+    pause(client, False)
+
+
+@pytest.mark.parametrize("kind", ["nan_point", "far_off", "inf_force", "short_data", "unknown_encoding",
+                                  "zero_size", "bad_step"])
+def test_bad_input_is_refused_canvas_untouched(client, kind):
+    pause(client)
+    before_img = image_array(next_frame(client))
+    before = latest_stats(client)
+    if kind in ("nan_point", "far_off"):
+        pub = client.node.create_publisher(PointStamped, f"{NODE}/explosion", 10)
+        msg = PointStamped()
+        msg.point.x, msg.point.y = (math.nan, 5.0) if kind == "nan_point" else (1e6, 5.0)
+    elif kind == "inf_force":
+        pub = client.node.create_publisher(AccelStamped, f"{NODE}/force", 10)
+        msg = AccelStamped()
+        msg.accel.linear.x = math.inf
+    else:
+        pub = client.node.create_publisher(Image, f"{NODE}/reset_image", 2)
+        msg = _image_msg(np.full((10, 10, 4), 255, np.uint8), "rgba8")
+        if kind == "short_data":
+            msg.data = bytes(10)
+        elif kind == "unknown_encoding":
+            msg.encoding = "yuv422"
+        elif kind == "zero_size":
+            msg.width = msg.height = 0
+            msg.data = b""
+        else:
+            msg.step = 3
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "subscriber")
+    pub.publish(msg)
+    after = _wait_received(client, "refused", before["refused"])
+    assert after["explosions_received"] == before["explosions_received"]   # nothing queued
+    np.testing.assert_array_equal(image_array(next_frame(client)), before_img)
+    client.node.destroy_publisher(pub)
+    pause(client, False)
+    next_frame(client)   # still publishing
+
+
+def test_explosion_flood_does_not_stall_frames(client):
+    pub = client.node.create_publisher(PointStamped, f"{NODE}/explosion", 1000)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "explosion subscriber")
+    client.received["image"].clear()
+    msg = PointStamped()
+    t = time.monotonic()
+    sent = 0
+    while time.monotonic() - t < 2.0:
+        for _ in range(200):
+            msg.point.x, msg.point.y = float(sent % W), float(sent % H)
+            pub.publish(msg)
+            sent += 1
+        client.executor.spin_once(timeout_sec=0)
+    client.spin_for(0.5)
+    frames = len(client.received["image"])
+    assert sent > 2000
+    assert frames >= 0.5 * RATE * 2.5, frames    # still publishing at a useful rate
+    client.node.destroy_publisher(pub)
+
+
+def test_best_effort_and_reliable_subscribers_both_receive(client):
+    client.subscribe(Image, f"{NODE}/image", "be", reliable=False)
+    client.subscribe(Image, f"{NODE}/image", "rel", reliable=True)
+    client.wait_for(lambda: len(client.received["be"]) >= 3 and len(client.received["rel"]) >= 3, 10,
+                    "frames on both QoS kinds")
+
+
+def test_no_subscriber_means_no_readback(client):
+    # the module's client subscribes to ~/image; ~/speed_color has no subscriber now
+    client.unsubscribe("speed_color")
+    client.spin_for(0.5)   # let the node see the unsubscription
+    first = latest_stats(client)
+    client.spin_for(1.5)
+    last = latest_stats(client)
+    assert last["frames"] > first["frames"] + 10
+    assert last["readback_speed_color"] == first["readback_speed_color"]
+    assert last["readback_image"] > first["readback_image"]
+    client.subscribe(Image, f"{NODE}/speed_color", "speed_color")
+    next_frame(client, "speed_color")
+    assert latest_stats(client)["readback_speed_color"] > last["readback_speed_color"]
+    client.unsubscribe("speed_color")

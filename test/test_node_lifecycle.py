@@ -1,0 +1,82 @@
+"""Start, stop and start-up failure of the node process; ROS arguments;
+simulated time."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image
+
+from ros_harness import ROOT_PARAMS, Client, start_node, stop_node, wait_exit
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_exits_zero_within_two_seconds(sig):
+    proc = start_node("width:=64", "height:=48")
+    c = Client()
+    try:
+        c.subscribe(Image, "/pixelsand/image", "image")
+        c.wait_for(lambda: c.received["image"], 30, "a frame")
+    finally:
+        c.close()
+    status, seconds, out = stop_node(proc, sig)
+    assert status == 0, out
+    assert seconds < 2.0
+    assert "Traceback" not in out
+
+
+@pytest.mark.parametrize("params,env,word", [
+    (("scene:=nowhere",), {}, "unknown scene"),
+    (("width:=0",), {}, "width"),
+    (("precision:=half",), {}, "precision"),
+    (("image:=/nonexistent.png",), {}, "does not exist"),
+    (("gravity:=[0.0, .nan]",), {}, "gravity"),
+    ((), {"LIBGL_DRIVERS_PATH": "/nonexistent"}, "libegl1 libgl1-mesa-dri"),
+])
+def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    status, out = wait_exit(start_node(*params))
+    errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
+    assert status == 1, out
+    assert len(errors) == 1 and word in errors[0], out
+    assert "Traceback" not in out
+
+
+def test_params_file_namespace_and_remap():
+    proc = start_node(name="sandbox", extra_args=("--params-file", str(ROOT_PARAMS), "-r", "__ns:=/fx",
+                                                  "-p", "width:=48", "-p", "height:=32",
+                                                  "-r", "~/image:=/fx/canvas"))
+    c = Client()
+    try:
+        c.subscribe(Image, "/fx/canvas", "image")
+        c.wait_for(lambda: c.received["image"], 30, "a frame on the remapped topic")
+        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (48, 32)
+    finally:
+        c.close()
+        assert stop_node(proc)[0] == 0
+
+
+def test_use_sim_time_stamps_frames_from_clock():
+    proc = start_node("width:=48", "height:=32", "use_sim_time:=true")
+    c = Client()
+    try:
+        clock = c.node.create_publisher(Clock, "/clock", 10)
+        c.subscribe(Image, "/pixelsand/image", "image")
+        t = 1000.0
+        end = time.monotonic() + 30
+        while time.monotonic() < end and len(c.received["image"]) < 5:
+            t += 0.01
+            clock.publish(Clock(clock=Time(sec=int(t), nanosec=int((t % 1) * 1e9))))
+            c.spin_for(0.01)
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in c.received["image"]]
+        assert len(stamps) >= 5
+        assert all(1000.0 <= s <= t for s in stamps[1:])
+        assert stamps == sorted(stamps)
+    finally:
+        c.close()
+        assert stop_node(proc)[0] == 0
