@@ -1,8 +1,10 @@
 """The OpenGL backend: the step as compute-shader passes over image textures.
 
-State lives in textures and never leaves the GPU except through the read_*
-methods. Colours ping-pong between two textures; the speed/move state goes
-state → scratch (intent pass) → state (delete pass), so it needs no swap.
+Two passes a step (plus one per 16 explosions): ``intent`` (forces, move
+accumulation, intents) and ``resolve`` (gather-move, delete and speed
+fix-up fused). State lives in textures and leaves the GPU only through the
+read_* methods. Colours ping-pong between two textures; speed/move go
+state → scratch (intent) → state (resolve), so they need no swap.
 """
 
 from __future__ import annotations
@@ -52,16 +54,17 @@ class GLBackend:
             "color1": ctx.texture((w, h), 4, dtype="u1"),
             "state": ctx.texture((w, h), 4, dtype=state_dtype),
             "scratch": ctx.texture((w, h), 4, dtype=state_dtype),
-            "vel": ctx.texture((w, h), 2, dtype=state_dtype),
             "intent": ctx.texture((w, h), 1, dtype="u1"),
-            "src": ctx.texture((w, h), 1, dtype="u1"),
         }
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
         self._cur = 0
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
-        self._programs = {name: self._program(name) for name in ("intent", "move", "delete")}
-        self._explode: moderngl.ComputeShader | None = None  # compiled on first explosion
+        self._programs = {name: self._program(name) for name in ("intent", "resolve")}
+        # compiled on first use only: explosions, and the delete-map debug view
+        self._explode: moderngl.ComputeShader | None = None
+        self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
+        self._last_rotation = 0
         self._uniform_cache: dict[tuple[str, str], object] = {}
         for name in self._programs:
             self._set_static_uniforms(name)
@@ -141,7 +144,17 @@ class GLBackend:
         return self._read(self._tex("intent"), np.uint8, 1)[..., 0].copy()
 
     def read_delete(self) -> np.ndarray:
-        return self._read(self._tex("src"), np.uint8, 1)[..., 0].copy()
+        """The last step's delete signals, recomputed from its start colours and intents."""
+        if self._delete_map is None:
+            prog = self.ctx.compute_shader(assemble("delete_map", {"LOCAL_X": LOCAL_SIZE[0],
+                                                                   "LOCAL_Y": LOCAL_SIZE[1]}))
+            prog["u_size"].value = (self.cfg.width, self.cfg.height)
+            self._delete_map = (prog, self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1"))
+        prog, src = self._delete_map
+        prog["u_rotation"].value = self._last_rotation
+        self._bind(self._color(1), self._tex("intent"), src)   # colour(1): the last step's start
+        self._run(prog)
+        return self._read(src, np.uint8, 1)[..., 0].copy()
 
     def particle_count(self) -> int:
         return int(np.count_nonzero(self._read(self._color(0), np.uint8, 4)[..., 3]))
@@ -158,13 +171,15 @@ class GLBackend:
             prog.release()
         if self._explode is not None:
             self._explode.release()
+        if self._delete_map is not None:
+            for item in self._delete_map:
+                item.release()
         self._textures.clear()
         self._programs.clear()
 
     # -- the step --------------------------------------------------------------
     def step(self, p: StepParams) -> None:
-        color, state, scratch = self._color(0), self._tex("state"), self._tex("scratch")
-        intent, vel, src = self._tex("intent"), self._tex("vel"), self._tex("src")
+        color, state, scratch, intent = self._color(0), self._tex("state"), self._tex("scratch"), self._tex("intent")
         for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
             self._run_explosions(chunk, color, state)
 
@@ -176,15 +191,13 @@ class GLBackend:
         self._bind(color, state, scratch, intent)
         self._run(self._programs["intent"])
 
-        self._set("move", "u_rotation", p.rotation)
-        self._set("move", "u_ratio", float(np.float32(p.transfer_ratio)))
-        self._bind(color, scratch, intent, vel, src)
-        self._run(self._programs["move"])
-
+        self._set("resolve", "u_rotation", p.rotation)
+        self._set("resolve", "u_ratio", float(np.float32(p.transfer_ratio)))
         self._gone.bind_to_storage_buffer(0)
-        self._bind(color, scratch, intent, vel, src, self._color(1), state)
-        self._run(self._programs["delete"])
+        self._bind(color, scratch, intent, self._color(1), state)
+        self._run(self._programs["resolve"])
         self._cur ^= 1
+        self._last_rotation = p.rotation
 
     def _run_explosions(self, chunk: list[Explosion], color, state) -> None:
         if self._explode is None:

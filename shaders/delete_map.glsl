@@ -1,0 +1,24 @@
+// Debug view only, run on request: the delete signal of the last step (the
+// ring index of the neighbour each empty pixel gathered, or NONE), from that
+// step's start colours and intents.
+
+layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = 1, r8ui) readonly uniform uimage2D u_intent;
+layout(binding = 2, r8ui) writeonly uniform uimage2D u_src;
+
+uniform uint u_rotation;
+
+uint intent_at(ivec2 q) { return inside(q) ? imageLoad(u_intent, q).r : NONE; }
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) return;
+    uint src = NONE;
+    if (imageLoad(u_color, p).a == 0u) {
+        for (uint j = 0u; j < 8u; ++j) {
+            uint k = (j + u_rotation) & 7u;
+            if (intent_at(p + RING[k]) == opposite(k)) { src = k; break; }
+        }
+    }
+    imageStore(u_src, p, uvec4(src));
+}

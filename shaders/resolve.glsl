@@ -1,0 +1,77 @@
+// Phases 4 and 5 in one pass (DESIGN.md §2 allows fusing phases whose result
+// stays the same). Each pixel works out its own end state:
+// - an empty pixel gathers the first neighbour (scan from a rotating ring
+//   position) whose intent targets it: colour, move, and the speed that
+//   source ends the move phase with (its own plus the pushes it received);
+// - a filled pixel whose target gathers it has moved and clears itself; one
+//   leaving through an open side clears itself and is counted; otherwise it
+//   stays, with transfer_ratio·v from each neighbour that tried to enter it,
+//   less what it pushed into a filled target.
+// Instead of storing a delete signal, a mover re-runs its target's scan.
+
+layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
+layout(binding = 2, r8ui) readonly uniform uimage2D u_intent;
+layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
+layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+
+layout(std430, binding = 0) buffer Counters { uint gone; };
+
+uniform uint u_rotation;
+uniform float u_ratio;
+
+uint intent_at(ivec2 q) { return inside(q) ? imageLoad(u_intent, q).r : NONE; }
+bool filled_at(ivec2 q) { return imageLoad(u_color, q).a != 0u; }
+
+// the neighbour an empty pixel t gathers, as a ring index from t, or NONE
+uint gathered_by(ivec2 t) {
+    for (uint j = 0u; j < 8u; ++j) {
+        uint k = (j + u_rotation) & 7u;
+        if (intent_at(t + RING[k]) == opposite(k)) return k;
+    }
+    return NONE;
+}
+
+// speed of filled pixel q at the end of the move phase
+SVEC2 end_speed(ivec2 q, SVEC2 v) {
+    SVEC2 nv = v;
+    for (uint k = 0u; k < 8u; ++k) {
+        ivec2 n = q + RING[k];
+        if (intent_at(n) == opposite(k)) nv = nv + transfer(u_ratio, decode(imageLoad(u_state, n)).xy);
+    }
+    uint own = imageLoad(u_intent, q).r;
+    if (own < 8u && filled_at(q + RING[own & 7u])) nv = nv - transfer(u_ratio, v);
+    return clamp_speed(nv);
+}
+
+// llvmpipe runs every branch under a lane mask, so each piece of work appears
+// once: one gather scan (of p itself if empty, else of its target) and one
+// end-speed sum (of whichever particle ends up in p).
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) return;
+    bool filled = filled_at(p);
+    uint own = filled ? imageLoad(u_intent, p).r : NONE;
+    ivec2 t = own < 8u ? p + RING[own & 7u] : p;
+    bool t_empty = !filled_at(t);
+    uint gathered = t_empty ? gathered_by(t) : NONE;
+
+    ivec2 from = p;
+    bool occupied;
+    if (filled) {
+        bool moved = own < 8u && t_empty && gathered == opposite(own);
+        if (own == LEAVE) atomicAdd(gone, 1u);
+        occupied = !moved && own != LEAVE;
+    } else {
+        occupied = gathered < 8u;
+        if (occupied) from = p + RING[gathered];
+    }
+    if (occupied) {
+        SVEC4 s = decode(imageLoad(u_state, from));
+        imageStore(u_color_out, p, imageLoad(u_color, from));
+        imageStore(u_state_out, p, encode(SVEC4(end_speed(from, s.xy), s.zw)));
+    } else {
+        imageStore(u_color_out, p, uvec4(0));
+        imageStore(u_state_out, p, encode(SVEC4(0)));
+    }
+}
