@@ -123,6 +123,9 @@ class SimConfig:
     sliding
         Granular sliding: a particle whose vertical move is blocked by a
         particle may take a free diagonal instead, so sand forms piles.
+    skip_idle
+        GL only: run the step only on tiles with a particle in or next to
+        them. Never changes the result; off is for measuring what it saves.
     """
 
     width: int = 320
@@ -136,6 +139,7 @@ class SimConfig:
     bounce: float = 0.5
     backend: str = "gl"
     sliding: bool = False
+    skip_idle: bool = True
 
     def __post_init__(self) -> None:
         check_size(self.width, self.height)
@@ -148,5 +152,6 @@ class SimConfig:
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
         check_choice("backend", self.backend, BACKENDS)
-        if not isinstance(self.sliding, bool):
-            raise ValueError(f"sliding must be true or false, got {self.sliding!r}")
+        for flag in ("sliding", "skip_idle"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

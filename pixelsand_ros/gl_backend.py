@@ -16,12 +16,13 @@ import numpy as np
 
 from .config import SimConfig
 from .gl_context import create_context
-from .model import CODE_OFFSET, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
+from .model import CODE_OFFSET, NONE, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
 from .shaders import assemble
 from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
+INTENT_BIAS = 1              # the intent texture stores code + 1 (see common.glsl)
 
 _shared_ctx: moderngl.Context | None = None
 
@@ -60,22 +61,65 @@ class GLBackend:
         self._gone.write(np.zeros(1, np.uint32).tobytes())
         self._cur = 0
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
+        self.tiled = cfg.skip_idle
+        self._uniform_cache: dict[tuple[str, str], object] = {}
         self._programs = {name: self._program(name) for name in ("intent", "resolve")}
+        if self.tiled:
+            self._init_tiles()
         # compiled on first use only: explosions, and the delete-map debug view
         self._explode: moderngl.ComputeShader | None = None
         self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
         self._last_rotation = 0
-        self._uniform_cache: dict[tuple[str, str], object] = {}
         for name in self._programs:
             self._set_static_uniforms(name)
         self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
 
     # -- programs and uniforms ---------------------------------------------
-    def _program(self, name: str) -> moderngl.ComputeShader:
+    def _program(self, name: str, tiled: bool | None = None) -> moderngl.ComputeShader:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding}
+                   "SLIDING": self.cfg.sliding, "TILED": self.tiled if tiled is None else tiled}
         return self.ctx.compute_shader(assemble(name, defines))
+
+    # -- tile skipping -------------------------------------------------------------
+    def _init_tiles(self) -> None:
+        n = self._groups[0] * self._groups[1]
+        self._n_tiles = n
+        self._tile_prog = self.ctx.compute_shader(assemble("tiles", {"LOCAL_X": 64, "LOCAL_Y": 1}))
+        self._tile_prog["u_tiles"].value = self._groups
+        self._occupied = self.ctx.buffer(reserve=4 * n)
+        self._recent = self.ctx.buffer(reserve=4 * n)
+        self._tile_args = self.ctx.buffer(reserve=12 + 4 * n)
+        for name in self._programs:
+            self._set(name, "u_tiles_x", self._groups[0])
+        self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
+
+    def _mark_all_tiles(self) -> None:
+        """After a load every tile runs for the next two steps."""
+        ones = np.ones(self._n_tiles, np.uint32).tobytes()
+        self._occupied.write(ones)
+        self._recent.write(ones)
+
+    def _list_tiles(self) -> None:
+        self._tile_args.write(self._args_reset)
+        self._occupied.bind_to_storage_buffer(1)
+        self._recent.bind_to_storage_buffer(2)
+        self._tile_args.bind_to_storage_buffer(3)
+        self._tile_prog.run(-(-self._n_tiles // 64))
+        self.ctx.memory_barrier()
+
+    def _dispatch(self, prog: moderngl.ComputeShader) -> None:
+        if self.tiled:
+            prog.run_indirect(self._tile_args)
+        else:
+            prog.run(*self._groups)
+        self.ctx.memory_barrier()
+
+    def active_fraction(self) -> float:
+        """Share of the tiles the last step ran (a GPU sync: for stats and tests)."""
+        if not self.tiled:
+            return 1.0
+        return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0]) / self._n_tiles
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
         """Set a uniform if the program uses it and it changed."""
@@ -119,6 +163,9 @@ class GLBackend:
             state[..., :2] = speed
         self._color(0).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
         self._tex("state").write(state.tobytes())
+        self._tex("intent").write(np.full((self.cfg.height, self.cfg.width), NONE + INTENT_BIAS, np.uint8).tobytes())
+        if self.tiled:
+            self._mark_all_tiles()
 
     def _read(self, tex: moderngl.Texture, dtype, channels: int) -> np.ndarray:
         data = np.frombuffer(tex.read(), dtype)
@@ -141,7 +188,7 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
 
     def read_intent(self) -> np.ndarray:
-        return self._read(self._tex("intent"), np.uint8, 1)[..., 0].copy()
+        return self._read(self._tex("intent"), np.uint8, 1)[..., 0] - np.uint8(INTENT_BIAS)
 
     def read_delete(self) -> np.ndarray:
         """The last step's delete signals, recomputed from its start colours and intents."""
@@ -167,6 +214,9 @@ class GLBackend:
         for tex in self._textures.values():
             tex.release()
         self._gone.release()
+        if self.tiled:
+            for item in (self._tile_prog, self._occupied, self._recent, self._tile_args):
+                item.release()
         for prog in self._programs.values():
             prog.release()
         if self._explode is not None:
@@ -188,14 +238,16 @@ class GLBackend:
         self._set("intent", "u_borders", tuple(p.borders))
         self._set("intent", "u_bounce", float(np.float32(p.bounce)))
         self._set("intent", "u_salt", p.salt)
+        if self.tiled:
+            self._list_tiles()
         self._bind(color, state, scratch, intent)
-        self._run(self._programs["intent"])
+        self._dispatch(self._programs["intent"])
 
         self._set("resolve", "u_rotation", p.rotation)
         self._set("resolve", "u_ratio", float(np.float32(p.transfer_ratio)))
         self._gone.bind_to_storage_buffer(0)
         self._bind(color, scratch, intent, self._color(1), state)
-        self._run(self._programs["resolve"])
+        self._dispatch(self._programs["resolve"])
         self._cur ^= 1
         self._last_rotation = p.rotation
 

@@ -415,7 +415,8 @@ class PixelSandNode(Node):
     def stats_message(self) -> DiagnosticStatus:
         values = {**self.counters, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
                   "real_time_factor": round(self._rtf, 4), "fps": round(self._fps, 2),
-                  "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused)}
+                  "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused),
+                  "active_fraction": round(self.sim.active_fraction(), 4)}
         return DiagnosticStatus(level=DiagnosticStatus.OK, name="pixelsand", message="running",
                                 hardware_id=self.sim.backend_name,
                                 values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])

@@ -174,6 +174,9 @@ class NumpyBackend:
     def particle_count(self) -> int:
         return int(np.count_nonzero(self.color[..., 3]))
 
+    def active_fraction(self) -> float:
+        return 1.0   # the reference always steps the whole canvas
+
     def close(self) -> None:
         pass
 

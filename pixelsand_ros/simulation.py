@@ -264,6 +264,10 @@ class Simulation:
         """Number of filled pixels."""
         return self._backend.particle_count()
 
+    def active_fraction(self) -> float:
+        """Share of the canvas the last step ran on (GL tile skipping; 1.0 otherwise)."""
+        return self._backend.active_fraction()
+
     def particles_gone(self) -> int:
         """Particles that have left through open sides since construction."""
         return int(self._backend.gone)

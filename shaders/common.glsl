@@ -15,7 +15,24 @@ const ivec2 RING[8] = ivec2[8](ivec2(1, 0), ivec2(1, 1), ivec2(0, 1), ivec2(-1, 
 const uint MOVE_INDEX[9] = uint[9](5u, 6u, 7u, 4u, 8u, 0u, 3u, 2u, 1u);
 const uint NONE = 8u;
 const uint LEAVE = 9u;
+// The intent texture stores code + 1: the 0 that an out-of-bounds imageLoad
+// returns then reads back as 0xFFFFFFFF, which matches no ring index and no
+// LEAVE, so neighbour scans need no bounds checks.
+const uint INTENT_BIAS = 1u;
 const int OPEN = 1;
+
+#ifdef TILED
+// Only the tiles in the list run (one workgroup per tile): see tiles.glsl.
+layout(std430, binding = 3) readonly buffer TileList { uint dispatch[3]; uint tile_list[]; };
+uniform int u_tiles_x;
+ivec2 pixel_id() {
+    uint t = tile_list[gl_WorkGroupID.x];
+    return ivec2(int(t) % u_tiles_x, int(t) / u_tiles_x) * ivec2(LOCAL_X, LOCAL_Y)
+         + ivec2(gl_LocalInvocationID.xy);
+}
+#else
+ivec2 pixel_id() { return ivec2(gl_GlobalInvocationID.xy); }
+#endif
 
 bool inside(ivec2 p) {
     return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, u_size));

@@ -40,11 +40,11 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = pixel_id();
     if (!inside(p)) return;
     if (imageLoad(u_color, p).a == 0u) {
         imageStore(u_state_out, p, encode(SVEC4(0)));
-        imageStore(u_intent, p, uvec4(NONE));
+        imageStore(u_intent, p, uvec4(NONE + INTENT_BIAS));
         return;
     }
     SVEC4 s = decode(imageLoad(u_state, p));
@@ -72,5 +72,5 @@ void main() {
     code = slide(p, step, code);
 #endif
     imageStore(u_state_out, p, encode(SVEC4(v, mx, my)));
-    imageStore(u_intent, p, uvec4(code));
+    imageStore(u_intent, p, uvec4(code + INTENT_BIAS));
 }

@@ -16,11 +16,15 @@ layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
 layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
 
 layout(std430, binding = 0) buffer Counters { uint gone; };
+#ifdef TILED
+layout(std430, binding = 1) writeonly buffer Occupied { uint occupied_tiles[]; };
+shared uint s_occupied;
+#endif
 
 uniform uint u_rotation;
 uniform float u_ratio;
 
-uint intent_at(ivec2 q) { return inside(q) ? imageLoad(u_intent, q).r : NONE; }
+uint intent_at(ivec2 q) { return imageLoad(u_intent, q).r - INTENT_BIAS; }
 bool filled_at(ivec2 q) { return imageLoad(u_color, q).a != 0u; }
 
 // the neighbour an empty pixel t gathers, as a ring index from t, or NONE
@@ -39,7 +43,7 @@ SVEC2 end_speed(ivec2 q, SVEC2 v) {
         ivec2 n = q + RING[k];
         if (intent_at(n) == opposite(k)) nv = nv + transfer(u_ratio, decode(imageLoad(u_state, n)).xy);
     }
-    uint own = imageLoad(u_intent, q).r;
+    uint own = intent_at(q);
     if (own < 8u && filled_at(q + RING[own & 7u])) nv = nv - transfer(u_ratio, v);
     return clamp_speed(nv);
 }
@@ -47,17 +51,14 @@ SVEC2 end_speed(ivec2 q, SVEC2 v) {
 // llvmpipe runs every branch under a lane mask, so each piece of work appears
 // once: one gather scan (of p itself if empty, else of its target) and one
 // end-speed sum (of whichever particle ends up in p).
-void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-    if (!inside(p)) return;
+void resolve(ivec2 p, out bool occupied) {
     bool filled = filled_at(p);
-    uint own = filled ? imageLoad(u_intent, p).r : NONE;
+    uint own = filled ? intent_at(p) : NONE;
     ivec2 t = own < 8u ? p + RING[own & 7u] : p;
     bool t_empty = !filled_at(t);
     uint gathered = t_empty ? gathered_by(t) : NONE;
 
     ivec2 from = p;
-    bool occupied;
     if (filled) {
         bool moved = own < 8u && t_empty && gathered == opposite(own);
         if (own == LEAVE) atomicAdd(gone, 1u);
@@ -74,4 +75,19 @@ void main() {
         imageStore(u_color_out, p, uvec4(0));
         imageStore(u_state_out, p, encode(SVEC4(0)));
     }
+}
+
+void main() {
+    ivec2 p = pixel_id();
+    bool occupied = false;
+#ifdef TILED
+    if (gl_LocalInvocationIndex == 0u) s_occupied = 0u;
+    barrier();
+    if (inside(p)) resolve(p, occupied);
+    if (occupied) atomicOr(s_occupied, 1u);
+    barrier();
+    if (gl_LocalInvocationIndex == 0u) occupied_tiles[tile_list[gl_WorkGroupID.x]] = s_occupied;
+#else
+    if (inside(p)) resolve(p, occupied);
+#endif
 }

@@ -3,7 +3,7 @@ particle by a unique colour from one step to the next."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,6 +32,11 @@ class Case:
     speed: np.ndarray | None = None
     explosions: dict = field(default_factory=dict)   # step -> [(x, y, strength, radius)]
     closed: bool = True
+
+    def shifted(self, steps: int) -> "Case":
+        """The same case with its explosion schedule counted from ``steps`` on
+        (for running it in chunks)."""
+        return replace(self, explosions={k - steps: v for k, v in self.explosions.items()})
 
     def build(self, backend: str, precision: str, **extra) -> Simulation:
         h, w = self.mask.shape

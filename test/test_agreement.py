@@ -1,11 +1,16 @@
 """The GL path and the CPU reference agree: occupancy and colours exactly,
 speeds to float tolerance (in practice, bit for bit)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from conftest import PRECISIONS
-from scenes_for_tests import dense_pile, exploded_box, run_case, streams, wall_at_max_speed, borders_case
+from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, run_case, streams,
+                              wall_at_max_speed)
+from pixelsand_ros.scenes import SceneRunner, default_scene
+from pixelsand_ros.simulation import Simulation
 
 CASES = [dense_pile(64, 48), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open")]
@@ -18,8 +23,7 @@ def test_gl_matches_reference(case, precision):
     try:
         for chunk in range(4):              # 4 × 60 = 240 steps, compared along the way
             for sim in sims:
-                explosions = {k - chunk * 60: v for k, v in case.explosions.items()}
-                run_case(type(case)(case.name, case.mask, explosions=explosions), sim, 60)
+                run_case(case.shifted(chunk * 60), sim, 60)
             gl, ref = sims
             np.testing.assert_array_equal(gl.read_image(), ref.read_image())
             np.testing.assert_allclose(gl.read_speed(), ref.read_speed(), rtol=1e-6, atol=1e-4)
@@ -46,3 +50,46 @@ def test_explosion_flood_chunks_agree():
         sim.step(30)
     np.testing.assert_array_equal(sims[0].read_image(), sims[1].read_image())
     np.testing.assert_allclose(sims[0].read_speed(), sims[1].read_speed(), atol=1e-4)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("case", INVARIANT_CASES, ids=lambda c: c.name)
+def test_tile_skipping_never_changes_the_result(case, precision):
+    sims = [case.build("gl", precision, skip_idle=skip) for skip in (True, False)]
+    try:
+        for chunk in range(3):
+            for sim in sims:
+                run_case(case.shifted(chunk * 70), sim, 70)
+            on, off = sims
+            assert on.read_image().tobytes() == off.read_image().tobytes()
+            assert on.read_speed().tobytes() == off.read_speed().tobytes()
+            assert on.read_move().tobytes() == off.read_move().tobytes()
+            assert on.particles_gone() == off.particles_gone()
+    finally:
+        for sim in sims:
+            sim.close()
+
+
+def test_default_scene_identical_with_and_without_skipping():
+    scene = default_scene().with_config(width=160, height=120)
+    images = []
+    for skip in (True, False):
+        with Simulation(replace(scene.config, skip_idle=skip)) as sim:
+            sim.load_image(scene.initial_image())
+            runner = SceneRunner(scene, sim)
+            fractions = []
+            for _ in range(120):       # 4 s: the pour, the first blast
+                runner.advance(1 / 30)
+                fractions.append(sim.active_fraction())
+            images.append((sim.read_image().tobytes(), sim.read_speed().tobytes()))
+            if skip:
+                assert min(fractions) < 0.6, "nothing was skipped: the test compares nothing"
+    assert images[0] == images[1]
+
+
+def test_sparse_canvas_runs_few_tiles():
+    mask = np.zeros((128, 256), bool)
+    mask[10:14, 100:104] = True
+    with Case("speck", mask).build("gl", "float") as sim:
+        sim.step(3)
+        assert sim.active_fraction() < 0.05

@@ -1,0 +1,100 @@
+"""Real-time factor, frame rate and explosion latency of the node, measured
+through ROS like a user would: start pixelsand_node on the default scene,
+subscribe to ~/image, read the node's own ~/stats.
+
+    .venv/bin/python benchmarks/node_realtime.py [--seconds 60] [--latency-samples 20]
+
+Prints one JSON object. Needs the ROS wheels (make installs them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from ros_harness import Client, image_array, start_node, stats, stop_node  # noqa: E402
+
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+
+def measure_realtime(client: Client, seconds: float) -> dict:
+    client.received["stats"].clear()
+    client.spin_for(seconds)
+    samples = [stats(m) for _, m in client.received["stats"]]
+    first, last = samples[0], samples[-1]
+    wall = client.received["stats"][-1][0] - client.received["stats"][0][0]
+    rtfs = [s["real_time_factor"] for s in samples if s["real_time_factor"] > 0]
+    return {"seconds": round(wall, 1),
+            "real_time_factor": round((last["sim_time"] - first["sim_time"]) / wall, 3),
+            "real_time_factor_min_1s": round(min(rtfs), 3),
+            "fps": round((last["frames"] - first["frames"]) / wall, 2),
+            "dropped_s": round(last["dropped_s"] - first["dropped_s"], 3),
+            "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3)}
+
+
+def measure_latency(client: Client, samples: int, width: int, height: int) -> dict:
+    """Publish an explosion on the resting floor layer; time to the first
+    ~/speed frame whose window around the centre moves sideways."""
+    pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", 10)
+    client.subscribe(Image, "/pixelsand/speed", "speed", depth=1)
+    client.wait_for(lambda: pub.get_subscription_count() > 0 and client.received["speed"], 20, "connections")
+    y = height - 4
+    latencies = []
+    for i in range(samples):
+        x = width * (0.1 + 0.8 * (i % 9) / 8)
+        client.spin_for(0.4)
+        client.received["speed"].clear()
+        msg = PointStamped()
+        msg.point.x, msg.point.y, msg.point.z = x, float(y), 2000.0
+        sent = time.monotonic()
+        pub.publish(msg)
+        seen = None
+        while seen is None and time.monotonic() - sent < 3.0:
+            client.executor.spin_once(timeout_sec=0.005)
+            for t, m in client.received["speed"]:
+                v = image_array(m)
+                win = v[y - 4:y + 4, max(0, int(x) - 12):int(x) + 12, 0]
+                if t >= sent and np.abs(win).max() > 50:
+                    seen = t
+                    break
+        if seen is not None:
+            latencies.append((seen - sent) * 1e3)
+    client.unsubscribe("speed")
+    return {"samples": len(latencies), "latency_ms_median": round(statistics.median(latencies), 1),
+            "latency_ms_max": round(max(latencies), 1)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--latency-samples", type=int, default=20)
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--height", type=int, default=240)
+    args = parser.parse_args()
+    proc = start_node(f"width:={args.width}", f"height:={args.height}")
+    client = Client("pixelsand_bench")
+    try:
+        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
+        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
+        client.wait_for(lambda: client.received["image"], 30, "the first frame")
+        result = {"canvas": f"{args.width}x{args.height}", "rate": 30.0,
+                  "realtime": measure_realtime(client, args.seconds),
+                  "explosion_latency": measure_latency(client, args.latency_samples, args.width, args.height)}
+    finally:
+        client.close()
+        stop_node(proc)
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
