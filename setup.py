@@ -20,7 +20,7 @@ setup(
     install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest"],
+        "test": ["pytest", "matplotlib"],
     },
     zip_safe=False,
     entry_points={

@@ -7,19 +7,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from pixelsand_ros.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
-
-
-def unique_colours(mask: np.ndarray) -> np.ndarray:
-    """An image with one unique opaque colour per True pixel of ``mask``."""
-    h, w = mask.shape
-    img = np.zeros((h, w, 4), np.uint8)
-    ids = np.arange(1, int(mask.sum()) + 1, dtype=np.uint32)
-    img[mask, 0] = ids >> 16
-    img[mask, 1] = (ids >> 8) & 255
-    img[mask, 2] = ids & 255
-    img[mask, 3] = 255
-    return img
 
 
 @dataclass
@@ -121,48 +110,15 @@ INVARIANT_CASES = [dense_pile(), streams(), exploded_box(), full_canvas(), empty
                    borders_case("closed"), borders_case("bounce"), borders_case("open")]
 
 
-def ids(img: np.ndarray) -> np.ndarray:
-    return (img[..., 0].astype(np.int64) << 16) | (img[..., 1].astype(np.int64) << 8) | img[..., 2]
-
-
-def positions(img: np.ndarray) -> dict[int, tuple[int, int]]:
-    filled = img[..., 3] > 0
-    ys, xs = np.nonzero(filled)
-    return dict(zip(ids(img)[filled].tolist(), zip(xs.tolist(), ys.tolist())))
-
-
 class InvariantChecker:
-    """Checks DESIGN.md §2's invariants between consecutive states."""
+    """Asserts DESIGN.md §2's invariants after every step (through InvariantMonitor)."""
 
     def __init__(self, sim: Simulation, closed: bool):
-        self.sim = sim
-        self.closed = closed
-        self.prev = sim.read_image()
-        self.start_ids = set(positions(self.prev))
+        self.monitor = InvariantMonitor(sim, closed)
 
     def check(self, label: str) -> None:
-        sim = self.sim
-        img, speed, move = sim.read_image(), sim.read_speed(), sim.read_move()
-        assert np.isfinite(speed).all() and np.isfinite(move).all(), f"{label}: non-finite state"
-        mag = np.sqrt((speed.astype(np.float64) ** 2).sum(-1))
-        assert mag.max(initial=0) <= sim.config.max_speed, f"{label}: |v| {mag.max()} > max_speed"
-        assert np.abs(move).max(initial=0) <= 0.5 + 1e-6, f"{label}: move accumulator out of range"
-        filled = img[..., 3] > 0
-        assert not speed[~filled].any(), f"{label}: speed left in empty pixels"
-        now, before = positions(img), positions(self.prev)
-        assert len(now) == int(filled.sum()), f"{label}: a colour is duplicated"
-        if self.closed:
-            assert set(now) == self.start_ids, f"{label}: particles lost or duplicated"
-        else:
-            assert set(now) <= self.start_ids, f"{label}: a particle appeared"
-            assert len(now) + sim.particles_gone() == len(self.start_ids), f"{label}: gone count wrong"
-        prev_filled = self.prev[..., 3] > 0
-        for pid, (x, y) in now.items():
-            px, py = before[pid]
-            assert abs(x - px) <= 1 and abs(y - py) <= 1, f"{label}: particle jumped {px,py}->{x,y}"
-            if (x, y) != (px, py):
-                assert not prev_filled[y, x], f"{label}: particle entered occupied pixel {x,y}"
-        self.prev = img
+        self.monitor.check()
+        assert not self.monitor.failures, f"{label}: {self.monitor.failures}"
 
 
 def run_case(case: Case, sim: Simulation, steps: int, checker: InvariantChecker | None = None) -> None:
