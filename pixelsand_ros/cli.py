@@ -117,6 +117,38 @@ def _bench(args: argparse.Namespace) -> dict:
             "ratio": {r["size"]: r["ratio"] for r in results}}
 
 
+# -- reports --------------------------------------------------------------------
+def _progress_printer(enabled: bool):
+    """A progress bar on a terminal, a line per item elsewhere; nothing when disabled."""
+    if not enabled:
+        return None
+    tty = sys.stderr.isatty()
+
+    def show(i: int, n: int, label: str) -> None:
+        if tty:
+            filled = round(30 * i / max(n, 1))
+            end = "\n" if i == n else ""
+            print(f"\r[{'#' * filled}{'.' * (30 - filled)}] {i}/{n} {label[:50]:<50}", end=end,
+                  file=sys.stderr, flush=True)
+        else:
+            print(f"[{i}/{n}] {label}", file=sys.stderr, flush=True)
+    return show
+
+
+def _accuracy(args: argparse.Namespace) -> dict:
+    from . import accuracy, reports
+    results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
+                             progress=_progress_printer(not args.json))
+    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot)
+    return {"summary": summary, "results": [r.row() for r in results]}
+
+
+def _stability(args: argparse.Namespace) -> dict:
+    from . import reports, stability
+    outcomes = stability.run_all(quick=args.quick, progress=_progress_printer(not args.json))
+    return reports.write_stability(outcomes, Path(args.out))
+
+
 # -- entry point -----------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pixelsand", description=__doc__)
@@ -138,6 +170,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=_positive_int, default=5, help="repetitions; the median is reported")
     bench.add_argument("--precision", choices=PRECISIONS, default="float")
     bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+
+    acc = sub.add_parser("accuracy", help="error against run time on cases with exact answers")
+    acc.add_argument("--out", default="docs", help="writes OUT/ACCURACY.md and OUT/accuracy/ (default: %(default)s)")
+    acc.add_argument("--quick", action="store_true", help="the default setting on both precisions only")
+    acc.add_argument("--cases", nargs="+", choices=["free_fall", "projectile", "drift", "explosion", "collision"])
+    acc.add_argument("--backends", nargs="+", choices=BACKENDS, default=list(BACKENDS))
+    acc.add_argument("--no-plot", action="store_true", help="skip the matplotlib plot")
+    acc.add_argument("--json", action="store_true", help="no progress; print the results as one JSON object")
+
+    stab = sub.add_parser("stability", help="stiff and extreme cases with every invariant checked")
+    stab.add_argument("--out", default="docs", help="writes OUT/STABILITY.md and OUT/stability.json")
+    stab.add_argument("--quick", action="store_true", help="the fast subset, fewer steps")
+    stab.add_argument("--json", action="store_true", help="no progress; print the outcome as one JSON object")
     return parser
 
 
@@ -153,9 +198,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "render":
             print(json.dumps(_render(args)))
-        else:
+        elif args.command == "bench":
             result = _bench(args)
             print(json.dumps(result) if args.json else json.dumps(result, indent=1))
+        elif args.command == "accuracy":
+            result = _accuracy(args)
+            print(json.dumps(result) if args.json else json.dumps(result["summary"], indent=1))
+        else:
+            result = _stability(args)
+            print(json.dumps(result) if args.json else
+                  ("all cases pass" if result["passed"] else f"FAILED: {', '.join(result['failed'])}"))
+            return 0 if result["passed"] else 2
     except (GLUnavailableError, ValueError) as exc:
         print(f"pixelsand: error: {exc}", file=sys.stderr)
         return 1
