@@ -73,48 +73,40 @@ def _write_frames(out: Path, frames: list[np.ndarray], fps: float) -> str:
 
 
 # -- bench --------------------------------------------------------------------
-def _time_steps(sim: Simulation, steps: int, repeats: int) -> float:
-    """Median steps/s over ``repeats`` runs of ``steps`` steps, synchronised."""
-    rates = []
-    for _ in range(repeats):
-        sim.particle_count()  # flush queued GL work before timing
-        t = time.perf_counter()
-        sim.step(steps)
-        sim.particle_count()  # and wait for this run's
-        rates.append(steps / (time.perf_counter() - t))
-    return float(np.median(rates))
-
-
 def _bench(args: argparse.Namespace) -> dict:
-    from .config import SimConfig
+    from . import bench
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
-    results = []
-    first_step_s = None
-    for w, h in sizes:
-        row = {"size": f"{w}x{h}", "pixels": w * h}
-        for backend in ("gl", "numpy"):
-            cfg = SimConfig(width=w, height=h, backend=backend, precision=args.precision, seed=1)
-            with Simulation(cfg) as sim:
-                sim.load_image(images.dense(w, h, seed=1))
-                sim.step(2)                       # warm-up: shader compile, first touch
-                if first_step_s is None and backend == "gl":
-                    sim.particle_count()
-                    first_step_s = _process_age()
-                steps = args.steps if backend == "gl" else max(1, args.steps * 64 * 64 // (w * h) // 4)
-                rate = _time_steps(sim, max(2, steps), args.repeats)
-            row[f"{backend}_steps_per_s"] = round(rate, 2)
-            row[f"{backend}_msteps"] = round(rate * w * h / 1e6, 3)
-        row["ratio"] = round(row["gl_msteps"] / row["numpy_msteps"], 2)
-        results.append(row)
-        if not args.json:
-            print(f"{row['size']:>10}  gl {row['gl_steps_per_s']:9.1f} steps/s {row['gl_msteps']:7.2f} M cell-steps/s"
-                  f" | numpy {row['numpy_steps_per_s']:8.2f} steps/s {row['numpy_msteps']:6.2f} M"
-                  f" | ratio {row['ratio']:.2f}", file=sys.stderr)
-    return {"precision": args.precision, "repeats": args.repeats, "first_step_s": round(first_step_s or 0, 3),
-            "results": results,
-            "gl_msteps": {r["size"]: r["gl_msteps"] for r in results},
-            "numpy_msteps": {r["size"]: r["numpy_msteps"] for r in results},
-            "ratio": {r["size"]: r["ratio"] for r in results}}
+    say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    first: dict = {}
+    rows = bench.gl_vs_reference(sizes, args.steps, args.repeats, args.precision,
+                                 on_first=lambda: first.setdefault("s", _process_age()))
+    for r in rows:
+        say(f"{r['size']:>10}  gl {r['gl_steps_per_s']:9.1f} steps/s {r['gl_msteps']:7.2f} M cell-steps/s"
+            f" | numpy {r['numpy_steps_per_s']:8.2f} steps/s {r['numpy_msteps']:6.2f} M | ratio {r['ratio']:.2f}")
+    result = {"precision": args.precision, "repeats": args.repeats, "first_step_s": round(first.get("s", 0.0), 3),
+              "results": rows,
+              "gl_msteps": {r["size"]: r["gl_msteps"] for r in rows},
+              "numpy_msteps": {r["size"]: r["numpy_msteps"] for r in rows},
+              "ratio": {r["size"]: r["ratio"] for r in rows}}
+    if args.full:
+        result["ceiling"] = bench.dense_vs_ceiling(512, 512, args.steps, args.repeats)
+        say(f"ceiling 512x512: step {result['ceiling']['gl_msteps']} vs ceiling "
+            f"{result['ceiling']['ceiling_msteps']} M cell-steps/s ({result['ceiling']['share_of_ceiling']:.0%})")
+        result["sparse"] = bench.sparse_skipping(1024, args.steps, args.repeats)
+        say(f"sparse 1024x1024, 5 % falling: skipping on {result['sparse']['steps_per_s_skip_on']} steps/s, "
+            f"off {result['sparse']['steps_per_s_skip_off']} ({result['sparse']['speedup']}x)")
+        result["idle"] = bench.idle_vs_full(512, args.steps, args.repeats)
+        say(f"idle 512x512: {result['idle']['idle_ms']} ms/step, dense {result['idle']['dense_ms']} ms/step")
+        result["memory"] = bench.memory()
+        say("memory: " + ", ".join(f"{m['precision']} {m['bytes_per_pixel']} B/px (2 GiB: "
+                                   f"{m['largest_square_in_2GiB']})" for m in result["memory"]))
+    if args.scaling:
+        result["scaling"] = bench.scaling([int(v) for v in args.scaling.split(",")], args.steps, args.repeats)
+        for r in result["scaling"]:
+            say(f"scaling {r['size']:>10}: {r['msteps']} M cell-steps/s")
+        if args.plot:
+            bench.plot_scaling(result["scaling"], args.plot)
+    return result
 
 
 # -- reports --------------------------------------------------------------------
@@ -166,9 +158,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="steps/s of the GL path beside the CPU reference")
     bench.add_argument("--sizes", default="256x256,512x512,1920x1080", help="WxH list (default: %(default)s)")
-    bench.add_argument("--steps", type=_positive_int, default=40, help="GL steps per repetition at 64x64 scale")
+    bench.add_argument("--steps", type=_positive_int, default=40, help="GL steps per repetition (default: %(default)s)")
     bench.add_argument("--repeats", type=_positive_int, default=5, help="repetitions; the median is reported")
     bench.add_argument("--precision", choices=PRECISIONS, default="float")
+    bench.add_argument("--full", action="store_true",
+                       help="also: the ceiling at 512x512, sparse 1024x1024 with skipping on/off, idle cost, memory")
+    bench.add_argument("--scaling", metavar="SIDES", help="also M cell-steps/s at these square sides, e.g. 256,512,1024")
+    bench.add_argument("--plot", metavar="PNG", help="with --scaling: write the scaling plot here")
     bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
 
     acc = sub.add_parser("accuracy", help="error against run time on cases with exact answers")

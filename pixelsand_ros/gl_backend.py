@@ -70,6 +70,7 @@ class GLBackend:
         self._explode: moderngl.ComputeShader | None = None
         self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
         self._last_rotation = 0
+        self._exports: dict[str, tuple[moderngl.ComputeShader, moderngl.Texture]] = {}
         for name in self._programs:
             self._set_static_uniforms(name)
         self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
@@ -114,6 +115,15 @@ class GLBackend:
         else:
             prog.run(*self._groups)
         self.ctx.memory_barrier()
+
+    def memory_bytes(self) -> int:
+        """GL memory this backend holds: textures and buffers."""
+        textures = list(self._textures.values()) + [t for _, t in self._exports.values()]
+        if self._delete_map:
+            textures.append(self._delete_map[1])
+        size = sum(t.width * t.height * t.components * (4 if t.dtype == "f4" else 1) for t in textures)
+        buffers = [self._gone] + ([self._occupied, self._recent, self._tile_args] if self.tiled else [])
+        return size + sum(b.size for b in buffers)
 
     def active_fraction(self) -> float:
         """Share of the tiles the last step ran (a GPU sync: for stats and tests)."""
@@ -203,6 +213,29 @@ class GLBackend:
         self._run(prog)
         return self._read(src, np.uint8, 1)[..., 0].copy()
 
+    def _export(self, kind: str) -> moderngl.Texture:
+        """Run the export pass for ``speed`` or ``speed_color`` (compiled on first use)."""
+        if kind not in self._exports:
+            defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1], "PRECISION_RGBA8": self.codes,
+                       "SPEED_COLOR": kind == "speed_color"}
+            prog = self.ctx.compute_shader(assemble("export_speed", defines))
+            prog["u_size"].value = (self.cfg.width, self.cfg.height)
+            if "u_max_speed" in prog:   # unused (optimised out) for float speeds
+                prog["u_max_speed"].value = float(self.cfg.max_speed)
+            size = (self.cfg.width, self.cfg.height)
+            tex = (self.ctx.texture(size, 4, dtype="u1") if kind == "speed_color"
+                   else self.ctx.texture(size, 2, dtype="f4"))
+            self._exports[kind] = (prog, tex)
+        prog, tex = self._exports[kind]
+        self._bind(self._tex("state"), tex)
+        self._run(prog)
+        return tex
+
+    def read_into(self, what: str, buffer) -> None:
+        """Copy ``image``, ``speed`` or ``speed_color`` straight into a writable buffer."""
+        tex = self._color(0) if what == "image" else self._export(what)
+        tex.read_into(buffer, alignment=1)
+
     def particle_count(self) -> int:
         return int(np.count_nonzero(self._read(self._color(0), np.uint8, 4)[..., 3]))
 
@@ -221,8 +254,8 @@ class GLBackend:
             prog.release()
         if self._explode is not None:
             self._explode.release()
-        if self._delete_map is not None:
-            for item in self._delete_map:
+        for pair in ([self._delete_map] if self._delete_map else []) + list(self._exports.values()):
+            for item in pair:
                 item.release()
         self._textures.clear()
         self._programs.clear()

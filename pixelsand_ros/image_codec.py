@@ -67,8 +67,3 @@ def decode_image(encoding: str, width: int, height: int, step: int, data: bytes 
         rgba[..., 3] = np.where(px.any(axis=-1), 255, 0)
     rgba[rgba[..., 3] == 0] = 0
     return rgba
-
-
-def speed_bytes(speed: np.ndarray) -> tuple[bytes, int]:
-    """HxWx2 float32 px/s → 32FC2 little-endian data and step."""
-    return np.ascontiguousarray(speed, "<f4").tobytes(), speed.shape[1] * 8

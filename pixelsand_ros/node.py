@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import array
 import math
 import signal
 import sys
@@ -29,7 +30,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from . import config as C
 from .gl_context import GLUnavailableError
-from .image_codec import OUTPUT_ENCODINGS, decode_image, encode_frame, speed_bytes
+from .image_codec import OUTPUT_ENCODINGS, decode_image, encode_frame
 from .images import fit_to_canvas, read_png, resolve_image
 from .resources import share_dir
 from .scenes import Scene, SceneRunner, load_scene
@@ -154,6 +155,7 @@ class PixelSandNode(Node):
         self._explosions: deque[tuple[float, float, float, float]] = deque(maxlen=MAX_QUEUED_EXPLOSIONS)
         self.counters = {"frames": 0, "readback_image": 0, "readback_speed": 0, "readback_speed_color": 0,
                          "refused": 0, "explosions_received": 0, "explosions_dropped": 0}
+        self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
         self._make_interfaces()
         self._last_tick = self.get_clock().now()
         self._window = (time.perf_counter(), self.sim.sim_time, 0)
@@ -367,29 +369,34 @@ class PixelSandNode(Node):
         self._report()
 
     def _publish(self, stamp=None) -> None:
+        """Publish each map that has a subscriber; read back nothing else."""
         stamp = (stamp or self.get_clock().now()).to_msg()
         self.counters["frames"] += 1
-        frame_id = self.p("frame_id")
-        if self.pub_image.get_subscription_count() > 0:
-            self.counters["readback_image"] += 1
-            data, step = encode_frame(self.sim.read_image(), self.p("encoding"))
-            self.pub_image.publish(self._image(stamp, frame_id, self.p("encoding"), step, data))
-        if self.pub_speed.get_subscription_count() > 0:
-            self.counters["readback_speed"] += 1
-            data, step = speed_bytes(self.sim.read_speed())
-            self.pub_speed.publish(self._image(stamp, frame_id, "32FC2", step, data))
-        if self.pub_speed_color.get_subscription_count() > 0:
-            self.counters["readback_speed_color"] += 1
-            data, step = encode_frame(self.sim.read_speed_color(), "rgba8")
-            self.pub_speed_color.publish(self._image(stamp, frame_id, "rgba8", step, data))
+        encoding = self.p("encoding")
+        for name, pub, enc in (("image", self.pub_image, encoding), ("speed", self.pub_speed, "32FC2"),
+                               ("speed_color", self.pub_speed_color, "rgba8")):
+            if pub.get_subscription_count() == 0:
+                continue
+            self.counters[f"readback_{name}"] += 1
+            pub.publish(self._message(name, enc, stamp))
 
-    def _image(self, stamp, frame_id: str, encoding: str, step: int, data: bytes) -> Image:
-        msg = Image()
+    def _message(self, name: str, encoding: str, stamp) -> Image:
+        """The Image for one map. rgba8, 32FC2 and speed colours are read
+        straight from GL into the message's own data array (one copy); other
+        image encodings are converted on the CPU."""
+        msg = self._messages.get((name, encoding))
+        if msg is None:
+            msg = Image(height=self.sim.height, width=self.sim.width, encoding=encoding, is_bigendian=0)
+            msg.step = self.sim.width * (8 if encoding == "32FC2" else OUTPUT_ENCODINGS[encoding])
+            msg.data = array.array("B", bytes(msg.step * msg.height))
+            self._messages[(name, encoding)] = msg
         msg.header.stamp = stamp
-        msg.header.frame_id = frame_id
-        msg.height, msg.width = self.sim.height, self.sim.width
-        msg.encoding, msg.is_bigendian, msg.step = encoding, 0, step
-        msg.data = data
+        msg.header.frame_id = self.p("frame_id")
+        if name == "image" and encoding != "rgba8":
+            data, _ = encode_frame(self.sim.read_image(), encoding)
+            msg.data = array.array("B", data)
+        else:
+            self.sim.read_into(name, msg.data)
         return msg
 
     def _report(self) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from .config import SimConfig
 from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target,
-                    codes_to_speed, opposite, pixel_coin, speed_to_codes, step_dt)
+                    codes_to_speed, opposite, pixel_coin, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
 
 F32 = np.float32
@@ -173,6 +173,14 @@ class NumpyBackend:
 
     def particle_count(self) -> int:
         return int(np.count_nonzero(self.color[..., 3]))
+
+    def read_into(self, what: str, buffer) -> None:
+        data = {"image": self.read_color, "speed": self.read_speed,
+                "speed_color": lambda: speed_color(self.read_speed(), self.cfg.max_speed)}[what]()
+        np.copyto(np.frombuffer(buffer, data.dtype).reshape(data.shape), data)
+
+    def memory_bytes(self) -> int:
+        return sum(a.nbytes for a in (self.color, self.vel, self.move, self.intent, self.delete))
 
     def active_fraction(self) -> float:
         return 1.0   # the reference always steps the whole canvas

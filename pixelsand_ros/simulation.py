@@ -248,6 +248,24 @@ class Simulation:
         """Speeds in the original's colour encoding, HxWx4 uint8."""
         return speed_color(self.read_speed(), self._config.max_speed)
 
+    #: bytes per pixel of what :meth:`read_into` writes
+    READ_INTO_BYTES = {"image": 4, "speed": 8, "speed_color": 4}
+
+    def read_into(self, what: str, buffer) -> None:
+        """Copy a map straight into ``buffer`` (a writable bytes-like object of
+        exactly height·width·bytes-per-pixel bytes): ``image`` (RGBA8),
+        ``speed`` (float32 x, y px/s) or ``speed_color`` (RGBA8). On the GL
+        backend this is the only copy between the GPU and the buffer, so a
+        message's data array can be filled without an intermediate."""
+        if what not in self.READ_INTO_BYTES:
+            raise ValueError(f"what must be one of {', '.join(self.READ_INTO_BYTES)}, got {what!r}")
+        want = self.height * self.width * self.READ_INTO_BYTES[what]
+        view = memoryview(buffer)
+        if view.readonly or view.nbytes != want:
+            raise ValueError(f"buffer must be writable and hold exactly {want} bytes for {what}, "
+                             f"got {view.nbytes}{' read-only' if view.readonly else ''}")
+        self._backend.read_into(what, buffer)
+
     def read_move(self) -> np.ndarray:
         """Sub-pixel move accumulators, HxWx2 float32 px."""
         return self._backend.read_move()
@@ -267,6 +285,10 @@ class Simulation:
     def active_fraction(self) -> float:
         """Share of the canvas the last step ran on (GL tile skipping; 1.0 otherwise)."""
         return self._backend.active_fraction()
+
+    def memory_bytes(self) -> int:
+        """Bytes the backend holds for the canvas (GL memory on the gl backend)."""
+        return self._backend.memory_bytes()
 
     def particles_gone(self) -> int:
         """Particles that have left through open sides since construction."""

@@ -110,3 +110,21 @@ def test_no_gl_gives_install_hint(monkeypatch):
     monkeypatch.setattr(gl_context.moderngl, "create_standalone_context", fail)
     with pytest.raises(gl_context.GLUnavailableError, match="libegl1 libgl1-mesa-dri"):
         gl_context.create_context()
+
+
+@pytest.mark.parametrize("what,dtype,read", [("image", np.uint8, "read_image"), ("speed", np.float32, "read_speed"),
+                                             ("speed_color", np.uint8, "read_speed_color")])
+def test_read_into_fills_a_buffer_with_what_read_gives(sim, what, dtype, read):
+    sim.explode(12, 10, 300, 8)
+    sim.step(3)
+    ref = getattr(sim, read)()
+    buf = bytearray(ref.nbytes)
+    sim.read_into(what, buf)
+    np.testing.assert_array_equal(np.frombuffer(buf, dtype).reshape(ref.shape), ref)
+
+
+@pytest.mark.parametrize("what,buffer,word", [("depth", bytearray(10), "what"),
+                                              ("image", bytearray(10), "exactly"),
+                                              ("image", bytes(20 * 24 * 4), "writable")])
+def test_read_into_refuses_bad_buffers(sim, what, buffer, word):
+    _call_bad(sim, lambda s: s.read_into(what, buffer), word)

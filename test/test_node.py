@@ -116,6 +116,24 @@ def test_speed_color_is_rgba8(client):
     client.unsubscribe("speed_color")
 
 
+@pytest.mark.parametrize("encoding,channels", [("mono8", 1), ("bgr8", 3), ("rgb8", 3)])
+def test_other_encodings(client, encoding, channels):
+    pause(client)
+    rgba = image_array(next_frame(client))
+    assert set_param(client, "encoding", encoding)[0]
+    msg = next_frame(client)
+    img = image_array(msg)
+    assert msg.encoding == encoding and msg.step == W * channels and img.shape == (H, W, channels)
+    if encoding == "bgr8":
+        np.testing.assert_array_equal(img, rgba[..., 2::-1])
+    elif encoding == "rgb8":
+        np.testing.assert_array_equal(img, rgba[..., :3])
+    else:
+        assert ((img[..., 0] > 0) == (rgba[..., 3] > 0)).all()
+    assert set_param(client, "encoding", "rgba8")[0]
+    pause(client, False)
+
+
 def test_reset_restores_initial_image_byte_for_byte(client):
     pause(client)
     assert client.call(Trigger, f"{NODE}/reset", Trigger.Request()).success

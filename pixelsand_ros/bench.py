@@ -1,0 +1,207 @@
+"""Benchmarks of ``pixelsand bench``: the GL step beside the CPU reference, the
+ceiling the hardware allows, scaling with canvas size, tile skipping, memory.
+
+Figures are medians of several repetitions, and every ratio is taken against
+a baseline measured in the same run (these machines are noisy).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from .config import SimConfig
+from .images import _sand
+from .simulation import Simulation
+
+#: the dense scene: this share of the canvas is sand, moving
+DENSE_FILL = 0.30
+
+
+def dense_moving(w: int, h: int, max_speed: float, seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """30 % of the canvas filled with sand, every grain moving (|v| up to 0.8·max_speed)."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((h, w)) < DENSE_FILL
+    speed = rng.uniform(-0.56, 0.56, (h, w, 2)).astype(np.float32) * np.float32(max_speed)
+    return _sand(h, w, rng, mask), np.where(mask[..., None], speed, 0).astype(np.float32)
+
+
+def falling_stream(w: int, h: int, share: float = 0.05, seed: int = 1) -> np.ndarray:
+    """A column covering ``share`` of the canvas, falling onto the floor."""
+    x = np.arange(w)[None, :]
+    half = max(1, round(w * share / 2))
+    return _sand(h, w, np.random.default_rng(seed), (np.abs(x - w // 2) < half) & np.ones((h, 1), bool))
+
+
+def _median_rate(sim: Simulation, steps: int, repeats: int) -> float:
+    """Median steps/s over ``repeats`` runs of ``steps`` steps, synchronised."""
+    rates = []
+    for _ in range(repeats):
+        sim.particle_count()          # flush queued GL work before timing
+        t = time.perf_counter()
+        sim.step(steps)
+        sim.particle_count()          # and wait for this run's
+        rates.append(steps / (time.perf_counter() - t))
+    return float(np.median(rates))
+
+
+def step_rate(cfg: SimConfig, image: np.ndarray, speed: np.ndarray | None, steps: int, repeats: int,
+              warmup: int = 3, on_first: Callable[[], None] | None = None) -> float:
+    """Median steps/s of one configuration on one initial state."""
+    with Simulation(cfg) as sim:
+        sim.load_image(image, speed)
+        sim.step(warmup)              # shader compile, first touch
+        if on_first:
+            sim.particle_count()
+            on_first()
+        return _median_rate(sim, steps, repeats)
+
+
+def gl_vs_reference(sizes, steps: int, repeats: int, precision: str = "float",
+                    on_first: Callable[[], None] | None = None) -> list[dict]:
+    """Steps/s and M cell-steps/s of both backends on the dense scene at each size."""
+    rows = []
+    for w, h in sizes:
+        image, speed = dense_moving(w, h, 240.0)
+        row = {"size": f"{w}x{h}", "pixels": w * h}
+        for backend in ("gl", "numpy"):
+            n = steps if backend == "gl" else max(2, steps * 4096 // (w * h) // 4 + 1)
+            cfg = SimConfig(width=w, height=h, backend=backend, precision=precision, seed=1)
+            rate = step_rate(cfg, image, speed, max(2, n), repeats, on_first=on_first if backend == "gl" else None)
+            on_first = None
+            row[f"{backend}_steps_per_s"] = round(rate, 2)
+            row[f"{backend}_msteps"] = round(rate * w * h / 1e6, 3)
+        row["ratio"] = round(row["gl_msteps"] / row["numpy_msteps"], 2)
+        rows.append(row)
+    return rows
+
+
+# -- the ceiling: the least work a gather-based step can do -----------------------------
+_COPY = """#version 430
+layout(local_size_x = 16, local_size_y = 8) in;
+layout(binding = 0, rgba32f) readonly uniform image2D a;
+layout(binding = 1, rgba32f) writeonly uniform image2D b;
+void main() { ivec2 p = ivec2(gl_GlobalInvocationID.xy); imageStore(b, p, imageLoad(a, p)); }
+"""
+_GATHER9 = """#version 430
+layout(local_size_x = 16, local_size_y = 8) in;
+layout(binding = 0, rgba32f) readonly uniform image2D a;
+layout(binding = 1, rgba32f) writeonly uniform image2D b;
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    vec4 s = vec4(0);
+    for (int dy = -1; dy <= 1; ++dy) for (int dx = -1; dx <= 1; ++dx) s += imageLoad(a, p + ivec2(dx, dy));
+    imageStore(b, p, s);
+}
+"""
+
+
+def ceiling(w: int, h: int, steps: int, repeats: int) -> float:
+    """Steps/s of a chain of one copy and two 9-tap gathers over an RGBA32F
+    state of the canvas size: what a gather-based step cannot go below."""
+    from .gl_backend import shared_context
+    ctx = shared_context()
+    copy, gather = ctx.compute_shader(_COPY), ctx.compute_shader(_GATHER9)
+    tex = [ctx.texture((w, h), 4, dtype="f4") for _ in range(2)]
+    groups = (-(-w // 16), -(-h // 8))
+
+    def chain() -> None:
+        for prog, (src, dst) in ((copy, (0, 1)), (gather, (1, 0)), (gather, (0, 1))):
+            tex[src].bind_to_image(0, read=True, write=False)
+            tex[dst].bind_to_image(1, read=False, write=True)
+            prog.run(*groups)
+            ctx.memory_barrier()
+    try:
+        chain()
+        rates = []
+        for _ in range(repeats):
+            ctx.finish()
+            t = time.perf_counter()
+            for _ in range(steps):
+                chain()
+            ctx.finish()
+            rates.append(steps / (time.perf_counter() - t))
+        return float(np.median(rates))
+    finally:
+        for obj in (copy, gather, *tex):
+            obj.release()
+
+
+def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
+    """The dense scene's GL step rate beside the ceiling, measured interleaved."""
+    image, speed = dense_moving(w, h, 240.0)
+    cfg = SimConfig(width=w, height=h, seed=1)
+    gl = step_rate(cfg, image, speed, steps, repeats)
+    top = ceiling(w, h, steps, repeats)
+    return {"size": f"{w}x{h}", "gl_msteps": round(gl * w * h / 1e6, 3),
+            "ceiling_msteps": round(top * w * h / 1e6, 3), "share_of_ceiling": round(gl / top, 3)}
+
+
+def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
+    """M cell-steps/s of the dense scene at growing square canvases."""
+    rows = []
+    for side in sides:
+        image, speed = dense_moving(side, side, 240.0)
+        n = max(2, steps_at_512 * 512 * 512 // (side * side))
+        rate = step_rate(SimConfig(width=side, height=side, seed=1), image, speed, n, repeats)
+        rows.append({"size": f"{side}x{side}", "pixels": side * side, "msteps": round(rate * side * side / 1e6, 3)})
+    return rows
+
+
+def sparse_skipping(side: int, steps: int, repeats: int) -> dict:
+    """A falling stream on 5 % of the canvas, with tile skipping on and off."""
+    image = falling_stream(side, side)
+    out = {"size": f"{side}x{side}", "covered": 0.05}
+    for skip in (True, False):
+        cfg = SimConfig(width=side, height=side, seed=1, skip_idle=skip)
+        out[f"steps_per_s_skip_{'on' if skip else 'off'}"] = round(step_rate(cfg, image, None, steps, repeats), 2)
+    out["speedup"] = round(out["steps_per_s_skip_on"] / out["steps_per_s_skip_off"], 2)
+    return out
+
+
+def idle_vs_full(side: int, steps: int, repeats: int) -> dict:
+    """Per-step cost of an empty canvas relative to a full one (tile skipping on)."""
+    empty = np.zeros((side, side, 4), np.uint8)
+    full, speed = dense_moving(side, side, 240.0)
+    cfg = SimConfig(width=side, height=side, seed=1)
+    idle_rate = step_rate(cfg, empty, None, steps, repeats)
+    full_rate = step_rate(cfg, full, speed, steps, repeats)
+    return {"size": f"{side}x{side}", "idle_ms": round(1e3 / idle_rate, 3), "dense_ms": round(1e3 / full_rate, 3),
+            "idle_over_dense": round(full_rate / idle_rate, 3)}
+
+
+def memory(limit_bytes: int = 2 * 2**30) -> list[dict]:
+    """GL bytes per pixel of each precision and the largest square canvas in ``limit_bytes``."""
+    from .gl_backend import max_texture_size
+    rows = []
+    for precision in ("float", "rgba8"):
+        with Simulation(SimConfig(width=256, height=256, precision=precision)) as sim:
+            per_px = sim.memory_bytes() / (256 * 256)
+        side = min(max_texture_size(), int((limit_bytes / per_px) ** 0.5))
+        rows.append({"precision": precision, "bytes_per_pixel": round(per_px, 2),
+                     "largest_square_in_2GiB": f"{side}x{side}"})
+    return rows
+
+
+def plot_scaling(rows: list[dict], path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    px = [r["pixels"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(px, [r["msteps"] for r in rows], "o-", label="GL step, dense scene (30 % moving sand)")
+    ax.set_xscale("log")
+    ax.set_xlabel("pixels")
+    ax.set_ylabel("M cell-steps/s")
+    ax.set_ylim(bottom=0)
+    for r in rows:
+        ax.annotate(r["size"], (r["pixels"], r["msteps"]), fontsize=8, xytext=(3, 3), textcoords="offset points")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Throughput against canvas size (llvmpipe, 2 cores)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
