@@ -22,7 +22,7 @@ from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
-INTENT_BIAS = 1              # the intent texture stores code + 1 (see common.glsl)
+INTENT_BIAS = 1              # the intent texture stores code + 1, 0 when empty (see common.glsl)
 
 _shared_ctx: moderngl.Context | None = None
 
@@ -94,14 +94,17 @@ class GLBackend:
         for name in self._programs:
             self._set(name, "u_tiles_x", self._groups[0])
         self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
+        self._generation = 1     # stamp of occupied tiles; see resolve.glsl
 
     def _mark_all_tiles(self) -> None:
         """After a load every tile runs for the next two steps."""
-        ones = np.ones(self._n_tiles, np.uint32).tobytes()
-        self._occupied.write(ones)
-        self._recent.write(ones)
+        self._occupied.write(np.full(self._n_tiles, self._generation, np.uint32).tobytes())
+        self._recent.write(np.ones(self._n_tiles, np.uint32).tobytes())
 
     def _list_tiles(self) -> None:
+        self._tile_prog["u_generation"].value = self._generation
+        self._generation = (self._generation + 1) & 0xFFFFFFFF
+        self._set("resolve", "u_generation", self._generation)
         self._tile_args.write(self._args_reset)
         self._occupied.bind_to_storage_buffer(1)
         self._recent.bind_to_storage_buffer(2)
@@ -173,7 +176,7 @@ class GLBackend:
             state[..., :2] = speed
         self._color(0).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
         self._tex("state").write(state.tobytes())
-        self._tex("intent").write(np.full((self.cfg.height, self.cfg.width), NONE + INTENT_BIAS, np.uint8).tobytes())
+        self._tex("intent").write(np.zeros((self.cfg.height, self.cfg.width), np.uint8).tobytes())
         if self.tiled:
             self._mark_all_tiles()
 
@@ -198,7 +201,8 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
 
     def read_intent(self) -> np.ndarray:
-        return self._read(self._tex("intent"), np.uint8, 1)[..., 0] - np.uint8(INTENT_BIAS)
+        stored = self._read(self._tex("intent"), np.uint8, 1)[..., 0]
+        return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
 
     def read_delete(self) -> np.ndarray:
         """The last step's delete signals, recomputed from its start colours and intents."""

@@ -15,9 +15,10 @@ const ivec2 RING[8] = ivec2[8](ivec2(1, 0), ivec2(1, 1), ivec2(0, 1), ivec2(-1, 
 const uint MOVE_INDEX[9] = uint[9](5u, 6u, 7u, 4u, 8u, 0u, 3u, 2u, 1u);
 const uint NONE = 8u;
 const uint LEAVE = 9u;
-// The intent texture stores code + 1: the 0 that an out-of-bounds imageLoad
-// returns then reads back as 0xFFFFFFFF, which matches no ring index and no
-// LEAVE, so neighbour scans need no bounds checks.
+// The intent texture stores code + 1 for a particle and 0 for an empty pixel:
+// the 0 an out-of-bounds imageLoad returns then also means "nothing there",
+// reads back as 0xFFFFFFFF after the bias (matching no ring index, no LEAVE),
+// and neighbour scans need no bounds checks.
 const uint INTENT_BIAS = 1u;
 const int OPEN = 1;
 

@@ -44,7 +44,7 @@ void main() {
     if (!inside(p)) return;
     if (imageLoad(u_color, p).a == 0u) {
         imageStore(u_state_out, p, encode(SVEC4(0)));
-        imageStore(u_intent, p, uvec4(NONE + INTENT_BIAS));
+        imageStore(u_intent, p, uvec4(0u));   // empty: code 0
         return;
     }
     SVEC4 s = decode(imageLoad(u_state, p));

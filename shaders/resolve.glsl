@@ -17,15 +17,20 @@ layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
 
 layout(std430, binding = 0) buffer Counters { uint gone; };
 #ifdef TILED
+// A pixel that ends the step occupied stamps its tile with this step's
+// generation (every writer stores the same value, so no barrier or reset is
+// needed); tiles.glsl reads a tile as occupied when its stamp is current.
 layout(std430, binding = 1) writeonly buffer Occupied { uint occupied_tiles[]; };
-shared uint s_occupied;
+uniform uint u_generation;
 #endif
 
 uniform uint u_rotation;
 uniform float u_ratio;
 
-uint intent_at(ivec2 q) { return imageLoad(u_intent, q).r - INTENT_BIAS; }
-bool filled_at(ivec2 q) { return imageLoad(u_color, q).a != 0u; }
+// intent code + 1 of a particle, 0 for an empty pixel or one off the canvas
+uint code_at(ivec2 q) { return imageLoad(u_intent, q).r; }
+uint intent_at(ivec2 q) { return code_at(q) - INTENT_BIAS; }   // empty: 0xFFFFFFFF, matches nothing
+bool filled_at(ivec2 q) { return code_at(q) != 0u; }
 
 // the neighbour an empty pixel t gathers, as a ring index from t, or NONE
 uint gathered_by(ivec2 t) {
@@ -80,14 +85,8 @@ void resolve(ivec2 p, out bool occupied) {
 void main() {
     ivec2 p = pixel_id();
     bool occupied = false;
+    if (inside(p)) resolve(p, occupied);
 #ifdef TILED
-    if (gl_LocalInvocationIndex == 0u) s_occupied = 0u;
-    barrier();
-    if (inside(p)) resolve(p, occupied);
-    if (occupied) atomicOr(s_occupied, 1u);
-    barrier();
-    if (gl_LocalInvocationIndex == 0u) occupied_tiles[tile_list[gl_WorkGroupID.x]] = s_occupied;
-#else
-    if (inside(p)) resolve(p, occupied);
+    if (occupied) occupied_tiles[tile_list[gl_WorkGroupID.x]] = u_generation;
 #endif
 }

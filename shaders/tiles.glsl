@@ -5,9 +5,11 @@
 // running clean (empty colour in both ping-pong textures, zero state, no
 // intent), so skipping never changes the result. Writes the indirect
 // dispatch arguments and the list; the count is zeroed before this pass.
+// A tile is occupied when the last resolve pass stamped it (resolve.glsl).
 // (Compiled with LOCAL_X = 64, LOCAL_Y = 1: one invocation per tile.)
 
-uniform ivec2 u_tiles;   // tiles across, down
+uniform ivec2 u_tiles;       // tiles across, down
+uniform uint u_generation;   // the stamp the last resolve pass gave occupied tiles
 
 layout(std430, binding = 1) readonly buffer Occupied { uint occupied_tiles[]; };
 layout(std430, binding = 2) buffer Recent { uint recent[]; };  // neighbourhood occupied last step
@@ -22,7 +24,7 @@ void main() {
         for (int dx = -1; dx <= 1; ++dx) {
             ivec2 q = t + ivec2(dx, dy);
             if (all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles)))
-                near |= occupied_tiles[q.y * u_tiles.x + q.x];
+                near |= uint(occupied_tiles[q.y * u_tiles.x + q.x] == u_generation);
         }
     }
     bool run = near != 0u || recent[i] != 0u;
