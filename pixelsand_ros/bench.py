@@ -140,11 +140,13 @@ def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
 
 
 def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
-    """M cell-steps/s of the dense scene at growing square canvases."""
+    """M cell-steps/s of the dense scene at growing square canvases: the same
+    number of steps up to 512², fewer (at least 2) beyond, so that every size
+    times the scene at the same age where it can."""
     rows = []
     for side in sides:
         image, speed = dense_moving(side, side, 240.0)
-        n = max(2, steps_at_512 * 512 * 512 // (side * side))
+        n = max(2, min(steps_at_512, steps_at_512 * 512 * 512 // (side * side)))
         rate = step_rate(SimConfig(width=side, height=side, seed=1), image, speed, n, repeats)
         rows.append({"size": f"{side}x{side}", "pixels": side * side, "msteps": round(rate * side * side / 1e6, 3)})
     return rows

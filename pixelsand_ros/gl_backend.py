@@ -25,6 +25,7 @@ MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
 INTENT_BIAS = 1              # the intent texture stores code + 1, 0 when empty (see common.glsl)
 
 _shared_ctx: moderngl.Context | None = None
+_UNSET = object()
 
 
 def shared_context() -> moderngl.Context:
@@ -63,6 +64,7 @@ class GLBackend:
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
+        self._members: dict[str, set[str]] = {}
         self._programs = {name: self._program(name) for name in ("intent", "resolve")}
         if self.tiled:
             self._init_tiles()
@@ -136,11 +138,15 @@ class GLBackend:
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
         """Set a uniform if the program uses it and it changed."""
-        prog = self._explode if prog_name == "explode" else self._programs[prog_name]
         key = (prog_name, uniform)
-        if uniform in prog and self._uniform_cache.get(key) != value:
+        if self._uniform_cache.get(key, _UNSET) == value:
+            return
+        prog = self._explode if prog_name == "explode" else self._programs[prog_name]
+        if prog_name not in self._members:     # `name in prog` walks every member: cache them
+            self._members[prog_name] = set(prog)
+        if uniform in self._members[prog_name]:
             prog[uniform].value = value
-            self._uniform_cache[key] = value
+        self._uniform_cache[key] = value
 
     def _set_static_uniforms(self, name: str) -> None:
         """Uniforms fixed by the configuration, set once per program."""
