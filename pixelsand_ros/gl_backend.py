@@ -1,10 +1,12 @@
 """The OpenGL backend: the step as compute-shader passes over image textures.
 
-Two passes a step (plus one per 16 explosions): ``intent`` (forces, move
-accumulation, intents) and ``resolve`` (gather-move, delete and speed
-fix-up fused). State lives in textures and leaves the GPU only through the
-read_* methods. Colours ping-pong between two textures; speed/move go
-state → scratch (intent) → state (resolve), so they need no swap.
+A step is ``resolve`` (gather-move, delete and speed fix-up in one pass)
+after the ``intent`` phases (forces, move accumulation, intents). Within a
+batch of steps the intent phases of step k+1 are folded into step k's
+resolve (the ``resolve_fused`` program), so a batch of n steps costs n + 1
+passes: one intent pass, n − 1 fused resolves, one plain resolve that leaves
+a finished state for reading. An explosion breaks the fusion for the step it
+acts in. Colour, state and intent codes each ping-pong between two textures.
 """
 
 from __future__ import annotations
@@ -54,10 +56,14 @@ class GLBackend:
         self._textures = {
             "color0": ctx.texture((w, h), 4, dtype="u1"),
             "color1": ctx.texture((w, h), 4, dtype="u1"),
-            "state": ctx.texture((w, h), 4, dtype=state_dtype),
-            "scratch": ctx.texture((w, h), 4, dtype=state_dtype),
-            "intent": ctx.texture((w, h), 1, dtype="u1"),
+            "state0": ctx.texture((w, h), 4, dtype=state_dtype),
+            "state1": ctx.texture((w, h), 4, dtype=state_dtype),
+            "intent0": ctx.texture((w, h), 1, dtype="u1"),
+            "intent1": ctx.texture((w, h), 1, dtype="u1"),
         }
+        self._s = 0                  # state{_s}: the current state (final, or post-intent when fused)
+        self._i = 0                  # intent{_i}: the current intent codes
+        self._needs_intent = True    # the next step starts with an intent pass
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
         self._cur = 0
@@ -65,7 +71,8 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
-        self._programs = {name: self._program(name) for name in ("intent", "resolve")}
+        self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
+                          "resolve_fused": self._program("resolve", fused=True)}
         if self.tiled:
             self._init_tiles()
         # compiled on first use only: explosions, and the delete-map debug view
@@ -78,17 +85,19 @@ class GLBackend:
         self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
 
     # -- programs and uniforms ---------------------------------------------
-    def _program(self, name: str, tiled: bool | None = None) -> moderngl.ComputeShader:
+    def _program(self, name: str, fused: bool = False) -> moderngl.ComputeShader:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding, "TILED": self.tiled if tiled is None else tiled}
+                   "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused}
         return self.ctx.compute_shader(assemble(name, defines))
 
     # -- tile skipping -------------------------------------------------------------
     def _init_tiles(self) -> None:
         n = self._groups[0] * self._groups[1]
         self._n_tiles = n
-        self._tile_prog = self.ctx.compute_shader(assemble("tiles", {"LOCAL_X": 64, "LOCAL_Y": 1}))
+        self._tile_prog = self.ctx.compute_shader(assemble("tiles", {"LOCAL_X": 64, "LOCAL_Y": 1,
+                                                                     "TILE_X": LOCAL_SIZE[0],
+                                                                     "TILE_Y": LOCAL_SIZE[1]}))
         self._tile_prog["u_tiles"].value = self._groups
         self._occupied = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)
@@ -106,8 +115,10 @@ class GLBackend:
     def _list_tiles(self) -> None:
         self._tile_prog["u_generation"].value = self._generation
         self._generation = (self._generation + 1) & 0xFFFFFFFF
-        self._set("resolve", "u_generation", self._generation)
+        for name in ("resolve", "resolve_fused"):
+            self._set(name, "u_generation", self._generation)
         self._tile_args.write(self._args_reset)
+        self._bind(self._tex("intent0"), self._tex("intent1"))
         self._occupied.bind_to_storage_buffer(1)
         self._recent.bind_to_storage_buffer(2)
         self._tile_args.bind_to_storage_buffer(3)
@@ -161,6 +172,12 @@ class GLBackend:
     def _tex(self, name: str) -> moderngl.Texture:
         return self._textures[name]
 
+    def _state(self, which: int = 0) -> moderngl.Texture:
+        return self._textures[f"state{self._s ^ which}"]
+
+    def _intent(self, which: int = 0) -> moderngl.Texture:
+        return self._textures[f"intent{self._i ^ which}"]
+
     def _color(self, which: int) -> moderngl.Texture:
         return self._textures[f"color{(self._cur + which) % 2}"]
 
@@ -180,9 +197,11 @@ class GLBackend:
             state = (state + CODE_OFFSET).astype(np.uint8)
         else:
             state[..., :2] = speed
-        self._color(0).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
-        self._tex("state").write(state.tobytes())
-        self._tex("intent").write(np.zeros((self.cfg.height, self.cfg.width), np.uint8).tobytes())
+        for which in (0, 1):   # the other buffer: the "previous step" sliding looks at
+            self._color(which).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
+            self._intent(which).write(np.zeros((self.cfg.height, self.cfg.width), np.uint8).tobytes())
+        self._state().write(state.tobytes())
+        self._needs_intent = True
         if self.tiled:
             self._mark_all_tiles()
 
@@ -195,8 +214,8 @@ class GLBackend:
 
     def _read_state(self) -> np.ndarray:
         if self.codes:
-            return self._read(self._tex("state"), np.uint8, 4).astype(np.int32) - CODE_OFFSET
-        return self._read(self._tex("state"), np.float32, 4)
+            return self._read(self._state(), np.uint8, 4).astype(np.int32) - CODE_OFFSET
+        return self._read(self._state(), np.float32, 4)
 
     def read_speed(self) -> np.ndarray:
         v = self._read_state()[..., :2]
@@ -207,7 +226,7 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
 
     def read_intent(self) -> np.ndarray:
-        stored = self._read(self._tex("intent"), np.uint8, 1)[..., 0]
+        stored = self._read(self._intent(), np.uint8, 1)[..., 0]
         return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
 
     def read_delete(self) -> np.ndarray:
@@ -219,7 +238,7 @@ class GLBackend:
             self._delete_map = (prog, self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1"))
         prog, src = self._delete_map
         prog["u_rotation"].value = self._last_rotation
-        self._bind(self._color(1), self._tex("intent"), src)   # colour(1): the last step's start
+        self._bind(self._color(1), self._intent(), src)   # colour(1): the last step's start
         self._run(prog)
         return self._read(src, np.uint8, 1)[..., 0].copy()
 
@@ -237,7 +256,7 @@ class GLBackend:
                    else self.ctx.texture(size, 2, dtype="f4"))
             self._exports[kind] = (prog, tex)
         prog, tex = self._exports[kind]
-        self._bind(self._tex("state"), tex)
+        self._bind(self._state(), tex)
         self._run(prog)
         return tex
 
@@ -271,30 +290,44 @@ class GLBackend:
         self._programs.clear()
 
     # -- the step --------------------------------------------------------------
-    def step(self, p: StepParams) -> None:
-        color, state, scratch, intent = self._color(0), self._tex("state"), self._tex("scratch"), self._tex("intent")
-        for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
-            self._run_explosions(chunk, color, state)
+    def run(self, steps: list[StepParams]) -> None:
+        """Run consecutive steps, folding each step's intent phases into the
+        previous step's resolve where no explosion comes between them."""
+        for k, p in enumerate(steps):
+            if self.tiled:
+                self._list_tiles()
+            if self._needs_intent:
+                for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
+                    self._run_explosions(chunk)
+                self._set_intent_uniforms("intent", p)
+                self._bind(self._color(0), self._state(), self._intent(), self._color(1))
+                self._dispatch(self._programs["intent"])
+            nxt = steps[k + 1] if k + 1 < len(steps) else None
+            fused = nxt is not None and not nxt.explosions
+            name = "resolve_fused" if fused else "resolve"
+            self._set(name, "u_rotation", p.rotation)
+            self._set(name, "u_ratio", float(np.float32(p.transfer_ratio)))
+            if fused:
+                self._set_intent_uniforms(name, nxt)
+            self._gone.bind_to_storage_buffer(0)
+            self._bind(self._color(0), self._state(), self._intent(), self._color(1), self._state(1),
+                       *([self._intent(1)] if fused else []))
+            self._dispatch(self._programs[name])
+            self._cur ^= 1
+            self._s ^= 1
+            if fused:
+                self._i ^= 1
+            self._needs_intent = not fused
+            self._last_rotation = p.rotation
 
+    def _set_intent_uniforms(self, name: str, p: StepParams) -> None:
         gravity = tuple(int(g) for g in p.gravity) if self.codes else tuple(float(g) for g in p.gravity)
-        self._set("intent", "u_gravity", gravity)
-        self._set("intent", "u_borders", tuple(p.borders))
-        self._set("intent", "u_bounce", float(np.float32(p.bounce)))
-        self._set("intent", "u_salt", p.salt)
-        if self.tiled:
-            self._list_tiles()
-        self._bind(color, state, scratch, intent)
-        self._dispatch(self._programs["intent"])
+        self._set(name, "u_gravity", gravity)
+        self._set(name, "u_borders", tuple(p.borders))
+        self._set(name, "u_bounce", float(np.float32(p.bounce)))
+        self._set(name, "u_salt", p.salt)
 
-        self._set("resolve", "u_rotation", p.rotation)
-        self._set("resolve", "u_ratio", float(np.float32(p.transfer_ratio)))
-        self._gone.bind_to_storage_buffer(0)
-        self._bind(color, scratch, intent, self._color(1), state)
-        self._dispatch(self._programs["resolve"])
-        self._cur ^= 1
-        self._last_rotation = p.rotation
-
-    def _run_explosions(self, chunk: list[Explosion], color, state) -> None:
+    def _run_explosions(self, chunk: list[Explosion]) -> None:
         if self._explode is None:
             self._explode = self._program("explode")
             self._set_static_uniforms("explode")
@@ -302,7 +335,7 @@ class GLBackend:
         data[:len(chunk)] = [(e.x, e.y, e.strength, e.radius) for e in chunk]
         self._explode["u_explosions"].write(data.tobytes())
         self._set("explode", "u_count", len(chunk))
-        self._bind(color, state)
+        self._bind(self._color(0), self._state())
         self._run(self._explode)
 
 

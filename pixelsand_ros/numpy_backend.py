@@ -139,6 +139,7 @@ class NumpyBackend:
         self.arith = FloatArith(cfg) if cfg.precision == "float" else CodeArith(cfg)
         h, w = cfg.height, cfg.width
         self.color = np.zeros((h, w, 4), np.uint8)
+        self.prev_filled = np.zeros((h, w), bool)
         self.vel = self.arith.empty_state(h, w)
         self.move = self.arith.empty_state(h, w)
         self.intent = np.full((h, w), NONE, np.int32)
@@ -151,6 +152,7 @@ class NumpyBackend:
     # -- state in and out ------------------------------------------------
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
         self.color = np.ascontiguousarray(rgba, np.uint8).copy()
+        self.prev_filled = self.color[..., 3] > 0     # occupancy sliding looks at (see _slide)
         self.vel = self.arith.from_speed(speed)
         self.move = self.arith.empty_state(*rgba.shape[:2])
         self.intent.fill(NONE)
@@ -189,6 +191,10 @@ class NumpyBackend:
         pass
 
     # -- the step ----------------------------------------------------------
+    def run(self, steps: list[StepParams]) -> None:
+        for p in steps:
+            self.step(p)
+
     def step(self, p: StepParams) -> None:
         # NaN/inf appear only in lanes that np.where then discards
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -200,6 +206,7 @@ class NumpyBackend:
         mx, my, intent = self._intent(p, filled, vx, vy)
         nvx, nvy, src = self._move(p, filled, intent, vx, vy)
         self._delete(filled, intent, src, nvx, nvy, mx, my)
+        self.prev_filled = filled
 
     def _forces(self, p: StepParams, filled):
         a = self.arith
@@ -256,13 +263,18 @@ class NumpyBackend:
         intent = _MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
         intent = np.where(outside, np.where(blocked, NONE, LEAVE), intent)
         if self.cfg.sliding:
-            intent = self._slide(p, filled, intent, ix, iy)
+            intent = self._slide(p, self.prev_filled, intent, ix, iy)
         self.intent = intent
         return mx, my, intent
 
     def _slide(self, p: StepParams, filled, intent, ix, iy):
         """A vertical move blocked by a particle takes a free diagonal instead,
-        the left or right one first by a per-pixel coin."""
+        the left or right one first by a per-pixel coin.
+
+        ``filled`` is the occupancy at the start of the previous step (of this
+        one right after a load): the GL step folds the intent phase into the
+        previous step's last pass, where only that occupancy is complete. A
+        slide into a pixel filled since is blocked like any move."""
         h, w = filled.shape
         ys, xs = np.mgrid[0:h, 0:w]
         vertical = (ix == 0) & (iy != 0) & (intent < 8)

@@ -1,7 +1,8 @@
 """Assemble compute shaders from the GLSL files in ``shaders/``.
 
 A program is its pass file behind common.glsl, with #defines for exactly the
-features it is built with, so nothing unused is compiled.
+features it is built with, so nothing unused is compiled. A pass file that
+says ``#include_rule`` gets intent_rule.glsl there.
 """
 
 from __future__ import annotations
@@ -32,5 +33,8 @@ def assemble(pass_name: str, defines: Mapping[str, object]) -> str:
         elif value not in (False, None):
             lines.append(f"#define {key} {value}\n")
     lines.append(_read("common.glsl"))
-    lines.append(f"#line 1 1\n{_read(pass_name + '.glsl')}")
+    body = _read(pass_name + ".glsl")
+    if "#include_rule" in body:   # the intent rule shared by the intent and resolve passes
+        body = body.replace("#include_rule", f"#line 1 2\n{_read('intent_rule.glsl')}\n#line 1 1")
+    lines.append(f"#line 1 1\n{body}")
     return "".join(lines)

@@ -22,6 +22,7 @@ __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
 COORD_LIMIT = 1e7       # px: explosion centres beyond this are refused
 STRENGTH_LIMIT = 1e9    # px/s
 MAX_STEPS_PER_CALL = 10_000_000
+STEP_BATCH = 1024       # steps handed to the backend at once
 #: rgba8: at most this many speed codes of gravity in one step (2·max_speed)
 GRAVITY_CODES_CAP = 2 * SPEED_CODE_MAX
 
@@ -187,9 +188,14 @@ class Simulation:
         """Run ``n`` steps of 1/max_speed seconds each."""
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_STEPS_PER_CALL:
             raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {n!r}")
-        for _ in range(int(n)):
-            self._backend.step(self._next_params())
-            self._steps += 1
+        left = int(n)
+        while left:   # in batches, so a long run never holds millions of StepParams
+            batch = []
+            for _ in range(min(left, STEP_BATCH)):
+                batch.append(self._next_params())
+                self._steps += 1
+            self._backend.run(batch)
+            left -= len(batch)
 
     def _next_params(self) -> StepParams:
         cfg = self._config

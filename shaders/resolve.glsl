@@ -9,11 +9,21 @@
 //   less what it pushed into a filled target.
 // Instead of storing a delete signal, a mover re-runs its target's scan.
 
+// With FUSED, phases 1-3 of the next step (intent_rule.glsl) follow for the
+// pixel's own particle, so the next step needs no intent pass: the state
+// written is then the next step's post-force state, and the intents go to
+// u_intent_out. Sliding reads the occupancy at the start of this step, u_color.
+
 layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
 layout(binding = 2, r8ui) readonly uniform uimage2D u_intent;
 layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
 layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+#ifdef FUSED
+layout(binding = 5, r8ui) writeonly uniform uimage2D u_intent_out;
+#define SLIDE_COLOR u_color
+#include_rule
+#endif
 
 layout(std430, binding = 0) buffer Counters { uint gone; };
 #ifdef TILED
@@ -74,11 +84,18 @@ void resolve(ivec2 p, out bool occupied) {
     }
     if (occupied) {
         SVEC4 s = decode(imageLoad(u_state, from));
+        SVEC4 end = SVEC4(end_speed(from, s.xy), s.zw);
         imageStore(u_color_out, p, imageLoad(u_color, from));
-        imageStore(u_state_out, p, encode(SVEC4(end_speed(from, s.xy), s.zw)));
+#ifdef FUSED
+        imageStore(u_intent_out, p, uvec4(next_intent(p, end)));
+#endif
+        imageStore(u_state_out, p, encode(end));
     } else {
         imageStore(u_color_out, p, uvec4(0));
         imageStore(u_state_out, p, encode(SVEC4(0)));
+#ifdef FUSED
+        imageStore(u_intent_out, p, uvec4(0u));
+#endif
     }
 }
 

@@ -6,13 +6,19 @@
 // intent), so skipping never changes the result. Writes the indirect
 // dispatch arguments and the list; the count is zeroed before this pass.
 // A tile is occupied when the last resolve pass stamped it (resolve.glsl).
+// The two intent buffers alternate with the fused passes irregularly, so a
+// tile that stops running has its intent codes zeroed in both here: whatever
+// pass reads them when it runs again finds it empty.
 // (Compiled with LOCAL_X = 64, LOCAL_Y = 1: one invocation per tile.)
 
 uniform ivec2 u_tiles;       // tiles across, down
 uniform uint u_generation;   // the stamp the last resolve pass gave occupied tiles
 
 layout(std430, binding = 1) readonly buffer Occupied { uint occupied_tiles[]; };
-layout(std430, binding = 2) buffer Recent { uint recent[]; };  // neighbourhood occupied last step
+// bit 0: neighbourhood occupied at the previous step; bit 1: ran at the previous step
+layout(std430, binding = 2) buffer Recent { uint recent[]; };
+layout(binding = 0, r8ui) writeonly uniform uimage2D u_intent0;
+layout(binding = 1, r8ui) writeonly uniform uimage2D u_intent1;
 layout(std430, binding = 3) buffer TileArgs { uint groups[3]; uint list[]; };
 
 void main() {
@@ -27,7 +33,18 @@ void main() {
                 near |= uint(occupied_tiles[q.y * u_tiles.x + q.x] == u_generation);
         }
     }
-    bool run = near != 0u || recent[i] != 0u;
-    recent[i] = near;
-    if (run) list[atomicAdd(groups[0], 1u)] = uint(i);
+    uint before = recent[i];
+    bool run = near != 0u || (before & 1u) != 0u;
+    recent[i] = near | (run ? 2u : 0u);
+    if (run) {
+        list[atomicAdd(groups[0], 1u)] = uint(i);
+    } else if ((before & 2u) != 0u) {
+        ivec2 origin = t * ivec2(TILE_X, TILE_Y);
+        for (int y = 0; y < TILE_Y; ++y) {
+            for (int x = 0; x < TILE_X; ++x) {
+                imageStore(u_intent0, origin + ivec2(x, y), uvec4(0u));
+                imageStore(u_intent1, origin + ivec2(x, y), uvec4(0u));
+            }
+        }
+    }
 }

@@ -1,0 +1,69 @@
+// Phases 1-3 for one particle: uniform acceleration, walls, clamp; move
+// accumulation; the intent (a ring index, NONE, or LEAVE through an open
+// side). The move accumulator gives up the pixel whether or not the move will
+// succeed. Used by intent.glsl and, folded into the previous step, by
+// resolve.glsl with FUSED. The includer defines SLIDE_COLOR: the colour image
+// holding the occupancy at the start of the previous step.
+
+uniform SVEC2 u_gravity;     // speed increment of this step
+uniform ivec4 u_borders;     // left, right, top, bottom: 0 closed, 1 open, 2 bounce
+uniform float u_bounce;
+
+float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
+
+#ifdef SLIDING
+uniform uint u_salt;
+
+// one pseudo-random bit per pixel and step (model.pixel_coin)
+int pixel_coin(ivec2 p) {
+    uint h = uint(p.x) * 0x9E3779B1u + uint(p.y) * 0x85EBCA77u + u_salt;
+    h ^= h >> 15;
+    h *= 0x2C1B3C6Du;
+    h ^= h >> 12;
+    return int((h >> 16) & 1u);
+}
+
+// occupancy at the start of the previous step (numpy_backend._slide says why)
+bool empty_before(ivec2 q) { return inside(q) && imageLoad(SLIDE_COLOR, q).a == 0u; }
+
+// granular sliding: a vertical move blocked by a particle takes a free diagonal
+uint slide(ivec2 p, ivec2 step, uint code) {
+    if (step.x != 0 || step.y == 0 || code >= 8u || empty_before(p + step)) return code;
+    int first = pixel_coin(p) == 1 ? 1 : -1;
+    for (int i = 0; i < 2; ++i) {
+        ivec2 d = ivec2(i == 0 ? first : -first, step.y);
+        if (empty_before(p + d)) return MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
+    }
+    return code;
+}
+#endif
+
+// Applies phases 1-3 to particle p's state s (speed, move); returns its
+// intent code as the intent texture stores it (code + INTENT_BIAS).
+uint next_intent(ivec2 p, inout SVEC4 s) {
+    SVEC2 v = s.xy + u_gravity;
+    if (p.x == 0 && u_borders.x != OPEN && v.x < SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.x));
+    if (p.x == u_size.x - 1 && u_borders.y != OPEN && v.x > SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.y));
+    if (p.y == 0 && u_borders.z != OPEN && v.y < SCALAR(0)) v.y = reflect_speed(v.y, wall_factor(u_borders.z));
+    if (p.y == u_size.y - 1 && u_borders.w != OPEN && v.y > SCALAR(0)) v.y = reflect_speed(v.y, wall_factor(u_borders.w));
+    v = clamp_speed(v);
+
+    SCALAR mx = s.z, my = s.w;
+    ivec2 step = ivec2(accumulate(mx, v.x), accumulate(my, v.y));
+    uint code = NONE;
+    if (step != ivec2(0)) {
+        ivec2 t = p + step;
+        if (inside(t)) {
+            code = MOVE_INDEX[(step.y + 1) * 3 + step.x + 1];
+        } else {
+            bool blocked = (t.x < 0 && u_borders.x != OPEN) || (t.x >= u_size.x && u_borders.y != OPEN)
+                        || (t.y < 0 && u_borders.z != OPEN) || (t.y >= u_size.y && u_borders.w != OPEN);
+            code = blocked ? NONE : LEAVE;
+        }
+    }
+#ifdef SLIDING
+    code = slide(p, step, code);
+#endif
+    s = SVEC4(v, mx, my);
+    return code + INTENT_BIAS;
+}
