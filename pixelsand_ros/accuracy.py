@@ -17,7 +17,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .invariants import unique_colours
+from .invariants import tracked, unique_colours
 from .simulation import SimConfig, Simulation
 
 TIMES = (0.25, 0.5, 0.75, 1.0)       # simulated seconds at which errors are measured
@@ -172,12 +172,7 @@ class Result:
 
 def _measure(sim: Simulation, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Positions (pixel centre + move) and speeds of the n tracked particles, by id."""
-    img = sim.read_image()
-    filled = img[..., 3] > 0
-    ys, xs = np.nonzero(filled)
-    ids = ((img[..., 0].astype(np.int64) << 16) | (img[..., 1].astype(np.int64) << 8) | img[..., 2])[filled]
-    order = np.argsort(ids)
-    xs, ys = xs[order], ys[order]
+    _, xs, ys = tracked(sim.read_image())
     move, speed = sim.read_move(), sim.read_speed()
     pos = np.stack([xs + 0.5 + move[ys, xs, 0], ys + 0.5 + move[ys, xs, 1]], -1).astype(np.float64)
     return pos[:n], speed[ys, xs].astype(np.float64)[:n]

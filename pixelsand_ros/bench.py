@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .config import SimConfig
-from .images import _sand
+from .images import sand
 from .simulation import Simulation
 
 #: the dense scene: this share of the canvas is sand, moving
@@ -25,14 +25,14 @@ def dense_moving(w: int, h: int, max_speed: float, seed: int = 1) -> tuple[np.nd
     rng = np.random.default_rng(seed)
     mask = rng.random((h, w)) < DENSE_FILL
     speed = rng.uniform(-0.56, 0.56, (h, w, 2)).astype(np.float32) * np.float32(max_speed)
-    return _sand(h, w, rng, mask), np.where(mask[..., None], speed, 0).astype(np.float32)
+    return sand(h, w, rng, mask), np.where(mask[..., None], speed, 0).astype(np.float32)
 
 
 def falling_stream(w: int, h: int, share: float = 0.05, seed: int = 1) -> np.ndarray:
     """A column covering ``share`` of the canvas, falling onto the floor."""
     x = np.arange(w)[None, :]
     half = max(1, round(w * share / 2))
-    return _sand(h, w, np.random.default_rng(seed), (np.abs(x - w // 2) < half) & np.ones((h, 1), bool))
+    return sand(h, w, np.random.default_rng(seed), (np.abs(x - w // 2) < half) & np.ones((h, 1), bool))
 
 
 def _median_rate(sim: Simulation, steps: int, repeats: int) -> float:
@@ -130,11 +130,13 @@ def ceiling(w: int, h: int, steps: int, repeats: int) -> float:
 
 
 def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
-    """The dense scene's GL step rate beside the ceiling, measured interleaved."""
+    """The dense scene's GL step rate beside the ceiling, measured in turns
+    (one repetition of each at a time) so that drift in the machine's speed
+    affects both alike."""
     image, speed = dense_moving(w, h, 240.0)
     cfg = SimConfig(width=w, height=h, seed=1)
-    gl = step_rate(cfg, image, speed, steps, repeats)
-    top = ceiling(w, h, steps, repeats)
+    pairs = [(step_rate(cfg, image, speed, steps, 1), ceiling(w, h, steps, 1)) for _ in range(repeats)]
+    gl, top = (float(np.median(col)) for col in zip(*pairs))
     return {"size": f"{w}x{h}", "gl_msteps": round(gl * w * h / 1e6, 3),
             "ceiling_msteps": round(top * w * h / 1e6, 3), "share_of_ceiling": round(gl / top, 3)}
 

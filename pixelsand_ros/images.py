@@ -14,7 +14,7 @@ SAND_PALETTE = np.array([(237, 201, 150), (214, 170, 110), (196, 146, 88), (229,
                          (168, 116, 70), (245, 222, 179), (186, 132, 80)], np.int16)
 
 
-def _sand(h: int, w: int, rng: np.random.Generator, mask: np.ndarray) -> np.ndarray:
+def sand(h: int, w: int, rng: np.random.Generator, mask: np.ndarray) -> np.ndarray:
     """Layered sand colours where ``mask`` is set, transparent elsewhere."""
     img = np.zeros((h, w, 4), np.uint8)
     band = np.maximum(2, h // 24)
@@ -35,7 +35,7 @@ def pour(w: int, h: int, seed: int = 0) -> np.ndarray:
     half = max(1, w // 14)
     column = (np.abs(x - w // 2) < half) & (y < int(h * 0.7)) & (rng.random((h, w)) < 0.8)
     floor = y >= h - max(1, h // 12)
-    return _sand(h, w, rng, column | floor)
+    return sand(h, w, rng, column | floor)
 
 
 def heap(w: int, h: int, seed: int = 0) -> np.ndarray:
@@ -44,12 +44,12 @@ def heap(w: int, h: int, seed: int = 0) -> np.ndarray:
     x = np.arange(w)[None, :]
     y = np.arange(h)[:, None]
     top = h - (h * 0.55) * np.maximum(0.0, 1.0 - np.abs(x - w / 2) / (w * 0.4))
-    return _sand(h, w, rng, y >= top)
+    return sand(h, w, rng, y >= top)
 
 
 def full(w: int, h: int, seed: int = 0) -> np.ndarray:
     """Every pixel a particle."""
-    return _sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
+    return sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
 
 
 def empty(w: int, h: int, seed: int = 0) -> np.ndarray:
@@ -61,7 +61,7 @@ def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
     """The benchmark scene: the lower 60 % about half filled with loose sand."""
     rng = np.random.default_rng(seed)
     mask = (rng.random((h, w)) < 0.5) & (np.arange(h)[:, None] >= int(h * 0.4))
-    return _sand(h, w, rng, mask)
+    return sand(h, w, rng, mask)
 
 
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {

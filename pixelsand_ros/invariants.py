@@ -31,7 +31,7 @@ def unique_colours(mask: np.ndarray) -> np.ndarray:
     return img
 
 
-def _tracked(img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tracked(img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ids, x, y) of the particles, sorted by id."""
     filled = img[..., 3] > 0
     ys, xs = np.nonzero(filled)
@@ -64,7 +64,7 @@ class InvariantMonitor:
 
     def __post_init__(self) -> None:
         self._prev = self.sim.read_image()
-        self._ids, self._xs, self._ys = _tracked(self._prev)
+        self._ids, self._xs, self._ys = tracked(self._prev)
         self.start_count = len(self._ids)
 
     def _fail(self, name: str, detail: str) -> None:
@@ -87,7 +87,7 @@ class InvariantMonitor:
         filled = img[..., 3] > 0
         if speed[~filled].any():
             self._fail("finite", "speed left behind in an empty pixel")
-        ids, xs, ys = _tracked(img)
+        ids, xs, ys = tracked(img)
         self._check_count(ids, sim)
         self._check_moves(ids, xs, ys)
         self._prev, self._ids, self._xs, self._ys = img, ids, xs, ys

@@ -213,11 +213,16 @@ def run_case(case: StabilityCase, quick: bool = False) -> Outcome:
                          f"dropped {result.dropped_s:.3f} s")
             monitor.check()
         else:
-            for i in range(steps):
-                for e in case.explosions.get(i, []):
+            done = 0
+            while done < steps:
+                for e in case.explosions.get(done, []):
                     sim.explode(*e)
-                sim.step()
-                if (i + 1) % case.check_every == 0 or i + 1 == steps:
+                # up to the next check or explosion in one call, so the steps run as one batch
+                chunk = min(case.check_every - done % case.check_every, steps - done,
+                            min((k - done for k in case.explosions if k > done), default=steps))
+                sim.step(chunk)
+                done += chunk
+                if done % case.check_every == 0 or done == steps:
                     monitor.check()
         notes.extend(_case_notes(case, sim, mask, steps))
         clamped = monitor.worst_speed >= cfg.max_speed * 0.999

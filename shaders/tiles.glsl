@@ -36,15 +36,16 @@ void main() {
     uint before = recent[i];
     bool run = near != 0u || (before & 1u) != 0u;
     recent[i] = near | (run ? 2u : 0u);
-    if (run) {
-        list[atomicAdd(groups[0], 1u)] = uint(i);
-    } else if ((before & 2u) != 0u) {
-        ivec2 origin = t * ivec2(TILE_X, TILE_Y);
-        for (int y = 0; y < TILE_Y; ++y) {
-            for (int x = 0; x < TILE_X; ++x) {
-                imageStore(u_intent0, origin + ivec2(x, y), uvec4(0u));
-                imageStore(u_intent1, origin + ivec2(x, y), uvec4(0u));
-            }
+    if (run) list[atomicAdd(groups[0], 1u)] = uint(i);
+    // a tile that just stopped: clear its codes. The trip count is per lane, so
+    // (llvmpipe running every path under a mask) the loop costs nothing unless
+    // some tile of the batch needs it.
+    int rows = (!run && (before & 2u) != 0u) ? TILE_Y : 0;
+    ivec2 origin = t * ivec2(TILE_X, TILE_Y);
+    for (int y = 0; y < rows; ++y) {
+        for (int x = 0; x < TILE_X; ++x) {
+            imageStore(u_intent0, origin + ivec2(x, y), uvec4(0u));
+            imageStore(u_intent1, origin + ivec2(x, y), uvec4(0u));
         }
     }
 }

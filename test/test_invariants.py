@@ -116,3 +116,26 @@ def test_free_fall_matches_kinematics(precision):
         y = np.nonzero(sim.read_image()[..., 3])[0][0]
         assert abs((y + 0.5) - (0.5 + 100.0)) <= 2.5
         assert abs(sim.read_speed()[y, 1, 1] - 200.0) <= 4.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sliding_column_settles_no_steeper_than_45_degrees(backend):
+    w, h = 120, 70
+    mask = np.zeros((h, w), bool)
+    mask[5:65, 55:65] = True              # a column 10 wide, 60 tall
+    with Simulation(SimConfig(width=w, height=h, sliding=True, backend=backend)) as sim:
+        sim.load_image(unique_colours(mask))
+        sim.step(900)
+        heights = (sim.read_image()[..., 3] > 0).sum(axis=0)
+    assert heights.max() < 30                      # it spread out instead of standing
+    assert np.abs(np.diff(heights)).max() <= 1     # one pixel up per pixel across: 45° at most
+
+
+def test_without_sliding_a_column_stands():
+    mask = np.zeros((70, 40), bool)
+    mask[5:65, 15:25] = True
+    with Simulation(SimConfig(width=40, height=70, sliding=False)) as sim:
+        sim.load_image(unique_colours(mask))
+        sim.step(900)
+        heights = (sim.read_image()[..., 3] > 0).sum(axis=0)
+    assert heights.max() == 60 and (heights > 0).sum() == 10
