@@ -16,6 +16,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/shaders", glob("shaders/*.glsl")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenes", glob("config/scenes/*.yaml")),
     ],
     install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml"],
     extras_require={

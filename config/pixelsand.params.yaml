@@ -3,7 +3,7 @@
 # (read-only) = fixed at start; the others can be changed live with ros2 param set.
 pixelsand:
   ros__parameters:
-    scene: default              # (read-only) built-in scene giving these defaults
+    scene: default              # (read-only) built-in scene name or a scene .yaml path
     width: 320                  # (read-only) canvas width, px
     height: 240                 # (read-only) canvas height, px
     rate: 30.0                  # frames per second, Hz [0.1, 240]

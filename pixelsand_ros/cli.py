@@ -147,7 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     render = sub.add_parser("render", help="run a scene and write a GIF or PNG frames, print JSON stats")
-    render.add_argument("--scene", default="default", help="scene name (default: %(default)s)")
+    render.add_argument("--scene", default="default",
+                        help="a built-in scene name or a scene .yaml file (default: %(default)s)")
     render.add_argument("--out", default="out/render.gif",
                         help="a .gif, a .png (last frame) or a folder for PNG frames (default: %(default)s)")
     render.add_argument("--frames", type=_positive_int, default=150, help="frames to render (default: %(default)s)")

@@ -47,6 +47,20 @@ def heap(w: int, h: int, seed: int = 0) -> np.ndarray:
     return sand(h, w, rng, y >= top)
 
 
+def sparks(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """Three bright clusters up in the air (for fireworks) over a thin floor layer."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w]
+    img = sand(h, w, rng, y >= h - max(1, h // 30))
+    hues = ((255, 90, 40), (80, 230, 120), (180, 90, 255))
+    for (cx, cy), rgb in zip(((0.25, 0.3), (0.5, 0.2), (0.75, 0.3)), hues):
+        disc = (x - cx * w) ** 2 + (y - cy * h) ** 2 < (0.06 * w) ** 2
+        shade = np.clip(np.array(rgb)[None, :] + rng.integers(-40, 41, (int(disc.sum()), 3)), 0, 255)
+        img[disc, :3] = shade.astype(np.uint8)
+        img[disc, 3] = 255
+    return img
+
+
 def full(w: int, h: int, seed: int = 0) -> np.ndarray:
     """Every pixel a particle."""
     return sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
@@ -65,7 +79,7 @@ def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
 
 
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
-    "pour": pour, "heap": heap, "full": full, "empty": empty, "dense": dense,
+    "pour": pour, "heap": heap, "sparks": sparks, "full": full, "empty": empty, "dense": dense,
 }
 
 

@@ -83,7 +83,8 @@ def _ranged(name: str, low: float, high: float) -> Callable[[float], float]:
 
 
 PARAMS: dict[str, ParamSpec] = {
-    "scene": ParamSpec(S, "built-in scene that gives the defaults below: default", read_only=True),
+    "scene": ParamSpec(S, "scene that gives the defaults below: a built-in name (default, fireworks) or a "
+                          "scene .yaml file", read_only=True),
     "width": ParamSpec(I, "canvas width, px", True, int_range=(1, C.MAX_SIDE)),
     "height": ParamSpec(I, "canvas height, px", True, int_range=(1, C.MAX_SIDE)),
     "rate": ParamSpec(D, "frames per second, Hz", float_range=(0.1, 240.0), check=_ranged("rate", 0.1, 240.0)),

@@ -1,16 +1,21 @@
-"""Scenes: a configuration, an initial image and timed inputs.
+"""Scenes: a configuration, an initial image and timed inputs, read from YAML
+files (``config/scenes/*.yaml`` are the built-in ones).
 
-Only the built-in default scene exists so far; scene files come later.
+Errors name the file, the key path and what is accepted.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from .config import SimConfig
 from .images import resolve_image
+from .resources import config_path
 
 
 @dataclass(frozen=True)
@@ -56,30 +61,118 @@ class Scene:
         return replace(self, config=replace(self.config, **changes))
 
 
-def default_scene() -> Scene:
-    """Sand poured from a column onto a floor, blown up again and again."""
-    cfg = SimConfig(width=320, height=240, max_speed=240.0, gravity=(0.0, 300.0),
-                    transfer_ratio=0.4, seed=1, sliding=True)
-    return Scene(
-        name="default",
-        config=cfg,
-        image="builtin:pour",
-        explosions=(
-            TimedExplosion(at=2.5, x=0.5, y=0.9, strength=3000.0, radius=0.25, every=6.0),
-            TimedExplosion(at=4.5, x=0.31, y=0.95, strength=700.0, radius=0.14, every=6.0),
-            TimedExplosion(at=6.5, x=0.69, y=0.95, strength=700.0, radius=0.14, every=6.0),
-        ),
-    )
+# -- the schema -------------------------------------------------------------------
+class SceneError(ValueError):
+    """A scene file that does not follow the schema; says where and what is accepted."""
 
 
-SCENES = {"default": default_scene}
+#: top-level keys: name → (kind, SimConfig field or None)
+_TOP = {"name": "string", "canvas": "mapping", "precision": "string", "max_speed": "number",
+        "gravity": "pair", "transfer_ratio": "number", "borders": "borders", "bounce": "number",
+        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list"}
+_CANVAS = {"width": "int", "height": "int"}
+_EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
+              "every": "number"}
+_EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
+_KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
+          "bool": "true or false", "pair": "a list of two numbers [x, y]", "list": "a list",
+          "borders": "one border kind or a list of four (left, right, top, bottom)"}
+
+
+def _check_kind(where: str, value: Any, kind: str) -> Any:
+    number = (int, float)
+    ok = {"string": isinstance(value, str), "mapping": isinstance(value, dict),
+          "number": isinstance(value, number) and not isinstance(value, bool),
+          "int": isinstance(value, int) and not isinstance(value, bool),
+          "bool": isinstance(value, bool), "list": isinstance(value, list),
+          "pair": isinstance(value, list) and len(value) == 2
+                  and all(isinstance(v, number) and not isinstance(v, bool) for v in value),
+          "borders": isinstance(value, str) or (isinstance(value, list) and all(isinstance(v, str) for v in value))
+          }[kind]
+    if not ok:
+        raise SceneError(f"{where}: must be {_KINDS[kind]}, got {value!r}")
+    return value
+
+
+def _check_keys(where: str, data: dict, accepted: dict) -> None:
+    for key in data:
+        if key not in accepted:
+            raise SceneError(f"{where}: unknown key {key!r}; accepted: {', '.join(accepted)}")
+        _check_kind(f"{where}.{key}" if where else key, data[key], accepted[key])
+
+
+def parse_scene(data: Any, source: str) -> Scene:
+    """A scene from parsed YAML; ``source`` names it in errors."""
+    if not isinstance(data, dict):
+        raise SceneError(f"{source}: a scene file must be a mapping of keys, got {type(data).__name__}")
+    try:
+        _check_keys("", data, _TOP)
+    except SceneError as exc:
+        raise SceneError(f"{source}: {exc}".replace(": : ", ": top level: ")) from None
+    canvas = data.get("canvas", {})
+    try:
+        _check_keys("canvas", canvas, _CANVAS)
+        explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
+    except SceneError as exc:
+        raise SceneError(f"{source}: {exc}") from None
+    fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "seed")
+              if k in data}
+    if "gravity" in data:
+        fields["gravity"] = tuple(data["gravity"])
+    if "borders" in data:
+        fields["borders"] = data["borders"] if isinstance(data["borders"], str) else tuple(data["borders"])
+    try:
+        cfg = SimConfig(**{**canvas, **fields})
+    except ValueError as exc:   # SimConfig names the field; say which file
+        raise SceneError(f"{source}: {exc}") from None
+    return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
+                 explosions=explosions)
+
+
+def _explosion(i: int, e: Any) -> TimedExplosion:
+    where = f"explosions[{i}]"
+    _check_kind(where, e, "mapping")
+    _check_keys(where, e, _EXPLOSION)
+    missing = [k for k in _EXPLOSION_REQUIRED if k not in e]
+    if missing:
+        raise SceneError(f"{where}: missing {', '.join(missing)}; an explosion needs {', '.join(_EXPLOSION_REQUIRED)}"
+                         " and may repeat with every")
+    if e["radius"] <= 0 or e["at"] < 0 or ("every" in e and e["every"] <= 0):
+        raise SceneError(f"{where}: at must be >= 0, radius and every > 0; got {e}")
+    return TimedExplosion(**{k: float(v) for k, v in e.items()})
+
+
+def load_scene_file(path: str | Path) -> Scene:
+    """Read a scene file; an image path in it is relative to the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise SceneError(f"cannot read scene file {str(path)!r}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{path}: not valid YAML ({exc})") from None
+    scene = parse_scene(data, str(path))
+    if not scene.image.startswith("builtin:"):
+        scene = replace(scene, image=str((path.parent / scene.image).resolve()))
+    return scene
+
+
+def builtin_scenes() -> list[str]:
+    return sorted(p.stem for p in config_path("scenes").glob("*.yaml"))
 
 
 def load_scene(name: str) -> Scene:
-    """A scene by name."""
-    if name not in SCENES:
-        raise ValueError(f"unknown scene {name!r}; known: {', '.join(sorted(SCENES))}")
-    return SCENES[name]()
+    """A built-in scene by name, or a scene file by path."""
+    if name.endswith((".yaml", ".yml")) or "/" in name:
+        return load_scene_file(name)
+    if name not in builtin_scenes():
+        raise SceneError(f"unknown scene {name!r}; built-in: {', '.join(builtin_scenes())}, or a path to a .yaml file")
+    return load_scene_file(config_path("scenes") / f"{name}.yaml")
+
+
+def default_scene() -> Scene:
+    """Sand poured from a column onto a floor, blown up again and again."""
+    return load_scene("default")
 
 
 class SceneRunner:

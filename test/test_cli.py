@@ -50,4 +50,5 @@ def test_bench_json(tmp_path):
 def test_bad_scene_is_one_clear_line():
     res = pixelsand("render", "--scene", "nope", "--frames", "1")
     assert res.returncode == 1
-    assert res.stderr.strip().splitlines() == ["pixelsand: error: unknown scene 'nope'; known: default"]
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pixelsand: error: unknown scene 'nope'; built-in: default")

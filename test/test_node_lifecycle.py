@@ -80,3 +80,28 @@ def test_use_sim_time_stamps_frames_from_clock():
     finally:
         c.close()
         assert stop_node(proc)[0] == 0
+
+
+def test_scene_parameter_takes_a_name_or_a_file(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text("canvas: {width: 40, height: 24}\nimage: builtin:heap\nborders: open\n")
+    for scene, size in (("fireworks", (320, 240)), (str(path), (40, 24))):
+        proc = start_node(f"scene:={scene}", name="scened")
+        c = Client()
+        try:
+            c.subscribe(Image, "/scened/image", "image")
+            c.wait_for(lambda: c.received["image"], 30, f"a frame of {scene}")
+            msg = c.received["image"][-1][1]
+            assert (msg.width, msg.height) == size
+        finally:
+            c.close()
+            assert stop_node(proc)[0] == 0
+
+
+def test_bad_scene_file_is_one_clear_line(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("canvas: {width: 40, hieght: 24}\n")
+    status, out = wait_exit(start_node(f"scene:={path}"))
+    errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
+    assert status == 1 and len(errors) == 1
+    assert "bad.yaml" in errors[0] and "hieght" in errors[0] and "accepted: width, height" in errors[0]

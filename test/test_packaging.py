@@ -39,6 +39,8 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     assert sorted(p.name for p in (share / "shaders").iterdir()) == sorted(
         p.name for p in (ROOT / "shaders").glob("*.glsl"))
     assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").glob("*.yaml")}
+    assert {p.name for p in (share / "config" / "scenes").iterdir()} == {
+        p.name for p in (ROOT / "config" / "scenes").glob("*.yaml")}
 
     # the installed package finds its own share/ folder through the ament index
     site = next(prefix.glob("lib/python3*/site-packages"))
