@@ -44,6 +44,12 @@ MAX_QUEUED_EXPLOSIONS = 64
 #: explosion centres are accepted up to one canvas size outside the canvas
 OFF_CANVAS_MARGIN = 1.0
 WARN_THROTTLE_S = 2.0
+#: ~/debug/<name> topics: the map as (bytes, encoding)
+DEBUG_MAPS = {
+    "move": lambda sim: (np.ascontiguousarray(sim.read_move(), "<f4").tobytes(), "32FC2"),
+    "intent": lambda sim: (sim.read_intent().tobytes(), "mono8"),
+    "delete": lambda sim: (sim.read_delete().tobytes(), "mono8"),
+}
 STATS_PERIOD_S = 0.5
 
 
@@ -155,6 +161,7 @@ class PixelSandNode(Node):
         self._force = (0.0, 0.0)
         self._explosions: deque[tuple[float, float, float, float]] = deque(maxlen=MAX_QUEUED_EXPLOSIONS)
         self.counters = {"frames": 0, "readback_image": 0, "readback_speed": 0, "readback_speed_color": 0,
+                         "readback_debug": 0,
                          "refused": 0, "explosions_received": 0, "explosions_dropped": 0}
         self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
         self._make_interfaces()
@@ -271,6 +278,7 @@ class PixelSandNode(Node):
         self.pub_speed = self.create_publisher(Image, "~/speed", qos)
         self.pub_speed_color = self.create_publisher(Image, "~/speed_color", qos)
         self.pub_stats = self.create_publisher(DiagnosticStatus, "~/stats", 10)
+        self.pub_debug = {name: self.create_publisher(Image, f"~/debug/{name}", qos) for name in DEBUG_MAPS}
         self.create_subscription(PointStamped, "~/explosion", self._on_explosion, 100)
         self.create_subscription(AccelStamped, "~/force", self._on_force, 10)
         self.create_subscription(Image, "~/reset_image", self._on_reset_image, 2)
@@ -380,6 +388,21 @@ class PixelSandNode(Node):
                 continue
             self.counters[f"readback_{name}"] += 1
             pub.publish(self._message(name, enc, stamp))
+        for name, pub in self.pub_debug.items():
+            if pub.get_subscription_count() > 0:
+                self.counters["readback_debug"] += 1
+                pub.publish(self._debug_message(name, stamp))
+
+    def _debug_message(self, name: str, stamp) -> Image:
+        """A debug view: move as 32FC2 px, intent and delete as mono8 codes
+        (0-7: ring index of model.RING, 8: none, 9: leaving)."""
+        data, encoding = DEBUG_MAPS[name](self.sim)
+        msg = Image(height=self.sim.height, width=self.sim.width, encoding=encoding, is_bigendian=0,
+                    step=self.sim.width * (8 if encoding == "32FC2" else 1))
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.p("frame_id")
+        msg.data = array.array("B", data)
+        return msg
 
     def _message(self, name: str, encoding: str, stamp) -> Image:
         """The Image for one map. rgba8, 32FC2 and speed colours are read

@@ -134,6 +134,23 @@ def test_other_encodings(client, encoding, channels):
     pause(client, False)
 
 
+@pytest.mark.parametrize("name,encoding", [("move", "32FC2"), ("intent", "mono8"), ("delete", "mono8")])
+def test_debug_maps_only_while_subscribed(client, name, encoding):
+    before = latest_stats(client)["readback_debug"]
+    client.spin_for(0.6)
+    assert latest_stats(client)["readback_debug"] == before     # nobody listens: nothing read
+    client.subscribe(Image, f"{NODE}/debug/{name}", name)
+    msg = next_frame(client, name)
+    client.unsubscribe(name)
+    data = image_array(msg)
+    assert msg.encoding == encoding and data.shape[:2] == (H, W)
+    if encoding == "32FC2":
+        assert np.isfinite(data).all() and np.abs(data).max() <= 0.5 + 1e-6
+    else:
+        assert data.max() <= 9 and (data != 8).any()            # some particle is moving
+    client.spin_for(0.6)
+
+
 def test_reset_restores_initial_image_byte_for_byte(client):
     pause(client)
     assert client.call(Trigger, f"{NODE}/reset", Trigger.Request()).success
