@@ -25,4 +25,5 @@ pixelsand:
     explosion_radius: 40.0      # px
     encoding: rgba8             # ~/image encoding: rgba8 | rgb8 | bgr8 | mono8
     backend: gl                 # (read-only) gl | numpy
+    speed_lines: 0.0            # fading trails on ~/image only, fade per frame [0, 0.99]; 0 = off
     status_period: 0.0          # s between status log lines; 0 = off

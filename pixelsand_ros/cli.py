@@ -12,6 +12,7 @@ import numpy as np
 
 from . import images
 from .config import BACKENDS, PRECISIONS
+from .display import SpeedLines
 from .gl_context import GLUnavailableError
 from .scenes import SceneRunner, load_scene
 from .simulation import Simulation
@@ -36,6 +37,7 @@ def _render(args: argparse.Namespace) -> dict:
     scene = scene.with_config(**changes)
     out = Path(args.out)
     frames: list[np.ndarray] = []
+    lines = SpeedLines(args.speed_lines)
     with Simulation(scene.config) as sim:
         sim.load_image(scene.initial_image())
         runner = SceneRunner(scene, sim)
@@ -43,7 +45,7 @@ def _render(args: argparse.Namespace) -> dict:
         started = time.perf_counter()
         for _ in range(args.frames):
             runner.advance(1.0 / args.fps)
-            frames.append(images.on_background(sim.read_image()))
+            frames.append(images.on_background(lines.apply(sim.read_image())))
         wall = time.perf_counter() - started
         stats = {"scene": scene.name, "backend": sim.backend_name, "precision": sim.config.precision,
                  "width": sim.width, "height": sim.height, "frames": args.frames,
@@ -156,6 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--backend", choices=BACKENDS, help="override the scene's backend")
     render.add_argument("--precision", choices=PRECISIONS, help="override the scene's precision")
     render.add_argument("--seed", type=int, help="override the scene's seed")
+    render.add_argument("--speed-lines", type=float, default=0.0, metavar="FADE",
+                        help="fading trails in [0, 0.99] on the frames only (default: 0, none)")
 
     bench = sub.add_parser("bench", help="steps/s of the GL path beside the CPU reference")
     bench.add_argument("--sizes", default="256x256,512x512,1920x1080", help="WxH list (default: %(default)s)")

@@ -327,6 +327,53 @@ class GLBackend:
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
 
+    def _lazy(self, name: str) -> moderngl.ComputeShader:
+        """A program compiled on first use (features a scene may never touch)."""
+        if name not in self._programs:
+            self._programs[name] = self._program(name)
+            self._set_static_uniforms(name)
+        return self._programs[name]
+
+    def shift(self, dx: int, dy: int) -> None:
+        prog = self._lazy("shift")
+        self._set("shift", "u_offset", (dx % self.cfg.width, dy % self.cfg.height))
+        self._bind(self._color(0), self._state(), self._color(1), self._state(1))
+        self._run(prog)
+        self._cur ^= 1
+        self._s ^= 1
+        self._after_edit()
+
+    def stamp(self, rgba: np.ndarray, x: int, y: int) -> int:
+        prog = self._lazy("stamp")
+        h, w = rgba.shape[:2]
+        tex = self.ctx.texture((w, h), 4, data=np.ascontiguousarray(rgba).tobytes(), dtype="u1")
+        counter = self.ctx.buffer(np.zeros(1, np.uint32).tobytes())
+        try:
+            self._set("stamp", "u_origin", (x, y))
+            self._set("stamp", "u_stamp_size", (w, h))
+            counter.bind_to_storage_buffer(0)
+            self._bind(self._color(0), self._state(), tex)
+            prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
+            self.ctx.memory_barrier()
+            placed = int(np.frombuffer(counter.read(), np.uint32)[0])
+        finally:
+            tex.release()
+            counter.release()
+        self._after_edit()
+        return placed
+
+    def _after_edit(self) -> None:
+        """The canvas changed outside a step: as after a load, the next step
+        starts afresh and sliding's "previous step" is the edited canvas, so
+        the other colour buffer gets a copy of it (a shift by 0)."""
+        prog = self._lazy("shift")
+        self._set("shift", "u_offset", (0, 0))
+        self._bind(self._color(0), self._state(), self._color(1), self._state(1))
+        self._run(prog)
+        self._needs_intent = True
+        if self.tiled:
+            self._mark_all_tiles()
+
     def _run_explosions(self, chunk: list[Explosion]) -> None:
         if self._explode is None:
             self._explode = self._program("explode")

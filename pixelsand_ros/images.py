@@ -140,9 +140,9 @@ BACKGROUND = (24, 26, 32)
 
 
 def on_background(rgba: np.ndarray, bg: tuple[int, int, int] = BACKGROUND) -> np.ndarray:
-    """RGB for display: particles over a dark background."""
-    filled = rgba[..., 3:4] > 0
-    return np.where(filled, rgba[..., :3], np.array(bg, np.uint8)).astype(np.uint8)
+    """RGB for display: the image alpha-blended over a dark background."""
+    a = rgba[..., 3:4].astype(np.float32) / 255.0
+    return np.rint(rgba[..., :3] * a + np.array(bg, np.float32) * (1 - a)).astype(np.uint8)
 
 
 def write_png(path: str | Path, rgba: np.ndarray) -> None:

@@ -29,6 +29,7 @@ from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
 from . import config as C
+from .display import SpeedLines
 from .gl_context import GLUnavailableError
 from .image_codec import OUTPUT_ENCODINGS, decode_image, encode_frame
 from .images import fit_to_canvas, read_png, resolve_image
@@ -124,6 +125,9 @@ PARAMS: dict[str, ParamSpec] = {
     "encoding": ParamSpec(S, "encoding of ~/image: rgba8 | rgb8 | bgr8 | mono8",
                           check=_choice("encoding", OUTPUT_ENCODINGS)),
     "backend": ParamSpec(S, "gl | numpy (the CPU reference)", True, check=_choice("backend", C.BACKENDS)),
+    "speed_lines": ParamSpec(D, "fading trails on ~/image only, never in the state: the fade per frame, "
+                                "0 = off (then ~/image is read straight into the message)",
+                             float_range=(0.0, 0.99), check=_ranged("speed_lines", 0, 0.99)),
     "status_period": ParamSpec(D, "seconds between status log lines; 0 turns them off",
                                float_range=(0.0, 3600.0), check=_ranged("status_period", 0, 3600)),
 }
@@ -138,7 +142,7 @@ def _defaults(scene: Scene) -> dict[str, Any]:
         "sliding": cfg.sliding, "image": scene.image, "frame_id": "pixelsand", "reliability": "reliable",
         "depth": 1, "seed": cfg.seed, "time_scale": 1.0, "max_substeps_per_frame": 16,
         "explosion_strength": 600.0, "explosion_radius": 40.0, "encoding": "rgba8", "backend": cfg.backend,
-        "status_period": 0.0,
+        "speed_lines": 0.0, "status_period": 0.0,
     }
 
 
@@ -164,6 +168,7 @@ class PixelSandNode(Node):
                          "readback_debug": 0,
                          "refused": 0, "explosions_received": 0, "explosions_dropped": 0}
         self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
+        self._lines = SpeedLines(self.p("speed_lines"))
         self._make_interfaces()
         self._last_tick = self.get_clock().now()
         self._window = (time.perf_counter(), self.sim.sim_time, 0)
@@ -260,6 +265,8 @@ class PixelSandNode(Node):
                 self.sim.set_bounce(value)
             elif name == "rate":
                 self._make_timer()
+            elif name == "speed_lines":
+                self._lines = SpeedLines(value)
             elif name == "image":
                 self._initial = self._image_from_param(value)
                 self._reset()
@@ -329,14 +336,16 @@ class PixelSandNode(Node):
                                 IMAGE_MAX_PIXELS)
         except ValueError as exc:
             return self._refuse("reset_image", str(exc))
-        self.sim.load_image(fit_to_canvas(rgba, self.sim.width, self.sim.height))
-        self._explosions.clear()
-        self.runner.restart()
-        self._publish()
+        self._load(fit_to_canvas(rgba, self.sim.width, self.sim.height))
 
     def _reset(self) -> None:
-        self.sim.load_image(self._initial)
+        self._load(self._initial)
+
+    def _load(self, rgba: np.ndarray) -> None:
+        """Start again from an image: queued explosions, trails and the scene's timeline go too."""
+        self.sim.load_image(rgba)
         self._explosions.clear()
+        self._lines.reset()
         self.runner.restart()
         self._publish()
 
@@ -416,8 +425,8 @@ class PixelSandNode(Node):
             self._messages[(name, encoding)] = msg
         msg.header.stamp = stamp
         msg.header.frame_id = self.p("frame_id")
-        if name == "image" and encoding != "rgba8":
-            data, _ = encode_frame(self.sim.read_image(), encoding)
+        if name == "image" and (encoding != "rgba8" or self._lines.fade > 0):
+            data, _ = encode_frame(self._lines.apply(self.sim.read_image()), encoding)
             msg.data = array.array("B", data)
         else:
             self.sim.read_into(name, msg.data)

@@ -176,6 +176,26 @@ class NumpyBackend:
     def particle_count(self) -> int:
         return int(np.count_nonzero(self.color[..., 3]))
 
+    def shift(self, dx: int, dy: int) -> None:
+        for name in ("color", "vel", "move"):
+            setattr(self, name, np.roll(getattr(self, name), (dy, dx), axis=(0, 1)))
+        self.prev_filled = self.color[..., 3] > 0     # as after a load (see GLBackend._after_edit)
+
+    def stamp(self, rgba: np.ndarray, x: int, y: int) -> int:
+        h, w = self.color.shape[:2]
+        sh, sw = rgba.shape[:2]
+        x0, y0, x1, y1 = max(0, x), max(0, y), min(w, x + sw), min(h, y + sh)
+        if x0 >= x1 or y0 >= y1:
+            return 0
+        src = rgba[y0 - y:y1 - y, x0 - x:x1 - x]
+        win = (slice(y0, y1), slice(x0, x1))
+        place = (src[..., 3] > 0) & (self.color[win][..., 3] == 0)
+        self.color[win][place] = src[place]
+        self.vel[win][place] = 0
+        self.move[win][place] = 0
+        self.prev_filled = self.color[..., 3] > 0
+        return int(place.sum())
+
     def read_into(self, what: str, buffer) -> None:
         data = {"image": self.read_color, "speed": self.read_speed,
                 "speed_color": lambda: speed_color(self.read_speed(), self.cfg.max_speed)}[what]()

@@ -183,6 +183,30 @@ class Simulation:
             raise ValueError(f"explosion radius must be > 0, got {radius:g}")
         self._pending.append(Explosion(x, y, strength, radius))
 
+    def shift(self, dx: int, dy: int) -> None:
+        """Scroll the whole state by (dx, dy) pixels (x right, y down); what
+        leaves one side re-enters on the other."""
+        for name, v in (("dx", dx), ("dy", dy)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ValueError(f"shift {name} must be an integer number of pixels, got {v!r}")
+        self._backend.shift(int(dx), int(dy))
+
+    def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0) -> int:
+        """Stamp an image into the canvas with its top-left pixel at (x, y):
+        its opaque pixels become particles at rest where the canvas is empty
+        (filled pixels keep theirs; what falls outside the canvas is dropped).
+        Returns how many particles were placed."""
+        if not isinstance(rgba, np.ndarray) or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 \
+                or min(rgba.shape[:2]) < 1:
+            raise ValueError("stamp must be a numpy array of shape (height, width, 4) and dtype uint8, got "
+                             f"{getattr(rgba, 'shape', type(rgba).__name__)} {getattr(rgba, 'dtype', '')}")
+        if max(rgba.shape[:2]) > MAX_SIDE:
+            raise ValueError(f"stamp sides must be at most {MAX_SIDE}, got {rgba.shape[1]}x{rgba.shape[0]}")
+        for name, v in (("x", x), ("y", y)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or abs(v) > COORD_LIMIT:
+                raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {v!r}")
+        return self._backend.stamp(rgba, int(x), int(y))
+
     # -- stepping --------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Run ``n`` steps of 1/max_speed seconds each."""

@@ -93,3 +93,25 @@ def test_sparse_canvas_runs_few_tiles():
     with Case("speck", mask).build("gl", "float") as sim:
         sim.step(3)
         assert sim.active_fraction() < 0.05
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_shift_and_stamp_agree_and_keep_going(precision):
+    case = dense_pile(64, 48)
+    stamp = np.zeros((10, 12, 4), np.uint8)
+    stamp[2:8, 1:11] = (250, 10, 10, 255)
+    sims = [case.build(b, precision) for b in ("gl", "numpy")]
+    try:
+        placed = []
+        for sim in sims:
+            sim.step(30)
+            sim.shift(7, -3)
+            placed.append(sim.stamp(stamp, 40, 2))
+            sim.step(40)
+        assert placed[0] == placed[1] > 0
+        gl, ref = sims
+        np.testing.assert_array_equal(gl.read_image(), ref.read_image())
+        np.testing.assert_array_equal(gl.read_speed(), ref.read_speed())
+    finally:
+        for sim in sims:
+            sim.close()

@@ -128,3 +128,44 @@ def test_read_into_fills_a_buffer_with_what_read_gives(sim, what, dtype, read):
                                               ("image", bytes(20 * 24 * 4), "writable")])
 def test_read_into_refuses_bad_buffers(sim, what, buffer, word):
     _call_bad(sim, lambda s: s.read_into(what, buffer), word)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_shift_wraps_the_whole_state(backend):
+    case = dense_pile(24, 20)
+    with case.build(backend, "float") as s:
+        s.step(4)
+        img, speed, move = s.read_image(), s.read_speed(), s.read_move()
+        s.shift(5, -3)
+        np.testing.assert_array_equal(s.read_image(), np.roll(img, (-3, 5), axis=(0, 1)))
+        np.testing.assert_array_equal(s.read_speed(), np.roll(speed, (-3, 5), axis=(0, 1)))
+        np.testing.assert_array_equal(s.read_move(), np.roll(move, (-3, 5), axis=(0, 1)))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stamp_fills_only_empty_pixels(backend):
+    with Simulation(SimConfig(width=20, height=10, backend=backend)) as s:
+        base = np.zeros((10, 20, 4), np.uint8)
+        base[5, :] = (1, 2, 3, 255)
+        s.load_image(base)
+        stamp = np.zeros((4, 6, 4), np.uint8)
+        stamp[:, :] = (200, 100, 50, 255)
+        stamp[0, 0, 3] = 0                       # a transparent pixel places nothing
+        placed = s.stamp(stamp, 17, 3)            # half of it off the right side
+        img = s.read_image()
+        assert placed == 3 * 4 - 1 - 3            # 3 columns on canvas, one transparent, row 5 taken
+        assert (img[5] == (1, 2, 3, 255)).all()   # filled pixels keep their particle
+        assert ((img[..., :3] == (200, 100, 50)).all(-1)).sum() == placed == s.particle_count() - 20
+        assert not s.read_speed().any()
+
+
+@pytest.mark.parametrize("call,word", [
+    (lambda s: s.shift(1.5, 0), "dx"),
+    (lambda s: s.shift(0, "2"), "dy"),
+    (lambda s: s.stamp(np.zeros((4, 4, 3), np.uint8)), "shape"),
+    (lambda s: s.stamp(np.zeros((4, 4, 4), np.float32)), "uint8"),
+    (lambda s: s.stamp(np.zeros((0, 4, 4), np.uint8)), "shape"),
+    (lambda s: s.stamp(np.zeros((4, 4, 4), np.uint8), 1.5, 0), "x"),
+])
+def test_bad_edit_changes_nothing(sim, call, word):
+    _call_bad(sim, call, word)

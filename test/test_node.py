@@ -151,6 +151,16 @@ def test_debug_maps_only_while_subscribed(client, name, encoding):
     client.spin_for(0.6)
 
 
+def test_speed_lines_on_the_image_only(client):
+    assert set_param(client, "speed_lines", 0.9)[0]
+    client.spin_for(1.0)
+    shown = image_array(next_frame(client))
+    assert ((shown[..., 3] > 0) & (shown[..., 3] < 255)).any()     # faded trail pixels on ~/image
+    assert set_param(client, "speed_lines", 0.0)[0]
+    client.spin_for(0.3)
+    assert set(np.unique(image_array(next_frame(client))[..., 3])) <= {0, 255}
+
+
 def test_reset_restores_initial_image_byte_for_byte(client):
     pause(client)
     assert client.call(Trigger, f"{NODE}/reset", Trigger.Request()).success

@@ -1,0 +1,31 @@
+"""What a viewer sees, never the state: speed lines (fading trails)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import check_range
+
+
+class SpeedLines:
+    """The shown image is the previous shown image faded by ``fade``, with the
+    current canvas drawn over it, so moving sand leaves trails.
+
+    ``fade`` 0 shows the canvas as it is; 0.9 leaves long trails.
+    """
+
+    def __init__(self, fade: float):
+        self.fade = check_range("speed_lines", fade, 0.0, 0.99)
+        self._shown: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._shown = None
+
+    def apply(self, rgba: np.ndarray) -> np.ndarray:
+        """The image to show for this canvas (HxWx4 uint8); keeps it for the next call."""
+        if self.fade == 0.0 or self._shown is None or self._shown.shape != rgba.shape:
+            self._shown = rgba.copy()
+            return self._shown
+        faded = (self._shown.astype(np.float32) * np.float32(self.fade)).astype(np.uint8)
+        self._shown = np.where(rgba[..., 3:4] > 0, rgba, faded)
+        return self._shown

@@ -1,0 +1,18 @@
+// Shifting the canvas: the whole state moves by u_offset pixels, and what
+// leaves one side re-enters on the other (as in the original). Runs between
+// steps on the finished state; reads one colour/state pair, writes the other.
+
+layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
+layout(binding = 2, rgba8ui) writeonly uniform uimage2D u_color_out;
+layout(binding = 3, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+
+uniform ivec2 u_offset;   // in [0, size): the shift, wrapped
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) return;
+    ivec2 from = (p - u_offset + u_size) % u_size;
+    imageStore(u_color_out, p, imageLoad(u_color, from));
+    imageStore(u_state_out, p, imageLoad(u_state, from));
+}
