@@ -343,8 +343,10 @@ class GLBackend:
         self._s ^= 1
         self._after_edit()
 
-    def stamp(self, rgba: np.ndarray, x: int, y: int) -> int:
+    def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         prog = self._lazy("stamp")
+        self._set("stamp", "u_speed", tuple(int(v) for v in speed_to_codes(speed, self.cfg.max_speed))
+                  if self.codes else tuple(float(v) for v in speed))
         h, w = rgba.shape[:2]
         tex = self.ctx.texture((w, h), 4, data=np.ascontiguousarray(rgba).tobytes(), dtype="u1")
         counter = self.ctx.buffer(np.zeros(1, np.uint32).tobytes())

@@ -456,7 +456,7 @@ class PixelSandNode(Node):
         values = {**self.counters, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
                   "real_time_factor": round(self._rtf, 4), "fps": round(self._fps, 2),
                   "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused),
-                  "active_fraction": round(self.sim.active_fraction(), 4)}
+                  "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted}
         return DiagnosticStatus(level=DiagnosticStatus.OK, name="pixelsand", message="running",
                                 hardware_id=self.sim.backend_name,
                                 values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])

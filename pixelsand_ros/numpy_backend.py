@@ -181,7 +181,7 @@ class NumpyBackend:
             setattr(self, name, np.roll(getattr(self, name), (dy, dx), axis=(0, 1)))
         self.prev_filled = self.color[..., 3] > 0     # as after a load (see GLBackend._after_edit)
 
-    def stamp(self, rgba: np.ndarray, x: int, y: int) -> int:
+    def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         h, w = self.color.shape[:2]
         sh, sw = rgba.shape[:2]
         x0, y0, x1, y1 = max(0, x), max(0, y), min(w, x + sw), min(h, y + sh)
@@ -191,7 +191,7 @@ class NumpyBackend:
         win = (slice(y0, y1), slice(x0, x1))
         place = (src[..., 3] > 0) & (self.color[win][..., 3] == 0)
         self.color[win][place] = src[place]
-        self.vel[win][place] = 0
+        self.vel[win][place] = self.arith.from_speed(speed.reshape(1, 2))[0]
         self.move[win][place] = 0
         self.prev_filled = self.color[..., 3] > 0
         return int(place.sum())

@@ -46,13 +46,39 @@ class TimedExplosion:
 
 
 @dataclass(frozen=True)
+class Emitter:
+    """Spawns ``rate`` particles per simulated second at random pixels of
+    ``rect`` (x0, y0, x1, y1 as fractions of the canvas), colours drawn
+    between two RGB ends, moving at ``speed`` px/s, from ``start`` s until
+    ``stop`` s (forever if None). Only empty pixels take a particle."""
+
+    rect: tuple[float, float, float, float]
+    rate: float
+    colors: tuple[tuple[int, int, int], tuple[int, int, int]] = ((237, 201, 150), (168, 116, 70))
+    speed: tuple[float, float] = (0.0, 0.0)
+    start: float = 0.0
+    stop: float | None = None
+
+    def pixels(self, width: int, height: int) -> tuple[int, int, int, int]:
+        x0, y0, x1, y1 = self.rect
+        return (int(x0 * width), int(y0 * height), max(int(x0 * width) + 1, int(round(x1 * width))),
+                max(int(y0 * height) + 1, int(round(y1 * height))))
+
+    def active_time(self, t0: float, t1: float) -> float:
+        """How much of the scene-time interval (t0, t1] it emits in."""
+        end = t1 if self.stop is None else min(t1, self.stop)
+        return max(0.0, end - max(t0, self.start))
+
+
+@dataclass(frozen=True)
 class Scene:
-    """What to simulate: configuration, initial image and scheduled explosions."""
+    """What to simulate: configuration, initial image, scheduled explosions, emitters."""
 
     name: str
     config: SimConfig
     image: str = "builtin:pour"
     explosions: tuple[TimedExplosion, ...] = field(default=())
+    emitters: tuple[Emitter, ...] = field(default=())
 
     def initial_image(self) -> np.ndarray:
         return resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
@@ -69,11 +95,13 @@ class SceneError(ValueError):
 #: top-level keys: name → (kind, SimConfig field or None)
 _TOP = {"name": "string", "canvas": "mapping", "precision": "string", "max_speed": "number",
         "gravity": "pair", "transfer_ratio": "number", "borders": "borders", "bounce": "number",
-        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list"}
+        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list", "emitters": "list"}
 _CANVAS = {"width": "int", "height": "int"}
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
+_EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
+            "stop": "number"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
           "bool": "true or false", "pair": "a list of two numbers [x, y]", "list": "a list",
           "borders": "one border kind or a list of four (left, right, top, bottom)"}
@@ -113,6 +141,7 @@ def parse_scene(data: Any, source: str) -> Scene:
     try:
         _check_keys("canvas", canvas, _CANVAS)
         explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
+        emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
     fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "seed")
@@ -125,8 +154,36 @@ def parse_scene(data: Any, source: str) -> Scene:
         cfg = SimConfig(**{**canvas, **fields})
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
+    for i, e in enumerate(emitters):
+        if abs(complex(*e.speed)) > cfg.max_speed:
+            raise SceneError(f"{source}: emitters[{i}].speed: at most max_speed = {cfg.max_speed:g} px/s")
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
-                 explosions=explosions)
+                 explosions=explosions, emitters=emitters)
+
+
+def _emitter(i: int, e: Any) -> Emitter:
+    where = f"emitters[{i}]"
+    _check_kind(where, e, "mapping")
+    _check_keys(where, e, _EMITTER)
+    if "rect" not in e or "rate" not in e:
+        raise SceneError(f"{where}: needs rect [x0, y0, x1, y1] (fractions of the canvas) and rate (particles/s)")
+    rect = e["rect"]
+    if (len(rect) != 4 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1
+                                  for v in rect) or rect[0] >= rect[2] or rect[1] >= rect[3]):
+        raise SceneError(f"{where}.rect: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
+                         f"got {rect!r}")
+    if not 0 <= e["rate"] <= 1e6:
+        raise SceneError(f"{where}.rate: must be in [0, 1e6] particles/s, got {e['rate']!r}")
+    colors = e.get("colors", [list(c) for c in Emitter.colors])
+    if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
+            isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in c) for c in colors)):
+        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {colors!r}")
+    start, stop = float(e.get("start", 0.0)), e.get("stop")
+    if start < 0 or (stop is not None and stop <= start):
+        raise SceneError(f"{where}: start must be >= 0 and stop after it, got start {start}, stop {stop}")
+    return Emitter(tuple(float(v) for v in rect), float(e["rate"]), tuple(tuple(c) for c in colors),
+                   tuple(float(v) for v in e.get("speed", (0.0, 0.0))), start,
+                   None if stop is None else float(stop))
 
 
 def _explosion(i: int, e: Any) -> TimedExplosion:
@@ -176,11 +233,14 @@ def default_scene() -> Scene:
 
 
 class SceneRunner:
-    """Drives a :class:`Simulation` through a scene's timed explosions frame by frame."""
+    """Drives a :class:`Simulation` through a scene's timed explosions and
+    emitters frame by frame. ``emitted`` counts the particles its emitters
+    placed, so a closed scene keeps start + emitted particles."""
 
     def __init__(self, scene: Scene, sim) -> None:
         self.scene = scene
         self.sim = sim
+        self.emitted = 0
         self.restart()
 
     def schedule(self, t0: float, t1: float) -> None:
@@ -194,10 +254,32 @@ class SceneRunner:
         end = self.sim.sim_time - self._origin + seconds * time_scale
         if end > self._until:   # time dropped by a capped frame is not replayed
             self.schedule(self._until, end)
+            self._emit(self._until, end)
             self._until = end
         return self.sim.advance(seconds, time_scale, max_substeps)
+
+    def _emit(self, t0: float, t1: float) -> None:
+        """Spawn what each emitter owes for (t0, t1]; fractions carry over."""
+        w, h = self.sim.width, self.sim.height
+        for k, e in enumerate(self.scene.emitters):
+            due = e.rate * e.active_time(t0, t1) + self._carry[k]
+            n = int(due)
+            self._carry[k] = due - n
+            if n == 0:
+                continue
+            x0, y0, x1, y1 = e.pixels(w, h)
+            rng = self._rngs[k]
+            xs, ys = rng.integers(x0, x1, n), rng.integers(y0, y1, n)
+            a, b = (np.array(c, np.float64) for c in e.colors)
+            rgb = np.rint(a + rng.random((n, 1)) * (b - a)).astype(np.uint8)
+            patch = np.zeros((y1 - y0, x1 - x0, 4), np.uint8)
+            patch[ys - y0, xs - x0, :3] = rgb
+            patch[ys - y0, xs - x0, 3] = 255
+            self.emitted += self.sim.stamp(patch, x0, y0, e.speed)
 
     def restart(self) -> None:
         """Scene time 0 is now: the timeline starts again (after a reset)."""
         self._origin = self.sim.sim_time
-        self._until = 0.0    # explosions up to this scene time are queued
+        self._until = 0.0    # explosions and emitters are done up to this scene time
+        self._carry = [0.0] * len(self.scene.emitters)
+        self._rngs = [np.random.default_rng([self.sim.config.seed, k]) for k in range(len(self.scene.emitters))]

@@ -191,11 +191,11 @@ class Simulation:
                 raise ValueError(f"shift {name} must be an integer number of pixels, got {v!r}")
         self._backend.shift(int(dx), int(dy))
 
-    def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0) -> int:
+    def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0, speed: Sequence[float] = (0.0, 0.0)) -> int:
         """Stamp an image into the canvas with its top-left pixel at (x, y):
-        its opaque pixels become particles at rest where the canvas is empty
-        (filled pixels keep theirs; what falls outside the canvas is dropped).
-        Returns how many particles were placed."""
+        its opaque pixels become particles moving at ``speed`` (px/s, at rest
+        by default) where the canvas is empty (filled pixels keep theirs; what
+        falls outside the canvas is dropped). Returns how many were placed."""
         if not isinstance(rgba, np.ndarray) or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 \
                 or min(rgba.shape[:2]) < 1:
             raise ValueError("stamp must be a numpy array of shape (height, width, 4) and dtype uint8, got "
@@ -205,7 +205,11 @@ class Simulation:
         for name, v in (("x", x), ("y", y)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or abs(v) > COORD_LIMIT:
                 raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {v!r}")
-        return self._backend.stamp(rgba, int(x), int(y))
+        vx, vy = check_vector("stamp speed", speed, self._config.max_speed)
+        if math.hypot(vx, vy) > self._config.max_speed:
+            raise ValueError(f"stamp speed must be at most max_speed={self._config.max_speed:g} px/s, "
+                             f"got {math.hypot(vx, vy):g}")
+        return self._backend.stamp(rgba, int(x), int(y), np.array((vx, vy), np.float32))
 
     # -- stepping --------------------------------------------------------------
     def step(self, n: int = 1) -> None:

@@ -1,6 +1,6 @@
 // Stamping an image into the canvas: each opaque pixel of the stamp becomes
-// a particle at rest where the canvas is empty; filled pixels keep their
-// particle. Counts what it placed.
+// a particle with speed u_speed where the canvas is empty; filled pixels keep
+// their particle. Counts what it placed.
 
 layout(binding = 0, rgba8ui) uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
@@ -10,6 +10,7 @@ layout(std430, binding = 0) buffer Counters { uint placed; };
 
 uniform ivec2 u_origin;      // where the stamp's top-left pixel lands
 uniform ivec2 u_stamp_size;
+uniform SVEC2 u_speed;       // px/s (float) or speed codes (rgba8)
 
 void main() {
     ivec2 q = ivec2(gl_GlobalInvocationID.xy);
@@ -18,6 +19,6 @@ void main() {
     uvec4 c = imageLoad(u_stamp, q);
     if (c.a == 0u || imageLoad(u_color, p).a != 0u) return;
     imageStore(u_color, p, c);
-    imageStore(u_state, p, encode(SVEC4(0)));
+    imageStore(u_state, p, encode(SVEC4(u_speed, SVEC2(0))));
     atomicAdd(placed, 1u);
 }

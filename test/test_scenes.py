@@ -9,7 +9,7 @@ from pixelsand_ros.simulation import Simulation
 
 
 def test_builtin_scenes_are_shipped():
-    assert {"default", "fireworks"} <= set(builtin_scenes())
+    assert {"default", "fireworks", "fountain"} <= set(builtin_scenes())
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
@@ -21,7 +21,8 @@ def test_builtin_scene_runs_and_keeps_its_sand(name):
         runner = SceneRunner(scene, sim)
         for _ in range(60):
             runner.advance(1 / 30)
-        assert sim.particle_count() == int((start[..., 3] > 0).sum())   # closed scenes keep every grain
+        # every grain is accounted for: what was there, plus what emitters placed, less what left
+        assert sim.particle_count() == int((start[..., 3] > 0).sum()) + runner.emitted - sim.particles_gone()
         assert not np.array_equal(sim.read_image(), start)
 
 
@@ -44,6 +45,11 @@ def _write(tmp_path, text):
     ("explosions: [{at: 1, x: 0.5, y: 0.5, strength: 10, radius: -1}]\n", ["explosions[0]", "radius"]),
     ("- just a list\n", ["scene.yaml", "mapping"]),
     ("canvas: {width: 10\n", ["scene.yaml", "not valid YAML"]),
+    ("emitters: [{rate: 10}]\n", ["emitters[0]", "needs rect"]),
+    ("emitters: [{rect: [0.5, 0.1, 0.2, 0.3], rate: 10}]\n", ["emitters[0].rect", "x0 < x1"]),
+    ("emitters: [{rect: [0, 0, 1, 1], rate: -1}]\n", ["emitters[0].rate"]),
+    ("emitters: [{rect: [0, 0, 1, 1], rate: 5, colors: [[300, 0, 0], [0, 0, 0]]}]\n", ["emitters[0].colors"]),
+    ("emitters: [{rect: [0, 0, 1, 1], rate: 5, speed: [1000.0, 0.0]}]\n", ["emitters[0].speed", "max_speed"]),
 ])
 def test_bad_scene_file_says_where_and_what(tmp_path, text, words):
     with pytest.raises(SceneError) as err:
@@ -65,3 +71,35 @@ def test_scene_file_with_its_own_png(tmp_path):
 def test_unknown_scene_name():
     with pytest.raises(SceneError, match="built-in: default, fireworks"):
         load_scene("nope")
+
+
+@pytest.mark.parametrize("precision", ["float", "rgba8"])
+def test_emitters_agree_between_backends_and_count_exactly(precision):
+    scene = load_scene("fountain").with_config(width=80, height=60, precision=precision)
+    results = []
+    for backend in ("gl", "numpy"):
+        with Simulation(scene.with_config(backend=backend).config) as sim:
+            sim.load_image(scene.initial_image())
+            runner = SceneRunner(scene, sim)
+            for _ in range(45):
+                runner.advance(1 / 30)
+                assert sim.particle_count() == runner.emitted - sim.particles_gone()
+            results.append((sim.read_image().tobytes(), runner.emitted, sim.particles_gone()))
+    assert results[0] == results[1]
+    assert results[0][1] > 0 and results[0][2] > 0
+
+
+def test_emitter_rate_and_window(tmp_path):
+    path = _write(tmp_path, "canvas: {width: 64, height: 64}\nimage: builtin:empty\ngravity: [0, 0]\n"
+                            "emitters: [{rect: [0, 0, 1, 1], rate: 300, start: 0.5, stop: 1.5}]\n")
+    scene = load_scene_file(path)
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        for _ in range(15):
+            runner.advance(1 / 30)
+        assert runner.emitted == 0                  # not started at 0.5 s
+        for _ in range(60):
+            runner.advance(1 / 30)
+        # 300/s for one second; a few land on a pixel already taken
+        assert 280 <= runner.emitted <= 300 and sim.particle_count() == runner.emitted
