@@ -126,6 +126,9 @@ class SimConfig:
     skip_idle
         GL only: run the step only on tiles with a particle in or next to
         them. Never changes the result; off is for measuring what it saves.
+    forces
+        Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
+        only the kinds listed are compiled in. At most one of each kind.
     """
 
     width: int = 320
@@ -140,6 +143,7 @@ class SimConfig:
     backend: str = "gl"
     sliding: bool = False
     skip_idle: bool = True
+    forces: tuple = ()
 
     def __post_init__(self) -> None:
         check_size(self.width, self.height)
@@ -152,6 +156,9 @@ class SimConfig:
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
         check_choice("backend", self.backend, BACKENDS)
+        kinds = [getattr(f, "kind", None) for f in self.forces]
+        if None in kinds or len(set(kinds)) != len(kinds):
+            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind; got {kinds}")
         for flag in ("sliding", "skip_idle"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

@@ -88,7 +88,8 @@ class GLBackend:
     def _program(self, name: str, fused: bool = False) -> moderngl.ComputeShader:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused}
+                   "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused,
+                   "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces)}
         return self.ctx.compute_shader(assemble(name, defines))
 
     # -- tile skipping -------------------------------------------------------------
@@ -326,6 +327,10 @@ class GLBackend:
         self._set(name, "u_borders", tuple(p.borders))
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
+        if p.color_sort is not None:
+            strength, region = p.color_sort
+            self._set(name, "u_sort_strength", float(np.float32(strength)))
+            self._set(name, "u_sort_region", region)
 
     def _lazy(self, name: str) -> moderngl.ComputeShader:
         """A program compiled on first use (features a scene may never touch)."""

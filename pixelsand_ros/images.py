@@ -61,6 +61,19 @@ def sparks(w: int, h: int, seed: int = 0) -> np.ndarray:
     return img
 
 
+def confetti(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """Sand of every red and green, scattered thinly (for colour sorting)."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((h, w)) < 0.15
+    img = np.zeros((h, w, 4), np.uint8)
+    n = int(mask.sum())
+    img[mask, 0] = rng.integers(0, 256, n)
+    img[mask, 1] = rng.integers(0, 256, n)
+    img[mask, 2] = 140
+    img[mask, 3] = 255
+    return img
+
+
 def full(w: int, h: int, seed: int = 0) -> np.ndarray:
     """Every pixel a particle."""
     return sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
@@ -79,7 +92,8 @@ def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
 
 
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
-    "pour": pour, "heap": heap, "sparks": sparks, "full": full, "empty": empty, "dense": dense,
+    "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "full": full, "empty": empty,
+    "dense": dense,
 }
 
 

@@ -233,6 +233,8 @@ class NumpyBackend:
         vx, vy = self.vel[..., 0].copy(), self.vel[..., 1].copy()
         for e in p.explosions:
             self._explode(e, filled, vx, vy)
+        if p.color_sort is not None:          # set forces first, then add (the original's order)
+            vx, vy = self._color_sort(*p.color_sort, vx, vy)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
         left, right, top, bottom = p.borders
@@ -248,6 +250,25 @@ class NumpyBackend:
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
         vx, vy = a.clamp(vx, vy)
         return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
+
+    def _color_sort(self, strength: float, region, vx, vy) -> tuple[np.ndarray, np.ndarray]:
+        """Speeds with the colour sort set where it acts (mirrors intent_rule.glsl)."""
+        h, w = self.color.shape[:2]
+        x0, y0, x1, y1 = region
+        xs, ys = np.meshgrid(np.arange(w), np.arange(h))
+        inside = (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+        tx = (F32(1) - self.color[..., 0].astype(np.float32) / F32(255)) * F32(w)
+        ty = (F32(1) - self.color[..., 1].astype(np.float32) / F32(255)) * F32(h)
+        dx, dy = tx - self.xc, ty - self.yc
+        dist = np.sqrt(dx * dx + dy * dy)
+        pull = np.minimum(F32(strength), dist)
+        sx, sy = dx / dist * pull, dy / dist * pull
+        if isinstance(self.arith, CodeArith):
+            sx = round_half_away(sx * self.arith.scale).astype(np.int32)
+            sy = round_half_away(sy * self.arith.scale).astype(np.int32)
+        zero = dist == 0
+        sx, sy = np.where(zero, self.arith.zero, sx), np.where(zero, self.arith.zero, sy)
+        return np.where(inside, sx, vx), np.where(inside, sy, vy)
 
     def _explode(self, e: Explosion, filled, vx, vy) -> None:
         """Add one explosion to vx, vy in place, then clamp; inside its bounding box only."""

@@ -95,11 +95,15 @@ class SceneError(ValueError):
 #: top-level keys: name → (kind, SimConfig field or None)
 _TOP = {"name": "string", "canvas": "mapping", "precision": "string", "max_speed": "number",
         "gravity": "pair", "transfer_ratio": "number", "borders": "borders", "bounce": "number",
-        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list", "emitters": "list"}
+        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list", "emitters": "list",
+        "forces": "list"}
 _CANVAS = {"width": "int", "height": "int"}
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
+_FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number"}
+_REGION = {"rect": "list", "rate": "list"}
+_FORCE_KINDS = ("color_sort",)
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
             "stop": "number"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
@@ -142,6 +146,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         _check_keys("canvas", canvas, _CANVAS)
         explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
         emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
+        forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
     fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "seed")
@@ -150,6 +155,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         fields["gravity"] = tuple(data["gravity"])
     if "borders" in data:
         fields["borders"] = data["borders"] if isinstance(data["borders"], str) else tuple(data["borders"])
+    fields["forces"] = forces
     try:
         cfg = SimConfig(**{**canvas, **fields})
     except ValueError as exc:   # SimConfig names the field; say which file
@@ -159,6 +165,25 @@ def parse_scene(data: Any, source: str) -> Scene:
             raise SceneError(f"{source}: emitters[{i}].speed: at most max_speed = {cfg.max_speed:g} px/s")
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
                  explosions=explosions, emitters=emitters)
+
+
+def _force(i: int, f: Any) -> Any:
+    from .forces import ColorSort, Region
+    where = f"forces[{i}]"
+    _check_kind(where, f, "mapping")
+    _check_keys(where, f, _FORCE)
+    if f.get("kind") not in _FORCE_KINDS:
+        raise SceneError(f"{where}.kind: must be one of {', '.join(_FORCE_KINDS)}, got {f.get('kind')!r}")
+    if "strength" not in f:
+        raise SceneError(f"{where}: needs strength")
+    region = f.get("region", {})
+    _check_keys(f"{where}.region", region, _REGION)
+    try:
+        reg = Region(tuple(region.get("rect", (0.0, 0.0, 1.0, 1.0))), tuple(region.get("rate", (0.0,) * 4)))
+        return ColorSort(float(f["strength"]), reg, float(f.get("start", 0.0)),
+                         None if f.get("duration") is None else float(f["duration"]))
+    except (ValueError, TypeError) as exc:
+        raise SceneError(f"{where}: {exc}") from None
 
 
 def _emitter(i: int, e: Any) -> Emitter:

@@ -232,9 +232,19 @@ class Simulation:
                           gravity=self._gravity_increment(),
                           salt=step_salt(cfg.seed, self._steps),
                           explosions=explosions,
+                          color_sort=self._color_sort_params(),
                           borders=tuple(BORDER_CODES[b] for b in cfg.borders),
                           bounce=cfg.bounce,
                           transfer_ratio=cfg.transfer_ratio)
+
+    def _color_sort_params(self):
+        force = next((f for f in self._config.forces if f.kind == "color_sort"), None)
+        if force is None:
+            return None
+        t = self.sim_time
+        if not force.active(t, self.dt):
+            return (force.strength, (0, 0, 0, 0))
+        return (force.strength, force.region.pixels(t, self.width, self.height))
 
     def _gravity_increment(self) -> np.ndarray:
         cfg = self._config

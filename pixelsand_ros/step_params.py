@@ -30,6 +30,9 @@ class StepParams:
     rotation: int
     gravity: np.ndarray
     salt: int = 0
+    #: colour sort: (strength px/s, region x0, y0, x1, y1 px); an empty
+    #: region when it does not act this step
+    color_sort: tuple[float, tuple[int, int, int, int]] | None = None
     explosions: tuple[Explosion, ...] = field(default=())
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5

@@ -15,13 +15,14 @@ layout(binding = 3, rgba8ui) readonly uniform uimage2D u_color_prev;
 void main() {
     ivec2 p = pixel_id();
     if (!inside(p)) return;
-    if (imageLoad(u_color, p).a == 0u) {
+    uvec4 c = imageLoad(u_color, p);
+    if (c.a == 0u) {
         imageStore(u_state, p, encode(SVEC4(0)));
         imageStore(u_intent, p, uvec4(0u));
         return;
     }
     SVEC4 s = decode(imageLoad(u_state, p));
-    uint code = next_intent(p, s);
+    uint code = next_intent(p, c, s);
     imageStore(u_state, p, encode(s));
     imageStore(u_intent, p, uvec4(code));
 }

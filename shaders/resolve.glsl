@@ -85,9 +85,10 @@ void resolve(ivec2 p, out bool occupied) {
     if (occupied) {
         SVEC4 s = decode(imageLoad(u_state, from));
         SVEC4 end = SVEC4(end_speed(from, s.xy), s.zw);
-        imageStore(u_color_out, p, imageLoad(u_color, from));
+        uvec4 c = imageLoad(u_color, from);
+        imageStore(u_color_out, p, c);
 #ifdef FUSED
-        imageStore(u_intent_out, p, uvec4(next_intent(p, end)));
+        imageStore(u_intent_out, p, uvec4(next_intent(p, c, end)));
 #endif
         imageStore(u_state_out, p, encode(end));
     } else {

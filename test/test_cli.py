@@ -51,4 +51,5 @@ def test_bad_scene_is_one_clear_line():
     res = pixelsand("render", "--scene", "nope", "--frames", "1")
     assert res.returncode == 1
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("pixelsand: error: unknown scene 'nope'; built-in: default")
+    assert len(lines) == 1 and lines[0].startswith("pixelsand: error: unknown scene 'nope'; built-in: ")
+    assert "default" in lines[0] and ".yaml" in lines[0]

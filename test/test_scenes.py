@@ -9,7 +9,7 @@ from pixelsand_ros.simulation import Simulation
 
 
 def test_builtin_scenes_are_shipped():
-    assert {"default", "fireworks", "fountain"} <= set(builtin_scenes())
+    assert {"default", "fireworks", "fountain", "colorsort"} <= set(builtin_scenes())
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
@@ -69,7 +69,7 @@ def test_scene_file_with_its_own_png(tmp_path):
 
 
 def test_unknown_scene_name():
-    with pytest.raises(SceneError, match="built-in: default, fireworks"):
+    with pytest.raises(SceneError, match="built-in: .*default.*fireworks"):
         load_scene("nope")
 
 

@@ -1,0 +1,108 @@
+"""Forces beyond gravity and explosions: each does what it says, measured on
+the state, on both backends, and the backends agree."""
+
+import numpy as np
+import pytest
+
+from conftest import BACKENDS, PRECISIONS
+from pixelsand_ros.forces import ColorSort, Region
+from pixelsand_ros.invariants import InvariantMonitor, unique_colours
+from pixelsand_ros.scenes import SceneError, load_scene_file
+from pixelsand_ros.simulation import SimConfig, Simulation
+
+
+def _one(w, h, x, y, rgb):
+    img = np.zeros((h, w, 4), np.uint8)
+    img[y, x] = (*rgb, 255)
+    return img
+
+
+def _position(sim):
+    ys, xs = np.nonzero(sim.read_image()[..., 3])
+    return xs[0] + 0.5 + sim.read_move()[ys[0], xs[0], 0], ys[0] + 0.5 + sim.read_move()[ys[0], xs[0], 1]
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_color_sort_brings_a_grain_to_its_colours_place(backend, precision):
+    w, h = 100, 80
+    rgb = (51, 204, 0)                       # target ((1 - 0.2)·W, (1 - 0.8)·H) = (80, 16)
+    cfg = SimConfig(width=w, height=h, gravity=(0.0, 0.0), backend=backend, precision=precision,
+                    forces=(ColorSort(120.0),))
+    with Simulation(cfg) as sim:
+        sim.load_image(_one(w, h, 10, 70, rgb))
+        sim.step(240)                # 1 s: 88 px off, under strength: speed = distance, 1 - 1/e of the way
+        x1, y1 = _position(sim)
+        sim.step(5 * 240)            # it slows as it arrives
+        x, y = _position(sim)
+    assert np.hypot(x1 - 10.5, y1 - 70.5) >= 0.9 * 88.0 * (1 - np.exp(-1.0))
+    assert abs(x - 80.0) <= 1.5 and abs(y - 16.0) <= 1.5
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_color_sort_acts_only_in_its_region_and_lifetime(backend):
+    w, h = 100, 80
+    region = Region((0.0, 0.0, 0.5, 1.0))
+    cfg = SimConfig(width=w, height=h, gravity=(0.0, 0.0), backend=backend,
+                    forces=(ColorSort(120.0, region, start=0.0, duration=0.25),))
+    with Simulation(cfg) as sim:
+        img = _one(w, h, 10, 40, (0, 128, 0))
+        img[40, 70] = (0, 128, 0, 255)         # outside the region: never pulled
+        sim.load_image(img)
+        sim.step(240)
+        speed = sim.read_speed()
+        ys, xs = np.nonzero(sim.read_image()[..., 3])
+        assert 70 in xs and (speed[40, 70] == 0).all()
+        moved = [(x, y) for x, y in zip(xs, ys) if x != 70]
+        assert moved and moved[0][0] > 10 + 20       # pulled right for a quarter second...
+        x_then = moved[0][0]
+        sim.step(240)
+        ys, xs = np.nonzero(sim.read_image()[..., 3])
+        # ...then coasting at the speed it had (no force, no gravity): still moving right
+        assert max(x for x in xs if x != 70) >= x_then
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_color_sort_backends_agree_and_invariants_hold(precision):
+    rng = np.random.default_rng(4)
+    mask = rng.random((48, 64)) < 0.2
+    sims = [Simulation(SimConfig(width=64, height=48, backend=b, precision=precision, gravity=(0.0, 50.0),
+                                 sliding=True, forces=(ColorSort(90.0, Region((0.1, 0.0, 0.9, 1.0),
+                                                                              (0.0, 0.02, 0.0, -0.02))),)))
+            for b in ("gl", "numpy")]
+    try:
+        for sim in sims:
+            sim.load_image(unique_colours(mask))
+        monitor = InvariantMonitor(sims[0])
+        for _ in range(150):
+            for sim in sims:
+                sim.step()
+            monitor.check()
+        assert not monitor.failures
+        np.testing.assert_array_equal(sims[0].read_image(), sims[1].read_image())
+        np.testing.assert_array_equal(sims[0].read_speed(), sims[1].read_speed())
+    finally:
+        for sim in sims:
+            sim.close()
+
+
+@pytest.mark.parametrize("text,word", [
+    ("forces: [{kind: gust, strength: 1}]\n", "must be one of color_sort"),
+    ("forces: [{kind: color_sort}]\n", "needs strength"),
+    ("forces: [{kind: color_sort, strength: 10, region: {rect: [0.5, 0, 0.2, 1]}}]\n", "x0 < x1"),
+    ("forces: [{kind: color_sort, strength: 10, region: {size: 3}}]\n", "unknown key 'size'"),
+    ("forces: [{kind: color_sort, strength: -5}]\n", "strength"),
+])
+def test_bad_force_in_scene_file(tmp_path, text, word):
+    path = tmp_path / "f.yaml"
+    path.write_text(text)
+    with pytest.raises(SceneError, match=word) as err:
+        load_scene_file(path)
+    assert "forces[0]" in str(err.value)
+
+
+def test_bad_force_in_config():
+    with pytest.raises(ValueError, match="forces"):
+        SimConfig(forces=("wind",))
+    with pytest.raises(ValueError, match="one of each kind"):
+        SimConfig(forces=(ColorSort(1.0), ColorSort(2.0)))
