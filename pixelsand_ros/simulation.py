@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_range,
+from .config import (MAX_SIDE, SimConfig, check_borders, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
 from .step_params import Explosion, StepParams

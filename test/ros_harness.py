@@ -10,11 +10,14 @@ import sys
 import time
 from pathlib import Path
 
+from contextlib import contextmanager
+
 import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
 
 NODE_EXE = Path(sys.executable).with_name("pixelsand_node")
 ROOT_PARAMS = Path(__file__).resolve().parents[1] / "config" / "pixelsand.params.yaml"
@@ -105,6 +108,24 @@ class Client:
         self.wait_for(future.done, timeout, f"reply from {name}")
         self.node.destroy_client(client)
         return future.result()
+
+
+@contextmanager
+def first_frame(*params: str, name: str = "pixelsand", topic: str | None = None, extra_args: tuple = ()):
+    """Start a node, wait for its first frame on ``topic`` (default /NAME/image);
+    yield (process, client, frame); close the client. The caller stops the node
+    (to check how it ends) unless it is still running at exit, when it is stopped."""
+    proc = start_node(*params, name=name, extra_args=extra_args)
+    client = Client()
+    try:
+        client.subscribe(Image, topic or f"/{name}/image", "image")
+        client.wait_for(lambda: client.received["image"], 30, f"a frame from {name}")
+        yield proc, client, client.received["image"][-1][1]
+    finally:
+        client.close()
+        if proc.poll() is None:
+            status, _, out = stop_node(proc)
+            assert status == 0, out
 
 
 def image_array(msg) -> np.ndarray:

@@ -11,19 +11,13 @@ from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from ros_harness import ROOT_PARAMS, Client, start_node, stop_node, wait_exit
+from ros_harness import ROOT_PARAMS, Client, first_frame, start_node, stop_node, wait_exit
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_exits_zero_within_two_seconds(sig):
-    proc = start_node("width:=64", "height:=48")
-    c = Client()
-    try:
-        c.subscribe(Image, "/pixelsand/image", "image")
-        c.wait_for(lambda: c.received["image"], 30, "a frame")
-    finally:
-        c.close()
-    status, seconds, out = stop_node(proc, sig)
+    with first_frame("width:=64", "height:=48") as (proc, _, _):
+        status, seconds, out = stop_node(proc, sig)
     assert status == 0, out
     assert seconds < 2.0
     assert "Traceback" not in out
@@ -48,17 +42,10 @@ def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
 
 
 def test_params_file_namespace_and_remap():
-    proc = start_node(name="sandbox", extra_args=("--params-file", str(ROOT_PARAMS), "-r", "__ns:=/fx",
-                                                  "-p", "width:=48", "-p", "height:=32",
-                                                  "-r", "~/image:=/fx/canvas"))
-    c = Client()
-    try:
-        c.subscribe(Image, "/fx/canvas", "image")
-        c.wait_for(lambda: c.received["image"], 30, "a frame on the remapped topic")
-        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (48, 32)
-    finally:
-        c.close()
-        assert stop_node(proc)[0] == 0
+    args = ("--params-file", str(ROOT_PARAMS), "-r", "__ns:=/fx", "-p", "width:=48", "-p", "height:=32",
+            "-r", "~/image:=/fx/canvas")
+    with first_frame(name="sandbox", topic="/fx/canvas", extra_args=args) as (_, _, frame):
+        assert (frame.width, frame.height) == (48, 32)
 
 
 def test_use_sim_time_stamps_frames_from_clock():
@@ -86,16 +73,8 @@ def test_scene_parameter_takes_a_name_or_a_file(tmp_path):
     path = tmp_path / "tiny.yaml"
     path.write_text("canvas: {width: 40, height: 24}\nimage: builtin:heap\nborders: open\n")
     for scene, size in (("fireworks", (320, 240)), (str(path), (40, 24))):
-        proc = start_node(f"scene:={scene}", name="scened")
-        c = Client()
-        try:
-            c.subscribe(Image, "/scened/image", "image")
-            c.wait_for(lambda: c.received["image"], 30, f"a frame of {scene}")
-            msg = c.received["image"][-1][1]
-            assert (msg.width, msg.height) == size
-        finally:
-            c.close()
-            assert stop_node(proc)[0] == 0
+        with first_frame(f"scene:={scene}", name="scened") as (_, _, frame):
+            assert (frame.width, frame.height) == size
 
 
 def test_bad_scene_file_is_one_clear_line(tmp_path):
