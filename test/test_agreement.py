@@ -9,7 +9,7 @@ import pytest
 from conftest import PRECISIONS
 from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, run_case, streams,
                               wall_at_max_speed)
-from pixelsand_ros.scenes import SceneRunner, default_scene
+from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.simulation import Simulation
 
 CASES = [dense_pile(64, 48), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
@@ -70,20 +70,26 @@ def test_tile_skipping_never_changes_the_result(case, precision):
             sim.close()
 
 
-def test_default_scene_identical_with_and_without_skipping():
-    scene = default_scene().with_config(width=160, height=120)
+#: scenes whose sand covers every tile, so the tiled path runs but skips nothing
+EVERY_TILE_BUSY = {"colorsort"}
+
+
+@pytest.mark.parametrize("name", builtin_scenes())
+def test_shipped_scene_identical_with_and_without_skipping(name):
+    scene = load_scene(name).with_config(width=160, height=120)
     images = []
     for skip in (True, False):
         with Simulation(replace(scene.config, skip_idle=skip)) as sim:
             sim.load_image(scene.initial_image())
             runner = SceneRunner(scene, sim)
             fractions = []
-            for _ in range(120):       # 4 s: the pour, the first blast
+            for _ in range(120):       # 4 s: pours, blasts, jets
                 runner.advance(1 / 30)
                 fractions.append(sim.active_fraction())
-            images.append((sim.read_image().tobytes(), sim.read_speed().tobytes()))
-            if skip:
-                assert min(fractions) < 0.6, "nothing was skipped: the test compares nothing"
+            images.append((sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(),
+                           runner.emitted, sim.particles_gone()))
+            if skip and name not in EVERY_TILE_BUSY:
+                assert min(fractions) < 0.9, "nothing was skipped: the test compares nothing"
     assert images[0] == images[1]
 
 
