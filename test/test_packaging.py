@@ -68,3 +68,25 @@ def test_colcon_build_installs_node_and_share(tmp_path):
         status, _, log = stop_node(proc)
     assert status == 0, log
     assert f"shaders from {share}" in log    # it ran from the install tree, not the source
+
+
+@pytest.mark.slow
+def test_pip_install_finds_shaders_and_scenes(tmp_path):
+    """A plain (non-editable) pip install: package and share/ land in the target
+    folder, and the simulation finds its shaders and scenes there."""
+    target = tmp_path / "site"
+    res = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
+                          str(ROOT)], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    probe = ("import pixelsand_ros, pixelsand_ros.resources as r, pixelsand_ros.scenes as s\n"
+             "from pixelsand_ros.simulation import Simulation\n"
+             "sc = s.load_scene('fountain').with_config(width=32, height=24)\n"
+             "sim = Simulation(sc.config); sim.load_image(sc.initial_image()); sim.step(3)\n"
+             "print(pixelsand_ros.__file__); print(r.share_dir()); print(sorted(s.builtin_scenes()))")
+    env = {**os.environ, "PYTHONPATH": str(target), "PIXELSAND_SHARE": ""}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    module, share, scenes = out.stdout.strip().splitlines()
+    assert module.startswith(str(target)) and share == str(target / "share" / "pixelsand_ros")
+    assert eval(scenes) == sorted(p.stem for p in (ROOT / "config" / "scenes").glob("*.yaml"))
