@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .config import check_range
 
 
@@ -39,6 +41,12 @@ class Region:
         return (x0, y0, max(x0, x1), max(y0, y1))
 
 
+def _check_lifetime(kind: str, start: float, duration: float | None) -> None:
+    check_range(f"{kind} start", start, 0.0, 1e9)
+    if duration is not None:
+        check_range(f"{kind} duration", duration, 0.0, 1e9)
+
+
 @dataclass(frozen=True)
 class ColorSort:
     """Sets the speed of a particle of colour (r, g, ·) to min(strength,
@@ -55,9 +63,7 @@ class ColorSort:
 
     def __post_init__(self) -> None:
         check_range("color_sort strength", self.strength, 0.0, 1e9)
-        check_range("color_sort start", self.start, 0.0, 1e9)
-        if self.duration is not None:
-            check_range("color_sort duration", self.duration, 0.0, 1e9)
+        _check_lifetime("color_sort", self.start, self.duration)
 
     def active(self, t: float, dt: float) -> bool:
         """Whether it acts in the step that starts at time t."""
@@ -66,3 +72,92 @@ class ColorSort:
         if self.duration is None:
             return True
         return t < self.start + max(self.duration, dt * 0.5)
+
+
+@dataclass(frozen=True)
+class NoiseWind:
+    """"Windy ways": a smooth noise n(x, y) in [0, 1] with a cell size of
+    ``cell`` px, its valleys (pixels lower than both neighbours ``k`` px away
+    along some direction, for some k <= ``window``) cut to 0 to carve tracks.
+    A particle gains strength·√n px/s² toward its lowest neighbour plus
+    strength·(1 − √n) along the wind: the angle ``angle`` (radians, 0 = +x,
+    π/2 = down) or, when ``point`` is given, away from that point (fractions of
+    the canvas). Sand gathers in the tracks and streams along them."""
+
+    strength: float
+    cell: int = 24
+    angle: float = 0.0
+    point: tuple[float, float] | None = None
+    window: int = 3
+    seed: int = 0
+    region: Region = field(default_factory=Region)
+    start: float = 0.0
+    duration: float | None = None
+    kind = "noise_wind"
+
+    def __post_init__(self) -> None:
+        check_range("noise_wind strength", self.strength, 0.0, 1e9)
+        check_range("noise_wind cell", self.cell, 2, 4096)
+        check_range("noise_wind window", self.window, 1, 64)
+        check_range("noise_wind angle", self.angle, -1e3, 1e3)
+        if self.point is not None:
+            check_range("noise_wind point x", self.point[0], -10.0, 10.0)
+            check_range("noise_wind point y", self.point[1], -10.0, 10.0)
+        _check_lifetime("noise_wind", self.start, self.duration)
+
+    active = ColorSort.active
+
+    def noise(self, width: int, height: int) -> np.ndarray:
+        """The carved noise n, HxW in [0, 1]."""
+        rng = np.random.default_rng(self.seed)
+        grid = rng.random((height // self.cell + 3, width // self.cell + 3))
+        gy = (np.arange(height) + 0.5) / self.cell
+        gx = (np.arange(width) + 0.5) / self.cell
+        y0, x0 = np.floor(gy).astype(int), np.floor(gx).astype(int)
+        fy, fx = (gy - y0)[:, None], (gx - x0)[None, :]
+        fy, fx = fy * fy * (3 - 2 * fy), fx * fx * (3 - 2 * fx)     # smoothstep between cells
+        a, b = grid[y0][:, x0], grid[y0][:, x0 + 1]
+        c, d = grid[y0 + 1][:, x0], grid[y0 + 1][:, x0 + 1]
+        n = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy
+        padded = np.pad(n, self.window, mode="edge")
+        w = self.window
+        valley = np.zeros_like(n, bool)
+        for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            for k in range(1, w + 1):
+                ahead = padded[w + k * dy:w + k * dy + height, w + k * dx:w + k * dx + width]
+                behind = padded[w - k * dy:w - k * dy + height, w - k * dx:w - k * dx + width]
+                valley |= (n < ahead) & (n < behind)
+        return np.where(valley, 0.0, n)
+
+    def field(self, width: int, height: int) -> np.ndarray:
+        """The acceleration, HxWx2 float32 px/s² (x right, y down)."""
+        n = self.noise(width, height)
+        padded = np.pad(n, 1, mode="edge")
+        best, low = n.copy(), np.zeros((height, width, 2))
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if (dx, dy) == (0, 0):
+                    continue
+                other = padded[1 + dy:1 + dy + height, 1 + dx:1 + dx + width]
+                lower = other < best
+                best = np.where(lower, other, best)
+                low[lower] = np.array((dx, dy)) / np.hypot(dx, dy)
+        if self.point is None:
+            wind = np.broadcast_to(np.array((np.cos(self.angle), np.sin(self.angle))), (height, width, 2))
+        else:
+            ys, xs = np.mgrid[0:height, 0:width] + 0.5
+            d = np.stack([xs - self.point[0] * width, ys - self.point[1] * height], -1)
+            r = np.hypot(d[..., 0], d[..., 1])[..., None]
+            wind = np.divide(d, r, out=np.zeros_like(d), where=r > 0)
+        root = np.sqrt(n)[..., None]
+        return (self.strength * (root * low + (1 - root) * wind)).astype(np.float32)
+
+
+def field_ticks(strength: float, max_speed: float, dt: float, codes: bool) -> int:
+    """Steps between applications of a field force: 1, or in 8-bit precision
+    as many as it takes a pull of ``strength`` to make one speed code
+    (max_speed/127), applied with that many steps' time, so it acts in kicks
+    instead of rounding away. Weaker parts of the field still round away."""
+    if not codes or strength == 0:
+        return 1
+    return max(1, -(-int(np.ceil(max_speed / 127.0 / (strength * dt)))))

@@ -71,6 +71,8 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
+        wind = next((f for f in cfg.forces if f.kind == "noise_wind"), None)
+        self._field = None if wind is None else ctx.texture((w, h), 2, data=wind.field(w, h).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
                           "resolve_fused": self._program("resolve", fused=True)}
         if self.tiled:
@@ -89,7 +91,8 @@ class GLBackend:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused,
-                   "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces)}
+                   "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
+                   "FIELD": self._field is not None, "FIELD_BINDING": 6 if fused else 4}
         return self.ctx.compute_shader(assemble(name, defines))
 
     # -- tile skipping -------------------------------------------------------------
@@ -135,7 +138,7 @@ class GLBackend:
 
     def memory_bytes(self) -> int:
         """GL memory this backend holds: textures and buffers."""
-        textures = list(self._textures.values()) + [t for _, t in self._exports.values()]
+        textures = list(self._textures.values()) + [t for _, t in self._exports.values()] + self._field_list()
         if self._delete_map:
             textures.append(self._delete_map[1])
         size = sum(t.width * t.height * t.components * (4 if t.dtype == "f4" else 1) for t in textures)
@@ -284,6 +287,8 @@ class GLBackend:
             prog.release()
         if self._explode is not None:
             self._explode.release()
+        for tex in self._field_list():
+            tex.release()
         for pair in ([self._delete_map] if self._delete_map else []) + list(self._exports.values()):
             for item in pair:
                 item.release()
@@ -301,7 +306,7 @@ class GLBackend:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
                 self._set_intent_uniforms("intent", p)
-                self._bind(self._color(0), self._state(), self._intent(), self._color(1))
+                self._bind(self._color(0), self._state(), self._intent(), self._color(1), *self._field_list())
                 self._dispatch(self._programs["intent"])
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
@@ -312,7 +317,7 @@ class GLBackend:
                 self._set_intent_uniforms(name, nxt)
             self._gone.bind_to_storage_buffer(0)
             self._bind(self._color(0), self._state(), self._intent(), self._color(1), self._state(1),
-                       *([self._intent(1)] if fused else []))
+                       *([self._intent(1), *self._field_list()] if fused else []))
             self._dispatch(self._programs[name])
             self._cur ^= 1
             self._s ^= 1
@@ -320,6 +325,9 @@ class GLBackend:
                 self._i ^= 1
             self._needs_intent = not fused
             self._last_rotation = p.rotation
+
+    def _field_list(self) -> list[moderngl.Texture]:
+        return [] if self._field is None else [self._field]
 
     def _set_intent_uniforms(self, name: str, p: StepParams) -> None:
         gravity = tuple(int(g) for g in p.gravity) if self.codes else tuple(float(g) for g in p.gravity)
@@ -331,6 +339,9 @@ class GLBackend:
             strength, region = p.color_sort
             self._set(name, "u_sort_strength", float(np.float32(strength)))
             self._set(name, "u_sort_region", region)
+        if p.field_force is not None:
+            self._set(name, "u_field_dt", p.field_force[0])
+            self._set(name, "u_field_region", p.field_force[1])
 
     def _lazy(self, name: str) -> moderngl.ComputeShader:
         """A program compiled on first use (features a scene may never touch)."""

@@ -145,6 +145,8 @@ class NumpyBackend:
         self.intent = np.full((h, w), NONE, np.int32)
         self.delete = np.full((h, w), NONE, np.int32)
         self.gone = 0
+        wind = next((f for f in cfg.forces if f.kind == "noise_wind"), None)
+        self.field = None if wind is None else wind.field(w, h)
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
@@ -237,6 +239,9 @@ class NumpyBackend:
             vx, vy = self._color_sort(*p.color_sort, vx, vy)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
+        if p.field_force is not None:
+            dvx, dvy = self._field_push(*p.field_force)
+            vx, vy = vx + dvx, vy + dvy
         left, right, top, bottom = p.borders
         for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
                                           (right, vx, (slice(None), -1), 1),
@@ -250,6 +255,18 @@ class NumpyBackend:
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
         vx, vy = a.clamp(vx, vy)
         return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
+
+    def _field_push(self, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
+        """Speed change from the static field (mirrors field_push in intent_rule.glsl)."""
+        h, w = self.color.shape[:2]
+        x0, y0, x1, y1 = region
+        xs, ys = np.meshgrid(np.arange(w), np.arange(h))
+        inside = (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+        dvx, dvy = self.field[..., 0] * F32(dt), self.field[..., 1] * F32(dt)
+        if isinstance(self.arith, CodeArith):
+            dvx = round_half_away(dvx * self.arith.scale).astype(np.int32)
+            dvy = round_half_away(dvy * self.arith.scale).astype(np.int32)
+        return np.where(inside, dvx, self.arith.zero), np.where(inside, dvy, self.arith.zero)
 
     def _color_sort(self, strength: float, region, vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Speeds with the colour sort set where it acts (mirrors intent_rule.glsl)."""

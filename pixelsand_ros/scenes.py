@@ -101,9 +101,12 @@ _CANVAS = {"width": "int", "height": "int"}
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
-_FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number"}
+_FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
+          "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int"}
+#: keys only some kinds take
+_KIND_KEYS = {"color_sort": set(), "noise_wind": {"cell", "angle", "point", "window", "seed"}}
 _REGION = {"rect": "list", "rate": "list"}
-_FORCE_KINDS = ("color_sort",)
+_FORCE_KINDS = tuple(_KIND_KEYS)
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
             "stop": "number"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
@@ -168,20 +171,29 @@ def parse_scene(data: Any, source: str) -> Scene:
 
 
 def _force(i: int, f: Any) -> Any:
-    from .forces import ColorSort, Region
+    from .forces import ColorSort, NoiseWind, Region
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
     _check_keys(where, f, _FORCE)
-    if f.get("kind") not in _FORCE_KINDS:
-        raise SceneError(f"{where}.kind: must be one of {', '.join(_FORCE_KINDS)}, got {f.get('kind')!r}")
+    kind = f.get("kind")
+    if kind not in _FORCE_KINDS:
+        raise SceneError(f"{where}.kind: must be one of {', '.join(_FORCE_KINDS)}, got {kind!r}")
+    extra = set(f) & (set().union(*_KIND_KEYS.values()) - _KIND_KEYS[kind])
+    if extra:
+        raise SceneError(f"{where}: {', '.join(sorted(extra))} does not apply to {kind}")
     if "strength" not in f:
         raise SceneError(f"{where}: needs strength")
     region = f.get("region", {})
     _check_keys(f"{where}.region", region, _REGION)
     try:
         reg = Region(tuple(region.get("rect", (0.0, 0.0, 1.0, 1.0))), tuple(region.get("rate", (0.0,) * 4)))
-        return ColorSort(float(f["strength"]), reg, float(f.get("start", 0.0)),
-                         None if f.get("duration") is None else float(f["duration"]))
+        life = {"region": reg, "start": float(f.get("start", 0.0)),
+                "duration": None if f.get("duration") is None else float(f["duration"])}
+        if kind == "color_sort":
+            return ColorSort(float(f["strength"]), **life)
+        return NoiseWind(float(f["strength"]), cell=f.get("cell", 24), angle=float(f.get("angle", 0.0)),
+                         point=None if "point" not in f else tuple(float(v) for v in f["point"]),
+                         window=f.get("window", 3), seed=f.get("seed", 0), **life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
 

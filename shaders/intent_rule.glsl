@@ -11,28 +11,31 @@ uniform float u_bounce;
 
 float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
 
+#if defined(COLOR_SORT) || defined(FIELD)
+bool in_region(ivec2 p, ivec4 r) { return all(greaterThanEqual(p, r.xy)) && all(lessThan(p, r.zw)); }
+
+#ifdef PRECISION_RGBA8
+uniform float u_code_scale;      // speed codes per px/s
+SVEC2 as_speed(vec2 v) { precise vec2 codes = v * u_code_scale; return ivec2(round_half_away(codes)); }
+#else
+SVEC2 as_speed(vec2 v) { return v; }
+#endif
+#endif
+
 #ifdef COLOR_SORT
 uniform float u_sort_strength;   // px/s
 uniform ivec4 u_sort_region;     // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
-#ifdef PRECISION_RGBA8
-uniform float u_code_scale;      // speed codes per px/s
-#endif
 
 // colour sort, a set force: speed min(strength, distance) toward ((1 - r)·W, (1 - g)·H)
 SVEC2 color_sort(ivec2 p, uvec4 c, SVEC2 v) {
-    if (any(lessThan(p, u_sort_region.xy)) || any(greaterThanEqual(p, u_sort_region.zw))) return v;
+    if (!in_region(p, u_sort_region)) return v;
     precise vec2 target = (vec2(1.0) - vec2(c.rg) / 255.0) * vec2(u_size);
     precise vec2 d = target - (vec2(p) + 0.5);
     precise float dist = sqrt(d.x * d.x + d.y * d.y);
     if (dist == 0.0) return SVEC2(0);
     precise float pull = min(u_sort_strength, dist);
     precise vec2 toward = vec2(d.x / dist * pull, d.y / dist * pull);
-#ifdef PRECISION_RGBA8
-    precise vec2 codes = toward * u_code_scale;
-    return ivec2(round_half_away(codes));
-#else
-    return toward;
-#endif
+    return as_speed(toward);
 }
 #endif
 
@@ -63,6 +66,19 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 }
 #endif
 
+#ifdef FIELD
+// a static acceleration field (noise wind), px/s², read as float32 by both backends
+layout(binding = FIELD_BINDING, rg32f) readonly uniform image2D u_field;
+uniform float u_field_dt;        // how long it acts this step (8-bit: several steps at once)
+uniform ivec4 u_field_region;    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
+
+SVEC2 field_push(ivec2 p) {
+    if (!in_region(p, u_field_region)) return SVEC2(0);
+    precise vec2 dv = imageLoad(u_field, p).xy * u_field_dt;
+    return as_speed(dv);
+}
+#endif
+
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
 // returns its intent code as the intent texture stores it (code + INTENT_BIAS).
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
@@ -71,6 +87,10 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v = color_sort(p, c, v);     // set forces first, then add (the original's order)
 #endif
     v = v + u_gravity;
+#ifdef FIELD
+    precise SVEC2 pushed = v + field_push(p);
+    v = pushed;
+#endif
     if (p.x == 0 && u_borders.x != OPEN && v.x < SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.x));
     if (p.x == u_size.x - 1 && u_borders.y != OPEN && v.x > SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.y));
     if (p.y == 0 && u_borders.z != OPEN && v.y < SCALAR(0)) v.y = reflect_speed(v.y, wall_factor(u_borders.z));
