@@ -159,6 +159,8 @@ class SimConfig:
         kinds = [getattr(f, "kind", None) for f in self.forces]
         if None in kinds or len(set(kinds)) != len(kinds):
             raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind; got {kinds}")
+        if "noise_wind" in kinds and "collect" in kinds:
+            raise ValueError("forces: noise_wind and collect share the field texture; use one of them")
         for flag in ("sliding", "skip_idle"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

@@ -161,3 +161,105 @@ def field_ticks(strength: float, max_speed: float, dt: float, codes: bool) -> in
     if not codes or strength == 0:
         return 1
     return max(1, -(-int(np.ceil(max_speed / 127.0 / (strength * dt)))))
+
+
+def nearest_target(inside: np.ndarray) -> np.ndarray:
+    """HxWx2 (x, y) of a nearest target pixel for every pixel (Euclidean, up to
+    the flood's tie-breaks): flooded ring by ring from the target, each new
+    pixel taking the closest of the targets its reached neighbours carry."""
+    h, w = inside.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    near = np.where(inside[..., None], np.stack([xs, ys], -1), -1).astype(np.int64)
+    reached = inside.copy()
+    far = np.float64(np.inf)
+    while not reached.all():
+        best = np.full((h, w), far)
+        pick = np.full((h, w, 2), -1, np.int64)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if (dx, dy) == (0, 0):
+                    continue
+                src = np.full((h, w, 2), -1, np.int64)
+                ok = np.zeros((h, w), bool)
+                ysl, ydl = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
+                xsl, xdl = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
+                src[ydl, xdl] = near[ysl, xsl]
+                ok[ydl, xdl] = reached[ysl, xsl]
+                cand = ok & ~reached
+                d = np.where(cand, (src[..., 0] - xs) ** 2 + (src[..., 1] - ys) ** 2, far)
+                better = d < best
+                best = np.where(better, d, best)
+                pick[better] = src[better]
+        new = best < far
+        if not new.any():
+            break
+        near[new] = pick[new]
+        reached |= new
+    return near
+
+
+@dataclass(frozen=True)
+class Collect:
+    """Collect to image: outside the target's opaque pixels a particle gains
+    ``strength`` px/s² straight toward the nearest target pixel; inside, its
+    speed is braked by the factor (1 − brake·dt) every step. ``target`` is
+    builtin:NAME or a PNG path, fitted to the canvas. Scattered sand flows
+    into the picture and stops there."""
+
+    target: str
+    strength: float
+    brake: float = 30.0
+    region: Region = field(default_factory=Region)
+    start: float = 0.0
+    duration: float | None = None
+    kind = "collect"
+
+    def __post_init__(self) -> None:
+        check_range("collect strength", self.strength, 0.0, 1e9)
+        check_range("collect brake", self.brake, 0.0, 1e4)
+        _check_lifetime("collect", self.start, self.duration)
+        if not isinstance(self.target, str) or not self.target:
+            raise ValueError("collect target must be builtin:NAME or a PNG path")
+
+    active = ColorSort.active
+
+    def inside(self, width: int, height: int, seed: int = 0) -> np.ndarray:
+        from .images import resolve_image
+        return resolve_image(self.target, width, height, seed)[..., 3] > 0
+
+    def field(self, width: int, height: int, seed: int = 0) -> np.ndarray:
+        """HxWx3 float32: the pull (px/s², x right, y down) outside the target, 0
+        inside; channel 2 is 1 inside the target (where the brake acts)."""
+        inside = self.inside(width, height, seed)
+        out = np.zeros((height, width, 3), np.float32)
+        out[..., 2] = inside
+        if not inside.any():
+            return out
+        near = nearest_target(inside)
+        ys, xs = np.mgrid[0:height, 0:width]
+        d = np.stack([near[..., 0] - xs, near[..., 1] - ys], -1).astype(np.float64)
+        r = np.hypot(d[..., 0], d[..., 1])[..., None]
+        pull = np.divide(d, r, out=np.zeros_like(d), where=r > 0) * self.strength
+        out[..., :2] = np.where(inside[..., None], 0.0, pull)
+        return out
+
+
+#: kinds that act through the static field texture (at most one per configuration)
+FIELD_KINDS = ("noise_wind", "collect")
+
+
+def field_texture(force, width: int, height: int, seed: int = 0) -> np.ndarray:
+    """HxWx4 float32 the backends read: pull x, pull y (px/s²), brake mask, 0."""
+    out = np.zeros((height, width, 4), np.float32)
+    if force.kind == "collect":
+        out[..., :3] = force.field(width, height, seed)
+    else:
+        out[..., :2] = force.field(width, height)
+    return out
+
+
+def brake_factor(force, dt: float) -> float:
+    """The multiply applied inside a collect target in a step of dt seconds (float32)."""
+    if force.kind != "collect":
+        return 1.0
+    return float(np.float32(max(0.0, 1.0 - force.brake * dt)))

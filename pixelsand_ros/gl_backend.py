@@ -17,6 +17,7 @@ import moderngl
 import numpy as np
 
 from .config import SimConfig
+from .forces import FIELD_KINDS, field_texture
 from .gl_context import create_context
 from .model import CODE_OFFSET, NONE, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
 from .shaders import assemble
@@ -71,8 +72,9 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
-        wind = next((f for f in cfg.forces if f.kind == "noise_wind"), None)
-        self._field = None if wind is None else ctx.texture((w, h), 2, data=wind.field(w, h).tobytes(), dtype="f4")
+        force = next((f for f in cfg.forces if f.kind in FIELD_KINDS), None)
+        self._field = None if force is None else ctx.texture(
+            (w, h), 4, data=field_texture(force, w, h, cfg.seed).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
                           "resolve_fused": self._program("resolve", fused=True)}
         if self.tiled:
@@ -342,6 +344,7 @@ class GLBackend:
         if p.field_force is not None:
             self._set(name, "u_field_dt", p.field_force[0])
             self._set(name, "u_field_region", p.field_force[1])
+            self._set(name, "u_field_brake", p.field_force[2])
 
     def _lazy(self, name: str) -> moderngl.ComputeShader:
         """A program compiled on first use (features a scene may never touch)."""

@@ -74,6 +74,24 @@ def confetti(w: int, h: int, seed: int = 0) -> np.ndarray:
     return img
 
 
+def logo(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """The word "ROS" in bold sand colours, filling most of the canvas (a collect target)."""
+    from PIL import Image, ImageDraw, ImageFont
+    size = max(8, int(min(h * 0.55, w * 0.3)))
+    canvas = Image.new("L", (w, h))
+    draw = ImageDraw.Draw(canvas)
+    font = ImageFont.load_default(size=size)
+    draw.text((w / 2, h / 2), "ROS", font=font, fill=255, anchor="mm", stroke_width=max(1, size // 14),
+              stroke_fill=255)
+    return sand(h, w, np.random.default_rng(seed), np.asarray(canvas) > 0)
+
+
+def scatter(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """Loose sand scattered over the whole canvas (12 % of it)."""
+    rng = np.random.default_rng(seed)
+    return sand(h, w, rng, rng.random((h, w)) < 0.12)
+
+
 def full(w: int, h: int, seed: int = 0) -> np.ndarray:
     """Every pixel a particle."""
     return sand(h, w, np.random.default_rng(seed), np.ones((h, w), bool))
@@ -92,8 +110,8 @@ def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
 
 
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
-    "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "full": full, "empty": empty,
-    "dense": dense,
+    "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "logo": logo, "scatter": scatter,
+    "full": full, "empty": empty, "dense": dense,
 }
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimConfig
+from .forces import FIELD_KINDS, field_texture
 from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target,
                     codes_to_speed, opposite, pixel_coin, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
@@ -145,8 +146,8 @@ class NumpyBackend:
         self.intent = np.full((h, w), NONE, np.int32)
         self.delete = np.full((h, w), NONE, np.int32)
         self.gone = 0
-        wind = next((f for f in cfg.forces if f.kind == "noise_wind"), None)
-        self.field = None if wind is None else wind.field(w, h)
+        force = next((f for f in cfg.forces if f.kind in FIELD_KINDS), None)
+        self.field = None if force is None else field_texture(force, w, h, cfg.seed)
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
@@ -235,12 +236,14 @@ class NumpyBackend:
         vx, vy = self.vel[..., 0].copy(), self.vel[..., 1].copy()
         for e in p.explosions:
             self._explode(e, filled, vx, vy)
-        if p.color_sort is not None:          # set forces first, then add (the original's order)
+        if p.color_sort is not None:          # set, then multiply, then add (the original's order)
             vx, vy = self._color_sort(*p.color_sort, vx, vy)
+        if p.field_force is not None:
+            vx, vy = self._field_brake(p.field_force[1], p.field_force[2], vx, vy)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
         if p.field_force is not None:
-            dvx, dvy = self._field_push(*p.field_force)
+            dvx, dvy = self._field_push(*p.field_force[:2])
             vx, vy = vx + dvx, vy + dvy
         left, right, top, bottom = p.borders
         for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
@@ -256,12 +259,25 @@ class NumpyBackend:
         vx, vy = a.clamp(vx, vy)
         return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
 
-    def _field_push(self, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
-        """Speed change from the static field (mirrors field_push in intent_rule.glsl)."""
+    def _in_region(self, region) -> np.ndarray:
         h, w = self.color.shape[:2]
         x0, y0, x1, y1 = region
         xs, ys = np.meshgrid(np.arange(w), np.arange(h))
-        inside = (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+        return (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+
+    def _field_brake(self, region, factor: float, vx, vy):
+        """Inside a collect target: speed times the brake factor (a multiply force)."""
+        braked = self._in_region(region) & (self.field[..., 2] > F32(0.5))
+        if isinstance(self.arith, CodeArith):
+            bx = round_half_away(vx.astype(np.float32) * F32(factor)).astype(np.int32)
+            by = round_half_away(vy.astype(np.float32) * F32(factor)).astype(np.int32)
+        else:
+            bx, by = vx * F32(factor), vy * F32(factor)
+        return np.where(braked, bx, vx), np.where(braked, by, vy)
+
+    def _field_push(self, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
+        """Speed change from the static field (mirrors field_push in intent_rule.glsl)."""
+        inside = self._in_region(region)
         dvx, dvy = self.field[..., 0] * F32(dt), self.field[..., 1] * F32(dt)
         if isinstance(self.arith, CodeArith):
             dvx = round_half_away(dvx * self.arith.scale).astype(np.int32)
@@ -271,9 +287,7 @@ class NumpyBackend:
     def _color_sort(self, strength: float, region, vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Speeds with the colour sort set where it acts (mirrors intent_rule.glsl)."""
         h, w = self.color.shape[:2]
-        x0, y0, x1, y1 = region
-        xs, ys = np.meshgrid(np.arange(w), np.arange(h))
-        inside = (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+        inside = self._in_region(region)
         tx = (F32(1) - self.color[..., 0].astype(np.float32) / F32(255)) * F32(w)
         ty = (F32(1) - self.color[..., 1].astype(np.float32) / F32(255)) * F32(h)
         dx, dy = tx - self.xc, ty - self.yc

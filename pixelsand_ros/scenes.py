@@ -102,9 +102,11 @@ _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number"
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
 _FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
-          "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int"}
+          "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
+          "target": "string", "brake": "number"}
 #: keys only some kinds take
-_KIND_KEYS = {"color_sort": set(), "noise_wind": {"cell", "angle", "point", "window", "seed"}}
+_KIND_KEYS = {"color_sort": set(), "noise_wind": {"cell", "angle", "point", "window", "seed"},
+              "collect": {"target", "brake"}}
 _REGION = {"rect": "list", "rate": "list"}
 _FORCE_KINDS = tuple(_KIND_KEYS)
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
@@ -171,7 +173,7 @@ def parse_scene(data: Any, source: str) -> Scene:
 
 
 def _force(i: int, f: Any) -> Any:
-    from .forces import ColorSort, NoiseWind, Region
+    from .forces import Collect, ColorSort, NoiseWind, Region
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
     _check_keys(where, f, _FORCE)
@@ -191,6 +193,10 @@ def _force(i: int, f: Any) -> Any:
                 "duration": None if f.get("duration") is None else float(f["duration"])}
         if kind == "color_sort":
             return ColorSort(float(f["strength"]), **life)
+        if kind == "collect":
+            if "target" not in f:
+                raise SceneError(f"{where}: collect needs a target image (builtin:NAME or a PNG path)")
+            return Collect(f["target"], float(f["strength"]), float(f.get("brake", 30.0)), **life)
         return NoiseWind(float(f["strength"]), cell=f.get("cell", 24), angle=float(f.get("angle", 0.0)),
                          point=None if "point" not in f else tuple(float(v) for v in f["point"]),
                          window=f.get("window", 3), seed=f.get("seed", 0), **life)
@@ -248,7 +254,10 @@ def load_scene_file(path: str | Path) -> Scene:
     scene = parse_scene(data, str(path))
     if not scene.image.startswith("builtin:"):
         scene = replace(scene, image=str((path.parent / scene.image).resolve()))
-    return scene
+    forces = tuple(replace(f, target=str((path.parent / f.target).resolve()))
+                   if f.kind == "collect" and not f.target.startswith("builtin:") else f
+                   for f in scene.config.forces)
+    return scene.with_config(forces=forces)
 
 
 def builtin_scenes() -> list[str]:

@@ -15,7 +15,7 @@ import numpy as np
 from .config import (MAX_SIDE, SimConfig, check_borders, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
-from .forces import field_ticks
+from .forces import FIELD_KINDS, brake_factor, field_ticks
 from .step_params import Explosion, StepParams
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
@@ -249,14 +249,15 @@ class Simulation:
         return (force.strength, force.region.pixels(t, self.width, self.height))
 
     def _field_params(self):
-        force = next((f for f in self._config.forces if f.kind == "noise_wind"), None)
+        force = next((f for f in self._config.forces if f.kind in FIELD_KINDS), None)
         if force is None:
             return None
         k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
         t = self.sim_time
         if not force.active(t, self.dt) or self._steps % k:
-            return (0.0, (0, 0, 0, 0))
-        return (float(np.float32(self.dt) * np.float32(k)), force.region.pixels(t, self.width, self.height))
+            return (0.0, (0, 0, 0, 0), 1.0)
+        dt = float(np.float32(self.dt) * np.float32(k))
+        return (dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt))
 
     def _gravity_increment(self) -> np.ndarray:
         cfg = self._config

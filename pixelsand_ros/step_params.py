@@ -33,8 +33,9 @@ class StepParams:
     #: colour sort: (strength px/s, region x0, y0, x1, y1 px); an empty
     #: region when it does not act this step
     color_sort: tuple[float, tuple[int, int, int, int]] | None = None
-    #: field force (noise wind): (time it acts for this step s, region px); empty region when it does not act
-    field_force: tuple[float, tuple[int, int, int, int]] | None = None
+    #: field force (noise wind, collect): (time it acts for this step s, region px, brake factor);
+    #: an empty region when it does not act this step
+    field_force: tuple[float, tuple[int, int, int, int], float] | None = None
     explosions: tuple[Explosion, ...] = field(default=())
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5

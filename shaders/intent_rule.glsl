@@ -67,15 +67,28 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 #endif
 
 #ifdef FIELD
-// a static acceleration field (noise wind), px/s², read as float32 by both backends
-layout(binding = FIELD_BINDING, rg32f) readonly uniform image2D u_field;
+// a static field (noise wind, collect) read as float32 by both backends:
+// pull x, y in px/s², and a brake mask (collect's target)
+layout(binding = FIELD_BINDING, rgba32f) readonly uniform image2D u_field;
 uniform float u_field_dt;        // how long it acts this step (8-bit: several steps at once)
 uniform ivec4 u_field_region;    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
+uniform float u_field_brake;     // the multiply inside the brake mask
 
 SVEC2 field_push(ivec2 p) {
     if (!in_region(p, u_field_region)) return SVEC2(0);
     precise vec2 dv = imageLoad(u_field, p).xy * u_field_dt;
     return as_speed(dv);
+}
+
+SVEC2 field_brake(ivec2 p, SVEC2 v) {
+    if (!in_region(p, u_field_region) || imageLoad(u_field, p).z <= 0.5) return v;
+#ifdef PRECISION_RGBA8
+    precise vec2 braked = vec2(v) * u_field_brake;
+    return ivec2(round_half_away(braked));
+#else
+    precise vec2 braked = v * u_field_brake;
+    return braked;
+#endif
 }
 #endif
 
@@ -84,7 +97,10 @@ SVEC2 field_push(ivec2 p) {
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     SVEC2 v = s.xy;
 #ifdef COLOR_SORT
-    v = color_sort(p, c, v);     // set forces first, then add (the original's order)
+    v = color_sort(p, c, v);     // set, then multiply, then add (the original's order)
+#endif
+#ifdef FIELD
+    v = field_brake(p, v);
 #endif
     v = v + u_gravity;
 #ifdef FIELD

@@ -158,3 +158,44 @@ def test_noise_wind_in_a_scene_file(tmp_path):
     path.write_text("forces: [{kind: color_sort, strength: 100, cell: 8}]\n")
     with pytest.raises(SceneError, match="cell does not apply to color_sort"):
         load_scene_file(path)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_collect_backends_agree_and_invariants_hold(precision):
+    from pixelsand_ros.forces import Collect
+    mask = np.random.default_rng(8).random((48, 64)) < 0.15
+    _agree_with_invariants(mask, precision, (0.0, 0.0), Collect("builtin:heap", 200.0, brake=20.0))
+
+
+def test_collect_gathers_scattered_sand_into_the_target():
+    from pixelsand_ros.forces import Collect
+    from pixelsand_ros.images import scatter
+    force = Collect("builtin:logo", 220.0, brake=25.0)
+    inside = force.inside(160, 120)
+    img = scatter(160, 120, seed=2)
+    before = inside[img[..., 3] > 0].mean()
+    with Simulation(SimConfig(width=160, height=120, gravity=(0.0, 0.0), forces=(force,))) as sim:
+        sim.load_image(img)
+        sim.step(3 * 240)
+        filled = sim.read_image()[..., 3] > 0
+        speed = np.hypot(*sim.read_speed()[filled & inside].T)
+    assert inside[filled].mean() > 2 * before          # most sand now sits in the picture
+    assert np.median(speed) < 5                          # and is braked to (near) rest there
+
+
+def test_nearest_target_is_the_euclidean_one():
+    from pixelsand_ros.forces import nearest_target
+    inside = np.zeros((40, 50), bool)
+    inside[10:14, 30:36] = True
+    inside[30, 5] = True
+    near = nearest_target(inside)
+    ty, tx = np.nonzero(inside)
+    for y, x in ((0, 0), (39, 49), (20, 20), (25, 10)):
+        d = np.hypot(tx - x, ty - y)
+        assert np.hypot(near[y, x, 0] - x, near[y, x, 1] - y) <= d.min() + 1.0
+
+
+def test_collect_and_noise_wind_cannot_share_the_field():
+    from pixelsand_ros.forces import Collect, NoiseWind
+    with pytest.raises(ValueError, match="one of them"):
+        SimConfig(forces=(NoiseWind(1.0), Collect("builtin:logo", 1.0)))

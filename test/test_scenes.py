@@ -9,7 +9,7 @@ from pixelsand_ros.simulation import Simulation
 
 
 def test_builtin_scenes_are_shipped():
-    assert {"default", "fireworks", "fountain", "colorsort"} <= set(builtin_scenes())
+    assert {"default", "fireworks", "fountain", "colorsort", "dune", "logo"} <= set(builtin_scenes())
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
@@ -46,6 +46,8 @@ def _write(tmp_path, text):
     ("- just a list\n", ["scene.yaml", "mapping"]),
     ("canvas: {width: 10\n", ["scene.yaml", "not valid YAML"]),
     ("emitters: [{rate: 10}]\n", ["emitters[0]", "needs rect"]),
+    ("forces: [{kind: collect, strength: 10}]\n", ["forces[0]", "needs a target"]),
+    ("forces: [{kind: collect, strength: 10, target: builtin:logo, cell: 3}]\n", ["cell does not apply to collect"]),
     ("emitters: [{rect: [0.5, 0.1, 0.2, 0.3], rate: 10}]\n", ["emitters[0].rect", "x0 < x1"]),
     ("emitters: [{rect: [0, 0, 1, 1], rate: -1}]\n", ["emitters[0].rate"]),
     ("emitters: [{rect: [0, 0, 1, 1], rate: 5, colors: [[300, 0, 0], [0, 0, 0]]}]\n", ["emitters[0].colors"]),
