@@ -41,14 +41,34 @@ class Region:
         return (x0, y0, max(x0, x1), max(y0, y1))
 
 
-def _check_lifetime(kind: str, start: float, duration: float | None) -> None:
-    check_range(f"{kind} start", start, 0.0, 1e9)
-    if duration is not None:
-        check_range(f"{kind} duration", duration, 0.0, 1e9)
+class Timed:
+    """What every force shares: a strength, a region and a lifetime. The
+    dataclasses below declare the fields (strength, region, start, duration)."""
+
+    kind: str = ""
+
+    def _check_common(self) -> None:
+        check_range(f"{self.kind} strength", self.strength, 0.0, 1e9)
+        check_range(f"{self.kind} start", self.start, 0.0, 1e9)
+        if self.duration is not None:
+            check_range(f"{self.kind} duration", self.duration, 0.0, 1e9)
+
+    def active(self, t: float, dt: float) -> bool:
+        """Whether it acts in the step that starts at time t."""
+        if t + 1e-12 < self.start:
+            return False
+        if self.duration is None:
+            return True
+        return t < self.start + max(self.duration, dt * 0.5)
+
+
+def find(forces, kinds) -> "Timed | None":
+    """The force of one of ``kinds`` in a configuration's forces, or None."""
+    return next((f for f in forces if f.kind in kinds), None)
 
 
 @dataclass(frozen=True)
-class ColorSort:
+class ColorSort(Timed):
     """Sets the speed of a particle of colour (r, g, ·) to min(strength,
     distance) px/s toward ((1 − r/255)·W, (1 − g/255)·H): far away it travels
     at ``strength``, close by it slows as it arrives, so the sand sorts itself
@@ -62,20 +82,11 @@ class ColorSort:
     kind = "color_sort"
 
     def __post_init__(self) -> None:
-        check_range("color_sort strength", self.strength, 0.0, 1e9)
-        _check_lifetime("color_sort", self.start, self.duration)
-
-    def active(self, t: float, dt: float) -> bool:
-        """Whether it acts in the step that starts at time t."""
-        if t + 1e-12 < self.start:
-            return False
-        if self.duration is None:
-            return True
-        return t < self.start + max(self.duration, dt * 0.5)
+        self._check_common()
 
 
 @dataclass(frozen=True)
-class NoiseWind:
+class NoiseWind(Timed):
     """"Windy ways": a smooth noise n(x, y) in [0, 1] with a cell size of
     ``cell`` px, its valleys (pixels lower than both neighbours ``k`` px away
     along some direction, for some k <= ``window``) cut to 0 to carve tracks.
@@ -96,16 +107,13 @@ class NoiseWind:
     kind = "noise_wind"
 
     def __post_init__(self) -> None:
-        check_range("noise_wind strength", self.strength, 0.0, 1e9)
+        self._check_common()
         check_range("noise_wind cell", self.cell, 2, 4096)
         check_range("noise_wind window", self.window, 1, 64)
         check_range("noise_wind angle", self.angle, -1e3, 1e3)
         if self.point is not None:
             check_range("noise_wind point x", self.point[0], -10.0, 10.0)
             check_range("noise_wind point y", self.point[1], -10.0, 10.0)
-        _check_lifetime("noise_wind", self.start, self.duration)
-
-    active = ColorSort.active
 
     def noise(self, width: int, height: int) -> np.ndarray:
         """The carved noise n, HxW in [0, 1]."""
@@ -199,7 +207,7 @@ def nearest_target(inside: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Collect:
+class Collect(Timed):
     """Collect to image: outside the target's opaque pixels a particle gains
     ``strength`` px/s² straight toward the nearest target pixel; inside, its
     speed is braked by the factor (1 − brake·dt) every step. ``target`` is
@@ -215,13 +223,10 @@ class Collect:
     kind = "collect"
 
     def __post_init__(self) -> None:
-        check_range("collect strength", self.strength, 0.0, 1e9)
+        self._check_common()
         check_range("collect brake", self.brake, 0.0, 1e4)
-        _check_lifetime("collect", self.start, self.duration)
         if not isinstance(self.target, str) or not self.target:
             raise ValueError("collect target must be builtin:NAME or a PNG path")
-
-    active = ColorSort.active
 
     def inside(self, width: int, height: int, seed: int = 0) -> np.ndarray:
         from .images import resolve_image

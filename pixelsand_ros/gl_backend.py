@@ -17,7 +17,7 @@ import moderngl
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture
+from .forces import FIELD_KINDS, field_texture, find
 from .gl_context import create_context
 from .model import CODE_OFFSET, NONE, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
 from .shaders import assemble
@@ -72,7 +72,7 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
-        force = next((f for f in cfg.forces if f.kind in FIELD_KINDS), None)
+        force = find(cfg.forces, FIELD_KINDS)
         self._field = None if force is None else ctx.texture(
             (w, h), 4, data=field_texture(force, w, h, cfg.seed).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
@@ -84,6 +84,8 @@ class GLBackend:
         self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
         self._last_rotation = 0
         self._exports: dict[str, tuple[moderngl.ComputeShader, moderngl.Texture]] = {}
+        self._stamp_textures: dict[tuple[int, int], moderngl.Texture] = {}
+        self._stamp_counter = ctx.buffer(reserve=4)
         for name in self._programs:
             self._set_static_uniforms(name)
         self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
@@ -289,8 +291,9 @@ class GLBackend:
             prog.release()
         if self._explode is not None:
             self._explode.release()
-        for tex in self._field_list():
+        for tex in self._field_list() + list(self._stamp_textures.values()):
             tex.release()
+        self._stamp_counter.release()
         for pair in ([self._delete_map] if self._delete_map else []) + list(self._exports.values()):
             for item in pair:
                 item.release()
@@ -367,19 +370,19 @@ class GLBackend:
         self._set("stamp", "u_speed", tuple(int(v) for v in speed_to_codes(speed, self.cfg.max_speed))
                   if self.codes else tuple(float(v) for v in speed))
         h, w = rgba.shape[:2]
-        tex = self.ctx.texture((w, h), 4, data=np.ascontiguousarray(rgba).tobytes(), dtype="u1")
-        counter = self.ctx.buffer(np.zeros(1, np.uint32).tobytes())
-        try:
-            self._set("stamp", "u_origin", (x, y))
-            self._set("stamp", "u_stamp_size", (w, h))
-            counter.bind_to_storage_buffer(0)
-            self._bind(self._color(0), self._state(), tex)
-            prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
-            self.ctx.memory_barrier()
-            placed = int(np.frombuffer(counter.read(), np.uint32)[0])
-        finally:
-            tex.release()
-            counter.release()
+        # emitters stamp every frame with a patch of the same size: keep its texture
+        if (w, h) not in self._stamp_textures:
+            self._stamp_textures[(w, h)] = self.ctx.texture((w, h), 4, dtype="u1")
+        tex = self._stamp_textures[(w, h)]
+        tex.write(np.ascontiguousarray(rgba).tobytes())
+        self._stamp_counter.write(np.zeros(1, np.uint32).tobytes())
+        self._set("stamp", "u_origin", (x, y))
+        self._set("stamp", "u_stamp_size", (w, h))
+        self._stamp_counter.bind_to_storage_buffer(0)
+        self._bind(self._color(0), self._state(), tex)
+        prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
+        self.ctx.memory_barrier()
+        placed = int(np.frombuffer(self._stamp_counter.read(), np.uint32)[0])
         self._after_edit()
         return placed
 

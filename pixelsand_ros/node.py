@@ -32,7 +32,7 @@ from . import config as C
 from .display import SpeedLines
 from .gl_context import GLUnavailableError
 from .image_codec import OUTPUT_ENCODINGS, decode_image, encode_frame
-from .images import fit_to_canvas, read_png, resolve_image
+from .images import BUILTINS, fit_to_canvas, read_png, resolve_image
 from .resources import share_dir
 from .scenes import Scene, SceneRunner, load_scene
 from .simulation import SimConfig, Simulation
@@ -107,7 +107,7 @@ PARAMS: dict[str, ParamSpec] = {
     "bounce": ParamSpec(D, "factor on the reflected speed at bounce borders", float_range=(0.0, 1.0),
                         check=_ranged("bounce", 0, 1)),
     "sliding": ParamSpec(B, "granular sliding: blocked sand takes a free diagonal (piles)", True),
-    "image": ParamSpec(S, "initial image: a PNG path or builtin:NAME (pour, heap, full, empty, dense); "
+    "image": ParamSpec(S, f"initial image: a PNG path or builtin:NAME ({', '.join(BUILTINS)}); "
                           "setting it loads the image and resets"),
     "frame_id": ParamSpec(S, "header.frame_id of published images"),
     "reliability": ParamSpec(S, "QoS of the publishers: reliable | best_effort", True,

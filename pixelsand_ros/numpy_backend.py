@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture
+from .forces import FIELD_KINDS, field_texture, find
 from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target,
                     codes_to_speed, opposite, pixel_coin, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
@@ -146,8 +146,9 @@ class NumpyBackend:
         self.intent = np.full((h, w), NONE, np.int32)
         self.delete = np.full((h, w), NONE, np.int32)
         self.gone = 0
-        force = next((f for f in cfg.forces if f.kind in FIELD_KINDS), None)
+        force = find(cfg.forces, FIELD_KINDS)
         self.field = None if force is None else field_texture(force, w, h, cfg.seed)
+        self.ys, self.xs = np.mgrid[0:h, 0:w]     # pixel indices, made once (regions, sliding)
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
@@ -260,10 +261,8 @@ class NumpyBackend:
         return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
 
     def _in_region(self, region) -> np.ndarray:
-        h, w = self.color.shape[:2]
         x0, y0, x1, y1 = region
-        xs, ys = np.meshgrid(np.arange(w), np.arange(h))
-        return (xs >= x0) & (ys >= y0) & (xs < x1) & (ys < y1)
+        return (self.xs >= x0) & (self.ys >= y0) & (self.xs < x1) & (self.ys < y1)
 
     def _field_brake(self, region, factor: float, vx, vy):
         """Inside a collect target: speed times the brake factor (a multiply force)."""
@@ -347,13 +346,11 @@ class NumpyBackend:
         one right after a load): the GL step folds the intent phase into the
         previous step's last pass, where only that occupancy is complete. A
         slide into a pixel filled since is blocked like any move."""
-        h, w = filled.shape
-        ys, xs = np.mgrid[0:h, 0:w]
         vertical = (ix == 0) & (iy != 0) & (intent < 8)
         ahead = np.zeros_like(filled)
         for dy in (-1, 1):
             ahead |= vertical & (iy == dy) & neighbour(filled, 0, dy, False)
-        coin = pixel_coin(xs, ys, p.salt)
+        coin = pixel_coin(self.xs, self.ys, p.salt)
         result = intent.copy()
         decided = ~ahead
         for first in (True, False):

@@ -15,7 +15,7 @@ import numpy as np
 from .config import (MAX_SIDE, SimConfig, check_borders, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
-from .forces import FIELD_KINDS, brake_factor, field_ticks
+from .forces import FIELD_KINDS, brake_factor, field_ticks, find
 from .step_params import Explosion, StepParams
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
@@ -240,7 +240,7 @@ class Simulation:
                           transfer_ratio=cfg.transfer_ratio)
 
     def _color_sort_params(self):
-        force = next((f for f in self._config.forces if f.kind == "color_sort"), None)
+        force = find(self._config.forces, ("color_sort",))
         if force is None:
             return None
         t = self.sim_time
@@ -249,7 +249,7 @@ class Simulation:
         return (force.strength, force.region.pixels(t, self.width, self.height))
 
     def _field_params(self):
-        force = next((f for f in self._config.forces if f.kind in FIELD_KINDS), None)
+        force = find(self._config.forces, FIELD_KINDS)
         if force is None:
             return None
         k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
