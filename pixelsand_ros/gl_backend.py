@@ -6,7 +6,11 @@ batch of steps the intent phases of step k+1 are folded into step k's
 resolve (the ``resolve_fused`` program), so a batch of n steps costs n + 1
 passes: one intent pass, n − 1 fused resolves, one plain resolve that leaves
 a finished state for reading. An explosion breaks the fusion for the step it
-acts in. Colour, state and intent codes each ping-pong between two textures.
+acts in. State and intent codes each ping-pong between two textures; colour
+is one texture updated in place (resolve.glsl says why that is safe), and
+the intent codes carry the occupancy (0: empty), so a pixel a particle left
+keeps a stale colour until :meth:`_clean_colors` zeroes it for a readback.
+That saves 4 B/px against double-buffered colour.
 """
 
 from __future__ import annotations
@@ -55,8 +59,7 @@ class GLBackend:
         w, h = cfg.width, cfg.height
         state_dtype = "u1" if self.codes else "f4"
         self._textures = {
-            "color0": ctx.texture((w, h), 4, dtype="u1"),
-            "color1": ctx.texture((w, h), 4, dtype="u1"),
+            "color": ctx.texture((w, h), 4, dtype="u1"),
             "state0": ctx.texture((w, h), 4, dtype=state_dtype),
             "state1": ctx.texture((w, h), 4, dtype=state_dtype),
             "intent0": ctx.texture((w, h), 1, dtype="u1"),
@@ -65,9 +68,10 @@ class GLBackend:
         self._s = 0                  # state{_s}: the current state (final, or post-intent when fused)
         self._i = 0                  # intent{_i}: the current intent codes
         self._needs_intent = True    # the next step starts with an intent pass
+        self._slide_same = True      # sliding's "previous step" is the current canvas (load, edit)
+        self._stale = False          # colour holds stale pixels that a readback must zero
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
-        self._cur = 0
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
@@ -96,7 +100,7 @@ class GLBackend:
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused,
                    "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
-                   "FIELD": self._field is not None, "FIELD_BINDING": 6 if fused else 4}
+                   "FIELD": self._field is not None, "FIELD_BINDING": 5 if name == "resolve" else 4}
         return self.ctx.compute_shader(assemble(name, defines))
 
     # -- tile skipping -------------------------------------------------------------
@@ -186,8 +190,8 @@ class GLBackend:
     def _intent(self, which: int = 0) -> moderngl.Texture:
         return self._textures[f"intent{self._i ^ which}"]
 
-    def _color(self, which: int) -> moderngl.Texture:
-        return self._textures[f"color{(self._cur + which) % 2}"]
+    def _color(self) -> moderngl.Texture:
+        return self._textures["color"]
 
     def _bind(self, *textures: moderngl.Texture) -> None:
         for unit, tex in enumerate(textures):
@@ -205,11 +209,14 @@ class GLBackend:
             state = (state + CODE_OFFSET).astype(np.uint8)
         else:
             state[..., :2] = speed
-        for which in (0, 1):   # the other buffer: the "previous step" sliding looks at
-            self._color(which).write(np.ascontiguousarray(rgba, np.uint8).tobytes())
-            self._intent(which).write(np.zeros((self.cfg.height, self.cfg.width), np.uint8).tobytes())
+        self._color().write(np.ascontiguousarray(rgba, np.uint8).tobytes())
+        occupancy = np.where(rgba[..., 3] > 0, NONE + INTENT_BIAS, 0).astype(np.uint8)
+        self._intent().write(occupancy.tobytes())
+        self._intent(1).write(np.zeros_like(occupancy).tobytes())   # no last step to show
         self._state().write(state.tobytes())
         self._needs_intent = True
+        self._slide_same = True
+        self._stale = False
         if self.tiled:
             self._mark_all_tiles()
 
@@ -217,8 +224,16 @@ class GLBackend:
         data = np.frombuffer(tex.read(), dtype)
         return data.reshape(self.cfg.height, self.cfg.width, channels)
 
+    def _clean_colors(self) -> moderngl.Texture:
+        """The colour texture with stale pixels zeroed (a pass only after steps)."""
+        if self._stale:
+            self._bind(self._color(), self._intent())
+            self._run(self._lazy("clean_color"))
+            self._stale = False
+        return self._color()
+
     def read_color(self) -> np.ndarray:
-        return self._read(self._color(0), np.uint8, 4).copy()
+        return self._read(self._clean_colors(), np.uint8, 4).copy()
 
     def _read_state(self) -> np.ndarray:
         if self.codes:
@@ -234,11 +249,11 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
 
     def read_intent(self) -> np.ndarray:
-        stored = self._read(self._intent(), np.uint8, 1)[..., 0]
+        stored = self._read(self._intent(1), np.uint8, 1)[..., 0]   # the last step's codes
         return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
 
     def read_delete(self) -> np.ndarray:
-        """The last step's delete signals, recomputed from its start colours and intents."""
+        """The last step's delete signals, recomputed from its intents."""
         if self._delete_map is None:
             prog = self.ctx.compute_shader(assemble("delete_map", {"LOCAL_X": LOCAL_SIZE[0],
                                                                    "LOCAL_Y": LOCAL_SIZE[1]}))
@@ -246,7 +261,7 @@ class GLBackend:
             self._delete_map = (prog, self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1"))
         prog, src = self._delete_map
         prog["u_rotation"].value = self._last_rotation
-        self._bind(self._color(1), self._intent(), src)   # colour(1): the last step's start
+        self._bind(self._intent(1), src)
         self._run(prog)
         return self._read(src, np.uint8, 1)[..., 0].copy()
 
@@ -270,11 +285,11 @@ class GLBackend:
 
     def read_into(self, what: str, buffer) -> None:
         """Copy ``image``, ``speed`` or ``speed_color`` straight into a writable buffer."""
-        tex = self._color(0) if what == "image" else self._export(what)
+        tex = self._clean_colors() if what == "image" else self._export(what)
         tex.read_into(buffer, alignment=1)
 
     def particle_count(self) -> int:
-        return int(np.count_nonzero(self._read(self._color(0), np.uint8, 4)[..., 3]))
+        return int(np.count_nonzero(self._read(self._intent(), np.uint8, 1)))   # occupancy between steps
 
     @property
     def gone(self) -> int:
@@ -311,8 +326,10 @@ class GLBackend:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
                 self._set_intent_uniforms("intent", p)
-                self._bind(self._color(0), self._state(), self._intent(), self._color(1), *self._field_list())
+                previous = self._intent(0 if self._slide_same else 1)
+                self._bind(self._color(), self._state(), self._intent(), previous, *self._field_list())
                 self._dispatch(self._programs["intent"])
+                self._slide_same = False
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
             name = "resolve_fused" if fused else "resolve"
@@ -321,14 +338,13 @@ class GLBackend:
             if fused:
                 self._set_intent_uniforms(name, nxt)
             self._gone.bind_to_storage_buffer(0)
-            self._bind(self._color(0), self._state(), self._intent(), self._color(1), self._state(1),
-                       *([self._intent(1), *self._field_list()] if fused else []))
+            self._bind(self._color(), self._state(), self._intent(), self._state(1), self._intent(1),
+                       *(self._field_list() if fused else []))
             self._dispatch(self._programs[name])
-            self._cur ^= 1
             self._s ^= 1
-            if fused:
-                self._i ^= 1
+            self._i ^= 1
             self._needs_intent = not fused
+            self._stale = True
             self._last_rotation = p.rotation
 
     def _field_list(self) -> list[moderngl.Texture]:
@@ -359,10 +375,14 @@ class GLBackend:
     def shift(self, dx: int, dy: int) -> None:
         prog = self._lazy("shift")
         self._set("shift", "u_offset", (dx % self.cfg.width, dy % self.cfg.height))
-        self._bind(self._color(0), self._state(), self._color(1), self._state(1))
+        old = self._color()
+        new = self.ctx.texture(old.size, 4, dtype="u1")   # a rare edit: a fresh texture, no spare kept
+        self._bind(old, self._state(), self._intent(), new, self._state(1), self._intent(1))
         self._run(prog)
-        self._cur ^= 1
+        old.release()
+        self._textures["color"] = new
         self._s ^= 1
+        self._i ^= 1
         self._after_edit()
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
@@ -379,7 +399,7 @@ class GLBackend:
         self._set("stamp", "u_origin", (x, y))
         self._set("stamp", "u_stamp_size", (w, h))
         self._stamp_counter.bind_to_storage_buffer(0)
-        self._bind(self._color(0), self._state(), tex)
+        self._bind(self._color(), self._state(), tex, self._intent())
         prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.ctx.memory_barrier()
         placed = int(np.frombuffer(self._stamp_counter.read(), np.uint32)[0])
@@ -388,13 +408,9 @@ class GLBackend:
 
     def _after_edit(self) -> None:
         """The canvas changed outside a step: as after a load, the next step
-        starts afresh and sliding's "previous step" is the edited canvas, so
-        the other colour buffer gets a copy of it (a shift by 0)."""
-        prog = self._lazy("shift")
-        self._set("shift", "u_offset", (0, 0))
-        self._bind(self._color(0), self._state(), self._color(1), self._state(1))
-        self._run(prog)
+        starts afresh and sliding's "previous step" is the edited canvas."""
         self._needs_intent = True
+        self._slide_same = True
         if self.tiled:
             self._mark_all_tiles()
 
@@ -406,7 +422,7 @@ class GLBackend:
         data[:len(chunk)] = [(e.x, e.y, e.strength, e.radius) for e in chunk]
         self._explode["u_explosions"].write(data.tobytes())
         self._set("explode", "u_count", len(chunk))
-        self._bind(self._color(0), self._state())
+        self._bind(self._intent(), self._state())   # between steps the codes are the occupancy
         self._run(self._explode)
 
 

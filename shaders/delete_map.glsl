@@ -1,10 +1,9 @@
 // Debug view only, run on request: the delete signal of the last step (the
 // ring index of the neighbour each empty pixel gathered, or NONE), from that
-// step's start colours and intents.
+// step's intents (0: a pixel empty at its start).
 
-layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
-layout(binding = 1, r8ui) readonly uniform uimage2D u_intent;
-layout(binding = 2, r8ui) writeonly uniform uimage2D u_src;
+layout(binding = 0, r8ui) readonly uniform uimage2D u_intent;
+layout(binding = 1, r8ui) writeonly uniform uimage2D u_src;
 
 uniform uint u_rotation;
 
@@ -14,7 +13,7 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p)) return;
     uint src = NONE;
-    if (imageLoad(u_color, p).a == 0u) {
+    if (imageLoad(u_intent, p).r == 0u) {
         for (uint j = 0u; j < 8u; ++j) {
             uint k = (j + u_rotation) & 7u;
             if (intent_at(p + RING[k]) == opposite(k)) { src = k; break; }

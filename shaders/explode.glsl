@@ -3,7 +3,7 @@
 // codes stay in range). Up to MAX_EXPLOSIONS per dispatch;
 // the simulation dispatches again for more. In place on the state.
 
-layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = 0, r8ui) readonly uniform uimage2D u_occupancy;   // intent codes, 0: empty
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
 
 uniform int u_count;
@@ -27,7 +27,7 @@ SVEC2 push(float f, float ux, float uy) {
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-    if (!inside(p) || imageLoad(u_color, p).a == 0u) return;
+    if (!inside(p) || imageLoad(u_occupancy, p).r == 0u) return;
     SVEC4 s = decode(imageLoad(u_state, p));
     SVEC2 v = s.xy;
     precise vec2 c = vec2(p) + 0.5;

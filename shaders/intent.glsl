@@ -1,26 +1,29 @@
 // The intent pass (phases 1-3, intent_rule.glsl) on its own: the first step
-// after a load, an explosion or a readback. In place on the state; empty
-// pixels get intent code 0.
+// after a load, an explosion or an edit. In place on the state and on the
+// intent codes, which hold the occupancy on entry (0: empty; resolve.glsl).
+// Sliding's previous occupancy is u_occupancy_prev: the other intent buffer,
+// or this one after a load or an edit (an in-place neighbour read is safe:
+// code + 1 and the occupancy it replaces are both nonzero exactly where a
+// particle is).
 
 layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
-layout(binding = 2, r8ui) writeonly uniform uimage2D u_intent;
+layout(binding = 2, r8ui) uniform uimage2D u_intent;
 #ifdef SLIDING
-layout(binding = 3, rgba8ui) readonly uniform uimage2D u_color_prev;
+layout(binding = 3, r8ui) readonly uniform uimage2D u_occupancy_prev;
 #endif
-#define SLIDE_COLOR u_color_prev
+#define SLIDE_OCCUPANCY u_occupancy_prev
 
 #include_rule
 
 void main() {
     ivec2 p = pixel_id();
     if (!inside(p)) return;
-    uvec4 c = imageLoad(u_color, p);
-    if (c.a == 0u) {
+    if (imageLoad(u_intent, p).r == 0u) {
         imageStore(u_state, p, encode(SVEC4(0)));
-        imageStore(u_intent, p, uvec4(0u));
         return;
     }
+    uvec4 c = imageLoad(u_color, p);
     SVEC4 s = decode(imageLoad(u_state, p));
     uint code = next_intent(p, c, s);
     imageStore(u_state, p, encode(s));

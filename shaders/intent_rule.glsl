@@ -2,8 +2,8 @@
 // accumulation; the intent (a ring index, NONE, or LEAVE through an open
 // side). The move accumulator gives up the pixel whether or not the move will
 // succeed. Used by intent.glsl and, folded into the previous step, by
-// resolve.glsl with FUSED. The includer defines SLIDE_COLOR: the colour image
-// holding the occupancy at the start of the previous step.
+// resolve.glsl with FUSED. The includer defines SLIDE_OCCUPANCY: the intent
+// codes (0: empty) holding the occupancy at the start of the previous step.
 
 uniform SVEC2 u_gravity;     // speed increment of this step
 uniform ivec4 u_borders;     // left, right, top, bottom: 0 closed, 1 open, 2 bounce
@@ -52,7 +52,7 @@ int pixel_coin(ivec2 p) {
 }
 
 // occupancy at the start of the previous step (numpy_backend._slide says why)
-bool empty_before(ivec2 q) { return inside(q) && imageLoad(SLIDE_COLOR, q).a == 0u; }
+bool empty_before(ivec2 q) { return inside(q) && imageLoad(SLIDE_OCCUPANCY, q).r == 0u; }
 
 // granular sliding: a vertical move blocked by a particle takes a free diagonal
 uint slide(ivec2 p, ivec2 step, uint code) {

@@ -12,16 +12,22 @@
 // With FUSED, phases 1-3 of the next step (intent_rule.glsl) follow for the
 // pixel's own particle, so the next step needs no intent pass: the state
 // written is then the next step's post-force state, and the intents go to
-// u_intent_out. Sliding reads the occupancy at the start of this step, u_color.
+// u_intent_out. Sliding reads the occupancy at the start of this step, u_intent.
+// Without FUSED, u_intent_out gets the occupancy (NONE + 1 or 0).
+//
+// Colour is one texture, updated in place: only a pixel empty at the start
+// of the step writes it (when it gathers), and only pixels filled at the
+// start are read (as sources), so no pixel is read and written in one pass.
+// A pixel a particle left keeps its stale colour; the occupancy lives in the
+// intent codes, and clean_color.glsl zeroes stale colours before a readback.
 
-layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = 0, rgba8ui) uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
 layout(binding = 2, r8ui) readonly uniform uimage2D u_intent;
-layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
-layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = 3, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = 4, r8ui) writeonly uniform uimage2D u_intent_out;
 #ifdef FUSED
-layout(binding = 5, r8ui) writeonly uniform uimage2D u_intent_out;
-#define SLIDE_COLOR u_color
+#define SLIDE_OCCUPANCY u_intent
 #include_rule
 #endif
 
@@ -86,17 +92,16 @@ void resolve(ivec2 p, out bool occupied) {
         SVEC4 s = decode(imageLoad(u_state, from));
         SVEC4 end = SVEC4(end_speed(from, s.xy), s.zw);
         uvec4 c = imageLoad(u_color, from);
-        imageStore(u_color_out, p, c);
+        if (!filled) imageStore(u_color, p, c);
 #ifdef FUSED
         imageStore(u_intent_out, p, uvec4(next_intent(p, c, end)));
+#else
+        imageStore(u_intent_out, p, uvec4(NONE + INTENT_BIAS));
 #endif
         imageStore(u_state_out, p, encode(end));
     } else {
-        imageStore(u_color_out, p, uvec4(0));
         imageStore(u_state_out, p, encode(SVEC4(0)));
-#ifdef FUSED
         imageStore(u_intent_out, p, uvec4(0u));
-#endif
     }
 }
 

@@ -1,11 +1,14 @@
 // Shifting the canvas: the whole state moves by u_offset pixels, and what
 // leaves one side re-enters on the other (as in the original). Runs between
-// steps on the finished state; reads one colour/state pair, writes the other.
+// steps on the finished state; reads colour, state and occupancy, writes
+// their other buffers (colour: a fresh texture that replaces the old one).
 
 layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
-layout(binding = 2, rgba8ui) writeonly uniform uimage2D u_color_out;
-layout(binding = 3, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = 2, r8ui) readonly uniform uimage2D u_occupancy;
+layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
+layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = 5, r8ui) writeonly uniform uimage2D u_occupancy_out;
 
 uniform ivec2 u_offset;   // in [0, size): the shift, wrapped
 
@@ -15,4 +18,5 @@ void main() {
     ivec2 from = (p - u_offset + u_size) % u_size;
     imageStore(u_color_out, p, imageLoad(u_color, from));
     imageStore(u_state_out, p, imageLoad(u_state, from));
+    imageStore(u_occupancy_out, p, imageLoad(u_occupancy, from));
 }

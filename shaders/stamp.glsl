@@ -5,6 +5,7 @@
 layout(binding = 0, rgba8ui) uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
 layout(binding = 2, rgba8ui) readonly uniform uimage2D u_stamp;
+layout(binding = 3, r8ui) uniform uimage2D u_occupancy;   // intent codes, 0: empty
 
 layout(std430, binding = 0) buffer Counters { uint placed; };
 
@@ -17,8 +18,9 @@ void main() {
     ivec2 p = u_origin + q;
     if (any(greaterThanEqual(q, u_stamp_size)) || !inside(p)) return;
     uvec4 c = imageLoad(u_stamp, q);
-    if (c.a == 0u || imageLoad(u_color, p).a != 0u) return;
+    if (c.a == 0u || imageLoad(u_occupancy, p).r != 0u) return;
     imageStore(u_color, p, c);
+    imageStore(u_occupancy, p, uvec4(NONE + INTENT_BIAS));
     imageStore(u_state, p, encode(SVEC4(u_speed, SVEC2(0))));
     atomicAdd(placed, 1u);
 }

@@ -2,8 +2,8 @@
 // step runs: those with a particle in their 3×3 tile neighbourhood now, or
 // at the start of the previous step. Nothing can happen in any other tile,
 // and the extra step of hysteresis leaves every buffer of a tile that stops
-// running clean (empty colour in both ping-pong textures, zero state, no
-// intent), so skipping never changes the result. Writes the indirect
+// running clean (zero state in both ping-pong textures, no intent; stale
+// colours are masked by the occupancy), so skipping never changes the result. Writes the indirect
 // dispatch arguments and the list; the count is zeroed before this pass.
 // A tile is occupied when the last resolve pass stamped it (resolve.glsl).
 // The two intent buffers alternate with the fused passes irregularly, so a

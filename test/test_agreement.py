@@ -10,6 +10,7 @@ from conftest import PRECISIONS
 from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, run_case, streams,
                               wall_at_max_speed)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
+from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
 
 CASES = [dense_pile(64, 48), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
@@ -118,6 +119,41 @@ def test_shift_and_stamp_agree_and_keep_going(precision):
         gl, ref = sims
         np.testing.assert_array_equal(gl.read_image(), ref.read_image())
         np.testing.assert_array_equal(gl.read_speed(), ref.read_speed())
+    finally:
+        for sim in sims:
+            sim.close()
+
+
+@pytest.mark.parametrize("first_read", ["read_into", "read_image"])
+def test_pixels_a_particle_left_read_as_empty(first_read):
+    """GL keeps one colour texture and the occupancy in the intent codes: the
+    colour a particle leaves behind must never reach a reader, whichever read
+    comes first after the steps, nor survive a shift or a stamp."""
+    image = np.zeros((12, 16, 4), np.uint8)
+    image[2:5, 1:4] = (200, 90, 30, 255)
+    speed = np.zeros((12, 16, 2), np.float32)
+    speed[2:5, 1:4] = (200.0, 100.0)
+    sims = [Simulation(SimConfig(width=16, height=12, backend=b, gravity=(0.0, 0.0))) for b in ("gl", "numpy")]
+    try:
+        for sim in sims:
+            sim.load_image(image, speed)
+            sim.step(5)
+        gl, ref = sims
+        if first_read == "read_into":
+            buf = bytearray(image.nbytes)
+            gl.read_into("image", buf)
+            got = np.frombuffer(buf, np.uint8).reshape(image.shape)
+        else:
+            got = gl.read_image()
+        np.testing.assert_array_equal(got, ref.read_image())
+        assert not np.array_equal(got, image), "nothing moved: no pixel was left behind"
+        for sim in sims:
+            sim.step(3)
+            sim.shift(5, -2)
+            sim.stamp(np.full((2, 2, 4), 255, np.uint8), 0, 0)
+            sim.step(2)
+        np.testing.assert_array_equal(gl.read_image(), ref.read_image())
+        assert gl.particle_count() == ref.particle_count()
     finally:
         for sim in sims:
             sim.close()
