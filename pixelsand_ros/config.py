@@ -156,9 +156,13 @@ class SimConfig:
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
         check_choice("backend", self.backend, BACKENDS)
+        from .forces import MAX_PER_KIND
         kinds = [getattr(f, "kind", None) for f in self.forces]
-        if None in kinds or len(set(kinds)) != len(kinds):
-            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind; got {kinds}")
+        over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
+        if None in kinds or over:
+            limits = ", ".join(f"{k} up to {n}" for k, n in MAX_PER_KIND.items())
+            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}); "
+                             f"got {kinds}")
         if "noise_wind" in kinds and "collect" in kinds:
             raise ValueError("forces: noise_wind and collect share the field texture; use one of them")
         for flag in ("sliding", "skip_idle"):

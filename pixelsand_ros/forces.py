@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import check_range
+from .config import GRAVITY_LIMIT, check_range, check_vector
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,71 @@ class NoiseWind(Timed):
         root = np.sqrt(n)[..., None]
         return (self.strength * (root * low + (1 - root) * wind)).astype(np.float32)
 
+
+@dataclass(frozen=True)
+class Accelerate(Timed):
+    """Uniform acceleration (gravity, wind) inside its region: ``vector``
+    (ax, ay) px/s², or ``magnitude`` px/s² along ``angle`` (radians, 0 = +x,
+    π/2 = down). An *add* force, applied after gravity; in 8-bit precision
+    its sub-code increments are carried between steps as gravity's are.
+    A configuration may hold up to ``MAX_PER_KIND["accelerate"]`` of them."""
+
+    vector: tuple[float, float] | None = None
+    angle: float | None = None
+    magnitude: float | None = None
+    region: Region = field(default_factory=Region)
+    start: float = 0.0
+    duration: float | None = None
+    kind = "accelerate"
+
+    def __post_init__(self) -> None:
+        polar = (self.angle, self.magnitude)
+        if (self.vector is None) == (polar == (None, None)) or (self.vector is None and None in polar):
+            raise ValueError("accelerate takes either vector [ax, ay] or both angle and magnitude")
+        if self.vector is not None:   # frozen: normalise in place once
+            object.__setattr__(self, "vector", check_vector("accelerate vector", self.vector, GRAVITY_LIMIT))
+        else:
+            check_range("accelerate angle", self.angle, -1e3, 1e3)
+            check_range("accelerate magnitude", self.magnitude, -GRAVITY_LIMIT, GRAVITY_LIMIT)
+        self._check_common()
+
+    @property
+    def strength(self) -> float:   # what Timed checks
+        return float(np.hypot(*self.acceleration))
+
+    @property
+    def acceleration(self) -> tuple[float, float]:
+        """(ax, ay) in px/s²."""
+        if self.vector is not None:
+            return (float(self.vector[0]), float(self.vector[1]))
+        return (self.magnitude * float(np.cos(self.angle)), self.magnitude * float(np.sin(self.angle)))
+
+
+@dataclass(frozen=True)
+class Pin(Timed):
+    """Holds particles still inside its region: speed and sub-pixel move set
+    to 0 after every other force, so they never move but still block and
+    take pushes (which they then drop). ``color`` (r, g, b) pins only
+    particles of exactly that colour, None every particle. Obstacles (the
+    glass of the hourglass scene) are pinned particles. Up to
+    ``MAX_PER_KIND["pin"]`` per configuration."""
+
+    color: tuple[int, int, int] | None = None
+    region: Region = field(default_factory=Region)
+    start: float = 0.0
+    duration: float | None = None
+    kind = "pin"
+    strength = 0.0
+
+    def __post_init__(self) -> None:
+        if self.color is not None and (len(self.color) != 3 or not all(
+                isinstance(c, (int, np.integer)) and not isinstance(c, bool) and 0 <= c <= 255 for c in self.color)):
+            raise ValueError(f"pin color must be three integers [r, g, b] in 0-255, got {self.color!r}")
+        self._check_common()
+
+
+#: kinds a configuration may hold several of (each other kind at most once)
+MAX_PER_KIND = {"accelerate": 4, "pin": 4}
 
 def field_ticks(strength: float, max_speed: float, dt: float, codes: bool) -> int:
     """Steps between applications of a field force: 1, or in 8-bit precision

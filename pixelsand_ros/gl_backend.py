@@ -100,6 +100,8 @@ class GLBackend:
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused,
                    "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
+                   "ACCEL_COUNT": sum(f.kind == "accelerate" for f in self.cfg.forces) or None,
+                   "PIN_COUNT": sum(f.kind == "pin" for f in self.cfg.forces) or None,
                    "FIELD": self._field is not None, "FIELD_BINDING": 5 if name == "resolve" else 4}
         return self.ctx.compute_shader(assemble(name, defines))
 
@@ -360,6 +362,13 @@ class GLBackend:
             strength, region = p.color_sort
             self._set(name, "u_sort_strength", float(np.float32(strength)))
             self._set(name, "u_sort_region", region)
+        if p.accelerations:
+            cast = int if self.codes else float
+            self._set(name, "u_accel", _array([tuple(cast(v) for v in inc) for inc, _ in p.accelerations]))
+            self._set(name, "u_accel_region", _array([region for _, region in p.accelerations]))
+        if p.pins:
+            self._set(name, "u_pin_color", _array([key for key, _ in p.pins]))
+            self._set(name, "u_pin_region", _array([region for _, region in p.pins]))
         if p.field_force is not None:
             self._set(name, "u_field_dt", p.field_force[0])
             self._set(name, "u_field_region", p.field_force[1])
@@ -424,6 +433,11 @@ class GLBackend:
         self._set("explode", "u_count", len(chunk))
         self._bind(self._intent(), self._state())   # between steps the codes are the occupancy
         self._run(self._explode)
+
+
+def _array(values: list) -> object:
+    """A uniform array's value as moderngl takes it: a one-element array bare."""
+    return values[0] if len(values) == 1 else values
 
 
 def _chunks(items: tuple, size: int) -> Iterator[list]:

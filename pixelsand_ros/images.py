@@ -109,7 +109,35 @@ def dense(w: int, h: int, seed: int = 0) -> np.ndarray:
     return sand(h, w, rng, mask)
 
 
+#: the hourglass's glass (a pin force holds particles of this colour)
+GLASS_RGB = (150, 200, 235)
+
+
+def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """An hourglass of glass particles (colour :data:`GLASS_RGB`), its upper
+    bulb two-thirds full of layered sand; pinned, the glass is an obstacle."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w]
+    cy, cx = (h - 1) / 2, (w - 1) / 2
+    u = (y - cy) / (h * 0.46)                       # -1 at the top cap, 1 at the bottom one
+    neck = max(1.5, w * 0.018)
+    # walls steeper than 45° everywhere (sand slides down them), upright at the neck and the caps
+    half = neck + (w * 0.4 - neck) * np.sin(np.pi / 2 * np.clip(np.abs(u), 0, 1)) ** 2
+    inside = (np.abs(u) < 1) & (np.abs(x - cx) < half)
+    thick = max(1, round(w / 90))
+    near = np.zeros_like(inside)
+    for dy in range(-thick, thick + 1):
+        for dx in range(-thick, thick + 1):
+            near |= np.roll(np.roll(inside, dy, 0), dx, 1)
+    glass = near & ~inside
+    img = sand(h, w, rng, inside & (u > -0.85) & (u < -0.12))
+    img[glass, :3] = GLASS_RGB
+    img[glass, 3] = 255
+    return img
+
+
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
+    "hourglass": hourglass,
     "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "logo": logo, "scatter": scatter,
     "full": full, "empty": empty, "dense": dense,
 }

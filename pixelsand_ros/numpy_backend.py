@@ -243,6 +243,9 @@ class NumpyBackend:
             vx, vy = self._field_brake(p.field_force[1], p.field_force[2], vx, vy)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
+        for inc, region in p.accelerations:
+            inside = self._in_region(region)
+            vx, vy = np.where(inside, vx + inc[0], vx), np.where(inside, vy + inc[1], vy)
         if p.field_force is not None:
             dvx, dvy = self._field_push(*p.field_force[:2])
             vx, vy = vx + dvx, vy + dvy
@@ -258,7 +261,23 @@ class NumpyBackend:
             factor = 0.0 if kind == 0 else p.bounce
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
         vx, vy = a.clamp(vx, vy)
+        held = self._pinned(p)
+        if held is not None:    # after every force, and the move too: a pinned particle never steps
+            vx, vy = np.where(held, a.zero, vx), np.where(held, a.zero, vy)
+            self.move = np.where(held[..., None], a.zero, self.move).astype(self.move.dtype)
         return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
+
+    def _pinned(self, p: StepParams) -> np.ndarray | None:
+        """Pixels a pin force holds this step (mirrors pinned in intent_rule.glsl)."""
+        if not p.pins:
+            return None
+        held = np.zeros(self.color.shape[:2], bool)
+        for key, region in p.pins:
+            match = self._in_region(region)
+            if key[3]:
+                match &= (self.color[..., :3] == np.array(key[:3], np.uint8)).all(-1)
+            held |= match
+        return held
 
     def _in_region(self, region) -> np.ndarray:
         x0, y0, x1, y1 = region

@@ -103,10 +103,13 @@ _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number"
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
 _FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
           "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
-          "target": "string", "brake": "number"}
+          "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list"}
 #: keys only some kinds take
 _KIND_KEYS = {"color_sort": set(), "noise_wind": {"cell", "angle", "point", "window", "seed"},
-              "collect": {"target", "brake"}}
+              "collect": {"target", "brake"}, "accelerate": {"vector", "angle", "magnitude"},
+              "pin": {"color"}}
+#: kinds without a strength key (accelerate gives a vector or a magnitude)
+_NO_STRENGTH = {"accelerate", "pin"}
 _REGION = {"rect": "list", "rate": "list"}
 _FORCE_KINDS = tuple(_KIND_KEYS)
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
@@ -173,17 +176,18 @@ def parse_scene(data: Any, source: str) -> Scene:
 
 
 def _force(i: int, f: Any) -> Any:
-    from .forces import Collect, ColorSort, NoiseWind, Region
+    from .forces import Accelerate, Collect, ColorSort, NoiseWind, Pin, Region
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
     _check_keys(where, f, _FORCE)
     kind = f.get("kind")
     if kind not in _FORCE_KINDS:
         raise SceneError(f"{where}.kind: must be one of {', '.join(_FORCE_KINDS)}, got {kind!r}")
-    extra = set(f) & (set().union(*_KIND_KEYS.values()) - _KIND_KEYS[kind])
+    allowed = _KIND_KEYS[kind] | (set() if kind in _NO_STRENGTH else {"strength"})
+    extra = (set(f) & set().union(*_KIND_KEYS.values(), {"strength"})) - allowed
     if extra:
         raise SceneError(f"{where}: {', '.join(sorted(extra))} does not apply to {kind}")
-    if "strength" not in f:
+    if "strength" not in f and kind not in _NO_STRENGTH:
         raise SceneError(f"{where}: needs strength")
     region = f.get("region", {})
     _check_keys(f"{where}.region", region, _REGION)
@@ -193,6 +197,11 @@ def _force(i: int, f: Any) -> Any:
                 "duration": None if f.get("duration") is None else float(f["duration"])}
         if kind == "color_sort":
             return ColorSort(float(f["strength"]), **life)
+        if kind == "accelerate":
+            return Accelerate(vector=None if "vector" not in f else tuple(f["vector"]),
+                              angle=f.get("angle"), magnitude=f.get("magnitude"), **life)
+        if kind == "pin":
+            return Pin(color=None if "color" not in f else tuple(f["color"]), **life)
         if kind == "collect":
             if "target" not in f:
                 raise SceneError(f"{where}: collect needs a target image (builtin:NAME or a PNG path)")

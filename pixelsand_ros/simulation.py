@@ -71,6 +71,7 @@ class Simulation:
         self._steps = 0
         self._carry = 0.0                      # fraction of a step carried between frames
         self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
+        self._accel_carry: dict[int, np.ndarray] = {}   # the same, per accelerate force
         self._pending: list[Explosion] = []
 
     # -- configuration ---------------------------------------------------------
@@ -138,6 +139,7 @@ class Simulation:
         self._backend.load(rgba, speed)
         self._pending.clear()
         self._gravity_carry[:] = 0.0
+        self._accel_carry.clear()
 
     def _check_speed(self, speed, rgba: np.ndarray) -> np.ndarray:
         h, w = self.height, self.width
@@ -235,6 +237,8 @@ class Simulation:
                           explosions=explosions,
                           color_sort=self._color_sort_params(),
                           field_force=self._field_params(),
+                          accelerations=self._accel_params(),
+                          pins=self._pin_params(),
                           borders=tuple(BORDER_CODES[b] for b in cfg.borders),
                           bounce=cfg.bounce,
                           transfer_ratio=cfg.transfer_ratio)
@@ -260,16 +264,44 @@ class Simulation:
         return (dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt))
 
     def _gravity_increment(self) -> np.ndarray:
+        return self._increment(self._config.gravity, self._gravity_carry)
+
+    def _increment(self, accel: Sequence[float], carry: np.ndarray) -> np.ndarray:
+        """One step's speed increment of a uniform acceleration (px/s²)."""
         cfg = self._config
         dt = step_dt(cfg.max_speed)
         if cfg.precision == "float":
-            return np.array(cfg.gravity, np.float32) * dt
+            return np.array(accel, np.float32) * dt
         # 8-bit speeds: carry what is below one code until it adds up to one,
         # so small accelerations still act (DESIGN.md §1).
-        self._gravity_carry += np.array(cfg.gravity) * (float(dt) * SPEED_CODE_MAX / cfg.max_speed)
-        whole = np.clip(np.trunc(self._gravity_carry), -GRAVITY_CODES_CAP, GRAVITY_CODES_CAP)
-        self._gravity_carry -= np.trunc(self._gravity_carry)
+        carry += np.array(accel) * (float(dt) * SPEED_CODE_MAX / cfg.max_speed)
+        whole = np.clip(np.trunc(carry), -GRAVITY_CODES_CAP, GRAVITY_CODES_CAP)
+        carry -= np.trunc(carry)
         return whole.astype(np.int32)
+
+    def _accel_params(self) -> tuple:
+        """(increment, region px) of each accelerate force; its carry moves only while it acts."""
+        out = []
+        t = self.sim_time
+        idle = np.zeros(2, np.float32 if self._config.precision == "float" else np.int32)
+        for i, force in enumerate(f for f in self._config.forces if f.kind == "accelerate"):
+            if force.active(t, self.dt):
+                carry = self._accel_carry.setdefault(i, np.zeros(2))
+                out.append((self._increment(force.acceleration, carry),
+                            force.region.pixels(t, self.width, self.height)))
+            else:
+                out.append((idle, (0, 0, 0, 0)))
+        return tuple(out)
+
+    def _pin_params(self) -> tuple:
+        """(colour key, region px) of each pin force: key (r, g, b, 1), or 0s for any colour."""
+        out = []
+        t = self.sim_time
+        for force in (f for f in self._config.forces if f.kind == "pin"):
+            key = (0, 0, 0, 0) if force.color is None else (*force.color, 1)
+            region = force.region.pixels(t, self.width, self.height) if force.active(t, self.dt) else (0, 0, 0, 0)
+            out.append((tuple(int(v) for v in key), region))
+        return tuple(out)
 
     def advance(self, seconds: float, time_scale: float = 1.0,
                 max_substeps: int | None = None) -> FrameResult:

@@ -36,6 +36,10 @@ class StepParams:
     #: field force (noise wind, collect): (time it acts for this step s, region px, brake factor);
     #: an empty region when it does not act this step
     field_force: tuple[float, tuple[int, int, int, int], float] | None = None
+    #: accelerate forces in configuration order: (speed increment of this step as gravity's, region px)
+    accelerations: tuple[tuple[np.ndarray, tuple[int, int, int, int]], ...] = field(default=())
+    #: pin forces in configuration order: ((r, g, b, 1) or (0, 0, 0, 0) for any colour, region px)
+    pins: tuple[tuple[tuple[int, int, int, int], tuple[int, int, int, int]], ...] = field(default=())
     explosions: tuple[Explosion, ...] = field(default=())
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5

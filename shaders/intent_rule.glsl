@@ -11,7 +11,7 @@ uniform float u_bounce;
 
 float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
 
-#if defined(COLOR_SORT) || defined(FIELD)
+#if defined(COLOR_SORT) || defined(FIELD) || defined(ACCEL_COUNT) || defined(PIN_COUNT)
 bool in_region(ivec2 p, ivec4 r) { return all(greaterThanEqual(p, r.xy)) && all(lessThan(p, r.zw)); }
 
 #ifdef PRECISION_RGBA8
@@ -92,6 +92,26 @@ SVEC2 field_brake(ivec2 p, SVEC2 v) {
 }
 #endif
 
+#ifdef ACCEL_COUNT
+// accelerate forces, in configuration order: this step's speed increment and region
+uniform SVEC2 u_accel[ACCEL_COUNT];
+uniform ivec4 u_accel_region[ACCEL_COUNT];
+#endif
+
+#ifdef PIN_COUNT
+uniform ivec4 u_pin_color[PIN_COUNT];    // (r, g, b, 1): that colour only; (0, 0, 0, 0): any
+uniform ivec4 u_pin_region[PIN_COUNT];
+
+bool pinned(ivec2 p, uvec4 c) {
+    bool held = false;
+    for (int i = 0; i < PIN_COUNT; ++i) {
+        ivec4 key = u_pin_color[i];
+        held = held || (in_region(p, u_pin_region[i]) && (key.w == 0 || all(equal(ivec3(c.rgb), key.rgb))));
+    }
+    return held;
+}
+#endif
+
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
 // returns its intent code as the intent texture stores it (code + INTENT_BIAS).
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
@@ -103,6 +123,11 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v = field_brake(p, v);
 #endif
     v = v + u_gravity;
+#ifdef ACCEL_COUNT
+    for (int i = 0; i < ACCEL_COUNT; ++i) {
+        if (in_region(p, u_accel_region[i])) v = v + u_accel[i];
+    }
+#endif
 #ifdef FIELD
     precise SVEC2 pushed = v + field_push(p);
     v = pushed;
@@ -114,6 +139,13 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v = clamp_speed(v);
 
     SCALAR mx = s.z, my = s.w;
+#ifdef PIN_COUNT
+    if (pinned(p, c)) {          // after every force; with the move zeroed it never steps
+        v = SVEC2(0);
+        mx = SCALAR(0);
+        my = SCALAR(0);
+    }
+#endif
     ivec2 step = ivec2(accumulate(mx, v.x), accumulate(my, v.y));
     uint code = NONE;
     if (step != ivec2(0)) {

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import BACKENDS, PRECISIONS
-from pixelsand_ros.forces import ColorSort, Region
+from pixelsand_ros.forces import Accelerate, ColorSort, Pin, Region
 from pixelsand_ros.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.scenes import SceneError, load_scene_file
 from pixelsand_ros.simulation import SimConfig, Simulation
@@ -63,10 +63,12 @@ def test_color_sort_acts_only_in_its_region_and_lifetime(backend):
 
 
 def _agree_with_invariants(mask, precision, gravity, force, steps=150):
-    """Both backends on one canvas with one force: invariants after every step, identical state at the end."""
+    """Both backends on one canvas with a force (or a tuple of them): invariants
+    after every step, identical state at the end."""
     h, w = mask.shape
+    forces = force if isinstance(force, tuple) else (force,)
     sims = [Simulation(SimConfig(width=w, height=h, backend=b, precision=precision, gravity=gravity,
-                                 sliding=True, forces=(force,))) for b in ("gl", "numpy")]
+                                 sliding=True, forces=forces)) for b in ("gl", "numpy")]
     try:
         for sim in sims:
             sim.load_image(unique_colours(mask))
@@ -96,6 +98,13 @@ def test_color_sort_backends_agree_and_invariants_hold(precision):
     ("forces: [{kind: color_sort, strength: 10, region: {rect: [0.5, 0, 0.2, 1]}}]\n", "x0 < x1"),
     ("forces: [{kind: color_sort, strength: 10, region: {size: 3}}]\n", "unknown key 'size'"),
     ("forces: [{kind: color_sort, strength: -5}]\n", "strength"),
+    ("forces: [{kind: accelerate}]\n", "either vector"),
+    ("forces: [{kind: accelerate, vector: [0, 1], angle: 1.0, magnitude: 3}]\n", "either vector"),
+    ("forces: [{kind: accelerate, angle: 1.0}]\n", "either vector"),
+    ("forces: [{kind: accelerate, strength: 3, vector: [0, 1]}]\n", "strength does not apply to accelerate"),
+    ("forces: [{kind: pin, color: [1, 2]}]\n", "three integers"),
+    ("forces: [{kind: pin, color: [0, 0, 300]}]\n", "three integers"),
+    ("forces: [{kind: pin, cell: 4}]\n", "cell does not apply to pin"),
 ])
 def test_bad_force_in_scene_file(tmp_path, text, word):
     path = tmp_path / "f.yaml"
@@ -110,6 +119,8 @@ def test_bad_force_in_config():
         SimConfig(forces=("wind",))
     with pytest.raises(ValueError, match="one of each kind"):
         SimConfig(forces=(ColorSort(1.0), ColorSort(2.0)))
+    with pytest.raises(ValueError, match="accelerate up to 4"):
+        SimConfig(forces=tuple(Accelerate(vector=(0.0, 1.0)) for _ in range(5)))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -199,3 +210,81 @@ def test_collect_and_noise_wind_cannot_share_the_field():
     from pixelsand_ros.forces import Collect, NoiseWind
     with pytest.raises(ValueError, match="one of them"):
         SimConfig(forces=(NoiseWind(1.0), Collect("builtin:logo", 1.0)))
+
+
+# -- accelerate and pin ---------------------------------------------------------------
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_accelerate_and_pin_backends_agree_and_invariants_hold(precision):
+    mask = np.random.default_rng(8).random((48, 64)) < 0.25
+    forces = (Accelerate(vector=(150.0, -40.0), region=Region((0.0, 0.0, 0.5, 1.0), (0.0, 0.0, 0.3, 0.0))),
+              Accelerate(angle=2.5, magnitude=90.0, start=0.2, duration=0.3),
+              Pin(region=Region((0.4, 0.7, 0.6, 1.0))),
+              Pin(color=(0, 0, 0), start=0.1))     # unique_colours gives no pixel this colour: pins nothing
+    _agree_with_invariants(mask, precision, (0.0, 120.0), forces, steps=200)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_accelerate_is_uniform_acceleration_inside_its_region(backend, precision):
+    """A grain inside the region falls as ½·a·t², one outside stays; the polar
+    form gives the same state as the vector form."""
+    w, h, a = 64, 200, 80.0
+    img = _one(w, h, 10, 2, (200, 10, 10))
+    img[2, 50] = (10, 200, 10, 255)
+    states = []
+    for form in ({"vector": (0.0, a)}, {"angle": np.pi / 2, "magnitude": a}):
+        region = Region((0.0, 0.0, 0.5, 1.0))
+        cfg = SimConfig(width=w, height=h, gravity=(0.0, 0.0), backend=backend, precision=precision,
+                        forces=(Accelerate(region=region, **form),))
+        with Simulation(cfg) as sim:
+            sim.load_image(img)
+            sim.step(int(2 * sim.config.max_speed))        # 2 s
+            out = sim.read_image()
+            states.append((out, sim.read_speed()))
+    ys, xs = np.nonzero(out[..., 3])
+    fell = dict(zip(xs, ys))
+    assert fell[50] == 2                                   # outside the region: untouched
+    assert abs(fell[10] - (2 + 0.5 * a * 2.0 ** 2)) <= (3 if precision == "float" else 8)
+    speed = states[0][1][fell[10], 10, 1]
+    assert abs(speed - a * 2.0) <= (0.5 if precision == "float" else 240 / 127 * 2)
+    np.testing.assert_allclose(states[0][0], states[1][0], atol=0)
+    np.testing.assert_allclose(states[0][1], states[1][1], atol=1e-3)
+
+
+def test_small_accelerate_is_not_lost_in_8_bit():
+    """3 px/s² is 0.0066 speed codes a step at max_speed 240: carried, not rounded away."""
+    cfg = SimConfig(width=64, height=16, gravity=(0.0, 0.0), precision="rgba8",
+                    forces=(Accelerate(vector=(3.0, 0.0)),))
+    with Simulation(cfg) as sim:
+        sim.load_image(_one(64, 16, 2, 8, (9, 9, 9)))      # 24 px to travel, 61 to the wall
+        sim.step(4 * 240)                                  # 4 s: 12 px/s
+        v = sim.read_speed()[np.nonzero(sim.read_image()[..., 3])][0]
+    assert abs(v[0] - 12.0) <= 240 / 127 and v[1] == 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pin_holds_its_colour_and_sand_piles_on_it(backend):
+    """A pinned shelf in mid-air never moves; sand dropped on it stays above it;
+    a pin that expires lets its particles fall."""
+    w, h = 48, 64
+    shelf = (90, 90, 250)
+    img = np.zeros((h, w, 4), np.uint8)
+    img[30, 8:40] = (*shelf, 255)                         # the shelf
+    img[10:20, 16:32] = (230, 190, 120, 255)             # sand above it
+    img[5, 2:6] = (250, 10, 10, 255)                     # held by a timed pin, then free
+    forces = (Pin(color=shelf), Pin(color=(250, 10, 10), duration=0.5))
+    cfg = SimConfig(width=w, height=h, gravity=(0.0, 400.0), sliding=True, backend=backend, forces=forces)
+    with Simulation(cfg) as sim:
+        sim.load_image(img)
+        sim.step(96)                                       # 0.4 s: the red row is still held
+        assert (sim.read_image()[5, 2:6, 0] == 250).all()
+        sim.step(3 * 240)
+        out = sim.read_image()
+        move = sim.read_move()
+    is_shelf = (out[..., :3] == shelf).all(-1) & (out[..., 3] > 0)
+    assert is_shelf[30, 8:40].all() and is_shelf.sum() == 32
+    assert not move[is_shelf].any()                        # held: not even a sub-pixel move
+    sand = (out[..., 0] == 230) & (out[..., 3] > 0)
+    assert sand.sum() == 160 and np.nonzero(sand)[0].max() < 30    # all of it resting on the shelf
+    red = out[..., 0] == 250
+    assert red.sum() == 4 and np.nonzero(red)[0].min() == h - 1    # released: on the floor

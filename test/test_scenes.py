@@ -9,7 +9,33 @@ from pixelsand_ros.simulation import Simulation
 
 
 def test_builtin_scenes_are_shipped():
-    assert {"default", "fireworks", "fountain", "colorsort", "dune", "logo"} <= set(builtin_scenes())
+    assert {"default", "fireworks", "fountain", "colorsort", "dune", "logo", "hourglass"} <= set(builtin_scenes())
+
+
+def test_hourglass_runs_through_the_neck_and_back_when_turned():
+    """The pinned glass never moves; sand runs from the upper bulb to the lower
+    one, and back while the accelerate force turns the glass over (16-32 s)."""
+    from pixelsand_ros.images import GLASS_RGB
+    scene = load_scene("hourglass").with_config(width=90, height=135)
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+
+        def glass_and_lower_share():
+            img = sim.read_image()
+            glass = (img[..., :3] == GLASS_RGB).all(-1) & (img[..., 3] > 0)
+            sand = (img[..., 3] > 0) & ~glass
+            return glass, sand[sim.height // 2:].sum() / sand.sum()
+
+        glass0, lower0 = glass_and_lower_share()
+        shares = []
+        for until in (15.5, 31.5):
+            while sim.sim_time < until:
+                runner.advance(0.25)
+            glass, lower = glass_and_lower_share()
+            assert np.array_equal(glass, glass0)
+            shares.append(lower)
+    assert lower0 == 0 and shares[0] > 0.9 and shares[1] < 0.1, shares
 
 
 @pytest.mark.parametrize("name", builtin_scenes())

@@ -1,0 +1,17 @@
+# Hourglass: sand runs through the neck of a glass drawn in particles. A pin
+# force holds every particle of the glass colour still, so the glass is an
+# obstacle the sand piles against and slides along. At 16 s an accelerate
+# force of twice gravity upward turns the glass over for 16 s, and the sand
+# runs back. Keys: see README ("Scene files").
+name: hourglass
+canvas: {width: 180, height: 270}
+precision: float
+max_speed: 240.0
+gravity: [0.0, 400.0]
+borders: closed
+sliding: true
+seed: 3
+image: builtin:hourglass
+forces:
+  - {kind: pin, color: [150, 200, 235]}
+  - {kind: accelerate, vector: [0.0, -800.0], start: 16.0, duration: 16.0}
