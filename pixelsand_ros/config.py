@@ -123,12 +123,25 @@ class SimConfig:
     sliding
         Granular sliding: a particle whose vertical move is blocked by a
         particle may take a free diagonal instead, so sand forms piles.
+    resting
+        The rest rule: a particle pushed into a closed wall or into a
+        resting particle loses the speed component into it (vertically only
+        where sliding would find no free diagonal either). One so pressed
+        and left with at most one 8-bit speed code (max_speed/127) rests:
+        its speed is zeroed and it does not move. It stays resting while the
+        supports take every speed it is given. Resting particles are solid
+        for the next step, so a settled pile is a fixed point: nothing in it
+        changes until something pushes it. Explosions wake what they push;
+        pinned particles rest.
     skip_idle
         GL only: run the step only on tiles with a particle in or next to
-        them. Never changes the result; off is for measuring what it saves.
+        them that is not resting (with ``resting``: a settled pile costs
+        nothing, and a step with nothing to do is left out whole). Never
+        changes the result; off is for measuring what it saves.
     forces
         Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
-        only the kinds listed are compiled in. At most one of each kind.
+        only the kinds listed are compiled in. At most one of each kind
+        (accelerate and pin: up to four).
     """
 
     width: int = 320
@@ -142,6 +155,7 @@ class SimConfig:
     bounce: float = 0.5
     backend: str = "gl"
     sliding: bool = False
+    resting: bool = False
     skip_idle: bool = True
     forces: tuple = ()
 
@@ -165,6 +179,6 @@ class SimConfig:
                              f"got {kinds}")
         if "noise_wind" in kinds and "collect" in kinds:
             raise ValueError("forces: noise_wind and collect share the field texture; use one of them")
-        for flag in ("sliding", "skip_idle"):
+        for flag in ("sliding", "resting", "skip_idle"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

@@ -23,13 +23,15 @@ import numpy as np
 from .config import SimConfig
 from .forces import FIELD_KINDS, field_texture, find
 from .gl_context import create_context
-from .model import CODE_OFFSET, NONE, MOVE_CODES_PER_PX, SPEED_CODE_MAX, clamp_target, codes_to_speed, speed_to_codes, step_dt
+from .model import (CODE_OFFSET, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target, codes_to_speed, rest_speed2,
+                    speed_to_codes, step_dt)
 from .shaders import assemble
 from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
 INTENT_BIAS = 1              # the intent texture stores code + 1, 0 when empty (see common.glsl)
+CODE_MASK = 15               # ... in its low bits; bit 4 flags a resting particle
 
 _shared_ctx: moderngl.Context | None = None
 _UNSET = object()
@@ -68,7 +70,8 @@ class GLBackend:
         self._s = 0                  # state{_s}: the current state (final, or post-intent when fused)
         self._i = 0                  # intent{_i}: the current intent codes
         self._needs_intent = True    # the next step starts with an intent pass
-        self._slide_same = True      # sliding's "previous step" is the current canvas (load, edit)
+        self.idle = False            # the last run() was left out: nothing could change
+        self._fresh = True           # just loaded or edited: no previous step's codes (sliding, rest flags)
         self._stale = False          # colour holds stale pixels that a readback must zero
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
@@ -98,7 +101,7 @@ class GLBackend:
     def _program(self, name: str, fused: bool = False) -> moderngl.ComputeShader:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding, "TILED": self.tiled, "FUSED": fused,
+                   "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
                    "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
                    "ACCEL_COUNT": sum(f.kind == "accelerate" for f in self.cfg.forces) or None,
                    "PIN_COUNT": sum(f.kind == "pin" for f in self.cfg.forces) or None,
@@ -113,27 +116,38 @@ class GLBackend:
                                                                      "TILE_X": LOCAL_SIZE[0],
                                                                      "TILE_Y": LOCAL_SIZE[1]}))
         self._tile_prog["u_tiles"].value = self._groups
-        self._occupied = self.ctx.buffer(reserve=4 * n)
+        self._busy = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)
         self._tile_args = self.ctx.buffer(reserve=12 + 4 * n)
         for name in self._programs:
             self._set(name, "u_tiles_x", self._groups[0])
         self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
-        self._generation = 1     # stamp of occupied tiles; see resolve.glsl
+        self._marked = True      # tiles were marked busy since the last listing
+        self._last_forces = None     # what the last pass applied (a settled tile's fixed point depends on it)
+        self._generation = 1     # stamp of busy tiles; see resolve.glsl
 
     def _mark_all_tiles(self) -> None:
-        """After a load every tile runs for the next two steps."""
-        self._occupied.write(np.full(self._n_tiles, self._generation, np.uint32).tobytes())
+        """After a load, an edit, an explosion or a change of forces every tile runs for the next two steps."""
+        self._busy.write(np.full(self._n_tiles, self._generation, np.uint32).tobytes())
         self._recent.write(np.ones(self._n_tiles, np.uint32).tobytes())
+        self._marked = True
 
-    def _list_tiles(self) -> None:
+    def _list_tiles(self, applied: list[tuple], explosions: bool) -> None:
+        """List the tiles this step runs; ``applied``: the forces its passes apply."""
+        changed = explosions
+        for key in applied:
+            last = self._last_forces
+            changed = changed or not _same_forces(key, last)
+            self._last_forces = key if last is None or not _neutral(key[0]) else (last[0], key[1])
+        if changed:
+            self._mark_all_tiles()
+        self._marked = False
         self._tile_prog["u_generation"].value = self._generation
         self._generation = (self._generation + 1) & 0xFFFFFFFF
         for name in ("resolve", "resolve_fused"):
             self._set(name, "u_generation", self._generation)
         self._tile_args.write(self._args_reset)
-        self._bind(self._tex("intent0"), self._tex("intent1"))
-        self._occupied.bind_to_storage_buffer(1)
+        self._busy.bind_to_storage_buffer(1)
         self._recent.bind_to_storage_buffer(2)
         self._tile_args.bind_to_storage_buffer(3)
         self._tile_prog.run(-(-self._n_tiles // 64))
@@ -152,14 +166,25 @@ class GLBackend:
         if self._delete_map:
             textures.append(self._delete_map[1])
         size = sum(t.width * t.height * t.components * (4 if t.dtype == "f4" else 1) for t in textures)
-        buffers = [self._gone] + ([self._occupied, self._recent, self._tile_args] if self.tiled else [])
+        buffers = [self._gone] + ([self._busy, self._recent, self._tile_args] if self.tiled else [])
         return size + sum(b.size for b in buffers)
 
     def active_fraction(self) -> float:
         """Share of the tiles the last step ran (a GPU sync: for stats and tests)."""
         if not self.tiled:
             return 1.0
-        return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0]) / self._n_tiles
+        return self._listed() / self._n_tiles
+
+    def _listed(self) -> int:
+        return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0])
+
+    def _quiet(self, steps: list[StepParams]) -> bool:
+        """Whether these steps can change nothing: the last step ran no tile,
+        nothing was marked since, and they bring no explosion and no other
+        forces than the last pass applied."""
+        return (self.tiled and not self._marked and self._last_forces is not None
+                and all(not p.explosions and _same_forces(_forces_of(p), self._last_forces) for p in steps)
+                and self._listed() == 0)
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
         """Set a uniform if the program uses it and it changed."""
@@ -180,6 +205,7 @@ class GLBackend:
         self._set(name, "u_dt", float(step_dt(cfg.max_speed)))
         self._set(name, "u_max2", float(np.float32(cfg.max_speed) ** 2))
         self._set(name, "u_clamp_target", float(clamp_target(cfg.max_speed)))
+        self._set(name, "u_rest2", float(rest_speed2(cfg.max_speed)))
         self._set(name, "u_code_scale", float(np.float32(SPEED_CODE_MAX / cfg.max_speed)))
         self._set(name, "u_push_cap", float(np.float32(2.0) * np.float32(cfg.max_speed)))
 
@@ -217,8 +243,9 @@ class GLBackend:
         self._intent(1).write(np.zeros_like(occupancy).tobytes())   # no last step to show
         self._state().write(state.tobytes())
         self._needs_intent = True
-        self._slide_same = True
+        self._fresh = True
         self._stale = False
+        self.idle = False
         if self.tiled:
             self._mark_all_tiles()
 
@@ -251,7 +278,7 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
 
     def read_intent(self) -> np.ndarray:
-        stored = self._read(self._intent(1), np.uint8, 1)[..., 0]   # the last step's codes
+        stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
         return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
 
     def read_delete(self) -> np.ndarray:
@@ -302,7 +329,7 @@ class GLBackend:
             tex.release()
         self._gone.release()
         if self.tiled:
-            for item in (self._tile_prog, self._occupied, self._recent, self._tile_args):
+            for item in (self._tile_prog, self._busy, self._recent, self._tile_args):
                 item.release()
         for prog in self._programs.values():
             prog.release()
@@ -320,20 +347,26 @@ class GLBackend:
     # -- the step --------------------------------------------------------------
     def run(self, steps: list[StepParams]) -> None:
         """Run consecutive steps, folding each step's intent phases into the
-        previous step's resolve where no explosion comes between them."""
+        previous step's resolve where no explosion comes between them. Steps
+        that can change nothing (:meth:`_quiet`) are left out whole."""
+        self.idle = self._quiet(steps)
+        if self.idle:
+            return
         for k, p in enumerate(steps):
+            nxt = steps[k + 1] if k + 1 < len(steps) else None
+            fused = nxt is not None and not nxt.explosions
             if self.tiled:
-                self._list_tiles()
+                applied = ([_forces_of(p)] if self._needs_intent else []) + ([_forces_of(nxt)] if fused else [])
+                self._list_tiles(applied, bool(p.explosions))
             if self._needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
                 self._set_intent_uniforms("intent", p)
-                previous = self._intent(0 if self._slide_same else 1)
+                self._set("intent", "u_fresh", self._fresh)
+                previous = self._intent(0 if self._fresh else 1)
                 self._bind(self._color(), self._state(), self._intent(), previous, *self._field_list())
                 self._dispatch(self._programs["intent"])
-                self._slide_same = False
-            nxt = steps[k + 1] if k + 1 < len(steps) else None
-            fused = nxt is not None and not nxt.explosions
+                self._fresh = False
             name = "resolve_fused" if fused else "resolve"
             self._set(name, "u_rotation", p.rotation)
             self._set(name, "u_ratio", float(np.float32(p.transfer_ratio)))
@@ -419,7 +452,8 @@ class GLBackend:
         """The canvas changed outside a step: as after a load, the next step
         starts afresh and sliding's "previous step" is the edited canvas."""
         self._needs_intent = True
-        self._slide_same = True
+        self._fresh = True
+        self.idle = False
         if self.tiled:
             self._mark_all_tiles()
 
@@ -431,8 +465,32 @@ class GLBackend:
         data[:len(chunk)] = [(e.x, e.y, e.strength, e.radius) for e in chunk]
         self._explode["u_explosions"].write(data.tobytes())
         self._set("explode", "u_count", len(chunk))
-        self._bind(self._intent(), self._state())   # between steps the codes are the occupancy
+        # between steps the current codes are the occupancy, the other ones the last step's (rest flags)
+        self._bind(self._intent(), self._state(), self._intent(1))
         self._run(self._explode)
+
+
+def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
+    """What a settled tile's fixed point depends on, as (uniform, other): the
+    forces of a step's force phase (rotation, salt and transfer ratio only
+    matter where something moves). A resting particle has no speed, so of
+    gravity alone only the sign of each component matters: the support rule
+    takes what points into a support, whatever its size, and a zero
+    increment (8-bit steps between carried codes) changes nothing at all."""
+    if p.accelerations:
+        uniform = (tuple(p.gravity.tolist()), tuple((tuple(inc.tolist()), r) for inc, r in p.accelerations))
+    else:
+        uniform = tuple(np.sign(p.gravity).tolist())
+    return uniform, (p.pins, p.color_sort, p.field_force, tuple(p.borders), p.bounce)
+
+
+def _neutral(uniform: tuple) -> bool:
+    return uniform == (0.0, 0.0) or uniform == (0, 0)
+
+
+def _same_forces(key: tuple[tuple, tuple], last: tuple[tuple, tuple] | None) -> bool:
+    """Whether a pass with forces ``key`` leaves a tile settled under ``last`` as it is."""
+    return last is not None and key[1] == last[1] and (_neutral(key[0]) or key[0] == last[0])
 
 
 def _array(values: list) -> object:

@@ -76,6 +76,16 @@ def step_dt(max_speed: float) -> np.float32:
     return np.float32(1.0 / max_speed)
 
 
+def rest_speed2(max_speed: float) -> np.float32:
+    """Squared speed (float32) at or below which a particle pressed into a
+    support comes to rest under the rest rule: one 8-bit speed code,
+    max_speed/127, at which a particle takes 127 steps to move a pixel.
+    Float speeds that transfers shrink geometrically would otherwise never
+    reach exactly 0 (they stall at the smallest denormal)."""
+    v = np.float32(max_speed) / np.float32(SPEED_CODE_MAX)
+    return np.float32(v * v)
+
+
 def clamp_target(max_speed: float) -> np.float32:
     """Speed a clamped particle is scaled to: a hair under max_speed, so the
     float32 rounding of the scaling can never leave |v| above the bound."""

@@ -11,7 +11,7 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -52,6 +52,8 @@ DEBUG_MAPS = {
     "delete": lambda sim: (sim.read_delete().tobytes(), "mono8"),
 }
 STATS_PERIOD_S = 0.5
+#: while nothing can change, the last frames are published again this often (for late subscribers)
+IDLE_REPUBLISH_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,7 @@ PARAMS: dict[str, ParamSpec] = {
     "bounce": ParamSpec(D, "factor on the reflected speed at bounce borders", float_range=(0.0, 1.0),
                         check=_ranged("bounce", 0, 1)),
     "sliding": ParamSpec(B, "granular sliding: blocked sand takes a free diagonal (piles)", True),
+    "resting": ParamSpec(B, "rest rule: settled sand rests until pushed, and costs nothing", True),
     "image": ParamSpec(S, f"initial image: a PNG path or builtin:NAME ({', '.join(BUILTINS)}); "
                           "setting it loads the image and resets"),
     "frame_id": ParamSpec(S, "header.frame_id of published images"),
@@ -139,7 +142,8 @@ def _defaults(scene: Scene) -> dict[str, Any]:
         "width": cfg.width, "height": cfg.height, "rate": 30.0, "max_speed": cfg.max_speed,
         "precision": cfg.precision, "gravity": [float(g) for g in cfg.gravity],
         "transfer_ratio": cfg.transfer_ratio, "borders": list(cfg.borders), "bounce": cfg.bounce,
-        "sliding": cfg.sliding, "image": scene.image, "frame_id": "pixelsand", "reliability": "reliable",
+        "sliding": cfg.sliding, "resting": cfg.resting, "image": scene.image, "frame_id": "pixelsand",
+        "reliability": "reliable",
         "depth": 1, "seed": cfg.seed, "time_scale": 1.0, "max_substeps_per_frame": 16,
         "explosion_strength": 600.0, "explosion_radius": 40.0, "encoding": "rgba8", "backend": cfg.backend,
         "speed_lines": 0.0, "status_period": 0.0,
@@ -164,10 +168,12 @@ class PixelSandNode(Node):
         self.paused = False
         self._force = (0.0, 0.0)
         self._explosions: deque[tuple[float, float, float, float]] = deque(maxlen=MAX_QUEUED_EXPLOSIONS)
-        self.counters = {"frames": 0, "readback_image": 0, "readback_speed": 0, "readback_speed_color": 0,
-                         "readback_debug": 0,
-                         "refused": 0, "explosions_received": 0, "explosions_dropped": 0}
+        self.counters = {"frames": 0, "idle_frames": 0, "readback_image": 0, "readback_speed": 0,
+                         "readback_speed_color": 0, "readback_debug": 0, "refused": 0, "explosions_received": 0,
+                         "explosions_dropped": 0}
         self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
+        self._current: set[tuple[str, str]] = set()   # messages that hold the state as it is now
+        self._last_publish = 0.0
         self._lines = SpeedLines(self.p("speed_lines"))
         self._make_interfaces()
         self._last_tick = self.get_clock().now()
@@ -216,8 +222,9 @@ class PixelSandNode(Node):
                             precision=self.p("precision"), gravity=tuple(self.p("gravity")),
                             transfer_ratio=self.p("transfer_ratio"), seed=self.p("seed"),
                             borders=tuple(self.p("borders")), bounce=self.p("bounce"),
-                            backend=self.p("backend"), sliding=self.p("sliding"))
-            self.scene = Scene(self.scene.name, cfg, self.p("image"), self.scene.explosions)
+                            backend=self.p("backend"), sliding=self.p("sliding"), resting=self.p("resting"),
+                            forces=self.scene.config.forces)
+            self.scene = replace(self.scene, config=cfg, image=self.p("image"))
             return Simulation(cfg)
         except ValueError as exc:
             raise StartupError(str(exc)) from None
@@ -383,19 +390,25 @@ class PixelSandNode(Node):
         self._last_tick = now
         if not self.paused and elapsed > 0:
             self._advance(min(elapsed, 1.0))   # a stall longer than 1 s is dropped, not replayed
-        self._publish(now)
+        if self.sim.idle and time.perf_counter() - self._last_publish < IDLE_REPUBLISH_S:
+            self.counters["idle_frames"] += 1   # nothing could change: no step ran, nothing to read
+        else:
+            self._publish(now)
         self._report()
 
     def _publish(self, stamp=None) -> None:
-        """Publish each map that has a subscriber; read back nothing else."""
+        """Publish each map that has a subscriber; read back nothing else, and
+        nothing at all for a map whose message still holds the state (idle)."""
         stamp = (stamp or self.get_clock().now()).to_msg()
         self.counters["frames"] += 1
+        self._last_publish = time.perf_counter()
+        if not self.sim.idle or self._lines.fade > 0:
+            self._current.clear()
         encoding = self.p("encoding")
         for name, pub, enc in (("image", self.pub_image, encoding), ("speed", self.pub_speed, "32FC2"),
                                ("speed_color", self.pub_speed_color, "rgba8")):
             if pub.get_subscription_count() == 0:
                 continue
-            self.counters[f"readback_{name}"] += 1
             pub.publish(self._message(name, enc, stamp))
         for name, pub in self.pub_debug.items():
             if pub.get_subscription_count() > 0:
@@ -425,6 +438,10 @@ class PixelSandNode(Node):
             self._messages[(name, encoding)] = msg
         msg.header.stamp = stamp
         msg.header.frame_id = self.p("frame_id")
+        if (name, encoding) in self._current:
+            return msg
+        self._current.add((name, encoding))
+        self.counters[f"readback_{name}"] += 1
         if name == "image" and (encoding != "rgba8" or self._lines.fade > 0):
             data, _ = encode_frame(self._lines.apply(self.sim.read_image()), encoding)
             msg.data = array.array("B", data)
@@ -455,7 +472,7 @@ class PixelSandNode(Node):
     def stats_message(self) -> DiagnosticStatus:
         values = {**self.counters, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
                   "real_time_factor": round(self._rtf, 4), "fps": round(self._fps, 2),
-                  "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused),
+                  "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused), "idle": int(self.sim.idle),
                   "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted}
         return DiagnosticStatus(level=DiagnosticStatus.OK, name="pixelsand", message="running",
                                 hardware_id=self.sim.backend_name,

@@ -11,7 +11,7 @@ import numpy as np
 
 from .config import SimConfig
 from .forces import FIELD_KINDS, field_texture, find
-from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target,
+from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target, rest_speed2,
                     codes_to_speed, opposite, pixel_coin, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
 
@@ -46,6 +46,7 @@ class FloatArith:
         self.target = clamp_target(cfg.max_speed)
         self.dt = step_dt(cfg.max_speed)
         self.zero = F32(0)
+        self.rest2 = rest_speed2(cfg.max_speed)
 
     def empty_state(self, h: int, w: int) -> np.ndarray:
         return np.zeros((h, w, 2), np.float32)
@@ -64,6 +65,10 @@ class FloatArith:
 
     def reflect(self, v, factor: float):
         return -(F32(factor) * v)
+
+    def slow(self, vx, vy) -> np.ndarray:
+        """At most the rest rule's speed (model.rest_speed2)."""
+        return vx * vx + vy * vy <= self.rest2
 
     def accumulate(self, m, v):
         """move += v·dt; returns (intent −1/0/1, move after giving up that pixel)."""
@@ -88,6 +93,10 @@ class CodeArith:
         self.max_speed = F32(cfg.max_speed)
         self.scale = F32(SPEED_CODE_MAX / cfg.max_speed)   # px/s → codes
         self.zero = 0
+
+    def slow(self, vx, vy) -> np.ndarray:
+        """At most one speed code on each axis (the rest rule's speed)."""
+        return np.maximum(np.abs(vx), np.abs(vy)) <= 1
 
     def empty_state(self, h: int, w: int) -> np.ndarray:
         return np.zeros((h, w, 2), np.int32)
@@ -134,6 +143,7 @@ class NumpyBackend:
     """State as numpy arrays; one :meth:`step` per simulation step."""
 
     name = "numpy"
+    idle = False     # the reference always runs every step
 
     def __init__(self, cfg: SimConfig):
         self.cfg = cfg
@@ -141,6 +151,7 @@ class NumpyBackend:
         h, w = cfg.height, cfg.width
         self.color = np.zeros((h, w, 4), np.uint8)
         self.prev_filled = np.zeros((h, w), bool)
+        self.prev_rest = np.zeros((h, w), bool)    # rest flags of the previous step (config.resting)
         self.vel = self.arith.empty_state(h, w)
         self.move = self.arith.empty_state(h, w)
         self.intent = np.full((h, w), NONE, np.int32)
@@ -157,6 +168,7 @@ class NumpyBackend:
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
         self.color = np.ascontiguousarray(rgba, np.uint8).copy()
         self.prev_filled = self.color[..., 3] > 0     # occupancy sliding looks at (see _slide)
+        self.prev_rest[:] = False
         self.vel = self.arith.from_speed(speed)
         self.move = self.arith.empty_state(*rgba.shape[:2])
         self.intent.fill(NONE)
@@ -184,6 +196,7 @@ class NumpyBackend:
         for name in ("color", "vel", "move"):
             setattr(self, name, np.roll(getattr(self, name), (dy, dx), axis=(0, 1)))
         self.prev_filled = self.color[..., 3] > 0     # as after a load (see GLBackend._after_edit)
+        self.prev_rest[:] = False
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         h, w = self.color.shape[:2]
@@ -198,6 +211,7 @@ class NumpyBackend:
         self.vel[win][place] = self.arith.from_speed(speed.reshape(1, 2))[0]
         self.move[win][place] = 0
         self.prev_filled = self.color[..., 3] > 0
+        self.prev_rest[:] = False
         return int(place.sum())
 
     def read_into(self, what: str, buffer) -> None:
@@ -226,11 +240,12 @@ class NumpyBackend:
 
     def _step(self, p: StepParams) -> None:
         filled = self.color[..., 3] > 0
-        vx, vy = self._forces(p, filled)
-        mx, my, intent = self._intent(p, filled, vx, vy)
+        vx, vy, rest = self._forces(p, filled)
+        mx, my, intent = self._intent(p, filled, vx, vy, rest)
         nvx, nvy, src = self._move(p, filled, intent, vx, vy)
         self._delete(filled, intent, src, nvx, nvy, mx, my)
         self.prev_filled = filled
+        self.prev_rest = rest
 
     def _forces(self, p: StepParams, filled):
         a = self.arith
@@ -249,6 +264,7 @@ class NumpyBackend:
         if p.field_force is not None:
             dvx, dvy = self._field_push(*p.field_force[:2])
             vx, vy = vx + dvx, vy + dvy
+        pushed = np.zeros(filled.shape, bool)     # a speed component taken by a wall or a resting particle
         left, right, top, bottom = p.borders
         for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
                                           (right, vx, (slice(None), -1), 1),
@@ -260,12 +276,36 @@ class NumpyBackend:
             out = strip * outward > 0
             factor = 0.0 if kind == 0 else p.bounce
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
+            if kind == 0:
+                pushed[edge] |= out
+        if self.cfg.resting:
+            vx, vy = self._support(vx, vy, pushed)
         vx, vy = a.clamp(vx, vy)
         held = self._pinned(p)
         if held is not None:    # after every force, and the move too: a pinned particle never steps
             vx, vy = np.where(held, a.zero, vx), np.where(held, a.zero, vy)
             self.move = np.where(held[..., None], a.zero, self.move).astype(self.move.dtype)
-        return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)
+        rest = np.zeros(filled.shape, bool) if held is None else held
+        if self.cfg.resting:    # mirrors next_intent in intent_rule.glsl
+            still = (vx == 0) & (vy == 0)
+            rest = filled & (rest | (pushed & a.slow(vx, vy)) | (self.prev_rest & still))
+            vx, vy = np.where(rest, a.zero, vx), np.where(rest, a.zero, vy)
+        return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero), rest
+
+    def _support(self, vx, vy, pushed):
+        """The rest rule's support: a speed component into a particle that rested
+        in the previous step is taken away (vertically only where sliding would
+        find no free diagonal either). Marks ``pushed`` where it acts."""
+        zero, solid = self.arith.zero, self.prev_rest
+        sup_y = np.zeros_like(pushed)
+        for dy, moving in ((1, vy > 0), (-1, vy < 0)):
+            held = moving & neighbour(solid, 0, dy, False)
+            if self.cfg.sliding:    # off the canvas counts as occupied, as in _slide
+                held &= neighbour(self.prev_filled, 1, dy, True) & neighbour(self.prev_filled, -1, dy, True)
+            sup_y |= held
+        sup_x = ((vx > 0) & neighbour(solid, 1, 0, False)) | ((vx < 0) & neighbour(solid, -1, 0, False))
+        pushed |= sup_y | sup_x
+        return np.where(sup_x, zero, vx), np.where(sup_y, zero, vy)
 
     def _pinned(self, p: StepParams) -> np.ndarray | None:
         """Pixels a pin force holds this step (mirrors pinned in intent_rule.glsl)."""
@@ -337,11 +377,15 @@ class NumpyBackend:
         cx, cy = self.arith.clamp(vx[win] + px, vy[win] + py)
         vx[win] = np.where(hit, cx, vx[win])
         vy[win] = np.where(hit, cy, vy[win])
+        self.prev_rest[win] &= ~hit     # what it pushes no longer rests, nor supports (explode.glsl)
 
-    def _intent(self, p: StepParams, filled, vx, vy):
+    def _intent(self, p: StepParams, filled, vx, vy, rest):
         a = self.arith
         ix, mx = a.accumulate(self.move[..., 0], vx)
         iy, my = a.accumulate(self.move[..., 1], vy)
+        # a resting (or pinned) particle keeps its move and does not step
+        mx, my = np.where(rest, self.move[..., 0], mx), np.where(rest, self.move[..., 1], my)
+        ix, iy = np.where(rest, 0, ix), np.where(rest, 0, iy)
         mx, my = np.where(filled, mx, a.zero), np.where(filled, my, a.zero)
         ix, iy = np.where(filled, ix, 0), np.where(filled, iy, 0)
         h, w = filled.shape

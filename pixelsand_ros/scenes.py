@@ -95,8 +95,8 @@ class SceneError(ValueError):
 #: top-level keys: name → (kind, SimConfig field or None)
 _TOP = {"name": "string", "canvas": "mapping", "precision": "string", "max_speed": "number",
         "gravity": "pair", "transfer_ratio": "number", "borders": "borders", "bounce": "number",
-        "sliding": "bool", "seed": "int", "image": "string", "explosions": "list", "emitters": "list",
-        "forces": "list"}
+        "sliding": "bool", "resting": "bool", "seed": "int", "image": "string", "explosions": "list",
+        "emitters": "list", "forces": "list"}
 _CANVAS = {"width": "int", "height": "int"}
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
@@ -157,7 +157,8 @@ def parse_scene(data: Any, source: str) -> Scene:
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
-    fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "seed")
+    fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "resting",
+                                                 "seed")
               if k in data}
     if "gravity" in data:
         fields["gravity"] = tuple(data["gravity"])

@@ -375,6 +375,13 @@ class Simulation:
         """Share of the canvas the last step ran on (GL tile skipping; 1.0 otherwise)."""
         return self._backend.active_fraction()
 
+    @property
+    def idle(self) -> bool:
+        """Whether the last :meth:`step` call was left out whole because nothing
+        could change (GL with tile skipping: everything empty or at rest, and
+        no explosion or change of forces). Its steps still count."""
+        return self._backend.idle
+
     def memory_bytes(self) -> int:
         """Bytes the backend holds for the canvas (GL memory on the gl backend)."""
         return self._backend.memory_bytes()

@@ -20,6 +20,10 @@ const uint LEAVE = 9u;
 // reads back as 0xFFFFFFFF after the bias (matching no ring index, no LEAVE),
 // and neighbour scans need no bounds checks.
 const uint INTENT_BIAS = 1u;
+// Above the code (bits 0-3), bit 4 flags a particle that rests this step
+// (SimConfig.resting); CODE_MASK leaves the code.
+const uint REST_BIT = 16u;
+const uint CODE_MASK = 15u;
 const int OPEN = 1;
 
 #ifdef TILED

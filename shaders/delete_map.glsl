@@ -7,7 +7,7 @@ layout(binding = 1, r8ui) writeonly uniform uimage2D u_src;
 
 uniform uint u_rotation;
 
-uint intent_at(ivec2 q) { return imageLoad(u_intent, q).r - INTENT_BIAS; }
+uint intent_at(ivec2 q) { return (imageLoad(u_intent, q).r & CODE_MASK) - INTENT_BIAS; }
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);

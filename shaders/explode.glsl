@@ -6,6 +6,12 @@
 layout(binding = 0, r8ui) readonly uniform uimage2D u_occupancy;   // intent codes, 0: empty
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
 
+#ifdef REST
+// the previous step's codes: a particle the blast pushes loses its rest
+// flag, so it neither rests on nor supports its neighbours (intent_rule.glsl)
+layout(binding = 2, r8ui) uniform uimage2D u_codes_prev;
+#endif
+
 uniform int u_count;
 uniform vec4 u_explosions[MAX_EXPLOSIONS];   // x, y, strength, radius
 
@@ -31,6 +37,7 @@ void main() {
     SVEC4 s = decode(imageLoad(u_state, p));
     SVEC2 v = s.xy;
     precise vec2 c = vec2(p) + 0.5;
+    bool hit = false;
     for (int i = 0; i < u_count; ++i) {
         vec4 e = u_explosions[i];
         precise float dx = c.x - e.x;
@@ -42,7 +49,11 @@ void main() {
             precise float uy = dy / d;
             precise SVEC2 pushed = v + push(f, ux, uy);
             v = clamp_speed(pushed);
+            hit = true;
         }
     }
     imageStore(u_state, p, encode(SVEC4(v, s.zw)));
+#ifdef REST
+    if (hit) imageStore(u_codes_prev, p, uvec4(imageLoad(u_codes_prev, p).r & ~REST_BIT));
+#endif
 }

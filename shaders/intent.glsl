@@ -1,18 +1,19 @@
 // The intent pass (phases 1-3, intent_rule.glsl) on its own: the first step
 // after a load, an explosion or an edit. In place on the state and on the
 // intent codes, which hold the occupancy on entry (0: empty; resolve.glsl).
-// Sliding's previous occupancy is u_occupancy_prev: the other intent buffer,
-// or this one after a load or an edit (an in-place neighbour read is safe:
-// code + 1 and the occupancy it replaces are both nonzero exactly where a
-// particle is).
+// The previous step's codes (sliding's occupancy, the rest flags) are
+// u_codes_prev: the other intent buffer, or this one after a load or an
+// edit. That in-place neighbour read is safe: code + 1 and the occupancy it
+// replaces are both nonzero exactly where a particle is, and the rest flags
+// are not read then (u_fresh).
 
 layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
 layout(binding = 2, r8ui) uniform uimage2D u_intent;
-#ifdef SLIDING
-layout(binding = 3, r8ui) readonly uniform uimage2D u_occupancy_prev;
+#if defined(SLIDING) || defined(REST)
+layout(binding = 3, r8ui) readonly uniform uimage2D u_codes_prev;
 #endif
-#define SLIDE_OCCUPANCY u_occupancy_prev
+#define PREV_CODES u_codes_prev
 
 #include_rule
 

@@ -2,8 +2,8 @@
 // accumulation; the intent (a ring index, NONE, or LEAVE through an open
 // side). The move accumulator gives up the pixel whether or not the move will
 // succeed. Used by intent.glsl and, folded into the previous step, by
-// resolve.glsl with FUSED. The includer defines SLIDE_OCCUPANCY: the intent
-// codes (0: empty) holding the occupancy at the start of the previous step.
+// resolve.glsl with FUSED. The includer defines PREV_CODES: the intent codes
+// of the previous step (0: empty at its start; REST_BIT: rested in it).
 
 uniform SVEC2 u_gravity;     // speed increment of this step
 uniform ivec4 u_borders;     // left, right, top, bottom: 0 closed, 1 open, 2 bounce
@@ -52,7 +52,7 @@ int pixel_coin(ivec2 p) {
 }
 
 // occupancy at the start of the previous step (numpy_backend._slide says why)
-bool empty_before(ivec2 q) { return inside(q) && imageLoad(SLIDE_OCCUPANCY, q).r == 0u; }
+bool empty_before(ivec2 q) { return inside(q) && imageLoad(PREV_CODES, q).r == 0u; }
 
 // granular sliding: a vertical move blocked by a particle takes a free diagonal
 uint slide(ivec2 p, ivec2 step, uint code) {
@@ -63,6 +63,33 @@ uint slide(ivec2 p, ivec2 step, uint code) {
         if (empty_before(p + d)) return MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
     }
     return code;
+}
+#endif
+
+#ifdef REST
+// The rest rule (SimConfig.resting): a speed component into a particle that
+// rested in the previous step is taken away, vertically only where sliding
+// would find no free diagonal either (closed walls take theirs in the wall
+// rule). A particle rests (its speed zeroed, no move) when it was pressed
+// into a support and is left with at most one 8-bit speed code of speed, or
+// when it rested before and is left with none: whatever a support does not
+// take wakes it. Resting ones are solid, so a settled pile is a fixed point
+// that tile skipping leaves out.
+uniform bool u_fresh;    // right after a load or an edit: nothing has rested yet
+#ifdef PRECISION_RGBA8
+bool slow(SVEC2 v) { return max(abs(v.x), abs(v.y)) <= 1; }    // one speed code
+#else
+uniform float u_rest2;   // model.rest_speed2
+bool slow(SVEC2 v) { precise float m2 = v.x * v.x + v.y * v.y; return m2 <= u_rest2; }
+#endif
+bool rested_before(ivec2 q) { return !u_fresh && (imageLoad(PREV_CODES, q).r & REST_BIT) != 0u; }
+
+bool supported(ivec2 p, int dy) {
+    if (!rested_before(p + ivec2(0, dy))) return false;
+#ifdef SLIDING
+    if (empty_before(p + ivec2(1, dy)) || empty_before(p + ivec2(-1, dy))) return false;
+#endif
+    return true;
 }
 #endif
 
@@ -113,7 +140,8 @@ bool pinned(ivec2 p, uvec4 c) {
 #endif
 
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
-// returns its intent code as the intent texture stores it (code + INTENT_BIAS).
+// returns its intent code as the intent texture stores it (code +
+// INTENT_BIAS, with REST_BIT when it rests).
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     SVEC2 v = s.xy;
 #ifdef COLOR_SORT
@@ -129,24 +157,49 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     }
 #endif
 #ifdef FIELD
-    precise SVEC2 pushed = v + field_push(p);
-    v = pushed;
+    precise SVEC2 with_field = v + field_push(p);
+    v = with_field;
 #endif
-    if (p.x == 0 && u_borders.x != OPEN && v.x < SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.x));
-    if (p.x == u_size.x - 1 && u_borders.y != OPEN && v.x > SCALAR(0)) v.x = reflect_speed(v.x, wall_factor(u_borders.y));
-    if (p.y == 0 && u_borders.z != OPEN && v.y < SCALAR(0)) v.y = reflect_speed(v.y, wall_factor(u_borders.z));
-    if (p.y == u_size.y - 1 && u_borders.w != OPEN && v.y > SCALAR(0)) v.y = reflect_speed(v.y, wall_factor(u_borders.w));
+    bool pushed = false;     // a closed wall or (REST) a resting particle took a speed component
+    if (p.x == 0 && u_borders.x != OPEN && v.x < SCALAR(0)) {
+        v.x = reflect_speed(v.x, wall_factor(u_borders.x));
+        pushed = pushed || u_borders.x == 0;
+    }
+    if (p.x == u_size.x - 1 && u_borders.y != OPEN && v.x > SCALAR(0)) {
+        v.x = reflect_speed(v.x, wall_factor(u_borders.y));
+        pushed = pushed || u_borders.y == 0;
+    }
+    if (p.y == 0 && u_borders.z != OPEN && v.y < SCALAR(0)) {
+        v.y = reflect_speed(v.y, wall_factor(u_borders.z));
+        pushed = pushed || u_borders.z == 0;
+    }
+    if (p.y == u_size.y - 1 && u_borders.w != OPEN && v.y > SCALAR(0)) {
+        v.y = reflect_speed(v.y, wall_factor(u_borders.w));
+        pushed = pushed || u_borders.w == 0;
+    }
+#ifdef REST
+    if (v.y != SCALAR(0) && supported(p, v.y > SCALAR(0) ? 1 : -1)) { v.y = SCALAR(0); pushed = true; }
+    if (v.x != SCALAR(0) && rested_before(p + ivec2(v.x > SCALAR(0) ? 1 : -1, 0))) { v.x = SCALAR(0); pushed = true; }
+#endif
     v = clamp_speed(v);
 
     SCALAR mx = s.z, my = s.w;
+    bool held = false;
 #ifdef PIN_COUNT
-    if (pinned(p, c)) {          // after every force; with the move zeroed it never steps
+    held = pinned(p, c);
+    if (held) {                  // after every force; with the move zeroed it never steps
         v = SVEC2(0);
         mx = SCALAR(0);
         my = SCALAR(0);
     }
 #endif
-    ivec2 step = ivec2(accumulate(mx, v.x), accumulate(my, v.y));
+    bool rests = held;
+#ifdef REST
+    rests = rests || (pushed && slow(v)) || (rested_before(p) && v == SVEC2(0));
+    if (rests) v = SVEC2(0);
+#endif
+    ivec2 step = ivec2(0);
+    if (!rests) step = ivec2(accumulate(mx, v.x), accumulate(my, v.y));
     uint code = NONE;
     if (step != ivec2(0)) {
         ivec2 t = p + step;
@@ -162,5 +215,9 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     code = slide(p, step, code);
 #endif
     s = SVEC4(v, mx, my);
+#ifdef REST
+    return code + INTENT_BIAS + (rests ? REST_BIT : 0u);
+#else
     return code + INTENT_BIAS;
+#endif
 }

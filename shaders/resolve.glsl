@@ -13,7 +13,9 @@
 // pixel's own particle, so the next step needs no intent pass: the state
 // written is then the next step's post-force state, and the intents go to
 // u_intent_out. Sliding reads the occupancy at the start of this step, u_intent.
-// Without FUSED, u_intent_out gets the occupancy (NONE + 1 or 0).
+// Without FUSED, u_intent_out gets the occupancy (NONE + 1 or 0) and each
+// particle's rest flag of this step, which for a particle that stays at rest
+// is what the next step's intent pass would give it.
 //
 // Colour is one texture, updated in place: only a pixel empty at the start
 // of the step writes it (when it gathers), and only pixels filled at the
@@ -27,16 +29,18 @@ layout(binding = 2, r8ui) readonly uniform uimage2D u_intent;
 layout(binding = 3, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
 layout(binding = 4, r8ui) writeonly uniform uimage2D u_intent_out;
 #ifdef FUSED
-#define SLIDE_OCCUPANCY u_intent
+#define PREV_CODES u_intent
 #include_rule
 #endif
 
 layout(std430, binding = 0) buffer Counters { uint gone; };
 #ifdef TILED
-// A pixel that ends the step occupied stamps its tile with this step's
-// generation (every writer stores the same value, so no barrier or reset is
-// needed); tiles.glsl reads a tile as occupied when its stamp is current.
-layout(std430, binding = 1) writeonly buffer Occupied { uint occupied_tiles[]; };
+// A pixel with a particle that is not resting, at the start or at the end of
+// the pass, stamps its tile busy with this pass's generation (every writer
+// stores the same value, so no barrier or reset is needed); tiles.glsl reads
+// a tile as busy when its stamp is current. Without REST every particle is
+// "not resting", and busy means occupied.
+layout(std430, binding = 1) writeonly buffer Busy { uint busy_tiles[]; };
 uniform uint u_generation;
 #endif
 
@@ -44,7 +48,8 @@ uniform uint u_rotation;
 uniform float u_ratio;
 
 // intent code + 1 of a particle, 0 for an empty pixel or one off the canvas
-uint code_at(ivec2 q) { return imageLoad(u_intent, q).r; }
+uint code_at(ivec2 q) { return imageLoad(u_intent, q).r & CODE_MASK; }
+uint rest_at(ivec2 q) { return imageLoad(u_intent, q).r & REST_BIT; }
 uint intent_at(ivec2 q) { return code_at(q) - INTENT_BIAS; }   // empty: 0xFFFFFFFF, matches nothing
 bool filled_at(ivec2 q) { return code_at(q) != 0u; }
 
@@ -72,7 +77,7 @@ SVEC2 end_speed(ivec2 q, SVEC2 v) {
 // llvmpipe runs every branch under a lane mask, so each piece of work appears
 // once: one gather scan (of p itself if empty, else of its target) and one
 // end-speed sum (of whichever particle ends up in p).
-void resolve(ivec2 p, out bool occupied) {
+void resolve(ivec2 p, out bool busy) {
     bool filled = filled_at(p);
     uint own = filled ? intent_at(p) : NONE;
     ivec2 t = own < 8u ? p + RING[own & 7u] : p;
@@ -80,6 +85,7 @@ void resolve(ivec2 p, out bool occupied) {
     uint gathered = t_empty ? gathered_by(t) : NONE;
 
     ivec2 from = p;
+    bool occupied;
     if (filled) {
         bool moved = own < 8u && t_empty && gathered == opposite(own);
         if (own == LEAVE) atomicAdd(gone, 1u);
@@ -94,22 +100,26 @@ void resolve(ivec2 p, out bool occupied) {
         uvec4 c = imageLoad(u_color, from);
         if (!filled) imageStore(u_color, p, c);
 #ifdef FUSED
-        imageStore(u_intent_out, p, uvec4(next_intent(p, c, end)));
+        uint next = next_intent(p, c, end);
 #else
-        imageStore(u_intent_out, p, uvec4(NONE + INTENT_BIAS));
+        uint next = NONE + INTENT_BIAS + rest_at(from);
 #endif
+        imageStore(u_intent_out, p, uvec4(next));
         imageStore(u_state_out, p, encode(end));
+        busy = (next & REST_BIT) == 0u;
     } else {
         imageStore(u_state_out, p, encode(SVEC4(0)));
         imageStore(u_intent_out, p, uvec4(0u));
+        busy = false;
     }
+    busy = busy || (filled && rest_at(p) == 0u);
 }
 
 void main() {
     ivec2 p = pixel_id();
-    bool occupied = false;
-    if (inside(p)) resolve(p, occupied);
+    bool busy = false;
+    if (inside(p)) resolve(p, busy);
 #ifdef TILED
-    if (occupied) occupied_tiles[tile_list[gl_WorkGroupID.x]] = u_generation;
+    if (busy) busy_tiles[tile_list[gl_WorkGroupID.x]] = u_generation;
 #endif
 }

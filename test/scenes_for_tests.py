@@ -46,6 +46,15 @@ def dense_pile(w=48, h=40) -> Case:
     return Case("dense_pile", (rng.random((h, w)) < 0.7) & (y >= h // 3), {"sliding": True})
 
 
+def resting_pile(w=64, h=40) -> Case:
+    """Loose sand that settles under the rest rule, is blown up at step 130 and settles again."""
+    rng = np.random.default_rng(3)
+    y, x = _rows(h, w)
+    mask = (rng.random((h, w)) < 0.6) & (y >= h // 4) & (np.abs(x - w // 2) < w // 4)
+    return Case("resting_pile", mask, {"sliding": True, "resting": True},
+                explosions={130: [(w * 0.4, h * 0.9, 900.0, 14.0)]})
+
+
 def streams(w=48, h=24) -> Case:
     """Two dense streams fired head-on (the original's walls-in-mid-air case)."""
     y, x = _rows(h, w)
@@ -105,7 +114,7 @@ def borders_case(kind: str, w=32, h=28) -> Case:
                 speed, closed=kind != "open")
 
 
-INVARIANT_CASES = [dense_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
+INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
                    borders_case("closed"), borders_case("bounce"), borders_case("open")]
 

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from conftest import PRECISIONS
-from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, run_case, streams,
-                              wall_at_max_speed)
+from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, resting_pile, run_case,
+                              streams, wall_at_max_speed)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
 
-CASES = [dense_pile(64, 48), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
+CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open")]
 
 

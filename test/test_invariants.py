@@ -118,14 +118,15 @@ def test_free_fall_matches_kinematics(precision):
         assert abs(sim.read_speed()[y, 1, 1] - 200.0) <= 4.0
 
 
+@pytest.mark.parametrize("resting", [False, True])
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_sliding_column_settles_no_steeper_than_45_degrees(backend):
+def test_sliding_column_settles_no_steeper_than_45_degrees(backend, resting):
     w, h = 120, 70
     mask = np.zeros((h, w), bool)
     mask[5:65, 55:65] = True              # a column 10 wide, 60 tall
-    with Simulation(SimConfig(width=w, height=h, sliding=True, backend=backend)) as sim:
+    with Simulation(SimConfig(width=w, height=h, sliding=True, resting=resting, backend=backend)) as sim:
         sim.load_image(unique_colours(mask))
-        sim.step(900)
+        sim.step(1500 if resting else 900)        # the rest rule takes longer: resting grains slide no more
         heights = (sim.read_image()[..., 3] > 0).sum(axis=0)
     assert heights.max() < 30                      # it spread out instead of standing
     assert np.abs(np.diff(heights)).max() <= 1     # one pixel up per pixel across: 45° at most

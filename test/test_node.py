@@ -223,10 +223,10 @@ def test_force_changes_the_drift(client):
     msg = AccelStamped()
     msg.accel.linear.x, msg.accel.linear.y = 400.0, -300.0    # sideways, cancels gravity
     pub.publish(msg)
-    client.spin_for(1.0)
+    client.spin_for(0.4)      # the column drifts right; by 1 s it has come to rest against the wall
     v = image_array(next_frame(client, "speed"))
     moving = np.abs(v).sum(-1) > 0
-    assert v[moving][:, 0].mean() > 20
+    assert moving.any() and v[moving][:, 0].mean() > 20
     msg.accel.linear.x = msg.accel.linear.y = 0.0      # zero clears the force
     pub.publish(msg)
     client.call(Trigger, f"{NODE}/reset", Trigger.Request())

@@ -6,12 +6,15 @@ from __future__ import annotations
 import signal
 import time
 
+import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from ros_harness import ROOT_PARAMS, Client, first_frame, start_node, stop_node, wait_exit
+from ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -84,3 +87,51 @@ def test_bad_scene_file_is_one_clear_line(tmp_path):
     errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
     assert status == 1 and len(errors) == 1
     assert "bad.yaml" in errors[0] and "hieght" in errors[0] and "accepted: width, height" in errors[0]
+
+
+def _scene_file(tmp_path, text: str) -> str:
+    path = tmp_path / "scene.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def _centre_x(msg) -> float:
+    return float(np.nonzero(image_array(msg)[..., 3])[1].mean())
+
+
+def test_node_runs_the_scene_forces_and_emitters(tmp_path):
+    path = _scene_file(tmp_path, "canvas: {width: 64, height: 48}\ngravity: [0.0, 0.0]\nimage: builtin:scatter\n"
+                                 "forces: [{kind: accelerate, vector: [400.0, 0.0]}]\n"
+                                 "emitters: [{rect: [0.0, 0.0, 0.2, 0.2], rate: 300}]\n")
+    with first_frame(f"scene:={path}", name="forced") as (_, c, frame):
+        c.subscribe(DiagnosticStatus, "/forced/stats", "stats")
+        start = _centre_x(frame)
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["sim_time"] > 1.5, 20,
+                   "1.5 s simulated")
+        assert stats(c.received["stats"][-1][1])["emitted"] > 0
+        assert _centre_x(c.received["image"][-1][1]) > start + 10     # blown to the right
+
+
+def test_node_stops_stepping_when_settled_and_wakes_on_input(tmp_path):
+    path = _scene_file(tmp_path, "canvas: {width: 64, height: 48}\nimage: builtin:heap\nsliding: true\n"
+                                 "resting: true\n")
+    with first_frame(f"scene:={path}", "rate:=30.0", name="settler") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/settler/stats", "stats")
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["idle"] == 1, 30, "idle")
+        before = stats(c.received["stats"][-1][1])
+        c.received["image"].clear()
+        c.spin_for(2.5)
+        after = stats(c.received["stats"][-1][1])
+        assert after["idle"] == 1 and after["steps"] > before["steps"]          # time goes on...
+        assert after["readback_image"] == before["readback_image"]               # ...with nothing re-read
+        assert after["idle_frames"] - before["idle_frames"] >= 30
+        assert 1 <= len(c.received["image"]) <= 5                                # republished about 1 Hz
+        settled = image_array(c.received["image"][-1][1]).copy()
+        boom = c.node.create_publisher(PointStamped, "/settler/explosion", 10)
+        c.spin_for(0.5)
+        msg = PointStamped()
+        msg.point.x, msg.point.y, msg.point.z = 32.0, 46.0, 900.0
+        boom.publish(msg)
+        c.wait_for(lambda: stats(c.received["stats"][-1][1])["idle"] == 0, 5, "waking")
+        c.wait_for(lambda: not np.array_equal(image_array(c.received["image"][-1][1]), settled), 5, "a new frame")
+        assert stats(c.received["stats"][-1][1])["readback_image"] > after["readback_image"]

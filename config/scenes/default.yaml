@@ -8,6 +8,7 @@ gravity: [0.0, 300.0]     # px/s², y down
 transfer_ratio: 0.4
 borders: closed
 sliding: true
+resting: true             # settled sand rests (and costs nothing) until pushed
 seed: 1
 image: builtin:pour
 explosions:               # x, y, radius: fractions of the canvas (radius of its width)

@@ -8,6 +8,7 @@ transfer_ratio: 0.5
 borders: [bounce, bounce, bounce, closed]
 bounce: 0.6
 sliding: true
+resting: true             # settled sand rests (and costs nothing) until pushed
 seed: 7
 image: builtin:sparks
 explosions:               # each burst fires where its cluster has fallen to by then

@@ -7,6 +7,7 @@ gravity: [0.0, 300.0]
 transfer_ratio: 0.4
 borders: [open, open, closed, open]
 sliding: true
+resting: true             # settled sand rests (and costs nothing) until pushed
 seed: 3
 image: builtin:empty
 emitters:

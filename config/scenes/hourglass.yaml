@@ -10,6 +10,7 @@ max_speed: 240.0
 gravity: [0.0, 400.0]
 borders: closed
 sliding: true
+resting: true             # settled sand rests (and costs nothing) until pushed
 seed: 3
 image: builtin:hourglass
 forces:

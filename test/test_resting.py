@@ -1,0 +1,105 @@
+"""The rest rule (SimConfig.resting): settled sand is a fixed point that
+costs nothing, and whatever pushes it wakes it; measured on the state."""
+
+import numpy as np
+import pytest
+
+from conftest import BACKENDS, PRECISIONS
+from pixelsand_ros.invariants import unique_colours
+from pixelsand_ros.simulation import SimConfig, Simulation
+
+
+def _state(sim):
+    return sim.read_image().tobytes() + sim.read_speed().tobytes() + sim.read_move().tobytes()
+
+
+def _heap(w=96, h=64, seed=2):
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w]
+    return unique_colours((rng.random((h, w)) < 0.7) & (y > h // 3) & (np.abs(x - w // 2) < w // 5))
+
+
+def _settle(sim, limit=40):
+    """Step until a whole call is left out (GL) or the state stops changing (numpy)."""
+    before = _state(sim)
+    for _ in range(limit):
+        sim.step(60)
+        now = _state(sim)
+        if sim.idle or now == before:
+            return
+        before = now
+    raise AssertionError("never settled")
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_settled_pile_is_a_fixed_point(backend, precision):
+    cfg = SimConfig(width=96, height=64, sliding=True, resting=True, backend=backend, precision=precision)
+    with Simulation(cfg) as sim:
+        sim.load_image(_heap())
+        count = sim.particle_count()
+        _settle(sim)
+        settled = _state(sim)
+        sim.step(240)
+        assert _state(sim) == settled
+        assert sim.particle_count() == count
+        assert not sim.read_speed().any()
+        if backend == "gl":
+            assert sim.idle and sim.active_fraction() == 0.0      # a settled pile costs no tile
+
+
+def test_without_the_rest_rule_a_pile_never_stops():
+    cfg = SimConfig(width=96, height=64, sliding=True, resting=False)
+    with Simulation(cfg) as sim:
+        sim.load_image(_heap())
+        sim.step(2400)
+        before = _state(sim)
+        sim.step(60)
+        assert _state(sim) != before and not sim.idle and sim.active_fraction() > 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_what_pushes_a_settled_pile_wakes_it(backend):
+    cfg = SimConfig(width=96, height=64, sliding=True, resting=True, backend=backend)
+    with Simulation(cfg) as sim:
+        sim.load_image(_heap())
+        _settle(sim)
+        settled = sim.read_image()
+        sim.explode(48.0, 60.0, 900.0, 30.0)               # an explosion reaching the surface
+        sim.step(30)
+        blown = sim.read_image()
+        assert not np.array_equal(blown, settled) and not sim.idle
+        _settle(sim)
+        resettled = sim.read_image()
+        sim.set_gravity((0.0, -300.0))                      # gravity turned over
+        sim.step(120)
+        assert not np.array_equal(sim.read_image(), resettled)
+        sim.set_gravity((0.0, 300.0))
+        _settle(sim)
+        top = sim.read_image().copy()
+        stamped = sim.stamp(np.full((3, 3, 4), 200, np.uint8), 10, 2)   # new sand, dropped in
+        sim.step(120)
+        assert stamped == 9
+        ys = np.nonzero((sim.read_image()[..., :3] == 200).all(-1))[0]
+        assert ys.min() > 20 and not np.array_equal(sim.read_image(), top)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_still_particle_in_mid_air_is_not_a_support(backend):
+    """With no gravity nothing rests on nothing: a grain thrown at a still one
+    passes on part of its speed, exactly as without the rest rule."""
+    img = np.zeros((8, 40, 4), np.uint8)
+    img[4, 5] = (255, 0, 0, 255)
+    img[4, 20] = (0, 255, 0, 255)
+    speed = np.zeros((8, 40, 2), np.float32)
+    speed[4, 5] = (100.0, 0.0)
+    results = []
+    for resting in (False, True):
+        cfg = SimConfig(width=40, height=8, gravity=(0.0, 0.0), resting=resting, backend=backend)
+        with Simulation(cfg) as sim:
+            sim.load_image(img, speed)
+            sim.step(120)
+            results.append(_state(sim))
+            green = sim.read_image()[..., 1] == 255
+            assert np.nonzero(green)[1][0] > 20               # the still grain was pushed
+    assert results[0] == results[1]
