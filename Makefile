@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run render test test-fast bench clean
+.PHONY: run render test test-fast bench scene-images clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,15 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/pixelsand bench
+
+## the README's scene pictures: three frames of each built-in scene, first to last
+SCENE_SECONDS := fireworks=5 fountain=6 colorsort=12 dune=10 logo=8 hourglass=30
+scene-images: $(STAMP)
+	for pair in $(SCENE_SECONDS); do name=$${pair%%=*}; secs=$${pair#*=}; \
+	  $(VENV)/bin/pixelsand render --scene $$name --fps 10 --frames $$((secs * 10)) --sheet 3 \
+	    --out docs/images/$$name.png > /dev/null || exit 1; done
+	$(VENV)/bin/pixelsand render --frames 240 --sheet 3 --out docs/images/default_frames.png > /dev/null
+	$(VENV)/bin/pixelsand render --frames 240 --out docs/images/default.gif > /dev/null
 
 clean:
 	rm -rf $(VENV) build install log out *.egg-info

@@ -28,11 +28,14 @@ def dense_moving(w: int, h: int, max_speed: float, seed: int = 1) -> tuple[np.nd
     return sand(h, w, rng, mask), np.where(mask[..., None], speed, 0).astype(np.float32)
 
 
-def falling_stream(w: int, h: int, share: float = 0.05, seed: int = 1) -> np.ndarray:
-    """A column covering ``share`` of the canvas, falling onto the floor."""
+def falling_stream(w: int, h: int, share: float = 0.05, seed: int = 1, ground: float = 0.0) -> np.ndarray:
+    """A column covering ``share`` of the canvas, falling onto the floor, or
+    onto a solid layer of sand ``ground`` of the canvas deep."""
     x = np.arange(w)[None, :]
+    y = np.arange(h)[:, None]
     half = max(1, round(w * share / 2))
-    return sand(h, w, np.random.default_rng(seed), (np.abs(x - w // 2) < half) & np.ones((h, 1), bool))
+    stream = (np.abs(x - w // 2) < half) & (y < h * (1 - ground) - 1)
+    return sand(h, w, np.random.default_rng(seed), stream | (y >= h * (1 - ground)))
 
 
 def _median_rate(sim: Simulation, steps: int, repeats: int) -> float:
@@ -49,7 +52,8 @@ def _median_rate(sim: Simulation, steps: int, repeats: int) -> float:
 
 def step_rate(cfg: SimConfig, image: np.ndarray, speed: np.ndarray | None, steps: int, repeats: int,
               warmup: int = 3, on_first: Callable[[], None] | None = None) -> float:
-    """Median steps/s of one configuration on one initial state."""
+    """Median steps/s of one configuration on one initial state (after
+    ``warmup`` steps: shader compiles, or letting sand settle)."""
     with Simulation(cfg) as sim:
         sim.load_image(image, speed)
         sim.step(warmup)              # shader compile, first touch
@@ -154,26 +158,42 @@ def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
     return rows
 
 
-def sparse_skipping(side: int, steps: int, repeats: int) -> dict:
-    """A falling stream on 5 % of the canvas, with tile skipping on and off."""
-    image = falling_stream(side, side)
-    out = {"size": f"{side}x{side}", "covered": 0.05}
-    for skip in (True, False):
-        cfg = SimConfig(width=side, height=side, seed=1, skip_idle=skip)
-        out[f"steps_per_s_skip_{'on' if skip else 'off'}"] = round(step_rate(cfg, image, None, steps, repeats), 2)
-    out["speedup"] = round(out["steps_per_s_skip_on"] / out["steps_per_s_skip_off"], 2)
-    return out
+#: depth of the settled layer in the sparse case on settled sand (share of the canvas)
+SETTLED_GROUND = 0.2
+
+
+def sparse_skipping(side: int, steps: int, repeats: int) -> list[dict]:
+    """A falling stream on 5 % of the canvas with tile skipping on and off,
+    the rest of the canvas empty (plain rules), or holding a layer of sand
+    that has settled under the rest rule (with sliding) before the timing
+    starts."""
+    rows = []
+    for ground in (0.0, SETTLED_GROUND):
+        image = falling_stream(side, side, ground=ground)
+        out = {"size": f"{side}x{side}", "covered": 0.05, "rest": "settled sand" if ground else "empty"}
+        settle = int(side * ground) + 20    # the rest rule settles a layer a row a step
+        for skip in (True, False):
+            cfg = SimConfig(width=side, height=side, seed=1, skip_idle=skip, sliding=ground > 0, resting=ground > 0)
+            rate = step_rate(cfg, image, None, steps, repeats, warmup=settle if ground else 3)
+            out[f"steps_per_s_skip_{'on' if skip else 'off'}"] = round(rate, 2)
+        out["speedup"] = round(out["steps_per_s_skip_on"] / out["steps_per_s_skip_off"], 2)
+        rows.append(out)
+    return rows
 
 
 def idle_vs_full(side: int, steps: int, repeats: int) -> dict:
-    """Per-step cost of an empty canvas relative to a full one (tile skipping on)."""
+    """Per-step cost of an empty canvas, and of one 60 % full of sand settled
+    under the rest rule, relative to the dense scene (tile skipping on)."""
     empty = np.zeros((side, side, 4), np.uint8)
+    settled = sand(side, side, np.random.default_rng(1), np.arange(side)[:, None] >= side * 0.4 + np.zeros((1, side)))
     full, speed = dense_moving(side, side, 240.0)
-    cfg = SimConfig(width=side, height=side, seed=1)
+    cfg = SimConfig(width=side, height=side, seed=1, sliding=True, resting=True)
     idle_rate = step_rate(cfg, empty, None, steps, repeats)
-    full_rate = step_rate(cfg, full, speed, steps, repeats)
-    return {"size": f"{side}x{side}", "idle_ms": round(1e3 / idle_rate, 3), "dense_ms": round(1e3 / full_rate, 3),
-            "idle_over_dense": round(full_rate / idle_rate, 3)}
+    settled_rate = step_rate(cfg, settled, None, steps, repeats, warmup=int(side * 0.6) + 20)
+    full_rate = step_rate(SimConfig(width=side, height=side, seed=1), full, speed, steps, repeats)
+    return {"size": f"{side}x{side}", "idle_ms": round(1e3 / idle_rate, 4),
+            "settled_ms": round(1e3 / settled_rate, 4), "dense_ms": round(1e3 / full_rate, 3),
+            "idle_over_dense": round(full_rate / idle_rate, 4), "settled_over_dense": round(full_rate / settled_rate, 4)}
 
 
 def memory(limit_bytes: int = 2 * 2**30) -> list[dict]:

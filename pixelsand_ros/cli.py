@@ -31,6 +31,8 @@ def _process_age() -> float:
 
 # -- render -------------------------------------------------------------------
 def _render(args: argparse.Namespace) -> dict:
+    if args.sheet and Path(args.out).suffix.lower() != ".png":
+        raise ValueError(f"--sheet writes one PNG: --out must end in .png, got {args.out}")
     scene = load_scene(args.scene)
     changes = {k: v for k, v in (("backend", args.backend), ("precision", args.precision),
                                  ("seed", args.seed)) if v is not None}
@@ -53,12 +55,26 @@ def _render(args: argparse.Namespace) -> dict:
                  "particles_start": start_count, "particles_end": sim.particle_count(),
                  "steps_per_s": round(sim.steps / wall, 2) if wall > 0 else None,
                  "wall_s": round(wall, 3)}
-    stats["out"] = _write_frames(out, frames, args.fps)
+    stats["out"] = _write_frames(out, frames, args.fps, args.sheet)
     return stats
 
 
-def _write_frames(out: Path, frames: list[np.ndarray], fps: float) -> str:
+def _sheet(frames: list[np.ndarray], count: int, gap: int = 4) -> np.ndarray:
+    """``count`` frames spread evenly from the first to the last, side by side on white."""
+    picks = [frames[round(i * (len(frames) - 1) / max(1, count - 1))] for i in range(count)]
+    h, w = picks[0].shape[:2]
+    sheet = np.full((h, count * w + (count - 1) * gap, 3), 255, np.uint8)
+    for i, f in enumerate(picks):
+        sheet[:, i * (w + gap):i * (w + gap) + w] = f
+    return sheet
+
+
+def _write_frames(out: Path, frames: list[np.ndarray], fps: float, sheet: int = 0) -> str:
     from PIL import Image
+    if sheet:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(_sheet(frames, sheet), "RGB").save(out)
+        return str(out)
     if out.suffix.lower() == ".gif":
         out.parent.mkdir(parents=True, exist_ok=True)
         pics = [Image.fromarray(f, "RGB") for f in frames]
@@ -95,10 +111,11 @@ def _bench(args: argparse.Namespace) -> dict:
         say(f"ceiling 512x512: step {result['ceiling']['gl_msteps']} vs ceiling "
             f"{result['ceiling']['ceiling_msteps']} M cell-steps/s ({result['ceiling']['share_of_ceiling']:.0%})")
         result["sparse"] = bench.sparse_skipping(1024, args.steps, args.repeats)
-        say(f"sparse 1024x1024, 5 % falling: skipping on {result['sparse']['steps_per_s_skip_on']} steps/s, "
-            f"off {result['sparse']['steps_per_s_skip_off']} ({result['sparse']['speedup']}x)")
-        result["idle"] = bench.idle_vs_full(512, args.steps, args.repeats)
-        say(f"idle 512x512: {result['idle']['idle_ms']} ms/step, dense {result['idle']['dense_ms']} ms/step")
+        for r in result["sparse"]:
+            say(f"sparse 1024x1024, 5 % falling, the rest {r['rest']}: skipping on {r['steps_per_s_skip_on']} "
+                f"steps/s, off {r['steps_per_s_skip_off']} ({r['speedup']}x)")
+        idle = result["idle"] = bench.idle_vs_full(512, args.steps, args.repeats)
+        say(f"512x512 ms/step: empty {idle['idle_ms']}, settled {idle['settled_ms']}, dense {idle['dense_ms']}")
         result["memory"] = bench.memory()
         say("memory: " + ", ".join(f"{m['precision']} {m['bytes_per_pixel']} B/px (2 GiB: "
                                    f"{m['largest_square_in_2GiB']})" for m in result["memory"]))
@@ -158,6 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--backend", choices=BACKENDS, help="override the scene's backend")
     render.add_argument("--precision", choices=PRECISIONS, help="override the scene's precision")
     render.add_argument("--seed", type=int, help="override the scene's seed")
+    render.add_argument("--sheet", type=_positive_int, metavar="N",
+                        help="write N frames, first to last, side by side into one PNG (--out)")
     render.add_argument("--speed-lines", type=float, default=0.0, metavar="FADE",
                         help="fading trails in [0, 0.99] on the frames only (default: 0, none)")
 
@@ -167,8 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=_positive_int, default=5, help="repetitions; the median is reported")
     bench.add_argument("--precision", choices=PRECISIONS, default="float")
     bench.add_argument("--full", action="store_true",
-                       help="also: the ceiling at 512x512, sparse 1024x1024 with skipping on/off, idle cost, memory")
-    bench.add_argument("--scaling", metavar="SIDES", help="also M cell-steps/s at these square sides, e.g. 256,512,1024")
+                       help="also: the ceiling at 512x512, sparse 1024x1024 with skipping on/off, idle and settled "
+                            "cost, memory")
+    bench.add_argument("--scaling", metavar="SIDES",
+                       help="also M cell-steps/s at these square sides, e.g. 256,512,1024")
     bench.add_argument("--plot", metavar="PNG", help="with --scaling: write the scaling plot here")
     bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
 

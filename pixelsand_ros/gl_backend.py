@@ -147,6 +147,7 @@ class GLBackend:
         for name in ("resolve", "resolve_fused"):
             self._set(name, "u_generation", self._generation)
         self._tile_args.write(self._args_reset)
+        self._bind(self._intent(), self._intent(1))
         self._busy.bind_to_storage_buffer(1)
         self._recent.bind_to_storage_buffer(2)
         self._tile_args.bind_to_storage_buffer(3)

@@ -1,10 +1,13 @@
 // Which tiles (one workgroup of LOCAL_X × LOCAL_Y pixels each) the next
-// step runs: those with a busy tile (a particle that is not resting, see
-// resolve.glsl) in their 3×3 tile neighbourhood in the last pass or the one
-// before. Nothing can change in any other tile: a particle moves at most one
-// pixel a step, and only a particle that is not resting moves or pushes. The
-// second pass of hysteresis leaves both ping-pong buffers of a tile that
-// stops running holding the same settled (or empty) content, so skipping
+// step runs. Nothing can change in a tile unless a particle that is not
+// resting is in it or within a pixel of it (a particle moves at most one
+// pixel a step, and only one that is not resting moves, pushes or takes
+// away a support). So a tile runs when the last pass stamped it busy (see
+// resolve.glsl), or when a busy neighbour tile has such a particle on the
+// ring of pixels around this tile, in the codes of the last step or of the
+// next: the ring is read only for tiles next to a busy one. A tile also runs
+// for one pass after it last did for either reason, which leaves both
+// ping-pong buffers holding the same settled (or empty) content, so skipping
 // never changes the result. Writes the indirect dispatch arguments and the
 // list; the count is zeroed before this pass.
 // (Compiled with LOCAL_X = 64, LOCAL_Y = 1: one invocation per tile.)
@@ -13,23 +16,45 @@ uniform ivec2 u_tiles;       // tiles across, down
 uniform uint u_generation;   // the stamp the last resolve pass gave busy tiles
 
 layout(std430, binding = 1) readonly buffer Busy { uint busy_tiles[]; };
-// 1 where the tile's neighbourhood was busy at the previous listing
+// 1 where the tile ran for a reason at the previous listing
 layout(std430, binding = 2) buffer Recent { uint recent[]; };
 layout(std430, binding = 3) buffer TileArgs { uint groups[3]; uint list[]; };
+layout(binding = 0, r8ui) readonly uniform uimage2D u_codes;        // for the next step
+layout(binding = 1, r8ui) readonly uniform uimage2D u_codes_last;   // of the last step
+
+bool busy_tile(ivec2 q) {
+    return all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles))
+        && busy_tiles[q.y * u_tiles.x + q.x] == u_generation;
+}
+
+// a particle that is not resting (off the canvas: code 0, nothing)
+bool unsettled(uint code) { return code != 0u && (code & REST_BIT) == 0u; }
+bool unsettled_at(ivec2 q) { return unsettled(imageLoad(u_codes, q).r) || unsettled(imageLoad(u_codes_last, q).r); }
 
 void main() {
     int i = int(gl_GlobalInvocationID.x);
     if (i >= u_tiles.x * u_tiles.y) return;
     ivec2 t = ivec2(i % u_tiles.x, i / u_tiles.x);
-    uint near = 0u;
-    for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-            ivec2 q = t + ivec2(dx, dy);
-            if (all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles)))
-                near |= uint(busy_tiles[q.y * u_tiles.x + q.x] == u_generation);
-        }
+    bool busy = busy_tile(t);
+    bool near = false;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) near = near || busy_tile(t + ivec2(dx, dy));
+    // the ring around the tile, clockwise from its top-left corner; the trip
+    // count is per lane, so (llvmpipe running every path under a mask) it
+    // costs nothing unless some tile of the batch needs it
+    ivec2 lo = t * ivec2(TILE_X, TILE_Y) - 1;
+    ivec2 size = ivec2(TILE_X, TILE_Y) + 1;
+    int ring = (!busy && near) ? 2 * (size.x + size.y) : 0;
+    bool edge = false;
+    for (int k = 0; k < ring; ++k) {
+        ivec2 q = k < size.x ? lo + ivec2(k, 0)
+                : k < size.x + size.y ? lo + ivec2(size.x, k - size.x)
+                : k < 2 * size.x + size.y ? lo + ivec2(2 * size.x + size.y - k, size.y)
+                : lo + ivec2(0, 2 * (size.x + size.y) - k);
+        edge = edge || unsettled_at(q);
     }
-    bool run = near != 0u || recent[i] != 0u;
-    recent[i] = near;
+    bool reason = busy || edge;
+    bool run = reason || recent[i] != 0u;
+    recent[i] = uint(reason);
     if (run) list[atomicAdd(groups[0], 1u)] = uint(i);
 }

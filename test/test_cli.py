@@ -35,6 +35,16 @@ def test_render_png_frames_numpy_backend(tmp_path):
     assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [f"frame_000{i}.png" for i in range(3)]
 
 
+def test_render_sheet_puts_frames_side_by_side(tmp_path):
+    out = tmp_path / "sheet.png"
+    res = pixelsand("render", "--scene", "hourglass", "--frames", "6", "--sheet", "3", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    with Image.open(out) as sheet:
+        assert sheet.size == (3 * 180 + 2 * 4, 270)
+    bad = pixelsand("render", "--frames", "2", "--sheet", "2", "--out", str(tmp_path / "x.gif"))
+    assert bad.returncode == 1 and "--out must end in .png" in bad.stderr
+
+
 def test_bench_json(tmp_path):
     res = pixelsand("bench", "--sizes", "32x32,48x40", "--steps", "4", "--repeats", "2", "--json")
     assert res.returncode == 0, res.stderr
