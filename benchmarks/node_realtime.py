@@ -2,7 +2,7 @@
 through ROS like a user would: start pixelsand_node on the default scene,
 subscribe to ~/image, read the node's own ~/stats.
 
-    .venv/bin/python benchmarks/node_realtime.py [--seconds 60] [--latency-samples 20]
+    .venv/bin/python benchmarks/node_realtime.py [--seconds 60] [--latency-samples 20] [-p resting:=false]
 
 Prints one JSON object. Needs the ROS wheels (make installs them).
 """
@@ -33,10 +33,13 @@ def measure_realtime(client: Client, seconds: float) -> dict:
     first, last = samples[0], samples[-1]
     wall = client.received["stats"][-1][0] - client.received["stats"][0][0]
     rtfs = [s["real_time_factor"] for s in samples if s["real_time_factor"] > 0]
+    ticks = last["frames"] - first["frames"] + last["idle_frames"] - first["idle_frames"]
     return {"seconds": round(wall, 1),
             "real_time_factor": round((last["sim_time"] - first["sim_time"]) / wall, 3),
             "real_time_factor_min_1s": round(min(rtfs), 3),
-            "fps": round((last["frames"] - first["frames"]) / wall, 2),
+            "fps": round(ticks / wall, 2),
+            # ticks in which nothing could change (rest rule): no step ran, nothing was re-read
+            "idle_share": round((last["idle_frames"] - first["idle_frames"]) / max(1.0, ticks), 3),
             "dropped_s": round(last["dropped_s"] - first["dropped_s"], 3),
             "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3)}
 
@@ -79,14 +82,16 @@ def main() -> int:
     parser.add_argument("--latency-samples", type=int, default=20)
     parser.add_argument("--width", type=int, default=320)
     parser.add_argument("--height", type=int, default=240)
+    parser.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="another node parameter, e.g. resting:=false (sand never settles)")
     args = parser.parse_args()
-    proc = start_node(f"width:={args.width}", f"height:={args.height}")
+    proc = start_node(f"width:={args.width}", f"height:={args.height}", *args.param)
     client = Client("pixelsand_bench")
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1)
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
         client.wait_for(lambda: client.received["image"], 30, "the first frame")
-        result = {"canvas": f"{args.width}x{args.height}", "rate": 30.0,
+        result = {"canvas": f"{args.width}x{args.height}", "rate": 30.0, "params": args.param,
                   "realtime": measure_realtime(client, args.seconds),
                   "explosion_latency": measure_latency(client, args.latency_samples, args.width, args.height)}
     finally:

@@ -452,11 +452,12 @@ class PixelSandNode(Node):
     def _report(self) -> None:
         """Stats on ~/stats twice a second; a status log line every status_period."""
         wall = time.perf_counter()
-        t0, sim0, frames0 = self._window
+        t0, sim0, ticks0 = self._window
+        ticks = self.counters["frames"] + self.counters["idle_frames"]   # the frame loop's rate, idle or not
         if wall - t0 >= 1.0:
             self._rtf = (self.sim.sim_time - sim0) / (wall - t0)
-            self._fps = (self.counters["frames"] - frames0) / (wall - t0)
-            self._window = (wall, self.sim.sim_time, self.counters["frames"])
+            self._fps = (ticks - ticks0) / (wall - t0)
+            self._window = (wall, self.sim.sim_time, ticks)
         if wall - self._last_stats >= STATS_PERIOD_S:
             self._last_stats = wall
             self.pub_stats.publish(self.stats_message())
