@@ -27,14 +27,15 @@ const uint CODE_MASK = 15u;
 const int OPEN = 1;
 
 #ifdef TILED
-// Only the tiles in the list run (one workgroup per tile): see tiles.glsl.
+// Only the tiles in the list run (one workgroup per tile): see tiles.glsl,
+// which stores each as x | y << 16 (no integer division per lane here).
 layout(std430, binding = 3) readonly buffer TileList { uint dispatch[3]; uint tile_list[]; };
 uniform int u_tiles_x;
-ivec2 pixel_id() {
+ivec2 tile_id() {
     uint t = tile_list[gl_WorkGroupID.x];
-    return ivec2(int(t) % u_tiles_x, int(t) / u_tiles_x) * ivec2(LOCAL_X, LOCAL_Y)
-         + ivec2(gl_LocalInvocationID.xy);
+    return ivec2(t & 0xFFFFu, t >> 16);
 }
+ivec2 pixel_id() { return tile_id() * ivec2(LOCAL_X, LOCAL_Y) + ivec2(gl_LocalInvocationID.xy); }
 #else
 ivec2 pixel_id() { return ivec2(gl_GlobalInvocationID.xy); }
 #endif

@@ -120,6 +120,9 @@ void main() {
     bool busy = false;
     if (inside(p)) resolve(p, busy);
 #ifdef TILED
-    if (busy) busy_tiles[tile_list[gl_WorkGroupID.x]] = u_generation;
+    if (busy) {
+        ivec2 t = tile_id();
+        busy_tiles[t.y * u_tiles_x + t.x] = u_generation;
+    }
 #endif
 }

@@ -9,7 +9,7 @@
 // for one pass after it last did for either reason, which leaves both
 // ping-pong buffers holding the same settled (or empty) content, so skipping
 // never changes the result. Writes the indirect dispatch arguments and the
-// list; the count is zeroed before this pass.
+// list (each tile as x | y << 16); the count is zeroed before this pass.
 // (Compiled with LOCAL_X = 64, LOCAL_Y = 1: one invocation per tile.)
 
 uniform ivec2 u_tiles;       // tiles across, down
@@ -56,5 +56,5 @@ void main() {
     bool reason = busy || edge;
     bool run = reason || recent[i] != 0u;
     recent[i] = uint(reason);
-    if (run) list[atomicAdd(groups[0], 1u)] = uint(i);
+    if (run) list[atomicAdd(groups[0], 1u)] = uint(t.x) | uint(t.y) << 16;
 }
