@@ -135,14 +135,17 @@ def ceiling(w: int, h: int, steps: int, repeats: int) -> float:
 
 def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
     """The dense scene's GL step rate beside the ceiling, measured in turns
-    (one repetition of each at a time) so that drift in the machine's speed
-    affects both alike."""
+    (one repetition of each at a time, 2·repeats + 1 pairs) so that drift in
+    the machine's speed affects both alike; the share is the median of the
+    pairs' ratios."""
     image, speed = dense_moving(w, h, 240.0)
     cfg = SimConfig(width=w, height=h, seed=1)
-    pairs = [(step_rate(cfg, image, speed, steps, 1), ceiling(w, h, steps, 1)) for _ in range(repeats)]
+    pairs = [(step_rate(cfg, image, speed, steps, 1), ceiling(w, h, steps, 1)) for _ in range(2 * repeats + 1)]
     gl, top = (float(np.median(col)) for col in zip(*pairs))
+    share = float(np.median([g / c for g, c in pairs]))
     return {"size": f"{w}x{h}", "gl_msteps": round(gl * w * h / 1e6, 3),
-            "ceiling_msteps": round(top * w * h / 1e6, 3), "share_of_ceiling": round(gl / top, 3)}
+            "ceiling_msteps": round(top * w * h / 1e6, 3), "share_of_ceiling": round(share, 3),
+            "share_min_max": [round(min(g / c for g, c in pairs), 3), round(max(g / c for g, c in pairs), 3)]}
 
 
 def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
