@@ -2,7 +2,7 @@
 through ROS like a user would: start pixelsand_node on the default scene,
 subscribe to ~/image, read the node's own ~/stats.
 
-    .venv/bin/python benchmarks/node_realtime.py [--seconds 60] [--latency-samples 20] [-p resting:=false]
+    .venv/bin/python benchmarks/node_realtime.py [--seconds 60] [--latency-samples 20] [--param resting=false]
 
 Prints one JSON object. Needs the ROS wheels (make installs them).
 """
@@ -44,9 +44,20 @@ def measure_realtime(client: Client, seconds: float) -> dict:
             "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3)}
 
 
+def _blown_outward(v: np.ndarray, x: float, y: int) -> bool:
+    """Whether the sand beside (x, y) moves away from it sideways, at 50 px/s
+    on average: the blast's own mark, which motion left by an earlier blast
+    elsewhere does not make."""
+    x0, x1 = max(0, int(x) - 12), int(x) + 12
+    win = v[y - 4:y + 4, x0:x1, 0]
+    away = np.sign(np.arange(x0, x0 + win.shape[1]) + 0.5 - x)[None, :]
+    moving = win != 0
+    return bool(moving.any() and (win * away)[moving].mean() > 50)
+
+
 def measure_latency(client: Client, samples: int, width: int, height: int) -> dict:
-    """Publish an explosion on the resting floor layer; time to the first
-    ~/speed frame whose window around the centre moves sideways."""
+    """Publish an explosion on the floor layer; time to the first ~/speed
+    frame in which the sand beside the centre is blown outward."""
     pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", 10)
     client.subscribe(Image, "/pixelsand/speed", "speed", depth=1)
     client.wait_for(lambda: pub.get_subscription_count() > 0 and client.received["speed"], 20, "connections")
@@ -64,9 +75,7 @@ def measure_latency(client: Client, samples: int, width: int, height: int) -> di
         while seen is None and time.monotonic() - sent < 3.0:
             client.executor.spin_once(timeout_sec=0.005)
             for t, m in client.received["speed"]:
-                v = image_array(m)
-                win = v[y - 4:y + 4, max(0, int(x) - 12):int(x) + 12, 0]
-                if t >= sent and np.abs(win).max() > 50:
+                if t >= sent and _blown_outward(image_array(m), x, y):
                     seen = t
                     break
         if seen is not None:
@@ -82,10 +91,11 @@ def main() -> int:
     parser.add_argument("--latency-samples", type=int, default=20)
     parser.add_argument("--width", type=int, default=320)
     parser.add_argument("--height", type=int, default=240)
-    parser.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
-                        help="another node parameter, e.g. resting:=false (sand never settles)")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="another node parameter, e.g. resting=false (sand never settles)")
     args = parser.parse_args()
-    proc = start_node(f"width:={args.width}", f"height:={args.height}", *args.param)
+    params = [p.replace("=", ":=", 1) for p in args.param]   # ':=' here would read as a remap to rclpy
+    proc = start_node(f"width:={args.width}", f"height:={args.height}", *params)
     client = Client("pixelsand_bench")
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1)

@@ -127,14 +127,30 @@ class GLBackend:
         self._generation = 1     # stamp of busy tiles; see resolve.glsl
 
     def _mark_all_tiles(self) -> None:
-        """After a load, an edit, an explosion or a change of forces every tile runs for the next two steps."""
+        """After a load, an edit or a change of forces every tile runs for the next two steps."""
         self._busy.write(np.full(self._n_tiles, self._generation, np.uint32).tobytes())
         self._recent.write(np.ones(self._n_tiles, np.uint32).tobytes())
         self._marked = True
 
-    def _list_tiles(self, applied: list[tuple], explosions: bool) -> None:
+    def _mark_blasted_tiles(self, explosions: tuple[Explosion, ...]) -> None:
+        """The tiles an explosion reaches (it may wake resting sand there), and the
+        tiles next to them (what it wakes may move into them), run for the
+        next two steps: it acts after this step's listing."""
+        tw, th = LOCAL_SIZE
+        nx, ny = self._groups
+        for e in explosions:
+            x0, x1 = (max(0, min(nx - 1, int((e.x + d * e.radius) // tw) + d)) for d in (-1, 1))
+            y0, y1 = (max(0, min(ny - 1, int((e.y + d * e.radius) // th) + d)) for d in (-1, 1))
+            span = x1 - x0 + 1
+            for ty in range(y0, y1 + 1):
+                self._busy.write(np.full(span, self._generation, np.uint32).tobytes(), offset=4 * (ty * nx + x0))
+                self._recent.write(np.ones(span, np.uint32).tobytes(), offset=4 * (ty * nx + x0))
+
+    def _list_tiles(self, applied: list[tuple], explosions: tuple[Explosion, ...]) -> None:
         """List the tiles this step runs; ``applied``: the forces its passes apply."""
-        changed = explosions
+        if explosions:
+            self._mark_blasted_tiles(explosions)
+        changed = False
         for key in applied:
             last = self._last_forces
             changed = changed or not _same_forces(key, last)
@@ -358,7 +374,7 @@ class GLBackend:
             fused = nxt is not None and not nxt.explosions
             if self.tiled:
                 applied = ([_forces_of(p)] if self._needs_intent else []) + ([_forces_of(nxt)] if fused else [])
-                self._list_tiles(applied, bool(p.explosions))
+                self._list_tiles(applied, p.explosions)
             if self._needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)

@@ -11,6 +11,15 @@ uniform float u_bounce;
 
 float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
 
+// a speed component c that points (`into`) a side of kind `kind`: a closed
+// side zeroes it (and marks it `pushed`), a bounce side reflects it, an open
+// one lets it be
+SCALAR wall(SCALAR c, bool into, int kind, inout bool pushed) {
+    if (!into || kind == OPEN) return c;
+    pushed = pushed || kind == 0;
+    return reflect_speed(c, wall_factor(kind));
+}
+
 #if defined(COLOR_SORT) || defined(FIELD) || defined(ACCEL_COUNT) || defined(PIN_COUNT)
 bool in_region(ivec2 p, ivec4 r) { return all(greaterThanEqual(p, r.xy)) && all(lessThan(p, r.zw)); }
 
@@ -161,22 +170,10 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v = with_field;
 #endif
     bool pushed = false;     // a closed wall or (REST) a resting particle took a speed component
-    if (p.x == 0 && u_borders.x != OPEN && v.x < SCALAR(0)) {
-        v.x = reflect_speed(v.x, wall_factor(u_borders.x));
-        pushed = pushed || u_borders.x == 0;
-    }
-    if (p.x == u_size.x - 1 && u_borders.y != OPEN && v.x > SCALAR(0)) {
-        v.x = reflect_speed(v.x, wall_factor(u_borders.y));
-        pushed = pushed || u_borders.y == 0;
-    }
-    if (p.y == 0 && u_borders.z != OPEN && v.y < SCALAR(0)) {
-        v.y = reflect_speed(v.y, wall_factor(u_borders.z));
-        pushed = pushed || u_borders.z == 0;
-    }
-    if (p.y == u_size.y - 1 && u_borders.w != OPEN && v.y > SCALAR(0)) {
-        v.y = reflect_speed(v.y, wall_factor(u_borders.w));
-        pushed = pushed || u_borders.w == 0;
-    }
+    v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);
+    v.x = wall(v.x, p.x == u_size.x - 1 && v.x > SCALAR(0), u_borders.y, pushed);
+    v.y = wall(v.y, p.y == 0 && v.y < SCALAR(0), u_borders.z, pushed);
+    v.y = wall(v.y, p.y == u_size.y - 1 && v.y > SCALAR(0), u_borders.w, pushed);
 #ifdef REST
     if (v.y != SCALAR(0) && supported(p, v.y > SCALAR(0) ? 1 : -1)) { v.y = SCALAR(0); pushed = true; }
     if (v.x != SCALAR(0) && rested_before(p + ivec2(v.x > SCALAR(0) ? 1 : -1, 0))) { v.x = SCALAR(0); pushed = true; }

@@ -103,3 +103,20 @@ def test_a_still_particle_in_mid_air_is_not_a_support(backend):
             green = sim.read_image()[..., 1] == 255
             assert np.nonzero(green)[1][0] > 20               # the still grain was pushed
     assert results[0] == results[1]
+
+
+@pytest.mark.parametrize("x,y", [(7.5, 50.0), (31.9, 50.0), (38.0, 54.0), (58.0, 46.0)])
+def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(x, y):
+    """Only the tiles a blast reaches (and their neighbours) are woken: the
+    result must still match the unskipped run exactly, wherever the blast
+    sits against the 16×8 tile grid (38 − 6 and 58 + 6 are tile edges)."""
+    states = []
+    for skip in (True, False):
+        cfg = SimConfig(width=96, height=64, sliding=True, resting=True, skip_idle=skip, seed=3)
+        with Simulation(cfg) as sim:
+            sim.load_image(_heap())
+            sim.step(900)
+            sim.explode(x, y, 500.0, 6.0)
+            sim.step(200)
+            states.append(_state(sim))
+    assert states[0] == states[1]
