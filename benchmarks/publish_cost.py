@@ -3,8 +3,10 @@
     .venv/bin/python benchmarks/publish_cost.py [--repeats 50]
 
 "one copy": what the node does — GL writes straight into the reused
-sensor_msgs/Image data array. "baseline": read into a new numpy array, then
-bytes, then the message (the obvious path, measured in the same run).
+sensor_msgs/Image data array. "after a step": the same right after a step,
+as the node does once per published frame (the GL work of the step is
+finished first, untimed). "baseline": read into a new numpy array, then
+bytes, then the message (the obvious path, same run).
 Prints one JSON object with median milliseconds.
 """
 
@@ -22,10 +24,12 @@ from pixelsand_ros.bench import dense_moving
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 
-def _median_ms(fn, repeats: int) -> float:
+def _median_ms(fn, repeats: int, before=None) -> float:
     fn()
     times = []
     for _ in range(repeats):
+        if before:
+            before()
         t = time.perf_counter()
         fn()
         times.append((time.perf_counter() - t) * 1e3)
@@ -50,6 +54,9 @@ def measure(w: int, h: int, repeats: int) -> dict:
                 m.data = read().tobytes()
 
             out[f"{name}_one_copy_ms"] = _median_ms(one_copy, repeats)
+            if name == "image":       # a step, then a GL sync, untimed
+                out["image_after_step_ms"] = _median_ms(one_copy, repeats, before=lambda: (sim.step(1),
+                                                                                          sim.particle_count()))
             out[f"{name}_baseline_ms"] = _median_ms(baseline, repeats)
         return out
 

@@ -7,10 +7,9 @@ resolve (the ``resolve_fused`` program), so a batch of n steps costs n + 1
 passes: one intent pass, n − 1 fused resolves, one plain resolve that leaves
 a finished state for reading. An explosion breaks the fusion for the step it
 acts in. State and intent codes each ping-pong between two textures; colour
-is one texture updated in place (resolve.glsl says why that is safe), and
-the intent codes carry the occupancy (0: empty), so a pixel a particle left
-keeps a stale colour until :meth:`_clean_colors` zeroes it for a readback.
-That saves 4 B/px against double-buffered colour.
+is one texture updated in place (resolve.glsl says why that is safe), which
+saves 4 B/px against double-buffered colour. The intent codes carry the
+occupancy (0: empty) between passes.
 """
 
 from __future__ import annotations
@@ -72,7 +71,6 @@ class GLBackend:
         self._needs_intent = True    # the next step starts with an intent pass
         self.idle = False            # the last run() was left out: nothing could change
         self._fresh = True           # just loaded or edited: no previous step's codes (sliding, rest flags)
-        self._stale = False          # colour holds stale pixels that a readback must zero
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
@@ -119,8 +117,6 @@ class GLBackend:
         self._busy = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)
         self._tile_args = self.ctx.buffer(reserve=12 + 4 * n)
-        for name in self._programs:
-            self._set(name, "u_tiles_x", self._groups[0])
         self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
         self._marked = True      # tiles were marked busy since the last listing
         self._last_forces = None     # what the last pass applied (a settled tile's fixed point depends on it)
@@ -225,6 +221,7 @@ class GLBackend:
         self._set(name, "u_rest2", float(rest_speed2(cfg.max_speed)))
         self._set(name, "u_code_scale", float(np.float32(SPEED_CODE_MAX / cfg.max_speed)))
         self._set(name, "u_push_cap", float(np.float32(2.0) * np.float32(cfg.max_speed)))
+        self._set(name, "u_tiles_x", self._groups[0])
 
     def _tex(self, name: str) -> moderngl.Texture:
         return self._textures[name]
@@ -261,7 +258,6 @@ class GLBackend:
         self._state().write(state.tobytes())
         self._needs_intent = True
         self._fresh = True
-        self._stale = False
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()
@@ -270,16 +266,8 @@ class GLBackend:
         data = np.frombuffer(tex.read(), dtype)
         return data.reshape(self.cfg.height, self.cfg.width, channels)
 
-    def _clean_colors(self) -> moderngl.Texture:
-        """The colour texture with stale pixels zeroed (a pass only after steps)."""
-        if self._stale:
-            self._bind(self._color(), self._intent())
-            self._run(self._lazy("clean_color"))
-            self._stale = False
-        return self._color()
-
     def read_color(self) -> np.ndarray:
-        return self._read(self._clean_colors(), np.uint8, 4).copy()
+        return self._read(self._color(), np.uint8, 4).copy()
 
     def _read_state(self) -> np.ndarray:
         if self.codes:
@@ -331,7 +319,7 @@ class GLBackend:
 
     def read_into(self, what: str, buffer) -> None:
         """Copy ``image``, ``speed`` or ``speed_color`` straight into a writable buffer."""
-        tex = self._clean_colors() if what == "image" else self._export(what)
+        tex = self._color() if what == "image" else self._export(what)
         tex.read_into(buffer, alignment=1)
 
     def particle_count(self) -> int:
@@ -396,7 +384,6 @@ class GLBackend:
             self._s ^= 1
             self._i ^= 1
             self._needs_intent = not fused
-            self._stale = True
             self._last_rotation = p.rotation
 
     def _field_list(self) -> list[moderngl.Texture]:

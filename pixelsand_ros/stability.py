@@ -126,6 +126,12 @@ CASES: list[StabilityCase] = [
     StabilityCase("max_speed largest", "stiff", f"max_speed {MAX_SPEED_RANGE[1]:g} px/s, gravity 300 px/s²",
                   {"width": 48, "height": 48, "max_speed": MAX_SPEED_RANGE[1], "sliding": True}, _dense, 300, 60,
                   explosions={0: [(24.0, 30.0, 5e4, 20.0)]}),
+    StabilityCase("rest rule, gravity 1e6", "stiff", "resting sand under 20 000 px/s of gravity per step, bound 50",
+                  {"width": 64, "height": 64, "max_speed": 50.0, "gravity": (0.0, 1e6), "sliding": True,
+                   "resting": True}, _dense, 300, 60),
+    StabilityCase("rest rule, blast into settling sand", "stiff", "strength 1e5 px/s into a pile coming to rest",
+                  {"width": 64, "height": 48, "sliding": True, "resting": True}, _dense, 400, 80,
+                  explosions={40: [(32.0, 40.0, 1e5, 30.0)]}),
     StabilityCase("frame 100x too long", "stiff", "a 3.3 s frame at max_substeps_per_frame 16: capped, time dropped",
                   {"width": 64, "height": 48, "sliding": True}, _dense, 16, 16, frame=100 / 30),
     # -- extreme -----------------------------------------------------------------

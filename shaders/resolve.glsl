@@ -17,11 +17,12 @@
 // particle's rest flag of this step, which for a particle that stays at rest
 // is what the next step's intent pass would give it.
 //
-// Colour is one texture, updated in place: only a pixel empty at the start
-// of the step writes it (when it gathers), and only pixels filled at the
-// start are read (as sources), so no pixel is read and written in one pass.
-// A pixel a particle left keeps its stale colour; the occupancy lives in the
-// intent codes, and clean_color.glsl zeroes stale colours before a readback.
+// Colour is one texture, updated in place. Only pixels filled at the start
+// are read (as sources), each by the one empty pixel that gathers it, and
+// that pixel writes both colours: the particle's into itself, zero into the
+// source it emptied. A particle leaving through an open side has no
+// gatherer and zeroes its own. So no pixel is read by one invocation and
+// written by another, and the colour is clean after every pass.
 
 layout(binding = 0, rgba8ui) uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
@@ -98,7 +99,10 @@ void resolve(ivec2 p, out bool busy) {
         SVEC4 s = decode(imageLoad(u_state, from));
         SVEC4 end = SVEC4(end_speed(from, s.xy), s.zw);
         uvec4 c = imageLoad(u_color, from);
-        if (!filled) imageStore(u_color, p, c);
+        if (!filled) {
+            imageStore(u_color, p, c);
+            imageStore(u_color, from, uvec4(0u));
+        }
 #ifdef FUSED
         uint next = next_intent(p, c, end);
 #else
@@ -108,6 +112,7 @@ void resolve(ivec2 p, out bool busy) {
         imageStore(u_state_out, p, encode(end));
         busy = (next & REST_BIT) == 0u;
     } else {
+        if (filled && own == LEAVE) imageStore(u_color, p, uvec4(0u));
         imageStore(u_state_out, p, encode(SVEC4(0)));
         imageStore(u_intent_out, p, uvec4(0u));
         busy = false;

@@ -126,9 +126,9 @@ def test_shift_and_stamp_agree_and_keep_going(precision):
 
 @pytest.mark.parametrize("first_read", ["read_into", "read_image"])
 def test_pixels_a_particle_left_read_as_empty(first_read):
-    """GL keeps one colour texture and the occupancy in the intent codes: the
-    colour a particle leaves behind must never reach a reader, whichever read
-    comes first after the steps, nor survive a shift or a stamp."""
+    """GL keeps one colour texture, updated in place (the gatherer zeroes the
+    pixel it empties): no colour a particle left behind may reach a reader,
+    whichever read comes first after the steps, nor survive a shift or a stamp."""
     image = np.zeros((12, 16, 4), np.uint8)
     image[2:5, 1:4] = (200, 90, 30, 255)
     speed = np.zeros((12, 16, 2), np.float32)
