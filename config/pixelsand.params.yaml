@@ -14,6 +14,7 @@ pixelsand:
     borders: [closed, closed, closed, closed]   # left right top bottom: closed | open | bounce
     bounce: 0.5                 # factor at bounce borders [0, 1]
     sliding: true               # (read-only) granular sliding: sand piles up
+    resting: true               # (read-only) rest rule: settled sand rests, and costs nothing, until pushed
     image: "builtin:pour"       # PNG path or builtin:NAME; setting it resets the canvas
     frame_id: pixelsand         # header.frame_id of published images
     reliability: reliable       # (read-only) reliable | best_effort

@@ -196,7 +196,8 @@ def idle_vs_full(side: int, steps: int, repeats: int) -> dict:
     full_rate = step_rate(SimConfig(width=side, height=side, seed=1), full, speed, steps, repeats)
     return {"size": f"{side}x{side}", "idle_ms": round(1e3 / idle_rate, 4),
             "settled_ms": round(1e3 / settled_rate, 4), "dense_ms": round(1e3 / full_rate, 3),
-            "idle_over_dense": round(full_rate / idle_rate, 4), "settled_over_dense": round(full_rate / settled_rate, 4)}
+            "idle_over_dense": round(full_rate / idle_rate, 4),
+            "settled_over_dense": round(full_rate / settled_rate, 4)}
 
 
 def memory(limit_bytes: int = 2 * 2**30) -> list[dict]:
