@@ -73,16 +73,22 @@ class ColorSort(Timed):
     distance) px/s toward ((1 − r/255)·W, (1 − g/255)·H): far away it travels
     at ``strength``, close by it slows as it arrives, so the sand sorts itself
     into a colour gradient. A *set* force: it comes before multiplying and
-    adding ones (gravity) in the original's order."""
+    adding ones (gravity) in the original's order. ``jitter`` (0 in the
+    original) adds a sideways component of jitter times that speed, to one
+    side or the other by a coin per pixel and step: the speed toward the place
+    stays what it was, and grains that meet head-on slip past each other
+    instead of blocking each other for good."""
 
     strength: float
     region: Region = field(default_factory=Region)
     start: float = 0.0
     duration: float | None = None
+    jitter: float = 0.0
     kind = "color_sort"
 
     def __post_init__(self) -> None:
         self._check_common()
+        check_range("color_sort jitter", self.jitter, 0.0, 10.0)
 
 
 @dataclass(frozen=True)

@@ -101,6 +101,7 @@ class GLBackend:
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
                    "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
+                   "SORT_JITTER": any(f.kind == "color_sort" and f.jitter > 0 for f in self.cfg.forces),
                    "ACCEL_COUNT": sum(f.kind == "accelerate" for f in self.cfg.forces) or None,
                    "PIN_COUNT": sum(f.kind == "pin" for f in self.cfg.forces) or None,
                    "FIELD": self._field is not None, "FIELD_BINDING": 5 if name == "resolve" else 4}
@@ -396,9 +397,10 @@ class GLBackend:
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
         if p.color_sort is not None:
-            strength, region = p.color_sort
+            strength, region, jitter = p.color_sort
             self._set(name, "u_sort_strength", float(np.float32(strength)))
             self._set(name, "u_sort_region", region)
+            self._set(name, "u_sort_jitter", jitter)
         if p.accelerations:
             cast = int if self.codes else float
             self._set(name, "u_accel", _array([tuple(cast(v) for v in inc) for inc, _ in p.accelerations]))
@@ -485,7 +487,8 @@ def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
         uniform = (tuple(p.gravity.tolist()), tuple((tuple(inc.tolist()), r) for inc, r in p.accelerations))
     else:
         uniform = tuple(np.sign(p.gravity).tolist())
-    return uniform, (p.pins, p.color_sort, p.field_force, tuple(p.borders), p.bounce)
+    jitter = p.salt if p.color_sort is not None and p.color_sort[2] else None   # its coin changes every step
+    return uniform, (p.pins, p.color_sort, jitter, p.field_force, tuple(p.borders), p.bounce)
 
 
 def _neutral(uniform: tuple) -> bool:

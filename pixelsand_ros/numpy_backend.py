@@ -253,7 +253,7 @@ class NumpyBackend:
         for e in p.explosions:
             self._explode(e, filled, vx, vy)
         if p.color_sort is not None:          # set, then multiply, then add (the original's order)
-            vx, vy = self._color_sort(*p.color_sort, vx, vy)
+            vx, vy = self._color_sort(*p.color_sort, p.salt, vx, vy)
         if p.field_force is not None:
             vx, vy = self._field_brake(p.field_force[1], p.field_force[2], vx, vy)
         vx = vx + p.gravity[0]
@@ -342,7 +342,8 @@ class NumpyBackend:
             dvy = round_half_away(dvy * self.arith.scale).astype(np.int32)
         return np.where(inside, dvx, self.arith.zero), np.where(inside, dvy, self.arith.zero)
 
-    def _color_sort(self, strength: float, region, vx, vy) -> tuple[np.ndarray, np.ndarray]:
+    def _color_sort(self, strength: float, region, jitter: float, salt: int,
+                    vx, vy) -> tuple[np.ndarray, np.ndarray]:
         """Speeds with the colour sort set where it acts (mirrors intent_rule.glsl)."""
         h, w = self.color.shape[:2]
         inside = self._in_region(region)
@@ -352,6 +353,9 @@ class NumpyBackend:
         dist = np.sqrt(dx * dx + dy * dy)
         pull = np.minimum(F32(strength), dist)
         sx, sy = dx / dist * pull, dy / dist * pull
+        if jitter != 0:    # a sideways component, to one side or the other by a coin (intent_rule.glsl)
+            side = (pixel_coin(self.xs, self.ys, salt) * 2 - 1).astype(np.float32) * F32(jitter)
+            sx, sy = sx + -sy * side, sy + sx * side
         if isinstance(self.arith, CodeArith):
             sx = round_half_away(sx * self.arith.scale).astype(np.int32)
             sy = round_half_away(sy * self.arith.scale).astype(np.int32)

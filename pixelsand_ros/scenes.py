@@ -103,9 +103,10 @@ _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number"
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
 _FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
           "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
-          "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list"}
+          "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list",
+          "jitter": "number"}
 #: keys only some kinds take
-_KIND_KEYS = {"color_sort": set(), "noise_wind": {"cell", "angle", "point", "window", "seed"},
+_KIND_KEYS = {"color_sort": {"jitter"}, "noise_wind": {"cell", "angle", "point", "window", "seed"},
               "collect": {"target", "brake"}, "accelerate": {"vector", "angle", "magnitude"},
               "pin": {"color"}}
 #: kinds without a strength key (accelerate gives a vector or a magnitude)
@@ -197,7 +198,7 @@ def _force(i: int, f: Any) -> Any:
         life = {"region": reg, "start": float(f.get("start", 0.0)),
                 "duration": None if f.get("duration") is None else float(f["duration"])}
         if kind == "color_sort":
-            return ColorSort(float(f["strength"]), **life)
+            return ColorSort(float(f["strength"]), jitter=float(f.get("jitter", 0.0)), **life)
         if kind == "accelerate":
             return Accelerate(vector=None if "vector" not in f else tuple(f["vector"]),
                               angle=f.get("angle"), magnitude=f.get("magnitude"), **life)

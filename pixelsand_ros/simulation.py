@@ -248,9 +248,8 @@ class Simulation:
         if force is None:
             return None
         t = self.sim_time
-        if not force.active(t, self.dt):
-            return (force.strength, (0, 0, 0, 0))
-        return (force.strength, force.region.pixels(t, self.width, self.height))
+        region = force.region.pixels(t, self.width, self.height) if force.active(t, self.dt) else (0, 0, 0, 0)
+        return (force.strength, region, float(np.float32(force.jitter)))
 
     def _field_params(self):
         force = find(self._config.forces, FIELD_KINDS)

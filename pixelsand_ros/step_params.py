@@ -30,9 +30,9 @@ class StepParams:
     rotation: int
     gravity: np.ndarray
     salt: int = 0
-    #: colour sort: (strength px/s, region x0, y0, x1, y1 px); an empty
-    #: region when it does not act this step
-    color_sort: tuple[float, tuple[int, int, int, int]] | None = None
+    #: colour sort: (strength px/s, region x0, y0, x1, y1 px, jitter); an
+    #: empty region when it does not act this step
+    color_sort: tuple[float, tuple[int, int, int, int], float] | None = None
     #: field force (noise wind, collect): (time it acts for this step s, region px, brake factor);
     #: an empty region when it does not act this step
     field_force: tuple[float, tuple[int, int, int, int], float] | None = None

@@ -85,11 +85,29 @@ def _agree_with_invariants(mask, precision, gravity, force, steps=150):
             sim.close()
 
 
+@pytest.mark.parametrize("jitter", [0.0, 2.0])
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_color_sort_backends_agree_and_invariants_hold(precision):
+def test_color_sort_backends_agree_and_invariants_hold(precision, jitter):
     mask = np.random.default_rng(4).random((48, 64)) < 0.2
     _agree_with_invariants(mask, precision, (0.0, 50.0),
-                           ColorSort(90.0, Region((0.1, 0.0, 0.9, 1.0), (0.0, 0.02, 0.0, -0.02))))
+                           ColorSort(90.0, Region((0.1, 0.0, 0.9, 1.0), (0.0, 0.02, 0.0, -0.02)), jitter=jitter))
+
+
+def test_color_sort_jitter_lets_head_on_grains_slip_past():
+    """Without jitter most of the confetti jams where grains bound for opposite
+    places meet; with a random sideways component twice the pull, nearly all of it arrives."""
+    from pixelsand_ros.images import builtin
+    far = {}
+    for jitter in (0.0, 2.0):
+        cfg = SimConfig(width=96, height=72, gravity=(0.0, 0.0), seed=5, forces=(ColorSort(60.0, jitter=jitter),))
+        with Simulation(cfg) as sim:
+            sim.load_image(builtin("confetti", 96, 72, 5))
+            sim.step(8 * 240)
+            img = sim.read_image()
+        ys, xs = np.nonzero(img[..., 3])
+        tx, ty = (1 - img[ys, xs, 0] / 255) * 96, (1 - img[ys, xs, 1] / 255) * 72
+        far[jitter] = float(np.mean(np.hypot(xs + 0.5 - tx, ys + 0.5 - ty) > 4))
+    assert far[2.0] < 0.1 and far[0.0] > 3 * far[2.0], far
 
 
 @pytest.mark.parametrize("text,word", [
@@ -98,6 +116,8 @@ def test_color_sort_backends_agree_and_invariants_hold(precision):
     ("forces: [{kind: color_sort, strength: 10, region: {rect: [0.5, 0, 0.2, 1]}}]\n", "x0 < x1"),
     ("forces: [{kind: color_sort, strength: 10, region: {size: 3}}]\n", "unknown key 'size'"),
     ("forces: [{kind: color_sort, strength: -5}]\n", "strength"),
+    ("forces: [{kind: color_sort, strength: 5, jitter: 20.0}]\n", "jitter"),
+    ("forces: [{kind: noise_wind, strength: 5, jitter: 0.5}]\n", "jitter does not apply to noise_wind"),
     ("forces: [{kind: accelerate}]\n", "either vector"),
     ("forces: [{kind: accelerate, vector: [0, 1], angle: 1.0, magnitude: 3}]\n", "either vector"),
     ("forces: [{kind: accelerate, angle: 1.0}]\n", "either vector"),

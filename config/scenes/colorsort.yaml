@@ -10,4 +10,4 @@ sliding: false
 seed: 5
 image: builtin:confetti
 forces:
-  - {kind: color_sort, strength: 60.0}
+  - {kind: color_sort, strength: 60.0, jitter: 2.0}   # a sideways wiggle: head-on grains slip past
