@@ -130,18 +130,22 @@ class GLBackend:
         self._marked = True
 
     def _mark_blasted_tiles(self, explosions: tuple[Explosion, ...]) -> None:
-        """The tiles an explosion reaches (it may wake resting sand there), and the
-        tiles next to them (what it wakes may move into them), run for the
-        next two steps: it acts after this step's listing."""
+        """The tiles an explosion reaches (it may wake resting sand there) run for
+        the next two steps: it acts after this step's listing."""
+        for e in explosions:
+            self._mark_rect_tiles(e.x - e.radius, e.y - e.radius, e.x + e.radius, e.y + e.radius)
+
+    def _mark_rect_tiles(self, x0: float, y0: float, x1: float, y1: float) -> None:
+        """The tiles that hold pixels x0..x1, y0..y1 and the tiles next to them
+        (what changed there may move into them) run for the next two steps."""
         tw, th = LOCAL_SIZE
         nx, ny = self._groups
-        for e in explosions:
-            x0, x1 = (max(0, min(nx - 1, int((e.x + d * e.radius) // tw) + d)) for d in (-1, 1))
-            y0, y1 = (max(0, min(ny - 1, int((e.y + d * e.radius) // th) + d)) for d in (-1, 1))
-            span = x1 - x0 + 1
-            for ty in range(y0, y1 + 1):
-                self._busy.write(np.full(span, self._generation, np.uint32).tobytes(), offset=4 * (ty * nx + x0))
-                self._recent.write(np.ones(span, np.uint32).tobytes(), offset=4 * (ty * nx + x0))
+        tx0, tx1 = (max(0, min(nx - 1, int(v // tw) + d)) for v, d in ((x0, -1), (x1, 1)))
+        ty0, ty1 = (max(0, min(ny - 1, int(v // th) + d)) for v, d in ((y0, -1), (y1, 1)))
+        span = tx1 - tx0 + 1
+        for ty in range(ty0, ty1 + 1):
+            self._busy.write(np.full(span, self._generation, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
+            self._recent.write(np.ones(span, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
 
     def _list_tiles(self, applied: list[tuple], explosions: tuple[Explosion, ...]) -> None:
         """List the tiles this step runs; ``applied``: the forces its passes apply."""
@@ -447,16 +451,22 @@ class GLBackend:
         self._set("stamp", "u_origin", (x, y))
         self._set("stamp", "u_stamp_size", (w, h))
         self._stamp_counter.bind_to_storage_buffer(0)
-        self._bind(self._color(), self._state(), tex, self._intent())
+        self._bind(self._color(), self._state(), tex, self._intent(), self._intent(1))
         prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.ctx.memory_barrier()
         placed = int(np.frombuffer(self._stamp_counter.read(), np.uint32)[0])
-        self._after_edit()
+        # only the stamped rectangle changed: the rest keeps its codes, rest flags and skipped tiles
+        self._needs_intent = True
+        self.idle = False
+        if self.tiled:
+            self._mark_rect_tiles(x, y, x + w - 1, y + h - 1)
+            self._marked = True
         return placed
 
     def _after_edit(self) -> None:
-        """The canvas changed outside a step: as after a load, the next step
-        starts afresh and sliding's "previous step" is the edited canvas."""
+        """The whole canvas moved outside a step (a shift): as after a load, the
+        next step starts afresh, and sliding's "previous step" is the shifted
+        canvas, with no rest flags."""
         self._needs_intent = True
         self._fresh = True
         self.idle = False

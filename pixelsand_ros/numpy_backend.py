@@ -210,8 +210,7 @@ class NumpyBackend:
         self.color[win][place] = src[place]
         self.vel[win][place] = self.arith.from_speed(speed.reshape(1, 2))[0]
         self.move[win][place] = 0
-        self.prev_filled = self.color[..., 3] > 0
-        self.prev_rest[:] = False
+        self.prev_filled[win] |= place    # placed particles join the previous occupancy too, not resting
         return int(place.sum())
 
     def read_into(self, what: str, buffer) -> None:

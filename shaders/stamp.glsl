@@ -1,11 +1,14 @@
 // Stamping an image into the canvas: each opaque pixel of the stamp becomes
 // a particle with speed u_speed where the canvas is empty; filled pixels keep
-// their particle. Counts what it placed.
+// their particle. Counts what it placed. A placed particle joins the
+// occupancy of this step and of the previous one (the codes sliding and the
+// rest rule read), not resting; every other pixel keeps both.
 
 layout(binding = 0, rgba8ui) uniform uimage2D u_color;
 layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
 layout(binding = 2, rgba8ui) readonly uniform uimage2D u_stamp;
 layout(binding = 3, r8ui) uniform uimage2D u_occupancy;   // intent codes, 0: empty
+layout(binding = 4, r8ui) writeonly uniform uimage2D u_codes_prev;
 
 layout(std430, binding = 0) buffer Counters { uint placed; };
 
@@ -21,6 +24,7 @@ void main() {
     if (c.a == 0u || imageLoad(u_occupancy, p).r != 0u) return;
     imageStore(u_color, p, c);
     imageStore(u_occupancy, p, uvec4(NONE + INTENT_BIAS));
+    imageStore(u_codes_prev, p, uvec4(NONE + INTENT_BIAS));
     imageStore(u_state, p, encode(SVEC4(u_speed, SVEC2(0))));
     atomicAdd(placed, 1u);
 }
