@@ -188,7 +188,8 @@ def idle_vs_full(side: int, steps: int, repeats: int) -> dict:
     """Per-step cost of an empty canvas, and of one 60 % full of sand settled
     under the rest rule, relative to the dense scene (tile skipping on)."""
     empty = np.zeros((side, side, 4), np.uint8)
-    settled = sand(side, side, np.random.default_rng(1), np.arange(side)[:, None] >= side * 0.4 + np.zeros((1, side)))
+    lower = np.broadcast_to(np.arange(side)[:, None] >= side * 0.4, (side, side))
+    settled = sand(side, side, np.random.default_rng(1), lower)
     full, speed = dense_moving(side, side, 240.0)
     cfg = SimConfig(width=side, height=side, seed=1, sliding=True, resting=True)
     idle_rate = step_rate(cfg, empty, None, steps, repeats)

@@ -41,6 +41,10 @@ class Region:
         return (x0, y0, max(x0, x1), max(y0, y1))
 
 
+#: the region of a force that does not act (x0, y0, x1, y1: empty)
+NO_REGION = (0, 0, 0, 0)
+
+
 class Timed:
     """What every force shares: a strength, a region and a lifetime. The
     dataclasses below declare the fields (strength, region, start, duration)."""
@@ -60,6 +64,10 @@ class Timed:
         if self.duration is None:
             return True
         return t < self.start + max(self.duration, dt * 0.5)
+
+    def region_at(self, t: float, dt: float, width: int, height: int) -> tuple[int, int, int, int]:
+        """Its region in pixels for the step that starts at time t; empty when it does not act."""
+        return self.region.pixels(t, width, height) if self.active(t, dt) else NO_REGION
 
 
 def find(forces, kinds) -> "Timed | None":

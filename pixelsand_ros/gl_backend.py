@@ -196,12 +196,13 @@ class GLBackend:
     def _listed(self) -> int:
         return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0])
 
-    def _quiet(self, steps: list[StepParams]) -> bool:
-        """Whether these steps can change nothing: the last step ran no tile,
-        nothing was marked since, and they bring no explosion and no other
-        forces than the last pass applied."""
+    def _quiet(self, steps: list[StepParams], forces: list[tuple]) -> bool:
+        """Whether these steps (``forces``: their _forces_of keys) can change
+        nothing: the last step ran no tile, nothing was marked since, and they
+        bring no explosion and no other forces than the last pass applied."""
         return (self.tiled and not self._marked and self._last_forces is not None
-                and all(not p.explosions and _same_forces(_forces_of(p), self._last_forces) for p in steps)
+                and not any(p.explosions for p in steps)
+                and all(_same_forces(key, self._last_forces) for key in forces)
                 and self._listed() == 0)
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
@@ -359,14 +360,15 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        self.idle = self._quiet(steps)
+        forces = [_forces_of(p) for p in steps] if self.tiled else []
+        self.idle = self._quiet(steps, forces)
         if self.idle:
             return
         for k, p in enumerate(steps):
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
             if self.tiled:
-                applied = ([_forces_of(p)] if self._needs_intent else []) + ([_forces_of(nxt)] if fused else [])
+                applied = ([forces[k]] if self._needs_intent else []) + ([forces[k + 1]] if fused else [])
                 self._list_tiles(applied, p.explosions)
             if self._needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):

@@ -15,7 +15,7 @@ import numpy as np
 from .config import (MAX_SIDE, SimConfig, check_borders, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
-from .forces import FIELD_KINDS, brake_factor, field_ticks, find
+from .forces import FIELD_KINDS, NO_REGION, brake_factor, field_ticks, find
 from .step_params import Explosion, StepParams
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
@@ -247,8 +247,7 @@ class Simulation:
         force = find(self._config.forces, ("color_sort",))
         if force is None:
             return None
-        t = self.sim_time
-        region = force.region.pixels(t, self.width, self.height) if force.active(t, self.dt) else (0, 0, 0, 0)
+        region = force.region_at(self.sim_time, self.dt, self.width, self.height)
         return (force.strength, region, float(np.float32(force.jitter)))
 
     def _field_params(self):
@@ -258,7 +257,7 @@ class Simulation:
         k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
         t = self.sim_time
         if not force.active(t, self.dt) or self._steps % k:
-            return (0.0, (0, 0, 0, 0), 1.0)
+            return (0.0, NO_REGION, 1.0)
         dt = float(np.float32(self.dt) * np.float32(k))
         return (dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt))
 
@@ -281,25 +280,23 @@ class Simulation:
     def _accel_params(self) -> tuple:
         """(increment, region px) of each accelerate force; its carry moves only while it acts."""
         out = []
-        t = self.sim_time
         idle = np.zeros(2, np.float32 if self._config.precision == "float" else np.int32)
+        t = self.sim_time
         for i, force in enumerate(f for f in self._config.forces if f.kind == "accelerate"):
             if force.active(t, self.dt):
                 carry = self._accel_carry.setdefault(i, np.zeros(2))
-                out.append((self._increment(force.acceleration, carry),
-                            force.region.pixels(t, self.width, self.height)))
+                region = force.region.pixels(t, self.width, self.height)
+                out.append((self._increment(force.acceleration, carry), region))
             else:
-                out.append((idle, (0, 0, 0, 0)))
+                out.append((idle, NO_REGION))
         return tuple(out)
 
     def _pin_params(self) -> tuple:
         """(colour key, region px) of each pin force: key (r, g, b, 1), or 0s for any colour."""
         out = []
-        t = self.sim_time
         for force in (f for f in self._config.forces if f.kind == "pin"):
             key = (0, 0, 0, 0) if force.color is None else (*force.color, 1)
-            region = force.region.pixels(t, self.width, self.height) if force.active(t, self.dt) else (0, 0, 0, 0)
-            out.append((tuple(int(v) for v in key), region))
+            out.append((tuple(int(v) for v in key), force.region_at(self.sim_time, self.dt, self.width, self.height)))
         return tuple(out)
 
     def advance(self, seconds: float, time_scale: float = 1.0,
