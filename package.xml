@@ -13,10 +13,15 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- moderngl has no rosdep key: pip install moderngl (see README) -->
+  <!-- moderngl and mcap (MCAP recordings) have no rosdep keys: pip installs them into a
+       virtual environment that sees the system packages (see README) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,11 +17,12 @@ setup(
         (f"share/{PACKAGE}/shaders", glob("shaders/*.glsl")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenes", glob("config/scenes/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.*")),
     ],
-    install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml"],
+    install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml", "mcap>=1.1", "mcap-ros2-support>=0.5"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest", "matplotlib"],
+        "test": ["pytest", "matplotlib", "hypothesis"],
     },
     zip_safe=False,
     entry_points={

@@ -1,30 +1,56 @@
-# Every parameter of the pixelsand node at its default (the built-in default
-# scene). Use: ros2 run pixelsand_ros pixelsand_node --ros-args --params-file <this file>
-# (read-only) = fixed at start; the others can be changed live with ros2 param set.
-pixelsand:
+# Every parameter of the pixelsand node at its default (the built-in default scene).
+# Made by `pixelsand params --yaml` from pixelsand_ros/parameters.py; do not edit by hand.
+# Use: ros2 run pixelsand_ros pixelsand_node --ros-args --params-file <this file>
+# (any node name or namespace: the key /** matches them all)
+/**:
   ros__parameters:
-    scene: default              # (read-only) built-in scene name or a scene .yaml path
-    width: 320                  # (read-only) canvas width, px
-    height: 240                 # (read-only) canvas height, px
-    rate: 30.0                  # frames per second, Hz [0.1, 240]
-    max_speed: 240.0            # (read-only) bound on |v|, px/s; a step is 1/max_speed s
-    precision: float            # (read-only) float | rgba8
-    gravity: [0.0, 300.0]       # px/s², x right, y down
-    transfer_ratio: 0.4         # share of a blocked mover's speed passed on [0, 1]
-    borders: [closed, closed, closed, closed]   # left right top bottom: closed | open | bounce
-    bounce: 0.5                 # factor at bounce borders [0, 1]
-    sliding: true               # (read-only) granular sliding: sand piles up
-    resting: true               # (read-only) rest rule: settled sand rests, and costs nothing, until pushed
-    image: "builtin:pour"       # PNG path or builtin:NAME; setting it resets the canvas
-    frame_id: pixelsand         # header.frame_id of published images
-    reliability: reliable       # (read-only) reliable | best_effort
-    depth: 1                    # (read-only) QoS history depth [1, 100]
-    seed: 1                     # (read-only) tie-break seed
-    time_scale: 1.0             # simulated seconds per real second [0, 100]
-    max_substeps_per_frame: 16  # cap on steps per frame; beyond it time is dropped
-    explosion_strength: 600.0   # px/s, for ~/explosion messages with z <= 0
-    explosion_radius: 40.0      # px
-    encoding: rgba8             # ~/image encoding: rgba8 | rgb8 | bgr8 | mono8
-    backend: gl                 # (read-only) gl | numpy
-    speed_lines: 0.0            # fading trails on ~/image only, fade per frame [0, 0.99]; 0 = off
-    status_period: 0.0          # s between status log lines; 0 = off
+    # scene that gives the defaults of the other parameters; a built-in scene (colorsort, default, dune, fireworks, fountain, hourglass, logo) or a path to a .yaml file; read-only: fixed at start
+    scene: default
+    # canvas width; [1, 16384] px; read-only: fixed at start
+    width: 320
+    # canvas height; [1, 16384] px; read-only: fixed at start
+    height: 240
+    # frames per second; [0.1, 240] Hz
+    rate: 30.0
+    # bound on |v|; one step lasts 1/max_speed s; [1, 100000] px/s; read-only: fixed at start
+    max_speed: 240.0
+    # 32-bit speed and move, or the original's 8-bit encoding; one of: float, rgba8; read-only: fixed at start
+    precision: float
+    # uniform acceleration [x, y], x right, y down (plus ~/force); px/s²; two numbers, each in [-1000000000, 1000000000], also with ~/force added
+    gravity: [0.0, 300.0]
+    # share of a blocked mover's speed passed to the particle it hits; [0, 1]
+    transfer_ratio: 0.4
+    # left, right, top, bottom (one value: all four sides); each one of: closed, open, bounce; 1 or 4 values
+    borders: [closed, closed, closed, closed]
+    # factor on the reflected speed at bounce borders; [0, 1]
+    bounce: 0.5
+    # granular sliding: blocked sand takes a free diagonal, so it piles; read-only: fixed at start
+    sliding: true
+    # the rest rule: settled sand rests until pushed and costs nothing; read-only: fixed at start
+    resting: true
+    # initial image; setting it to a new value loads it and resets the canvas; a PNG path or builtin:NAME (hourglass, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
+    image: "builtin:pour"
+    # header.frame_id of the published frames; any string
+    frame_id: pixelsand
+    # QoS reliability of the image topics; one of: reliable, best_effort; read-only: fixed at start
+    reliability: reliable
+    # QoS history depth of the image topics; [1, 100]; read-only: fixed at start
+    depth: 1
+    # seed of the tie-break order (same seed and inputs: same frames); [0, 4611686018427387904]; read-only: fixed at start
+    seed: 1
+    # simulated seconds per real second; [0, 100]
+    time_scale: 1.0
+    # cap on steps per frame; time beyond it is dropped and counted; [1, 1000000]
+    max_substeps_per_frame: 16
+    # strength of ~/explosion and clicks when z <= 0; [0, 1000000000] px/s
+    explosion_strength: 600.0
+    # radius of ~/explosion and clicks; [0.1, 1000000] px
+    explosion_radius: 40.0
+    # encoding of ~/image (and ~/image/compressed); one of: rgba8, rgb8, bgr8, mono8
+    encoding: rgba8
+    # OpenGL, or the CPU reference; one of: gl, numpy; read-only: fixed at start
+    backend: gl
+    # fading trails on ~/image only, never in the state: the fade per frame; 0 = off; [0, 0.99]
+    speed_lines: 0.0
+    # seconds between status log lines; 0 = none; [0, 3600] s
+    status_period: 0.0

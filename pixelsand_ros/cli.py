@@ -31,6 +31,8 @@ def _process_age() -> float:
 
 # -- render -------------------------------------------------------------------
 def _render(args: argparse.Namespace) -> dict:
+    if args.stamp_origin is not None and Path(args.out).suffix.lower() != ".mcap":
+        raise ValueError("--stamp-origin applies to .mcap recordings only")
     if args.sheet and Path(args.out).suffix.lower() != ".png":
         raise ValueError(f"--sheet writes one PNG: --out must end in .png, got {args.out}")
     scene = load_scene(args.scene)
@@ -40,6 +42,10 @@ def _render(args: argparse.Namespace) -> dict:
     out = Path(args.out)
     frames: list[np.ndarray] = []
     lines = SpeedLines(args.speed_lines)
+    recorder = None
+    if out.suffix.lower() == ".mcap":
+        from .recording import Recorder
+        recorder = Recorder(out, time.time() if args.stamp_origin is None else args.stamp_origin)
     with Simulation(scene.config) as sim:
         sim.load_image(scene.initial_image())
         runner = SceneRunner(scene, sim)
@@ -47,7 +53,11 @@ def _render(args: argparse.Namespace) -> dict:
         started = time.perf_counter()
         for _ in range(args.frames):
             runner.advance(1.0 / args.fps)
-            frames.append(images.on_background(lines.apply(sim.read_image())))
+            shown = lines.apply(sim.read_image())
+            if recorder is not None:
+                recorder.write(sim.sim_time, shown, sim.read_speed())
+            else:
+                frames.append(images.on_background(shown))
         wall = time.perf_counter() - started
         stats = {"scene": scene.name, "backend": sim.backend_name, "precision": sim.config.precision,
                  "width": sim.width, "height": sim.height, "frames": args.frames,
@@ -55,7 +65,11 @@ def _render(args: argparse.Namespace) -> dict:
                  "particles_start": start_count, "particles_end": sim.particle_count(),
                  "steps_per_s": round(sim.steps / wall, 2) if wall > 0 else None,
                  "wall_s": round(wall, 3)}
-    stats["out"] = _write_frames(out, frames, args.fps, args.sheet)
+    if recorder is not None:
+        recorder.close()
+        stats["out"] = str(out)
+    else:
+        stats["out"] = _write_frames(out, frames, args.fps, args.sheet)
     return stats
 
 
@@ -169,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--scene", default="default",
                         help="a built-in scene name or a scene .yaml file (default: %(default)s)")
     render.add_argument("--out", default="out/render.gif",
-                        help="a .gif, a .png (last frame) or a folder for PNG frames (default: %(default)s)")
+                        help="a .gif, a .png (last frame), a folder for PNG frames, or a .mcap recording of "
+                             "ROS 2 messages (/pixelsand/image and /pixelsand/speed) (default: %(default)s)")
     render.add_argument("--frames", type=_positive_int, default=150, help="frames to render (default: %(default)s)")
     render.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default: %(default)s)")
     render.add_argument("--backend", choices=BACKENDS, help="override the scene's backend")
@@ -179,6 +194,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="write N frames, first to last, side by side into one PNG (--out)")
     render.add_argument("--speed-lines", type=float, default=0.0, metavar="FADE",
                         help="fading trails in [0, 0.99] on the frames only (default: 0, none)")
+    render.add_argument("--stamp-origin", type=float, metavar="UNIX_S",
+                        help=".mcap: the stamp of simulated time 0, seconds since the epoch (default: now)")
+
+    params = sub.add_parser("params", help="the node's parameters: the params file or the README table")
+    params.add_argument("--format", choices=("yaml", "markdown"), default="yaml",
+                        help="yaml: config/pixelsand.params.yaml; markdown: the README's table (default: yaml)")
 
     bench = sub.add_parser("bench", help="steps/s of the GL path beside the CPU reference")
     bench.add_argument("--sizes", default="256x256,512x512,1920x1080", help="WxH list (default: %(default)s)")
@@ -220,6 +241,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "render":
             print(json.dumps(_render(args)))
+        elif args.command == "params":
+            from . import parameters
+            from .scenes import default_scene
+            text = parameters.params_file_text if args.format == "yaml" else parameters.markdown_table
+            print(text(default_scene()), end="")
         elif args.command == "bench":
             result = _bench(args)
             print(json.dumps(result) if args.json else json.dumps(result, indent=1))

@@ -25,6 +25,28 @@ MAX_SIDE = 16384
 MAX_PIXELS = 16384 * 16384
 
 
+def show_number(value: float) -> str:
+    """A number as it must be shown in a message: exactly enough to tell it from
+    a bound (``repr``), integral values without a fraction."""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e16:
+        return str(int(value))
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def is_int(value) -> bool:
+    """An integer, and not a bool (YAML and ROS both hand out bools)."""
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_int(name: str, value: int, low: int, high: int) -> int:
+    """Return ``value``; ValueError unless it is an integer in [low, high]."""
+    if not is_int(value):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if not low <= value <= high:
+        raise ValueError(f"{name} must be in [{show_number(low)}, {show_number(high)}], got {value}")
+    return value
+
+
 def check_finite(name: str, value: float) -> float:
     """Return ``value`` as float; ValueError unless it is a finite number."""
     try:
@@ -40,7 +62,7 @@ def check_range(name: str, value: float, low: float, high: float) -> float:
     """Return ``value`` as float; ValueError unless finite and in [low, high]."""
     number = check_finite(name, value)
     if not low <= number <= high:
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}], got {number:g}")
+        raise ValueError(f"{name} must be in [{show_number(low)}, {show_number(high)}], got {show_number(number)}")
     return number
 
 
@@ -54,10 +76,7 @@ def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
 def check_size(width: int, height: int, max_side: int = MAX_SIDE) -> tuple[int, int]:
     """Return (width, height); ValueError unless both are ints in [1, max_side]."""
     for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{name} must be an integer, got {value!r}")
-        if not 1 <= value <= max_side:
-            raise ValueError(f"{name} must be in [1, {max_side}], got {value}")
+        check_int(name, value, 1, max_side)
     if width * height > MAX_PIXELS:
         raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {width * height}")
     return width, height
@@ -90,7 +109,7 @@ def check_borders(value: Sequence[str]) -> tuple[str, str, str, str]:
 
 def check_seed(seed: int) -> int:
     """Return ``seed``; ValueError unless it is a non-negative 63-bit int."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+    if not is_int(seed) or not 0 <= seed < 2**63:
         raise ValueError(f"seed must be an integer in [0, 2**63), got {seed!r}")
     return seed
 

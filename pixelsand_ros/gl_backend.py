@@ -187,6 +187,10 @@ class GLBackend:
         buffers = [self._gone] + ([self._busy, self._recent, self._tile_args] if self.tiled else [])
         return size + sum(b.size for b in buffers)
 
+    def sync(self) -> None:
+        """Wait until every queued pass has run (GL queues them), so timing a step measures it."""
+        self.ctx.finish()
+
     def active_fraction(self) -> float:
         """Share of the tiles the last step ran (a GPU sync: for stats and tests)."""
         if not self.tiled:

@@ -175,8 +175,7 @@ def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     """
     from PIL import Image
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"image file {str(path)!r} does not exist")
+    check_image_file(path)
     try:
         with Image.open(path) as im:
             w, h = im.size
@@ -187,6 +186,42 @@ def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
         raise
     except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
         raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+
+
+def check_image_file(path: str | Path) -> None:
+    """ValueError unless ``path`` is a regular file this process can read,
+    saying what it is instead (missing, a directory, a FIFO, a link loop…)."""
+    import os
+    import stat
+    where = repr(str(path))
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        what = "is a broken symbolic link" if os.path.islink(path) else "does not exist"
+        raise ValueError(f"image file {where} {what}") from None
+    except OSError as exc:   # ELOOP, EACCES on a parent, ENAMETOOLONG...
+        raise ValueError(f"image file {where} cannot be opened: {exc.strerror}") from None
+    if stat.S_ISDIR(mode):
+        raise ValueError(f"image file {where} is a directory; give a PNG file")
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"image file {where} is not a regular file (a FIFO, socket or device); give a PNG file")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"image file {where} is not readable by this process (permissions)")
+
+
+def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
+    """(width, height) from the file's header, without decoding it; the same
+    errors as :func:`read_png`, so a file that passes this almost always decodes."""
+    from PIL import Image
+    check_image_file(path)
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+    except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+        raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+    if w * h > max_pixels:
+        raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
+    return w, h
 
 
 def resolve_image(spec: str, w: int, h: int, seed: int = 0) -> np.ndarray:

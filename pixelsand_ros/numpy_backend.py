@@ -221,6 +221,9 @@ class NumpyBackend:
     def memory_bytes(self) -> int:
         return sum(a.nbytes for a in (self.color, self.vel, self.move, self.intent, self.delete))
 
+    def sync(self) -> None:
+        """Steps run when called: nothing to wait for."""
+
     def active_fraction(self) -> float:
         return 1.0   # the reference always steps the whole canvas
 

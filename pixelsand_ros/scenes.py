@@ -10,12 +10,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import re
+
 import numpy as np
 import yaml
 
-from .config import SimConfig
+from .config import MAX_SPEED_RANGE, SimConfig, check_range, check_vector, show_number
 from .images import resolve_image
 from .resources import config_path
+from .simulation import STRENGTH_LIMIT
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,40 @@ class Scene:
         return replace(self, config=replace(self.config, **changes))
 
 
+# -- YAML 1.2 ---------------------------------------------------------------------
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 core-schema scalars: ``1e3`` and
+    ``1.0e30`` are numbers (YAML 1.1 reads them as strings), ``yes``/``on`` are
+    strings, not booleans."""
+
+
+def _yaml12_resolvers() -> None:
+    resolvers = {k: [(tag, rx) for tag, rx in v if tag not in (
+        "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")]
+        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    _Yaml12Loader.yaml_implicit_resolvers = resolvers
+    core = (("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+            ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+            ("tag:yaml.org,2002:float", r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+                                        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$", "-+0123456789."))
+    for tag, rx, first in core:
+        _Yaml12Loader.add_implicit_resolver(tag, re.compile(rx), list(first))
+
+
+def _construct_int(loader: yaml.SafeLoader, node: yaml.Node) -> int:
+    text = loader.construct_scalar(node)
+    return int(text, 0) if text.startswith(("0o", "0x")) else int(text)
+
+
+_yaml12_resolvers()
+_Yaml12Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+
+
+def read_yaml(text: str):
+    """Parse YAML text with YAML 1.2 number and boolean rules."""
+    return yaml.load(text, Loader=_Yaml12Loader)   # noqa: S506 - a SafeLoader subclass
+
+
 # -- the schema -------------------------------------------------------------------
 class SceneError(ValueError):
     """A scene file that does not follow the schema; says where and what is accepted."""
@@ -101,6 +138,18 @@ _CANVAS = {"width": "int", "height": "int"}
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
+#: scene times (s) are at most this
+MAX_SCENE_TIME = 1e9
+#: accepted values of explosion entries: x, y up to one canvas off it, radius in canvas widths;
+#: ``every`` must also be at least one step (checked once max_speed is known)
+_EXPLOSION_RANGES = {"at": (0.0, MAX_SCENE_TIME), "x": (-1.0, 2.0), "y": (-1.0, 2.0),
+                     "strength": (-STRENGTH_LIMIT, STRENGTH_LIMIT), "radius": (0.0, 100.0),
+                     "every": (0.0, MAX_SCENE_TIME)}
+MAX_EMITTER_RATE = 1e6        # particles/s
+#: entries per list (explosions, emitters, forces) a scene may have
+MAX_ENTRIES = 64
+#: firings of one timed explosion in one frame at most; more (a long frame) are dropped
+MAX_FIRINGS_PER_FRAME = 8
 _FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
           "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
           "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list",
@@ -153,6 +202,9 @@ def parse_scene(data: Any, source: str) -> Scene:
     canvas = data.get("canvas", {})
     try:
         _check_keys("canvas", canvas, _CANVAS)
+        for key in ("explosions", "emitters", "forces"):
+            if len(data.get(key, [])) > MAX_ENTRIES:
+                raise SceneError(f"{key}: at most {MAX_ENTRIES} entries, got {len(data[key])}")
         explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
         emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
@@ -172,7 +224,12 @@ def parse_scene(data: Any, source: str) -> Scene:
         raise SceneError(f"{source}: {exc}") from None
     for i, e in enumerate(emitters):
         if abs(complex(*e.speed)) > cfg.max_speed:
-            raise SceneError(f"{source}: emitters[{i}].speed: at most max_speed = {cfg.max_speed:g} px/s")
+            raise SceneError(f"{source}: emitters[{i}].speed: at most max_speed = {show_number(cfg.max_speed)} px/s, "
+                             f"got {show_number(abs(complex(*e.speed)))}")
+    for i, e in enumerate(explosions):
+        if e.every is not None and e.every < 1.0 / cfg.max_speed:
+            raise SceneError(f"{source}: explosions[{i}].every: at least one step (1/max_speed = "
+                             f"{show_number(1.0 / cfg.max_speed)} s), got {show_number(e.every)}")
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
                  explosions=explosions, emitters=emitters)
 
@@ -215,6 +272,14 @@ def _force(i: int, f: Any) -> Any:
         raise SceneError(f"{where}: {exc}") from None
 
 
+def _checked(where: str, check, *args):
+    """Run a config check, its ValueError as a SceneError naming ``where``."""
+    try:
+        return check(where, *args)
+    except ValueError as exc:
+        raise SceneError(str(exc)) from None
+
+
 def _emitter(i: int, e: Any) -> Emitter:
     where = f"emitters[{i}]"
     _check_kind(where, e, "mapping")
@@ -226,18 +291,20 @@ def _emitter(i: int, e: Any) -> Emitter:
                                   for v in rect) or rect[0] >= rect[2] or rect[1] >= rect[3]):
         raise SceneError(f"{where}.rect: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
                          f"got {rect!r}")
-    if not 0 <= e["rate"] <= 1e6:
-        raise SceneError(f"{where}.rate: must be in [0, 1e6] particles/s, got {e['rate']!r}")
+    rate = _checked(f"{where}.rate", check_range, e["rate"], 0.0, MAX_EMITTER_RATE)
     colors = e.get("colors", [list(c) for c in Emitter.colors])
     if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
             isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in c) for c in colors)):
         raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {colors!r}")
-    start, stop = float(e.get("start", 0.0)), e.get("stop")
-    if start < 0 or (stop is not None and stop <= start):
-        raise SceneError(f"{where}: start must be >= 0 and stop after it, got start {start}, stop {stop}")
-    return Emitter(tuple(float(v) for v in rect), float(e["rate"]), tuple(tuple(c) for c in colors),
-                   tuple(float(v) for v in e.get("speed", (0.0, 0.0))), start,
-                   None if stop is None else float(stop))
+    speed = _checked(f"{where}.speed", check_vector, e.get("speed", (0.0, 0.0)), MAX_SPEED_RANGE[1])
+    start = _checked(f"{where}.start", check_range, e.get("start", 0.0), 0.0, MAX_SCENE_TIME)
+    stop = e.get("stop")
+    if stop is not None:
+        stop = _checked(f"{where}.stop", check_range, stop, 0.0, MAX_SCENE_TIME)
+        if stop <= start:
+            raise SceneError(f"{where}: stop must come after start, got start {show_number(start)}, "
+                             f"stop {show_number(stop)}")
+    return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop)
 
 
 def _explosion(i: int, e: Any) -> TimedExplosion:
@@ -248,8 +315,11 @@ def _explosion(i: int, e: Any) -> TimedExplosion:
     if missing:
         raise SceneError(f"{where}: missing {', '.join(missing)}; an explosion needs {', '.join(_EXPLOSION_REQUIRED)}"
                          " and may repeat with every")
-    if e["radius"] <= 0 or e["at"] < 0 or ("every" in e and e["every"] <= 0):
-        raise SceneError(f"{where}: at must be >= 0, radius and every > 0; got {e}")
+    for key, (low, high) in _EXPLOSION_RANGES.items():
+        if key in e:
+            _checked(f"{where}.{key}", check_range, e[key], low, high)
+    if e["radius"] <= 0:
+        raise SceneError(f"{where}.radius: must be > 0 (a fraction of the canvas width), got {e['radius']!r}")
     return TimedExplosion(**{k: float(v) for k, v in e.items()})
 
 
@@ -257,7 +327,7 @@ def load_scene_file(path: str | Path) -> Scene:
     """Read a scene file; an image path in it is relative to the file."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = read_yaml(path.read_text())
     except OSError as exc:
         raise SceneError(f"cannot read scene file {str(path)!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
@@ -298,22 +368,27 @@ class SceneRunner:
         self.scene = scene
         self.sim = sim
         self.emitted = 0
+        self.explosions_dropped = 0   # firings beyond MAX_FIRINGS_PER_FRAME in one frame
         self.restart()
 
     def schedule(self, t0: float, t1: float) -> None:
         """Queue the explosions that fire in the interval (t0, t1] of scene time."""
         for e in self.scene.explosions:
-            for _ in range(e.fires_in(t0, t1)):
+            fires = e.fires_in(t0, t1)
+            self.explosions_dropped += max(0, fires - MAX_FIRINGS_PER_FRAME)
+            for _ in range(min(fires, MAX_FIRINGS_PER_FRAME)):
                 self.sim.explode(*e.in_pixels(self.sim.width, self.sim.height))
 
-    def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None):
-        """Queue what fires during the frame, then advance the simulation by it."""
+    def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
+                deadline: float | None = None):
+        """Queue what fires during the frame, then advance the simulation by it
+        (see :meth:`Simulation.advance` for the cap and the deadline)."""
         end = self.sim.sim_time - self._origin + seconds * time_scale
         if end > self._until:   # time dropped by a capped frame is not replayed
             self.schedule(self._until, end)
             self._emit(self._until, end)
             self._until = end
-        return self.sim.advance(seconds, time_scale, max_substeps)
+        return self.sim.advance(seconds, time_scale, max_substeps, deadline)
 
     def _emit(self, t0: float, t1: float) -> None:
         """Spawn what each emitter owes for (t0, t1]; fractions carry over."""

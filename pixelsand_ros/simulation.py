@@ -7,12 +7,13 @@ It owns what is the same for both backends: validation, the per-step inputs
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
 
-from .config import (MAX_SIDE, SimConfig, check_borders, check_range,
+from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
 from .forces import FIELD_KINDS, NO_REGION, brake_factor, field_ticks, find
@@ -30,10 +31,12 @@ GRAVITY_CODES_CAP = 2 * SPEED_CODE_MAX
 
 @dataclass(frozen=True)
 class FrameResult:
-    """What :meth:`Simulation.advance` did: steps run and simulated time dropped."""
+    """What :meth:`Simulation.advance` did: steps run, simulated time dropped,
+    and whether the deadline cut it short."""
 
     steps: int
     dropped_s: float
+    cut: bool = False
 
 
 def _make_backend(cfg: SimConfig):
@@ -300,25 +303,51 @@ class Simulation:
         return tuple(out)
 
     def advance(self, seconds: float, time_scale: float = 1.0,
-                max_substeps: int | None = None) -> FrameResult:
+                max_substeps: int | None = None, deadline: float | None = None) -> FrameResult:
         """Advance by a frame of ``seconds`` real time.
 
         Runs seconds·time_scale·max_speed steps, carrying the fraction to the
-        next frame. At most ``max_substeps`` run; the rest is dropped and
-        reported, so a slow machine falls behind by a bounded amount instead
-        of spiralling.
+        next frame. At most ``max_substeps`` run, and none is started after
+        ``deadline`` (a ``time.perf_counter()`` instant); the rest is dropped
+        and reported, so a slow machine falls behind by a bounded amount
+        instead of spiralling. A refused call changes nothing.
         """
         seconds = check_range("seconds", seconds, 0.0, 1e6)
         time_scale = check_range("time_scale", time_scale, 0.0, 1e3)
+        if max_substeps is not None:
+            check_int("max_substeps", max_substeps, 0, MAX_STEPS_PER_CALL)
+        if deadline is not None:
+            check_finite("deadline", deadline)
         wanted = seconds * time_scale * self._config.max_speed + self._carry
         n = math.floor(wanted)
+        if max_substeps is None and n > MAX_STEPS_PER_CALL:
+            raise ValueError(f"advance would run {n} steps, more than {MAX_STEPS_PER_CALL}; "
+                             "give max_substeps to cap it")
         self._carry = wanted - n
-        dropped = 0.0
-        if max_substeps is not None and n > max_substeps:
-            dropped = (n - max_substeps) / self._config.max_speed
-            n = max_substeps
-        self.step(n)
-        return FrameResult(steps=n, dropped_s=dropped)
+        capped = n if max_substeps is None else min(n, max_substeps)
+        ran = self._step_until(capped, deadline)
+        return FrameResult(steps=ran, dropped_s=(n - ran) / self._config.max_speed, cut=ran < capped)
+
+    def _step_until(self, n: int, deadline: float | None) -> int:
+        """Run up to ``n`` steps, none started after ``deadline``; return how many ran.
+
+        Steps go in chunks sized from the cost of the last one, so the
+        deadline is overrun by at most about one step."""
+        if deadline is None:
+            self.step(n)
+            return n
+        ran, chunk = 0, 1
+        while ran < n:
+            start = time.perf_counter()
+            if start >= deadline:
+                break
+            take = min(chunk, n - ran)
+            self.step(take)
+            self._backend.sync()
+            ran += take
+            per_step = max((time.perf_counter() - start) / take, 1e-7)
+            chunk = max(1, min(STEP_BATCH, int((deadline - time.perf_counter()) / per_step / 2)))
+        return ran
 
     # -- state out -------------------------------------------------------------
     def read_image(self) -> np.ndarray:

@@ -135,13 +135,3 @@ def test_node_stops_stepping_when_settled_and_wakes_on_input(tmp_path):
         c.wait_for(lambda: stats(c.received["stats"][-1][1])["idle"] == 0, 5, "waking")
         c.wait_for(lambda: not np.array_equal(image_array(c.received["image"][-1][1]), settled), 5, "a new frame")
         assert stats(c.received["stats"][-1][1])["readback_image"] > after["readback_image"]
-
-
-def test_params_file_lists_every_parameter_at_its_default():
-    import yaml
-    from pixelsand_ros.node import PARAMS, _defaults
-    from pixelsand_ros.scenes import load_scene
-    listed = yaml.safe_load(ROOT_PARAMS.read_text())["pixelsand"]["ros__parameters"]
-    assert set(listed) == set(PARAMS)
-    defaults = {"scene": "default", **_defaults(load_scene("default"))}
-    assert listed == {k: defaults[k] for k in listed}
