@@ -14,6 +14,8 @@ from contextlib import contextmanager
 
 import numpy as np
 import rclpy
+from rcl_interfaces.msg import Parameter as ParamMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -139,3 +141,35 @@ def image_array(msg) -> np.ndarray:
 
 def stats(msg) -> dict[str, float]:
     return {kv.key: float(kv.value) for kv in msg.values}
+
+
+def parameter_value(value) -> ParameterValue:
+    """A Python value as the ParameterValue a `ros2 param set` would send."""
+    v = ParameterValue()
+    if isinstance(value, bool):
+        v.type, v.bool_value = ParameterType.PARAMETER_BOOL, value
+    elif isinstance(value, int):
+        v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, value
+    elif isinstance(value, float):
+        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
+    elif isinstance(value, str):
+        v.type, v.string_value = ParameterType.PARAMETER_STRING, value
+    elif isinstance(value, list) and all(isinstance(x, float) for x in value):
+        v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, value
+    else:
+        v.type, v.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, value
+    return v
+
+
+def set_parameter(c: Client, node: str, name: str, value) -> tuple[bool, str]:
+    """Set one parameter through the node's set_parameters service: (successful, reason)."""
+    req = SetParameters.Request(parameters=[ParamMsg(name=name, value=parameter_value(value))])
+    res = c.call(SetParameters, f"{node}/set_parameters", req).results[0]
+    return res.successful, res.reason
+
+
+def get_parameter(c: Client, node: str, name: str):
+    """One parameter's value through the node's get_parameters service."""
+    from rclpy.parameter import parameter_value_to_python
+    reply = c.call(GetParameters, f"{node}/get_parameters", GetParameters.Request(names=[name]))
+    return parameter_value_to_python(reply.values[0])

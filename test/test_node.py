@@ -12,12 +12,10 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, PointStamped
-from rcl_interfaces.msg import Parameter as ParamMsg, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
-from ros_harness import Client, image_array, start_node, stats, stop_node
+from ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node
 from pixelsand_ros.image_codec import decode_image
 from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png
 
@@ -61,22 +59,7 @@ def pause(c: Client, on: bool = True) -> None:
 
 
 def set_param(c: Client, name: str, value) -> tuple[bool, str]:
-    v = ParameterValue()
-    if isinstance(value, bool):
-        v.type, v.bool_value = ParameterType.PARAMETER_BOOL, value
-    elif isinstance(value, int):
-        v.type, v.integer_value = ParameterType.PARAMETER_INTEGER, value
-    elif isinstance(value, float):
-        v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
-    elif isinstance(value, str):
-        v.type, v.string_value = ParameterType.PARAMETER_STRING, value
-    elif isinstance(value, list) and all(isinstance(x, float) for x in value):
-        v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, value
-    else:
-        v.type, v.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, value
-    req = SetParameters.Request(parameters=[ParamMsg(name=name, value=v)])
-    res = c.call(SetParameters, f"{NODE}/set_parameters", req).results[0]
-    return res.successful, res.reason
+    return set_parameter(c, NODE, name, value)
 
 
 def test_frames_at_rate_with_monotonic_stamps(client):
