@@ -6,8 +6,10 @@
 sensor_msgs/Image data array. "after a step": the same right after a step,
 as the node does once per published frame (the GL work of the step is
 finished first, untimed). "baseline": read into a new numpy array, then
-bytes, then the message (the obvious path, same run).
-Prints one JSON object with median milliseconds.
+bytes, then the message (the obvious path, same run). "compressed": the
+~/image/compressed PNG of frames of the default scene (what the node's
+encoding thread does per frame), its size and the bandwidth at 30 Hz beside
+the raw topic's. Prints one JSON object with median milliseconds.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import time
 from sensor_msgs.msg import Image
 
 from pixelsand_ros.bench import dense_moving
+from pixelsand_ros.image_codec import encode_png
+from pixelsand_ros.scenes import SceneRunner, load_scene
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 
@@ -61,11 +65,35 @@ def measure(w: int, h: int, repeats: int) -> dict:
         return out
 
 
+def compressed(w: int, h: int, frames: int = 90, rate: float = 30.0) -> dict:
+    """PNG cost and size over the first ``frames`` frames of the default scene at w×h."""
+    scene = load_scene("default").with_config(width=w, height=h)
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        shots = []
+        for _ in range(frames):
+            runner.advance(1.0 / rate)
+            shots.append(sim.read_image())
+    times, sizes = [], []
+    for rgba in shots:
+        t = time.perf_counter()
+        data, _ = encode_png(rgba, "rgba8")
+        times.append((time.perf_counter() - t) * 1e3)
+        sizes.append(len(data))
+    raw = w * h * 4
+    mean = statistics.mean(sizes)
+    return {"size": f"{w}x{h}", "png_encode_ms_median": round(statistics.median(times), 2),
+            "png_bytes_mean": round(mean), "raw_bytes": raw, "ratio": round(raw / mean, 1),
+            "raw_MB_per_s_at_30Hz": round(raw * rate / 1e6, 2), "png_MB_per_s_at_30Hz": round(mean * rate / 1e6, 3)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
     args = parser.parse_args()
-    print(json.dumps([measure(640, 480, args.repeats), measure(1920, 1080, args.repeats)]))
+    print(json.dumps({"readback": [measure(640, 480, args.repeats), measure(1920, 1080, args.repeats)],
+                      "compressed": [compressed(320, 240), compressed(640, 480)]}))
 
 
 if __name__ == "__main__":

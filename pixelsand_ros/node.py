@@ -30,7 +30,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, Point, PointStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterNotDeclaredException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -124,13 +125,15 @@ class Loader:
     """Decodes and fits images on a worker thread, so the executor keeps
     ticking; the newest request replaces one still waiting or decoding."""
 
-    def __init__(self) -> None:
+    def __init__(self, counters: dict[str, int]) -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pixelsand-load")
         self._job: tuple[str, Future] | None = None
+        self._counters = counters
 
     def submit(self, tag: str, work: Callable[[], np.ndarray]) -> None:
-        if self._job is not None:
+        if self._job is not None:   # replaced before it was applied: its work is cancelled or discarded
             self._job[1].cancel()
+            self._counters["images_replaced"] += 1
         self._job = (tag, self._pool.submit(work))
 
     def take(self) -> tuple[str, np.ndarray | None, str] | None:
@@ -211,7 +214,8 @@ class PixelSandNode(Node):
         self.counters = {name: 0 for name in (
             "frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
             "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
-            "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded")}
+            "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
+            "images_replaced")}
         self.refusals = RefusalLog(self.get_logger())
         self._force = (0.0, 0.0)   # ~/force, added to gravity
         self._declare_parameters()
@@ -220,7 +224,7 @@ class PixelSandNode(Node):
         self._initial = self._decode_image_param(self._image_spec)
         self.sim.load_image(self._initial)
         self.runner = SceneRunner(self.scene, self.sim)
-        self.loader = Loader()
+        self.loader = Loader(self.counters)
         self.paused = False
         self._explosions: deque[tuple[float, float, float, float]] = deque()
         self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
@@ -294,16 +298,34 @@ class PixelSandNode(Node):
         to the current one changes nothing (so `ros2 param load` of the shipped
         file works, read-only entries included), and any refusal — rclpy's type,
         range and read-only checks as well as ours — is logged and counted."""
-        wanted = [Parameter(p.name, value=coerce(p.name, p.value)) if p.name in PARAMS else p
-                  for p in parameter_list]
-        changed = [p for p in wanted if not (self.has_parameter(p.name)
-                                             and same_value(self.get_parameter(p.name).value, p.value))]
-        if not changed:
-            return SetParametersResult(successful=True)
-        result = super().set_parameters_atomically(changed)
+        try:
+            wanted = [self._as_declared(p) for p in parameter_list]
+            changed = [p for p in wanted if not (self.has_parameter(p.name)
+                                                 and same_value(self.get_parameter(p.name).value, p.value))]
+            if not changed:
+                return SetParametersResult(successful=True)
+            result = super().set_parameters_atomically(changed)
+        except ParameterNotDeclaredException:
+            unknown = ", ".join(p.name for p in parameter_list if not self.has_parameter(p.name))
+            result = SetParametersResult(successful=False, reason=f"no such parameter: {unknown}; this node has "
+                                                                  f"{', '.join(PARAMS)} (and use_sim_time)")
+            changed = parameter_list
+        except Exception as exc:  # noqa: BLE001 - a parameter request always gets an answer
+            self.counters["errors"] += 1
+            changed = parameter_list
+            result = SetParametersResult(successful=False, reason=f"internal error: {type(exc).__name__}: {exc}")
         if not result.successful:
             self._refuse("parameter " + ", ".join(p.name for p in changed), result.reason)
         return result
+
+    @staticmethod
+    def _as_declared(param: Parameter) -> Parameter:
+        """An integer (array) sent for a double (array) parameter, as that double (array)."""
+        value = coerce(param.name, param.value)
+        if value is param.value:
+            return param
+        kind = Parameter.Type.DOUBLE if isinstance(value, float) else Parameter.Type.DOUBLE_ARRAY
+        return Parameter(param.name, kind, value)
 
     def _make_simulation(self) -> Simulation:
         try:
@@ -663,7 +685,14 @@ def _serve(stop: threading.Event, outcome: dict) -> None:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (ExternalShutdownException, KeyboardInterrupt):
+                raise
+            except Exception as exc:  # noqa: BLE001 - raised by rclpy's own callbacks (parameter services)
+                node.counters["errors"] += 1
+                node.get_logger().error(f"a callback failed; the node goes on: {type(exc).__name__}: {exc}",
+                                        throttle_duration_sec=WARN_THROTTLE_S)
     except ExternalShutdownException:
         pass
     except StartupError as exc:

@@ -190,7 +190,11 @@ def markdown_table(scene: Scene) -> str:
 
 def same_value(a: Any, b: Any) -> bool:
     """Whether two parameter values are equal (arrays item by item, NaN never equal)."""
-    if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)) or hasattr(a, "tolist"):
+    def is_array(v) -> bool:
+        return isinstance(v, (list, tuple)) or hasattr(v, "tolist")
+    if is_array(a) != is_array(b):
+        return False
+    if is_array(a):
         a, b = list(a), list(b)
         return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
     if isinstance(a, float) and math.isnan(a):

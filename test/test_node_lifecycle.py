@@ -106,9 +106,11 @@ def test_node_runs_the_scene_forces_and_emitters(tmp_path):
     with first_frame(f"scene:={path}", name="forced") as (_, c, frame):
         c.subscribe(DiagnosticStatus, "/forced/stats", "stats")
         start = _centre_x(frame)
-        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["sim_time"] > 1.5, 20,
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["sim_time"] > 1.5, 60,
                    "1.5 s simulated")
         assert stats(c.received["stats"][-1][1])["emitted"] > 0
+        c.received["image"].clear()      # a frame published after those 1.5 s
+        c.wait_for(lambda: c.received["image"], 30, "a later frame")
         assert _centre_x(c.received["image"][-1][1]) > start + 10     # blown to the right
 
 

@@ -1,0 +1,172 @@
+"""Hostile but realistic input against the node: values valid alone but not
+together, unbounded work, bursts, huge images, and refusals that must be told
+apart. Assertions are on counts and stamps, never on wall-clock rates."""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import AccelStamped, PointStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit
+from pixelsand_ros.images import write_png
+
+W, H = 64, 48
+
+
+def _stats(c: Client, key: str = "stats") -> dict:
+    c.wait_for(lambda: c.received[key], 10, "stats")
+    return stats(c.received[key][-1][1])
+
+
+def _fresh_stats(c: Client, key: str = "stats") -> dict:
+    c.received[key].clear()
+    return _stats(c, key)
+
+
+def _publisher(c: Client, msg_type, topic: str, depth: int = 10):
+    pub = c.node.create_publisher(msg_type, topic, QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE))
+    c.wait_for(lambda: pub.get_subscription_count() > 0, 10, f"a subscriber on {topic}")
+    return pub
+
+
+def test_force_and_gravity_are_checked_together():
+    with first_frame(f"width:={W}", f"height:={H}", name="sum") as (proc, c, _):
+        c.subscribe(DiagnosticStatus, "/sum/stats", "stats")
+        force = _publisher(c, AccelStamped, "/sum/force")
+        msg = AccelStamped()
+        msg.accel.linear.y = 1e9            # within ±1e9 alone; plus gravity's 300 it is not
+        force.publish(msg)
+        c.wait_for(lambda: _stats(c)["refused"] >= 1, 10, "the force refused")
+        msg.accel.linear.y = 5e8            # accepted: 5e8 + 300
+        force.publish(msg)
+        c.spin_for(0.3)
+        ok, reason = set_parameter(c, "/sum", "gravity", [0.0, 6e8])     # 6e8 + 5e8 > 1e9
+        assert not ok and "plus ~/force" in reason, reason
+        assert set_parameter(c, "/sum", "gravity", [0.0, 1e8])[0]
+        c.received["image"].clear()
+        c.wait_for(lambda: len(c.received["image"]) >= 3, 10, "frames after the refusals")
+        assert proc.poll() is None and _fresh_stats(c)["errors"] == 0
+
+
+def test_a_tick_is_bounded_in_wall_time_and_sigint_still_ends_it_at_once():
+    with first_frame("width:=320", "height:=240", "time_scale:=100.0", "max_substeps_per_frame:=1000000",
+                     "image:=builtin:dense", "resting:=false", name="busy") as (proc, c, _):
+        c.subscribe(DiagnosticStatus, "/busy/stats", "stats")
+        c.wait_for(lambda: _stats(c)["ticks_cut"] >= 2, 30, "ticks cut at their budget")
+        s = _stats(c)
+        assert s["dropped_s"] > 0 and s["frames"] >= 2
+        status, seconds, out = stop_node(proc, signal.SIGINT)
+    assert status == 0, out
+    assert seconds < 3.0, seconds        # 1 s on a quiet machine; room for a loaded one
+    assert "Traceback" not in out
+
+
+def test_bursts_are_received_in_full_and_counters_add_up():
+    with first_frame(f"width:={W}", f"height:={H}", "rate:=10.0", name="burst") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/burst/stats", "stats")
+        boom = _publisher(c, PointStamped, "/burst/explosion", depth=1000)
+        msg = PointStamped()
+        for i in range(1000):
+            msg.point.x, msg.point.y = float(i % W), float(i % H)
+            boom.publish(msg)
+        c.wait_for(lambda: _fresh_stats(c)["explosions_received"] == 1000, 30, "all 1000 received")
+
+        def settled() -> bool:
+            s = _fresh_stats(c)
+            return s["explosions_queued"] == 0 and s["explosions_received"] == \
+                s["explosions_applied"] + s["explosions_dropped"]
+        c.wait_for(settled, 10, "received = applied + dropped")
+
+        client = c.node.create_client(SetBool, "/burst/pause", qos_profile=QoSProfile(depth=200))
+        c.wait_for(client.service_is_ready, 10, "the pause service")
+        futures = [client.call_async(SetBool.Request(data=i % 2 == 1)) for i in range(100)]
+        c.wait_for(lambda: all(f.done() for f in futures), 30, "100 answers")
+        assert all(f.result().success for f in futures)
+
+
+def test_big_images_load_while_frames_keep_coming(tmp_path):
+    big = np.zeros((3000, 4000, 4), np.uint8)
+    big[1000:2000, 500:3500] = (90, 200, 120, 255)
+    write_png(tmp_path / "big.png", big)
+    with first_frame(f"width:={W}", f"height:={H}", name="loader") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/loader/stats", "stats", depth=50)
+        assert set_parameter(c, "/loader", "image", str(tmp_path / "big.png")) == (True, "")
+        pub = _publisher(c, Image, "/loader/reset_image", depth=2)
+        pub.publish(Image(height=3000, width=4000, encoding="rgba8", step=16000, data=big.tobytes()))
+        c.wait_for(lambda: _stats(c)["images_loaded"] >= 1, 60, "the image loaded")
+        seen = [stats(m) for _, m in c.received["stats"]]
+        loading = [s["frames"] + s["idle_frames"] for s in seen if s["loading"] == 1]
+        assert len(loading) >= 2 and loading[-1] > loading[0]      # ticks went on while it decoded
+        frame = c.received["image"][-1][1]
+        assert np.frombuffer(bytes(frame.data), np.uint8).reshape(H, W, 4)[..., 3].any()
+
+
+def test_different_refusals_are_each_logged():
+    proc = start_node(f"width:={W}", f"height:={H}", name="warner")
+    c = Client("warner_client")
+    try:
+        c.subscribe(Image, "/warner/image", "image")
+        c.wait_for(lambda: c.received["image"], 30, "a frame")
+        boom = _publisher(c, PointStamped, "/warner/explosion")
+        for x in (math.nan, 1e7, 1e7 + 1, math.nan):      # two kinds, each sent twice
+            msg = PointStamped()
+            msg.point.x = x
+            boom.publish(msg)
+        ok, _ = set_parameter(c, "/warner", "bounce", 3.0)
+        assert not ok
+        c.spin_for(1.0)
+    finally:
+        c.close()
+        _, _, out = stop_node(proc)
+    warnings = [line for line in out.splitlines() if "refused" in line]
+    assert sum("non-finite" in w for w in warnings) == 1, out          # throttled per kind...
+    assert sum("far off" in w for w in warnings) == 1, out
+    assert sum("parameter bounce" in w for w in warnings) == 1, out    # ...and rclpy's refusals too
+
+
+@pytest.mark.parametrize("entry,word", [
+    ("explosions: [{at: 1.0, x: 0.5, y: 0.5, strength: 100.0, radius: .nan}]", "explosions[0].radius"),
+    ("explosions: [{at: 0.0, x: 0.5, y: 0.5, strength: 100.0, radius: 0.1, every: 1.0e-9}]", "every"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, speed: [.nan, 0.0]}]", "emitters[0].speed"),
+])
+def test_a_bad_scene_entry_fails_at_start_with_one_line(tmp_path, entry, word):
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"canvas: {{width: 40, height: 24}}\n{entry}\n")
+    status, out = wait_exit(start_node(f"scene:={path}"))
+    errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
+    assert status == 1 and len(errors) == 1 and "bad.yaml" in errors[0] and word in errors[0], out
+    assert "Traceback" not in out
+
+
+def test_reset_bursts_are_all_answered():
+    with first_frame(f"width:={W}", f"height:={H}", name="resets") as (_, c, _):
+        client = c.node.create_client(Trigger, "/resets/reset", qos_profile=QoSProfile(depth=200))
+        c.wait_for(client.service_is_ready, 10, "the reset service")
+        started = time.monotonic()
+        futures = [client.call_async(Trigger.Request()) for _ in range(100)]
+        c.wait_for(lambda: all(f.done() for f in futures), 60, f"100 answers ({time.monotonic() - started:.1f} s)")
+        assert all(f.result().success for f in futures)
+
+
+@pytest.mark.slow
+def test_sigint_during_a_single_huge_step_ends_the_process_within_a_second():
+    """A 6000x6000 numpy step takes many seconds; the node leaves without waiting for it."""
+    proc = start_node("width:=6000", "height:=6000", "backend:=numpy", "image:=builtin:dense", "resting:=false",
+                      name="huge")
+    for line in proc.stdout:            # started: the first tick's step begins right after this line
+        if "pixelsand: 6000x6000" in line:
+            break
+    time.sleep(2.0)
+    status, seconds, out = stop_node(proc, signal.SIGINT, timeout=30)
+    assert status == 0, out
+    assert seconds < 3.0, seconds        # about 0.8 s on a quiet machine
+    assert "exiting without waiting" in out and "Traceback" not in out

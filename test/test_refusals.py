@@ -1,0 +1,134 @@
+"""Library and scene-file refusals: every call that raises leaves the
+simulation exactly as it was, every scene-file number is checked at load, and
+messages say what happened."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+from pixelsand_ros.images import builtin, read_png, write_png
+from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene, read_yaml
+from pixelsand_ros.simulation import SimConfig, Simulation
+
+W, H = 48, 32
+
+
+def _state(sim: Simulation) -> tuple:
+    return (sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(), sim.steps,
+            sim._carry, sim.config, len(sim._pending), sim._gravity_carry.tobytes())
+
+
+@pytest.fixture(params=["gl", "numpy"])
+def sim(request):
+    s = Simulation(SimConfig(width=W, height=H, backend=request.param, precision="rgba8", gravity=(0.0, 7.0)))
+    s.load_image(builtin("pour", W, H, 1))
+    s.advance(0.0123)            # a fraction of a step carried, a gravity carry
+    yield s
+    s.close()
+
+
+BAD_CALLS = {
+    "load_image shape": lambda s: s.load_image(np.zeros((2, 2, 4), np.uint8)),
+    "load_image speed": lambda s: s.load_image(builtin("pour", W, H), np.full((H, W, 2), np.nan, np.float32)),
+    "explode nan": lambda s: s.explode(math.nan, 1.0, 10.0, 5.0),
+    "explode radius": lambda s: s.explode(1.0, 1.0, 10.0, 0.0),
+    "shift float": lambda s: s.shift(1.5, 0),
+    "stamp dtype": lambda s: s.stamp(np.zeros((2, 2, 4), np.float32)),
+    "stamp speed": lambda s: s.stamp(np.zeros((2, 2, 4), np.uint8), 0, 0, (1e9, 0.0)),
+    "step negative": lambda s: s.step(-1),
+    "advance nan": lambda s: s.advance(math.nan),
+    "advance time_scale": lambda s: s.advance(0.1, 1e9),
+    "advance too many steps": lambda s: s.advance(1e6, 1e3),
+    "advance substeps": lambda s: s.advance(0.1, 1.0, -3),
+    "advance deadline": lambda s: s.advance(0.1, 1.0, 10, math.inf),
+    "set_gravity": lambda s: s.set_gravity((0.0, math.inf)),
+    "set_transfer_ratio": lambda s: s.set_transfer_ratio(2.0),
+    "set_borders": lambda s: s.set_borders(("lava",)),
+    "set_bounce": lambda s: s.set_bounce(-0.1),
+    "read_into": lambda s: s.read_into("image", bytearray(3)),
+}
+
+
+@pytest.mark.parametrize("call", sorted(BAD_CALLS))
+def test_a_refused_call_changes_nothing(sim, call):
+    before = _state(sim)
+    with pytest.raises(ValueError):
+        BAD_CALLS[call](sim)
+    assert _state(sim) == before
+    sim.advance(0.05)      # and it still runs
+    assert sim.particle_count() == np.count_nonzero(builtin("pour", W, H, 1)[..., 3])
+
+
+def test_a_deadline_cuts_the_frame_and_counts_the_rest_as_dropped():
+    with Simulation(SimConfig(width=W, height=H, backend="numpy")) as s:
+        s.load_image(builtin("pour", W, H, 1))
+        result = s.advance(0.5, deadline=time.perf_counter())        # already passed: nothing runs
+        assert (result.steps, result.cut) == (0, True) and result.dropped_s == pytest.approx(0.5)
+        result = s.advance(0.05, deadline=time.perf_counter() + 3600)
+        assert (result.steps, result.cut, result.dropped_s) == (12, False, 0.0)
+        assert s.steps == 12
+
+
+# -- scene files -----------------------------------------------------------------------
+BASE = "canvas: {width: 32, height: 24}\n"
+BAD_SCENES = [
+    ("explosions: [{at: 1.0, x: 0.5, y: 0.5, strength: 100.0, radius: .nan}]", "explosions[0].radius"),
+    ("explosions: [{at: 1.0, x: .inf, y: 0.5, strength: 100.0, radius: 0.1}]", "explosions[0].x"),
+    ("explosions: [{at: 1.0, x: 5.0, y: 0.5, strength: 100.0, radius: 0.1}]", "explosions[0].x"),
+    ("explosions: [{at: 1.0, x: 0.5, y: 0.5, strength: 1.0e30, radius: 0.1}]", "explosions[0].strength"),
+    ("explosions: [{at: 1.0, x: 0.5, y: 0.5, strength: 100, radius: 0.1, every: 1.0e-9}]", "at least one step"),
+    ("explosions: [{at: -1, x: 0.5, y: 0.5, strength: 100, radius: 0.1}]", "explosions[0].at"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, speed: [.nan, 0.0]}]", "emitters[0].speed"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, speed: [1.0e30, 0.0]}]", "emitters[0].speed"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, start: .nan}]", "emitters[0].start"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: .inf}]", "emitters[0].rate"),
+    ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, start: 2, stop: 1}]", "stop must come after start"),
+    ("explosions: [" + ", ".join(["{at: 1, x: 0.5, y: 0.5, strength: 1, radius: 0.1}"] * 65) + "]",
+     "at most 64 entries"),
+]
+
+
+@pytest.mark.parametrize("text,where", BAD_SCENES, ids=[w for _, w in BAD_SCENES])
+def test_bad_scene_numbers_are_refused_at_load(text, where):
+    with pytest.raises(SceneError) as err:
+        parse_scene(read_yaml(BASE + text), "scene.yaml")
+    assert str(err.value).startswith("scene.yaml: ") and where in str(err.value)
+
+
+def test_scene_numbers_follow_yaml_1_2():
+    scene = parse_scene(read_yaml(BASE + "max_speed: 2.4e2\nexplosions: [{at: 1e0, x: 0.5, y: 0.5, "
+                                         "strength: 1e3, radius: 0.1}]\n"), "scene.yaml")
+    assert scene.config.max_speed == 240.0 and scene.explosions[0].strength == 1000.0
+    assert read_yaml("a: yes\nb: 1.0e30")["a"] == "yes" and read_yaml("b: 1.0e30")["b"] == 1e30
+
+
+def test_a_tiny_period_is_bounded_per_frame():
+    scene = parse_scene(read_yaml(BASE + "max_speed: 240.0\nexplosions: [{at: 0.0, x: 0.5, y: 0.5, strength: 50, "
+                                         "radius: 0.1, every: 0.0042}]\n"), "scene.yaml")
+    with Simulation(scene.config) as s:
+        s.load_image(builtin("pour", 32, 24))
+        runner = SceneRunner(scene, s)
+        runner.advance(1.0, max_substeps=4)     # 238 firings fall due; at most 8 are kept
+        assert runner.explosions_dropped == 238 - 8
+
+
+# -- image files -------------------------------------------------------------------------
+def test_image_paths_say_what_they_are(tmp_path):
+    (tmp_path / "dir").mkdir()
+    os.mkfifo(tmp_path / "fifo")
+    os.symlink(tmp_path / "loop_a", tmp_path / "loop_b")
+    os.symlink(tmp_path / "loop_b", tmp_path / "loop_a")
+    os.symlink(tmp_path / "missing", tmp_path / "broken")
+    cases = {"dir": "is a directory", "fifo": "is not a regular file", "loop_a": "symbolic links",
+             "broken": "broken symbolic link", "none": "does not exist"}
+    for name, words in cases.items():
+        with pytest.raises(ValueError) as err:
+            read_png(tmp_path / name)
+        assert words in str(err.value), (name, str(err.value))
+    write_png(tmp_path / "ok.png", builtin("heap", 8, 6))
+    assert read_png(tmp_path / "ok.png").shape == (6, 8, 4)
