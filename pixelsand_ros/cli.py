@@ -161,10 +161,11 @@ def _progress_printer(enabled: bool):
 
 
 def _accuracy(args: argparse.Namespace) -> dict:
-    from . import accuracy, reports
+    from . import accuracy, isotropy, reports
     results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
                              progress=_progress_printer(not args.json))
-    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot)
+    iso = isotropy.measure(quick=args.quick, backends=args.backends)
+    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot, isotropy=iso)
     return {"summary": summary, "results": [r.row() for r in results]}
 
 

@@ -159,8 +159,9 @@ class SimConfig:
         changes the result; off is for measuring what it saves.
     forces
         Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
-        only the kinds listed are compiled in. At most one of each kind
-        (accelerate and pin: up to four).
+        only the kinds listed are compiled in. At most one colour sort;
+        accelerate and pin up to four each; noise winds and collects up to
+        eight together (each a field of its own, applied in the order given).
     """
 
     width: int = 320
@@ -189,15 +190,16 @@ class SimConfig:
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
         check_choice("backend", self.backend, BACKENDS)
-        from .forces import MAX_PER_KIND
+        from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
         kinds = [getattr(f, "kind", None) for f in self.forces]
         over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
+        if sum(k in FIELD_KINDS for k in kinds) > MAX_FIELDS:
+            over.append("noise_wind + collect")
         if None in kinds or over:
             limits = ", ".join(f"{k} up to {n}" for k, n in MAX_PER_KIND.items())
-            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}); "
+            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}, "
+                             f"noise_wind and collect up to {MAX_FIELDS} together); "
                              f"got {kinds}")
-        if "noise_wind" in kinds and "collect" in kinds:
-            raise ValueError("forces: noise_wind and collect share the field texture; use one of them")
         for flag in ("sliding", "resting", "skip_idle"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

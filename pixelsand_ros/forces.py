@@ -99,15 +99,51 @@ class ColorSort(Timed):
         check_range("color_sort jitter", self.jitter, 0.0, 10.0)
 
 
+def gradient_noise(width: int, height: int, cell: float, seed: int, tile: bool = False) -> np.ndarray:
+    """Perlin gradient noise in [0, 1], HxW: a seeded random unit gradient at
+    each lattice point ``cell`` px apart, blended with the quintic fade.
+    Unlike value noise it is not flat across cell edges, so the valleys it
+    carves wind instead of following the lattice. ``tile``: the lattice wraps
+    around the canvas (a whole number of cells, each stretched to fit)."""
+    if tile:
+        nx, ny = max(1, round(width / cell)), max(1, round(height / cell))
+        sx, sy = width / nx, height / ny
+    else:
+        nx, ny = width // int(cell) + 2, height // int(cell) + 2
+        sx = sy = float(cell)
+    angle = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, (ny + 1, nx + 1))
+    gx, gy = np.cos(angle), np.sin(angle)
+    if tile:     # the last lattice row and column are the first again
+        gx[-1], gy[-1], gx[:, -1], gy[:, -1] = gx[0], gy[0], gx[:, 0], gy[:, 0]
+    u, v = (np.arange(width) + 0.5) / sx, (np.arange(height) + 0.5) / sy
+    i, j = np.floor(u).astype(int), np.floor(v).astype(int)
+    fx, fy = (u - i)[None, :], (v - j)[:, None]
+
+    def corner(di: int, dj: int) -> np.ndarray:
+        rows, cols = j[:, None] + dj, i[None, :] + di
+        return gx[rows, cols] * (fx - di) + gy[rows, cols] * (fy - dj)
+
+    def fade(t: np.ndarray) -> np.ndarray:
+        return t * t * t * (t * (t * 6 - 15) + 10)
+
+    ux, uy = fade(fx), fade(fy)
+    top = corner(0, 0) + (corner(1, 0) - corner(0, 0)) * ux
+    bottom = corner(0, 1) + (corner(1, 1) - corner(0, 1)) * ux
+    value = top + (bottom - top) * uy          # within ±√2/2
+    return np.clip(0.5 + value / np.sqrt(2.0), 0.0, 1.0)
+
+
 @dataclass(frozen=True)
 class NoiseWind(Timed):
-    """"Windy ways": a smooth noise n(x, y) in [0, 1] with a cell size of
-    ``cell`` px, its valleys (pixels lower than both neighbours ``k`` px away
+    """"Windy ways": a smooth gradient noise n(x, y) in [0, 1] with a cell size
+    of ``cell`` px, its valleys (pixels lower than both neighbours ``k`` px away
     along some direction, for some k <= ``window``) cut to 0 to carve tracks.
     A particle gains strength·√n px/s² toward its lowest neighbour plus
     strength·(1 − √n) along the wind: the angle ``angle`` (radians, 0 = +x,
     π/2 = down) or, when ``point`` is given, away from that point (fractions of
-    the canvas). Sand gathers in the tracks and streams along them."""
+    the canvas). Sand gathers in the tracks and streams along them. With
+    ``tile`` the noise wraps around the canvas (cells stretched to fit a whole
+    number of them), so a shifted canvas sees no seam."""
 
     strength: float
     cell: int = 24
@@ -118,6 +154,7 @@ class NoiseWind(Timed):
     region: Region = field(default_factory=Region)
     start: float = 0.0
     duration: float | None = None
+    tile: bool = False
     kind = "noise_wind"
 
     def __post_init__(self) -> None:
@@ -128,20 +165,13 @@ class NoiseWind(Timed):
         if self.point is not None:
             check_range("noise_wind point x", self.point[0], -10.0, 10.0)
             check_range("noise_wind point y", self.point[1], -10.0, 10.0)
+        if not isinstance(self.tile, bool):
+            raise ValueError(f"noise_wind tile must be true or false, got {self.tile!r}")
 
     def noise(self, width: int, height: int) -> np.ndarray:
         """The carved noise n, HxW in [0, 1]."""
-        rng = np.random.default_rng(self.seed)
-        grid = rng.random((height // self.cell + 3, width // self.cell + 3))
-        gy = (np.arange(height) + 0.5) / self.cell
-        gx = (np.arange(width) + 0.5) / self.cell
-        y0, x0 = np.floor(gy).astype(int), np.floor(gx).astype(int)
-        fy, fx = (gy - y0)[:, None], (gx - x0)[None, :]
-        fy, fx = fy * fy * (3 - 2 * fy), fx * fx * (3 - 2 * fx)     # smoothstep between cells
-        a, b = grid[y0][:, x0], grid[y0][:, x0 + 1]
-        c, d = grid[y0 + 1][:, x0], grid[y0 + 1][:, x0 + 1]
-        n = (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + d * fx) * fy
-        padded = np.pad(n, self.window, mode="edge")
+        n = gradient_noise(width, height, self.cell, self.seed, self.tile)
+        padded = np.pad(n, self.window, mode="wrap" if self.tile else "edge")
         w = self.window
         valley = np.zeros_like(n, bool)
         for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -238,7 +268,9 @@ class Pin(Timed):
 
 
 #: kinds a configuration may hold several of (each other kind at most once)
-MAX_PER_KIND = {"accelerate": 4, "pin": 4}
+MAX_PER_KIND = {"accelerate": 4, "pin": 4, "noise_wind": 8, "collect": 8}
+#: field forces (noise_wind and collect) a configuration may hold together
+MAX_FIELDS = 8
 
 def field_ticks(strength: float, max_speed: float, dt: float, codes: bool) -> int:
     """Steps between applications of a field force: 1, or in 8-bit precision
@@ -251,47 +283,32 @@ def field_ticks(strength: float, max_speed: float, dt: float, codes: bool) -> in
 
 
 def nearest_target(inside: np.ndarray) -> np.ndarray:
-    """HxWx2 (x, y) of a nearest target pixel for every pixel (Euclidean, up to
-    the flood's tie-breaks): flooded ring by ring from the target, each new
-    pixel taking the closest of the targets its reached neighbours carry."""
-    h, w = inside.shape
+    """HxWx2 (x, y) of the nearest pixel of ``inside`` to every pixel, exactly
+    (Euclidean; scipy's distance transform). Pixels of ``inside`` are their own."""
+    from scipy import ndimage
+    _, (ys, xs) = ndimage.distance_transform_edt(~inside, return_indices=True)
+    return np.stack([xs, ys], -1)
+
+
+def _toward(near: np.ndarray, strength: float) -> np.ndarray:
+    """HxWx2 float64: ``strength`` along the unit vector from each pixel to ``near`` (0 where it is there)."""
+    h, w = near.shape[:2]
     ys, xs = np.mgrid[0:h, 0:w]
-    near = np.where(inside[..., None], np.stack([xs, ys], -1), -1).astype(np.int64)
-    reached = inside.copy()
-    far = np.float64(np.inf)
-    while not reached.all():
-        best = np.full((h, w), far)
-        pick = np.full((h, w, 2), -1, np.int64)
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if (dx, dy) == (0, 0):
-                    continue
-                src = np.full((h, w, 2), -1, np.int64)
-                ok = np.zeros((h, w), bool)
-                ysl, ydl = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
-                xsl, xdl = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
-                src[ydl, xdl] = near[ysl, xsl]
-                ok[ydl, xdl] = reached[ysl, xsl]
-                cand = ok & ~reached
-                d = np.where(cand, (src[..., 0] - xs) ** 2 + (src[..., 1] - ys) ** 2, far)
-                better = d < best
-                best = np.where(better, d, best)
-                pick[better] = src[better]
-        new = best < far
-        if not new.any():
-            break
-        near[new] = pick[new]
-        reached |= new
-    return near
+    d = np.stack([near[..., 0] - xs, near[..., 1] - ys], -1).astype(np.float64)
+    r = np.hypot(d[..., 0], d[..., 1])[..., None]
+    return np.divide(d, r, out=np.zeros_like(d), where=r > 0) * strength
 
 
 @dataclass(frozen=True)
 class Collect(Timed):
     """Collect to image: outside the target's opaque pixels a particle gains
-    ``strength`` px/s² straight toward the nearest target pixel; inside, its
-    speed is braked by the factor (1 − brake·dt) every step. ``target`` is
-    builtin:NAME or a PNG path, fitted to the canvas. Scattered sand flows
-    into the picture and stops there."""
+    ``strength`` px/s² straight toward the nearest target pixel; inside, it
+    gains ``strength`` away from the nearest pixel outside (deeper into the
+    picture) and its speed is braked by the factor (1 − brake·dt) every step,
+    so it creeps inward at about strength/brake px/s. ``target`` is
+    builtin:NAME or a PNG path, fitted to the canvas. Scattered sand flows into
+    the picture and fills it from the middle out, instead of stopping at the
+    edge it came in by (which stacks the sand behind it into spikes)."""
 
     target: str
     strength: float
@@ -312,23 +329,22 @@ class Collect(Timed):
         return resolve_image(self.target, width, height, seed)[..., 3] > 0
 
     def field(self, width: int, height: int, seed: int = 0) -> np.ndarray:
-        """HxWx3 float32: the pull (px/s², x right, y down) outside the target, 0
-        inside; channel 2 is 1 inside the target (where the brake acts)."""
+        """HxWx3 float32: the pull (px/s², x right, y down); channel 2 is 1
+        inside the target (where the brake acts)."""
         inside = self.inside(width, height, seed)
         out = np.zeros((height, width, 3), np.float32)
         out[..., 2] = inside
         if not inside.any():
             return out
-        near = nearest_target(inside)
-        ys, xs = np.mgrid[0:height, 0:width]
-        d = np.stack([near[..., 0] - xs, near[..., 1] - ys], -1).astype(np.float64)
-        r = np.hypot(d[..., 0], d[..., 1])[..., None]
-        pull = np.divide(d, r, out=np.zeros_like(d), where=r > 0) * self.strength
-        out[..., :2] = np.where(inside[..., None], 0.0, pull)
+        pull = _toward(nearest_target(inside), self.strength)
+        if not inside.all():
+            deeper = -_toward(nearest_target(~inside), self.strength)
+            pull = np.where(inside[..., None], deeper, pull)
+        out[..., :2] = pull
         return out
 
 
-#: kinds that act through the static field texture (at most one per configuration)
+#: kinds that act through a static field (one layer of the field texture each)
 FIELD_KINDS = ("noise_wind", "collect")
 
 

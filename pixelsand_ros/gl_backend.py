@@ -20,7 +20,7 @@ import moderngl
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture, find
+from .forces import FIELD_KINDS, field_texture
 from .gl_context import create_context
 from .model import (CODE_OFFSET, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target, codes_to_speed, rest_speed2,
                     speed_to_codes, step_dt)
@@ -77,9 +77,10 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
-        force = find(cfg.forces, FIELD_KINDS)
-        self._field = None if force is None else ctx.texture(
-            (w, h), 4, data=field_texture(force, w, h, cfg.seed).tobytes(), dtype="f4")
+        fields = [field_texture(f, w, h, cfg.seed) for f in cfg.forces if f.kind in FIELD_KINDS]
+        #: every field force's field, one layer each in configuration order
+        self._field = None if not fields else ctx.texture_array(
+            (w, h, len(fields)), 4, data=np.stack(fields).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
                           "resolve_fused": self._program("resolve", fused=True)}
         if self.tiled:
@@ -87,7 +88,7 @@ class GLBackend:
         # compiled on first use only: explosions, and the delete-map debug view
         self._explode: moderngl.ComputeShader | None = None
         self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
-        self._last_rotation = 0
+        self._last_scan = 0
         self._exports: dict[str, tuple[moderngl.ComputeShader, moderngl.Texture]] = {}
         self._stamp_textures: dict[tuple[int, int], moderngl.Texture] = {}
         self._stamp_counter = ctx.buffer(reserve=4)
@@ -104,7 +105,8 @@ class GLBackend:
                    "SORT_JITTER": any(f.kind == "color_sort" and f.jitter > 0 for f in self.cfg.forces),
                    "ACCEL_COUNT": sum(f.kind == "accelerate" for f in self.cfg.forces) or None,
                    "PIN_COUNT": sum(f.kind == "pin" for f in self.cfg.forces) or None,
-                   "FIELD": self._field is not None, "FIELD_BINDING": 5 if name == "resolve" else 4}
+                   "FIELD_COUNT": None if self._field is None else self._field.layers,
+                   "FIELD_BINDING": 5 if name == "resolve" else 4}
         return self.ctx.compute_shader(assemble(name, defines))
 
     # -- tile skipping -------------------------------------------------------------
@@ -304,7 +306,7 @@ class GLBackend:
             prog["u_size"].value = (self.cfg.width, self.cfg.height)
             self._delete_map = (prog, self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1"))
         prog, src = self._delete_map
-        prog["u_rotation"].value = self._last_rotation
+        prog["u_scan_order"].value = self._last_scan
         self._bind(self._intent(1), src)
         self._run(prog)
         return self._read(src, np.uint8, 1)[..., 0].copy()
@@ -384,7 +386,7 @@ class GLBackend:
                 self._dispatch(self._programs["intent"])
                 self._fresh = False
             name = "resolve_fused" if fused else "resolve"
-            self._set(name, "u_rotation", p.rotation)
+            self._set(name, "u_scan_order", p.scan_order)
             self._set(name, "u_ratio", float(np.float32(p.transfer_ratio)))
             if fused:
                 self._set_intent_uniforms(name, nxt)
@@ -395,7 +397,7 @@ class GLBackend:
             self._s ^= 1
             self._i ^= 1
             self._needs_intent = not fused
-            self._last_rotation = p.rotation
+            self._last_scan = p.scan_order
 
     def _field_list(self) -> list[moderngl.Texture]:
         return [] if self._field is None else [self._field]
@@ -418,10 +420,10 @@ class GLBackend:
         if p.pins:
             self._set(name, "u_pin_color", _array([key for key, _ in p.pins]))
             self._set(name, "u_pin_region", _array([region for _, region in p.pins]))
-        if p.field_force is not None:
-            self._set(name, "u_field_dt", p.field_force[0])
-            self._set(name, "u_field_region", p.field_force[1])
-            self._set(name, "u_field_brake", p.field_force[2])
+        if p.field_forces:
+            self._set(name, "u_field_dt", _array([dt for dt, _, _ in p.field_forces]))
+            self._set(name, "u_field_region", _array([region for _, region, _ in p.field_forces]))
+            self._set(name, "u_field_brake", _array([brake for _, _, brake in p.field_forces]))
 
     def _lazy(self, name: str) -> moderngl.ComputeShader:
         """A program compiled on first use (features a scene may never touch)."""
@@ -494,7 +496,7 @@ class GLBackend:
 
 def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
     """What a settled tile's fixed point depends on, as (uniform, other): the
-    forces of a step's force phase (rotation, salt and transfer ratio only
+    forces of a step's force phase (scan order, salt and transfer ratio only
     matter where something moves). A resting particle has no speed, so of
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
@@ -504,7 +506,7 @@ def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
     else:
         uniform = tuple(np.sign(p.gravity).tolist())
     jitter = p.salt if p.color_sort is not None and p.color_sort[2] else None   # its coin changes every step
-    return uniform, (p.pins, p.color_sort, jitter, p.field_force, tuple(p.borders), p.bounce)
+    return uniform, (p.pins, p.color_sort, jitter, p.field_forces, tuple(p.borders), p.bounce)
 
 
 def _neutral(uniform: tuple) -> bool:

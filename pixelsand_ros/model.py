@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 #: The 8 neighbour offsets (dx, dy), y down, in ring order. The gather scan
-#: starts at a rotating position of this ring, so no direction is favoured.
+#: starts at a position of this ring and runs in a direction, both drawn per
+#: step (:func:`scan_order`), so no direction is favoured.
 RING: tuple[tuple[int, int], ...] = (
     (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
 )
@@ -41,17 +42,37 @@ def opposite(index: int) -> int:
     return (index + 4) % 8
 
 
-def scan_rotation(seed: int, step: int) -> int:
-    """Start position of the gather scan for a step: a hash of seed and step.
-
-    A splitmix64-style mix, so consecutive steps get unrelated rotations and
-    the same (seed, step) always gives the same one.
-    """
+def _step_hash(seed: int, step: int) -> int:
+    """A splitmix64-style mix of seed and step: consecutive steps get unrelated
+    values, and the same (seed, step) always the same one."""
     z = (seed * 0x9E3779B97F4A7C15 + step * 0xBF58476D1CE4E5B9 + 0x94D049BB133111EB)
     z &= 0xFFFFFFFFFFFFFFFF
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
     z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
-    return int((z ^ (z >> 31)) % 8)
+    return z ^ (z >> 31)
+
+
+def scan_rotation(seed: int, step: int) -> int:
+    """Start position (ring index) of the gather scan for a step."""
+    return int(_step_hash(seed, step) % 8)
+
+
+#: bit of a scan order that makes the gather scan run counter-clockwise
+SCAN_BACKWARDS = 8
+
+
+def scan_order(seed: int, step: int) -> int:
+    """The gather scan of a step: its start (bits 0-2, :func:`scan_rotation`)
+    and its direction (bit 3: counter-clockwise). A scan that always runs one
+    way favours one of two contenders 3:1 for most starts; with the direction
+    drawn too, a contender ring distance d after the other wins (8 − d)/8 of
+    the clockwise scans and d/8 of the others: one half in all."""
+    return int(_step_hash(seed, step) % 16)
+
+
+def scan_ring(j: int, order: int) -> int:
+    """Ring index of the j-th neighbour (0..7) a gather scan of ``order`` looks at."""
+    return ((order - j) if order & SCAN_BACKWARDS else (order + j)) & 7
 
 
 def step_salt(seed: int, step: int) -> int:

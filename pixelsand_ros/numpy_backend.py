@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture, find
+from .forces import FIELD_KINDS, field_texture
 from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target, rest_speed2,
-                    codes_to_speed, opposite, pixel_coin, speed_color, speed_to_codes, step_dt)
+                    codes_to_speed, opposite, pixel_coin, scan_ring, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
 
 F32 = np.float32
@@ -157,8 +157,8 @@ class NumpyBackend:
         self.intent = np.full((h, w), NONE, np.int32)
         self.delete = np.full((h, w), NONE, np.int32)
         self.gone = 0
-        force = find(cfg.forces, FIELD_KINDS)
-        self.field = None if force is None else field_texture(force, w, h, cfg.seed)
+        #: one HxWx4 field per field force, in configuration order
+        self.fields = [field_texture(f, w, h, cfg.seed) for f in cfg.forces if f.kind in FIELD_KINDS]
         self.ys, self.xs = np.mgrid[0:h, 0:w]     # pixel indices, made once (regions, sliding)
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
@@ -256,15 +256,15 @@ class NumpyBackend:
             self._explode(e, filled, vx, vy)
         if p.color_sort is not None:          # set, then multiply, then add (the original's order)
             vx, vy = self._color_sort(*p.color_sort, p.salt, vx, vy)
-        if p.field_force is not None:
-            vx, vy = self._field_brake(p.field_force[1], p.field_force[2], vx, vy)
+        for f, (_, region, factor) in zip(self.fields, p.field_forces):
+            vx, vy = self._field_brake(f, region, factor, vx, vy)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
         for inc, region in p.accelerations:
             inside = self._in_region(region)
             vx, vy = np.where(inside, vx + inc[0], vx), np.where(inside, vy + inc[1], vy)
-        if p.field_force is not None:
-            dvx, dvy = self._field_push(*p.field_force[:2])
+        for f, (dt, region, _) in zip(self.fields, p.field_forces):
+            dvx, dvy = self._field_push(f, dt, region)
             vx, vy = vx + dvx, vy + dvy
         pushed = np.zeros(filled.shape, bool)     # a speed component taken by a wall or a resting particle
         left, right, top, bottom = p.borders
@@ -325,9 +325,9 @@ class NumpyBackend:
         x0, y0, x1, y1 = region
         return (self.xs >= x0) & (self.ys >= y0) & (self.xs < x1) & (self.ys < y1)
 
-    def _field_brake(self, region, factor: float, vx, vy):
+    def _field_brake(self, field: np.ndarray, region, factor: float, vx, vy):
         """Inside a collect target: speed times the brake factor (a multiply force)."""
-        braked = self._in_region(region) & (self.field[..., 2] > F32(0.5))
+        braked = self._in_region(region) & (field[..., 2] > F32(0.5))
         if isinstance(self.arith, CodeArith):
             bx = round_half_away(vx.astype(np.float32) * F32(factor)).astype(np.int32)
             by = round_half_away(vy.astype(np.float32) * F32(factor)).astype(np.int32)
@@ -335,10 +335,10 @@ class NumpyBackend:
             bx, by = vx * F32(factor), vy * F32(factor)
         return np.where(braked, bx, vx), np.where(braked, by, vy)
 
-    def _field_push(self, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
-        """Speed change from the static field (mirrors field_push in intent_rule.glsl)."""
+    def _field_push(self, field: np.ndarray, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
+        """Speed change from a static field (mirrors field_push in intent_rule.glsl)."""
         inside = self._in_region(region)
-        dvx, dvy = self.field[..., 0] * F32(dt), self.field[..., 1] * F32(dt)
+        dvx, dvy = field[..., 0] * F32(dt), field[..., 1] * F32(dt)
         if isinstance(self.arith, CodeArith):
             dvx = round_half_away(dvx * self.arith.scale).astype(np.int32)
             dvy = round_half_away(dvy * self.arith.scale).astype(np.int32)
@@ -443,7 +443,7 @@ class NumpyBackend:
             nvx = np.where(hit, nvx + a.transfer(p.transfer_ratio, neighbour(vx, dx, dy, a.zero)), nvx)
             nvy = np.where(hit, nvy + a.transfer(p.transfer_ratio, neighbour(vy, dx, dy, a.zero)), nvy)
         for j in range(8):
-            k = (j + p.rotation) % 8
+            k = scan_ring(j, p.scan_order)
             dx, dy = RING[k]
             toward = neighbour(intent, dx, dy, NONE) == opposite(k)
             src = np.where(~filled & (src == NONE) & toward, k, src)

@@ -15,11 +15,14 @@ REGENERATE_ACCURACY = "pixelsand accuracy --out docs"
 REGENERATE_STABILITY = "pixelsand stability --out docs"
 
 
-def write_accuracy(results: list[A.Result], out: Path, plot: bool = True) -> dict:
-    """Write out/accuracy/{results.json,results.md,error_vs_time.png} and out/ACCURACY.md."""
+def write_accuracy(results: list[A.Result], out: Path, plot: bool = True, isotropy: dict | None = None) -> dict:
+    """Write out/accuracy/{results.json,results.md,error_vs_time.png} and out/ACCURACY.md
+    (with ``isotropy``, :func:`pixelsand_ros.isotropy.measure`'s figures, a section on them)."""
     folder = out / "accuracy"
     folder.mkdir(parents=True, exist_ok=True)
     summary = accuracy_summary(results)
+    if isotropy is not None:
+        summary["isotropy"] = isotropy
     (folder / "results.json").write_text(json.dumps({"summary": summary,
                                                      "results": [r.row() for r in results]}, indent=1))
     cases = list(dict.fromkeys(r.case for r in results))
@@ -77,12 +80,34 @@ def _accuracy_page(results, summary, tables, plot: bool) -> str:
               "| case | max position error after 1 s (px) | RMS velocity error (px/s) |", "| --- | --- | --- |"]
     for name, c in summary["cases"].items():
         lines.append(f"| {name} | {A._fmt(c['position_error_1s_px'])} | {A._fmt(c['velocity_error_rms'])} |")
+    if "isotropy" in summary:
+        lines += _isotropy_section(summary["isotropy"])
     lines += ["", "## Which setting to pick", ""]
     lines += _guidance(results)
     lines += ["", "## Pareto fronts", ""]
     lines += [f"- **{name}**: {c['pareto']}" for name, c in summary["cases"].items()]
     lines += ["", "## All results", ""] + tables
     return "\n".join(lines) + "\n"
+
+
+def _isotropy_section(iso: dict) -> list[str]:
+    def est(e: dict, digits: int = 3) -> str:
+        return f"{e['mean']:.{digits}f} ± {e['stderr']:.{digits}f} ({e['samples']} seeds)"
+    lines = ["", "## No favoured direction", "",
+             "Mirrored initial conditions must give mirrored outcomes in distribution "
+             "(`pixelsand_ros/isotropy.py`; ± is one standard error):", "",
+             "| measure | fair | " + " | ".join(iso["contested_win_share"]) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in iso["contested_win_share"]) + " |",
+             "| contested pixel: share won by the upper-left contender | 0.5 | "
+             + " | ".join(est(e) for e in iso["contested_win_share"].values()) + " |",
+             "| poured heap: centroid minus the column's axis, px | 0 | "
+             + " | ".join(est(e) for e in iso["heap_offset_px"].values()) + " |",
+             "", f"Noise wind (dune, cell 40 px): valley pixels within 1 px of a lattice line, against the "
+                 f"canvas average: {est(iso['lattice_closeness'], 2)} (1: the tracks ignore the lattice). "
+                 "Before gradient noise the value noise gave 2.3-2.7 (its valleys ran along the cell edges); "
+                 "before the scan direction was drawn per step the contested share was 0.77 and the heap sat "
+                 "0.91 px right of its axis (16 seeds, sd 0.20 px)."]
+    return lines
 
 
 def _guidance(results) -> list[str]:

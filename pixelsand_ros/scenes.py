@@ -153,9 +153,9 @@ MAX_FIRINGS_PER_FRAME = 8
 _FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
           "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
           "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list",
-          "jitter": "number"}
+          "jitter": "number", "tile": "bool"}
 #: keys only some kinds take
-_KIND_KEYS = {"color_sort": {"jitter"}, "noise_wind": {"cell", "angle", "point", "window", "seed"},
+_KIND_KEYS = {"color_sort": {"jitter"}, "noise_wind": {"cell", "angle", "point", "window", "seed", "tile"},
               "collect": {"target", "brake"}, "accelerate": {"vector", "angle", "magnitude"},
               "pin": {"color"}}
 #: kinds without a strength key (accelerate gives a vector or a magnitude)
@@ -267,7 +267,7 @@ def _force(i: int, f: Any) -> Any:
             return Collect(f["target"], float(f["strength"]), float(f.get("brake", 30.0)), **life)
         return NoiseWind(float(f["strength"]), cell=f.get("cell", 24), angle=float(f.get("angle", 0.0)),
                          point=None if "point" not in f else tuple(float(v) for v in f["point"]),
-                         window=f.get("window", 3), seed=f.get("seed", 0), **life)
+                         window=f.get("window", 3), seed=f.get("seed", 0), tile=f.get("tile", False), **life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
 

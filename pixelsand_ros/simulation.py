@@ -15,7 +15,7 @@ import numpy as np
 
 from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range,
                      check_vector, GRAVITY_LIMIT)
-from .model import BORDER_CODES, SPEED_CODE_MAX, scan_rotation, speed_color, step_dt, step_salt
+from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
 from .forces import FIELD_KINDS, NO_REGION, brake_factor, field_ticks, find
 from .step_params import Explosion, StepParams
 
@@ -234,12 +234,12 @@ class Simulation:
     def _next_params(self) -> StepParams:
         cfg = self._config
         explosions, self._pending = tuple(self._pending), []
-        return StepParams(rotation=scan_rotation(cfg.seed, self._steps),
+        return StepParams(scan_order=scan_order(cfg.seed, self._steps),
                           gravity=self._gravity_increment(),
                           salt=step_salt(cfg.seed, self._steps),
                           explosions=explosions,
                           color_sort=self._color_sort_params(),
-                          field_force=self._field_params(),
+                          field_forces=self._field_params(),
                           accelerations=self._accel_params(),
                           pins=self._pin_params(),
                           borders=tuple(BORDER_CODES[b] for b in cfg.borders),
@@ -253,16 +253,18 @@ class Simulation:
         region = force.region_at(self.sim_time, self.dt, self.width, self.height)
         return (force.strength, region, float(np.float32(force.jitter)))
 
-    def _field_params(self):
-        force = find(self._config.forces, FIELD_KINDS)
-        if force is None:
-            return None
-        k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
+    def _field_params(self) -> tuple:
+        """(time it acts for, region px, brake) of each field force, in configuration order."""
+        out = []
         t = self.sim_time
-        if not force.active(t, self.dt) or self._steps % k:
-            return (0.0, NO_REGION, 1.0)
-        dt = float(np.float32(self.dt) * np.float32(k))
-        return (dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt))
+        for force in (f for f in self._config.forces if f.kind in FIELD_KINDS):
+            k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
+            if not force.active(t, self.dt) or self._steps % k:
+                out.append((0.0, NO_REGION, 1.0))
+                continue
+            dt = float(np.float32(self.dt) * np.float32(k))
+            out.append((dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt)))
+        return tuple(out)
 
     def _gravity_increment(self) -> np.ndarray:
         return self._increment(self._config.gravity, self._gravity_carry)

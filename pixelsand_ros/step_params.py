@@ -27,15 +27,15 @@ class StepParams:
     so small accelerations are not lost).
     """
 
-    rotation: int
+    scan_order: int            # the gather scan: start and direction (model.scan_order)
     gravity: np.ndarray
     salt: int = 0
     #: colour sort: (strength px/s, region x0, y0, x1, y1 px, jitter); an
     #: empty region when it does not act this step
     color_sort: tuple[float, tuple[int, int, int, int], float] | None = None
-    #: field force (noise wind, collect): (time it acts for this step s, region px, brake factor);
-    #: an empty region when it does not act this step
-    field_force: tuple[float, tuple[int, int, int, int], float] | None = None
+    #: field forces (noise winds, collects) in configuration order: (time it acts for this step s,
+    #: region px, brake factor); an empty region when it does not act this step
+    field_forces: tuple[tuple[float, tuple[int, int, int, int], float], ...] = field(default=())
     #: accelerate forces in configuration order: (speed increment of this step as gravity's, region px)
     accelerations: tuple[tuple[np.ndarray, tuple[int, int, int, int]], ...] = field(default=())
     #: pin forces in configuration order: ((r, g, b, 1) or (0, 0, 0, 0) for any colour, region px)

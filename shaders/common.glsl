@@ -45,6 +45,9 @@ bool inside(ivec2 p) {
 }
 
 uint opposite(uint k) { return (k + 4u) & 7u; }
+// ring index of the j-th neighbour a gather scan of `order` looks at: from its start (bits 0-2),
+// clockwise or, with bit 3 set, counter-clockwise (model.scan_ring)
+uint scan_ring(uint j, uint order) { return ((order & 8u) != 0u ? order - j : order + j) & 7u; }
 
 float round_half_away(float x) { return sign(x) * floor(abs(x) + 0.5); }
 vec2 round_half_away(vec2 x) { return sign(x) * floor(abs(x) + 0.5); }

@@ -5,7 +5,7 @@
 layout(binding = 0, r8ui) readonly uniform uimage2D u_intent;
 layout(binding = 1, r8ui) writeonly uniform uimage2D u_src;
 
-uniform uint u_rotation;
+uniform uint u_scan_order;
 
 uint intent_at(ivec2 q) { return (imageLoad(u_intent, q).r & CODE_MASK) - INTENT_BIAS; }
 
@@ -15,7 +15,7 @@ void main() {
     uint src = NONE;
     if (imageLoad(u_intent, p).r == 0u) {
         for (uint j = 0u; j < 8u; ++j) {
-            uint k = (j + u_rotation) & 7u;
+            uint k = scan_ring(j, u_scan_order);
             if (intent_at(p + RING[k]) == opposite(k)) { src = k; break; }
         }
     }

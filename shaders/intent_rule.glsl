@@ -20,7 +20,7 @@ SCALAR wall(SCALAR c, bool into, int kind, inout bool pushed) {
     return reflect_speed(c, wall_factor(kind));
 }
 
-#if defined(COLOR_SORT) || defined(FIELD) || defined(ACCEL_COUNT) || defined(PIN_COUNT)
+#if defined(COLOR_SORT) || defined(FIELD_COUNT) || defined(ACCEL_COUNT) || defined(PIN_COUNT)
 bool in_region(ivec2 p, ivec4 r) { return all(greaterThanEqual(p, r.xy)) && all(lessThan(p, r.zw)); }
 
 #ifdef PRECISION_RGBA8
@@ -112,27 +112,27 @@ bool supported(ivec2 p, int dy) {
 }
 #endif
 
-#ifdef FIELD
-// a static field (noise wind, collect) read as float32 by both backends:
-// pull x, y in px/s², and a brake mask (collect's target)
-layout(binding = FIELD_BINDING, rgba32f) readonly uniform image2D u_field;
-uniform float u_field_dt;        // how long it acts this step (8-bit: several steps at once)
-uniform ivec4 u_field_region;    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
-uniform float u_field_brake;     // the multiply inside the brake mask
+#ifdef FIELD_COUNT
+// static fields (noise winds, collects), one layer each in configuration order, read as
+// float32 by both backends: pull x, y in px/s², and a brake mask (collect's target)
+layout(binding = FIELD_BINDING, rgba32f) readonly uniform image2DArray u_field;
+uniform float u_field_dt[FIELD_COUNT];        // how long each acts this step (8-bit: several steps at once)
+uniform ivec4 u_field_region[FIELD_COUNT];    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
+uniform float u_field_brake[FIELD_COUNT];     // the multiply inside the brake mask
 
-SVEC2 field_push(ivec2 p) {
-    if (!in_region(p, u_field_region)) return SVEC2(0);
-    precise vec2 dv = imageLoad(u_field, p).xy * u_field_dt;
+SVEC2 field_push(ivec2 p, int i) {
+    if (!in_region(p, u_field_region[i])) return SVEC2(0);
+    precise vec2 dv = imageLoad(u_field, ivec3(p, i)).xy * u_field_dt[i];
     return as_speed(dv);
 }
 
-SVEC2 field_brake(ivec2 p, SVEC2 v) {
-    if (!in_region(p, u_field_region) || imageLoad(u_field, p).z <= 0.5) return v;
+SVEC2 field_brake(ivec2 p, SVEC2 v, int i) {
+    if (!in_region(p, u_field_region[i]) || imageLoad(u_field, ivec3(p, i)).z <= 0.5) return v;
 #ifdef PRECISION_RGBA8
-    precise vec2 braked = vec2(v) * u_field_brake;
+    precise vec2 braked = vec2(v) * u_field_brake[i];
     return ivec2(round_half_away(braked));
 #else
-    precise vec2 braked = v * u_field_brake;
+    precise vec2 braked = v * u_field_brake[i];
     return braked;
 #endif
 }
@@ -166,8 +166,8 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
 #ifdef COLOR_SORT
     v = color_sort(p, c, v);     // set, then multiply, then add (the original's order)
 #endif
-#ifdef FIELD
-    v = field_brake(p, v);
+#ifdef FIELD_COUNT
+    for (int i = 0; i < FIELD_COUNT; ++i) v = field_brake(p, v, i);    // multiply, in configuration order
 #endif
     v = v + u_gravity;
 #ifdef ACCEL_COUNT
@@ -175,9 +175,11 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
         if (in_region(p, u_accel_region[i])) v = v + u_accel[i];
     }
 #endif
-#ifdef FIELD
-    precise SVEC2 with_field = v + field_push(p);
-    v = with_field;
+#ifdef FIELD_COUNT
+    for (int i = 0; i < FIELD_COUNT; ++i) {     // add, in configuration order
+        precise SVEC2 with_field = v + field_push(p, i);
+        v = with_field;
+    }
 #endif
     bool pushed = false;     // a closed wall or (REST) a resting particle took a speed component
     v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);

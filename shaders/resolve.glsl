@@ -45,7 +45,7 @@ layout(std430, binding = 1) writeonly buffer Busy { uint busy_tiles[]; };
 uniform uint u_generation;
 #endif
 
-uniform uint u_rotation;
+uniform uint u_scan_order;    // the gather scan's start and direction (model.scan_order)
 uniform float u_ratio;
 
 // intent code + 1 of a particle, 0 for an empty pixel or one off the canvas
@@ -57,7 +57,7 @@ bool filled_at(ivec2 q) { return code_at(q) != 0u; }
 // the neighbour an empty pixel t gathers, as a ring index from t, or NONE
 uint gathered_by(ivec2 t) {
     for (uint j = 0u; j < 8u; ++j) {
-        uint k = (j + u_rotation) & 7u;
+        uint k = scan_ring(j, u_scan_order);
         if (intent_at(t + RING[k]) == opposite(k)) return k;
     }
     return NONE;

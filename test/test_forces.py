@@ -155,7 +155,7 @@ def test_noise_wind_backends_agree_and_invariants_hold(precision):
 def test_noise_wind_gathers_sand_in_its_tracks_and_blows_along():
     from pixelsand_ros.forces import NoiseWind
     w, h = 128, 96
-    wind = NoiseWind(150.0, cell=16, angle=0.0)
+    wind = NoiseWind(300.0, cell=32, angle=0.0)
     tracks = wind.noise(w, h) == 0
     rng = np.random.default_rng(1)
     mask = rng.random((h, w)) < 0.05
@@ -165,7 +165,7 @@ def test_noise_wind_gathers_sand_in_its_tracks_and_blows_along():
         sim.step(200)
         filled = sim.read_image()[..., 3] > 0
         speed = sim.read_speed()[filled]
-    assert tracks[filled].mean() > 1.4 * before          # sand collects in the carved tracks (0.27 -> 0.43)
+    assert tracks[filled].mean() > 1.4 * before          # sand collects in the carved tracks (0.25 -> 0.41)
     assert speed[:, 0].mean() > 20                        # and the wind (angle 0: +x) blows it along
 
 
@@ -211,7 +211,7 @@ def test_collect_gathers_scattered_sand_into_the_target():
         filled = sim.read_image()[..., 3] > 0
         speed = np.hypot(*sim.read_speed()[filled & inside].T)
     assert inside[filled].mean() > 2 * before          # most sand now sits in the picture
-    assert np.median(speed) < 5                          # and is braked to (near) rest there
+    assert np.median(speed) <= 1.1 * 220.0 / 25.0        # and creeps inward at most strength/brake there
 
 
 def test_nearest_target_is_the_euclidean_one():
@@ -226,10 +226,36 @@ def test_nearest_target_is_the_euclidean_one():
         assert np.hypot(near[y, x, 0] - x, near[y, x, 1] - y) <= d.min() + 1.0
 
 
-def test_collect_and_noise_wind_cannot_share_the_field():
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_several_field_forces_compose_in_order_and_backends_agree(precision):
+    from pixelsand_ros.forces import Collect, NoiseWind, Region
+    mask = np.random.default_rng(5).random((40, 56)) < 0.2
+    forces = (NoiseWind(150.0, cell=12, angle=0.3, seed=1),
+              Collect("builtin:heap", 120.0, brake=10.0, region=Region((0.0, 0.0, 0.7, 1.0)), start=0.05),
+              NoiseWind(90.0, cell=20, point=(0.5, 0.5), seed=2, duration=0.3))
+    _agree_with_invariants(mask, precision, (0.0, 40.0), forces)
+
+
+def test_the_order_of_field_forces_is_the_order_given():
+    """A brake then a pull differs from a pull then a brake... but fields compose as multiply
+    (brakes, in order) then add (pulls, in order): the same set gives the same result."""
     from pixelsand_ros.forces import Collect, NoiseWind
-    with pytest.raises(ValueError, match="one of them"):
-        SimConfig(forces=(NoiseWind(1.0), Collect("builtin:logo", 1.0)))
+    mask = np.random.default_rng(2).random((30, 40)) < 0.2
+    a, b = NoiseWind(150.0, cell=10, seed=3), Collect("builtin:heap", 100.0, brake=20.0)
+    out = []
+    for forces in ((a, b), (b, a), (a,)):
+        with Simulation(SimConfig(width=40, height=30, gravity=(0.0, 0.0), forces=forces)) as sim:
+            sim.load_image(unique_colours(mask))
+            sim.step(60)
+            out.append(sim.read_speed())
+    assert not np.array_equal(out[0], out[2])                       # the second field acts
+    np.testing.assert_allclose(out[0], out[1], atol=1e-3)           # sums of pulls: order only rounds
+
+
+def test_too_many_field_forces_are_refused():
+    from pixelsand_ros.forces import NoiseWind
+    with pytest.raises(ValueError, match="noise_wind and collect up to 8 together"):
+        SimConfig(forces=tuple(NoiseWind(1.0, seed=i) for i in range(9)))
 
 
 # -- accelerate and pin ---------------------------------------------------------------

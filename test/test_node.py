@@ -250,10 +250,14 @@ def test_image_parameter_loads_a_png(client, tmp_path):
     write_png(path, img)
     ok, reason = set_param(client, "image", str(path))
     assert ok, reason
-    expected = fit_to_canvas(read_png(path), W, H)
-    np.testing.assert_array_equal(image_array(next_frame(client)), expected)
+    expected = fit_to_canvas(read_png(path), W, H)      # decoded off the executor: on a later tick
+    client.wait_for(lambda: any(np.array_equal(image_array(m), expected) for _, m in client.received["image"]),
+                    15, "the PNG on the canvas")
     ok, _ = set_param(client, "image", "builtin:pour")
     assert ok
+    pour = builtin("pour", W, H, seed=1)
+    client.wait_for(lambda: any(np.array_equal(image_array(m), pour) for _, m in client.received["image"]),
+                    15, "the built-in image back")
     pause(client, False)
 
 

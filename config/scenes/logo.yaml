@@ -1,12 +1,12 @@
 # A logo that collects itself: scattered sand flows along the shortest way
-# into the letters and is braked to a stop inside them.
+# into the letters and, braked, creeps inward to fill them from the middle out.
 name: logo
 canvas: {width: 320, height: 240}
 max_speed: 240.0
 gravity: [0.0, 0.0]
 transfer_ratio: 0.4
 borders: closed
-sliding: false
+sliding: true             # what arrives last slumps into mounds on the letters' edges
 seed: 9
 image: builtin:scatter
 forces:
