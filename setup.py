@@ -19,7 +19,8 @@ setup(
         (f"share/{PACKAGE}/config/scenes", glob("config/scenes/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.*")),
     ],
-    install_requires=["numpy", "moderngl>=5.8", "pillow", "pyyaml", "mcap>=1.1", "mcap-ros2-support>=0.5"],
+    install_requires=["numpy", "scipy", "moderngl>=5.8", "pillow", "pyyaml", "mcap>=1.1", "mcap-ros2-support>=0.5",
+                      "tqdm", "psutil"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest", "matplotlib", "hypothesis"],

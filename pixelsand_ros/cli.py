@@ -19,14 +19,9 @@ from .simulation import Simulation
 
 
 def _process_age() -> float:
-    """Seconds since this process started (Linux /proc; 0 elsewhere)."""
-    try:
-        import os
-        ticks = os.sysconf("SC_CLK_TCK")
-        start = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19]) / ticks
-        return float(Path("/proc/uptime").read_text().split()[0]) - start
-    except (OSError, ValueError, IndexError):
-        return 0.0
+    """Seconds since this process started."""
+    import psutil
+    return time.time() - psutil.Process().create_time()
 
 
 # -- render -------------------------------------------------------------------
@@ -143,27 +138,26 @@ def _bench(args: argparse.Namespace) -> dict:
 
 
 # -- reports --------------------------------------------------------------------
-def _progress_printer(enabled: bool):
-    """A progress bar on a terminal, a line per item elsewhere; nothing when disabled."""
+def _progress_bar(enabled: bool):
+    """A progress callback (done, total, label) drawing a tqdm bar on stderr; None when disabled."""
     if not enabled:
         return None
-    tty = sys.stderr.isatty()
+    from tqdm import tqdm
+    bar = tqdm(file=sys.stderr, unit="case", dynamic_ncols=True)
 
-    def show(i: int, n: int, label: str) -> None:
-        if tty:
-            filled = round(30 * i / max(n, 1))
-            end = "\n" if i == n else ""
-            print(f"\r[{'#' * filled}{'.' * (30 - filled)}] {i}/{n} {label[:50]:<50}", end=end,
-                  file=sys.stderr, flush=True)
-        else:
-            print(f"[{i}/{n}] {label}", file=sys.stderr, flush=True)
+    def show(done: int, total: int, label: str) -> None:
+        bar.total = total
+        bar.set_description(label[:40])
+        bar.update(done - bar.n)
+        if done == total:
+            bar.close()
     return show
 
 
 def _accuracy(args: argparse.Namespace) -> dict:
     from . import accuracy, isotropy, reports
     results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
-                             progress=_progress_printer(not args.json))
+                             progress=_progress_bar(not args.json))
     iso = isotropy.measure(quick=args.quick, backends=args.backends)
     summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot, isotropy=iso)
     return {"summary": summary, "results": [r.row() for r in results]}
@@ -171,7 +165,7 @@ def _accuracy(args: argparse.Namespace) -> dict:
 
 def _stability(args: argparse.Namespace) -> dict:
     from . import reports, stability
-    outcomes = stability.run_all(quick=args.quick, progress=_progress_printer(not args.json))
+    outcomes = stability.run_all(quick=args.quick, progress=_progress_bar(not args.json))
     return reports.write_stability(outcomes, Path(args.out))
 
 

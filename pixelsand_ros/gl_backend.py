@@ -235,9 +235,6 @@ class GLBackend:
         self._set(name, "u_push_cap", float(np.float32(2.0) * np.float32(cfg.max_speed)))
         self._set(name, "u_tiles_x", self._groups[0])
 
-    def _tex(self, name: str) -> moderngl.Texture:
-        return self._textures[name]
-
     def _state(self, which: int = 0) -> moderngl.Texture:
         return self._textures[f"state{self._s ^ which}"]
 

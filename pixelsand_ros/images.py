@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from scipy import ndimage
 
 from .config import MAX_PIXELS
 
@@ -125,10 +126,7 @@ def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
     half = neck + (w * 0.4 - neck) * np.sin(np.pi / 2 * np.clip(np.abs(u), 0, 1)) ** 2
     inside = (np.abs(u) < 1) & (np.abs(x - cx) < half)
     thick = max(1, round(w / 90))
-    near = np.zeros_like(inside)
-    for dy in range(-thick, thick + 1):
-        for dx in range(-thick, thick + 1):
-            near |= np.roll(np.roll(inside, dy, 0), dx, 1)
+    near = ndimage.binary_dilation(inside, np.ones((2 * thick + 1, 2 * thick + 1), bool))
     glass = near & ~inside
     img = sand(h, w, rng, inside & (u > -0.85) & (u < -0.12))
     img[glass, :3] = GLASS_RGB

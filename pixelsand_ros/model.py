@@ -22,7 +22,6 @@ LEAVE = 9     # moves out through an open side and is gone
 
 #: Border kinds, in the order the shaders encode them.
 BORDER_CODES = {"closed": 0, "open": 1, "bounce": 2}
-SIDES = ("left", "right", "top", "bottom")
 
 #: 8-bit mode: speed codes s in [-127, 127] (1 code = max_speed/127 px/s),
 #: move codes m (1 code = 1/254 px, so one step of speed s moves 2s codes
@@ -30,11 +29,6 @@ SIDES = ("left", "right", "top", "bottom")
 SPEED_CODE_MAX = 127
 MOVE_CODES_PER_PX = 254
 CODE_OFFSET = 128
-
-
-def ring_index(dx: int, dy: int) -> int:
-    """Index of offset (dx, dy) in :data:`RING`."""
-    return RING.index((dx, dy))
 
 
 def opposite(index: int) -> int:

@@ -60,8 +60,6 @@ vec2 round_half_away(vec2 x) { return sign(x) * floor(abs(x) + 0.5); }
 #define SCALAR int
 #define STATE_FMT rgba8ui
 #define STATE_IMG uimage2D
-#define VEL_FMT rg8ui
-#define VEL_IMG uimage2D
 SVEC4 decode(uvec4 b) { return ivec4(b) - 128; }
 uvec4 encode(SVEC4 s) { return uvec4(s + 128); }
 
@@ -99,8 +97,6 @@ int accumulate(inout int m, int v) {
 #define SCALAR float
 #define STATE_FMT rgba32f
 #define STATE_IMG image2D
-#define VEL_FMT rg32f
-#define VEL_IMG image2D
 uniform float u_dt;
 uniform float u_max2;          // max_speed²
 uniform float u_clamp_target;  // a hair under max_speed

@@ -63,3 +63,46 @@ def test_bad_scene_is_one_clear_line():
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pixelsand: error: unknown scene 'nope'; built-in: ")
     assert "default" in lines[0] and ".yaml" in lines[0]
+
+
+def test_render_records_ros2_messages_to_mcap(tmp_path):
+    """What Foxglove and `ros2 bag play` read: CDR sensor_msgs/msg/Image on the node's topic
+    names, stamped at the simulated instants, the same frames the library computes."""
+    import numpy as np
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from pixelsand_ros.scenes import SceneRunner, load_scene
+    from pixelsand_ros.simulation import Simulation
+
+    out = tmp_path / "run.mcap"
+    res = pixelsand("render", "--frames", "5", "--fps", "10", "--stamp-origin", "1000.5", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        summary = reader.get_summary()
+        messages = [(c.topic, s.name, s.encoding, c.message_encoding, m.log_time, msg)
+                    for s, c, m, msg in reader.iter_decoded_messages()]
+    assert header.profile == "ros2"
+    assert {c.topic for c in summary.channels.values()} == {"/pixelsand/image", "/pixelsand/speed"}
+    assert all(s == "sensor_msgs/msg/Image" and enc == "ros2msg" and menc == "cdr"
+               for _, s, enc, menc, _, _ in messages)
+    images = [(t, msg) for topic, _, _, _, t, msg in messages if topic == "/pixelsand/image"]
+    speeds = [msg for topic, _, _, _, _, msg in messages if topic == "/pixelsand/speed"]
+    assert len(images) == len(speeds) == 5
+    stamps = [msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 for _, msg in images]
+    np.testing.assert_allclose(stamps, [1000.5 + 0.1 * (k + 1) for k in range(5)], atol=1e-6)
+    assert [t for t, _ in images] == [msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for _, msg in images]
+    scene = load_scene("default")
+    with Simulation(scene.config) as sim:        # the same frames, computed here
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        for (_, msg), speed in zip(images, speeds):
+            runner.advance(0.1)
+            assert (msg.encoding, msg.width, msg.height, msg.step) == ("rgba8", 320, 240, 1280)
+            assert msg.header.frame_id == "pixelsand"
+            np.testing.assert_array_equal(np.frombuffer(bytes(msg.data), np.uint8).reshape(240, 320, 4),
+                                          sim.read_image())
+            assert (speed.encoding, speed.step) == ("32FC2", 320 * 8)
+            np.testing.assert_array_equal(np.frombuffer(bytes(speed.data), "<f4").reshape(240, 320, 2),
+                                          sim.read_speed())
