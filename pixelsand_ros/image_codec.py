@@ -50,18 +50,32 @@ def check_image_fields(encoding: str, width: int, height: int, step: int, data_l
 
 
 def decode_image(encoding: str, width: int, height: int, step: int, data: bytes | memoryview,
-                 max_pixels: int) -> np.ndarray:
+                 max_pixels: int, fit: tuple[int, int] | None = None) -> np.ndarray:
     """A received image → HxWx4 uint8 RGBA, or ValueError saying what is wrong.
 
     Which pixels are particles: alpha > 0 for rgba8/bgra8; any non-zero
     channel for rgb8/bgr8 (black is empty); a non-zero value for mono8 (a
-    grey particle).
+    grey particle). With ``fit`` (w, h) the result is the image fitted to a
+    w×h canvas (:func:`pixelsand_ros.images.fit_to_canvas`), and only the
+    pixels that fit keeps are decoded: a huge image costs what the canvas does.
     """
     check_image_fields(encoding, width, height, step, len(data), max_pixels)
     channels = INPUT_ENCODINGS[encoding]
-    rows = np.frombuffer(data, np.uint8).reshape(height, step)[:, :width * channels]
-    px = rows.reshape(height, width, channels)
-    rgba = np.zeros((height, width, 4), np.uint8)
+    rows = np.frombuffer(data, np.uint8).reshape(height, step)
+    if fit is None:
+        return _to_rgba(rows[:, :width * channels].reshape(height, width, channels), encoding)
+    from .images import fit_indices
+    ys, xs, (x0, y0) = fit_indices(width, height, *fit)
+    picked = rows[ys][:, :width * channels].reshape(len(ys), width, channels)[:, xs]
+    out = np.zeros((fit[1], fit[0], 4), np.uint8)
+    out[y0:y0 + len(ys), x0:x0 + len(xs)] = _to_rgba(picked, encoding)
+    return out
+
+
+def _to_rgba(px: np.ndarray, encoding: str) -> np.ndarray:
+    """Pixels of ``encoding`` (HxWxchannels) as RGBA, 0 where empty."""
+    channels = INPUT_ENCODINGS[encoding]
+    rgba = np.zeros(px.shape[:2] + (4,), np.uint8)
     if encoding in ("rgba8", "rgb8"):
         rgba[..., :3] = px[..., :3]
     elif encoding in ("bgra8", "bgr8"):
@@ -103,3 +117,45 @@ def encode_png(rgba: np.ndarray, encoding: str, level: int = PNG_LEVEL) -> tuple
     out = io.BytesIO()
     picture.save(out, "PNG", compress_level=level)
     return out.getvalue(), PNG_FORMATS[encoding]
+
+
+def parse_image_cdr(raw: bytes | memoryview) -> tuple[str, int, int, int, memoryview]:
+    """(encoding, width, height, step, data) of a serialized sensor_msgs/msg/Image
+    (CDR, as a raw ROS 2 subscription hands it over), without copying the pixels.
+
+    The node takes ~/reset_image serialized and parses it here, off the
+    executor thread: rclpy's own conversion of a large image to a Python message
+    holds the executor (about 2.3 s for 8192x8192 rgba8 here).
+    """
+    import struct
+    view = memoryview(raw).cast("B")
+    if len(view) < 4 or view[0] != 0 or view[1] not in (0, 1):
+        raise ValueError("not a CDR-serialized sensor_msgs/msg/Image (bad encapsulation header)")
+    order = "<" if view[1] == 1 else ">"
+    body = view[4:]
+    pos = 0
+
+    def take(fmt: str) -> int:
+        nonlocal pos
+        size = struct.calcsize(fmt)
+        pos = (pos + size - 1) // size * size          # CDR aligns a primitive to its size
+        if pos + size > len(body):
+            raise ValueError("truncated sensor_msgs/msg/Image")
+        (value,), pos = struct.unpack_from(order + fmt, body, pos), pos + size
+        return value
+
+    def sequence() -> memoryview:
+        nonlocal pos
+        n = take("I")
+        if pos + n > len(body):
+            raise ValueError("truncated sensor_msgs/msg/Image")
+        out, pos = body[pos:pos + n], pos + n
+        return out
+
+    take("i"), take("I")                 # header.stamp
+    sequence()                           # header.frame_id
+    height, width = take("I"), take("I")
+    encoding = bytes(sequence()).rstrip(b"\0").decode("utf-8", "replace")
+    take("B")                            # is_bigendian
+    step = take("I")
+    return encoding, width, height, step, sequence()

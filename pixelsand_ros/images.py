@@ -155,14 +155,20 @@ def fit_to_canvas(rgba: np.ndarray, w: int, h: int) -> np.ndarray:
     ih, iw = rgba.shape[:2]
     if (iw, ih) == (w, h):
         return rgba
+    ys, xs, (x0, y0) = fit_indices(iw, ih, w, h)
+    out = np.zeros((h, w, 4), np.uint8)
+    out[y0:y0 + len(ys), x0:x0 + len(xs)] = rgba[ys][:, xs]
+    return out
+
+
+def fit_indices(iw: int, ih: int, w: int, h: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """How an iw×ih image fits a w×h canvas: the source rows and columns it
+    keeps (nearest neighbour) and where the fitted block's top-left lands."""
     scale = min(w / iw, h / ih)
     nw, nh = max(1, min(w, round(iw * scale))), max(1, min(h, round(ih * scale)))
     ys = np.minimum((np.arange(nh) + 0.5) * ih / nh, ih - 1).astype(np.intp)
     xs = np.minimum((np.arange(nw) + 0.5) * iw / nw, iw - 1).astype(np.intp)
-    out = np.zeros((h, w, 4), np.uint8)
-    y0, x0 = (h - nh) // 2, (w - nw) // 2
-    out[y0:y0 + nh, x0:x0 + nw] = rgba[ys][:, xs]
-    return out
+    return ys, xs, ((w - nw) // 2, (h - nh) // 2)
 
 
 def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:

@@ -43,7 +43,8 @@ from std_srvs.srv import SetBool, Trigger
 from . import config as C
 from .display import SpeedLines
 from .gl_context import GLUnavailableError
-from .image_codec import OUTPUT_ENCODINGS, check_image_fields, decode_image, encode_frame, encode_png
+from .image_codec import (OUTPUT_ENCODINGS, check_image_fields, decode_image, encode_frame, encode_png,
+                          parse_image_cdr)
 from .images import BUILTINS, builtin, fit_to_canvas, image_file_size, read_png
 from .parameters import PARAMS, Param, coerce, defaults, same_value
 from .resources import share_dir
@@ -400,7 +401,8 @@ class PixelSandNode(Node):
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EXPLOSION_HISTORY))
         self.create_subscription(Point, "~/image_mouse_left", self._on_click, 10)
         self.create_subscription(AccelStamped, "~/force", self._on_force, 10)
-        self.create_subscription(Image, "~/reset_image", self._on_reset_image, 2)
+        # serialized: parsed and decoded off the executor (image_codec.parse_image_cdr says why)
+        self.create_subscription(Image, "~/reset_image", self._on_reset_image, 2, raw=True)
         services = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_HISTORY)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=services)
         self.create_service(SetBool, "~/pause", self._on_pause, qos_profile=services)
@@ -461,14 +463,15 @@ class PixelSandNode(Node):
         self._update_gravity()
 
     @_guarded
-    def _on_reset_image(self, msg: Image) -> None:
+    def _on_reset_image(self, raw: bytes) -> None:
         try:   # the cheap checks here, so a bad message is refused at once
-            check_image_fields(msg.encoding, msg.width, msg.height, msg.step, len(msg.data), IMAGE_MAX_PIXELS)
+            encoding, width, height, step, data = parse_image_cdr(raw)
+            check_image_fields(encoding, width, height, step, len(data), IMAGE_MAX_PIXELS)
         except ValueError as exc:
             return self._refuse("reset_image", str(exc))
         w, h = self.sim.width, self.sim.height
-        args = (msg.encoding, msg.width, msg.height, msg.step, memoryview(msg.data).cast("B"), IMAGE_MAX_PIXELS)
-        self.loader.submit("reset_image", lambda: fit_to_canvas(decode_image(*args), w, h))
+        args = (encoding, width, height, step, data, IMAGE_MAX_PIXELS, (w, h))
+        self.loader.submit("reset_image", lambda: decode_image(*args))
 
     def _apply_loaded(self) -> None:
         """Reset to an image the loader has finished (on the tick after it is ready)."""
