@@ -20,19 +20,18 @@ import moderngl
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture
+from .forces import FAMILIES, active_families
 from .gl_context import create_context
-from .model import (CODE_OFFSET, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target, codes_to_speed, rest_speed2,
-                    speed_to_codes, step_dt)
+from .model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
+                    codes_to_speed, rest_speed2, speed_to_codes, step_dt)
 from .shaders import assemble
 from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
-INTENT_BIAS = 1              # the intent texture stores code + 1, 0 when empty (see common.glsl)
-CODE_MASK = 15               # ... in its low bits; bit 4 flags a resting particle
 
 _shared_ctx: moderngl.Context | None = None
+FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
 _UNSET = object()
 
 
@@ -77,8 +76,10 @@ class GLBackend:
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
-        fields = [field_texture(f, w, h, cfg.seed) for f in cfg.forces if f.kind in FIELD_KINDS]
-        #: every field force's field, one layer each in configuration order
+        self._families = active_families(cfg.forces)
+        fields = [layer for family, members in self._families
+                  for layer in family.field_layers(members, w, h, cfg.seed)]
+        #: the static fields the families read, one layer each (FieldFamily: one per field force)
         self._field = None if not fields else ctx.texture_array(
             (w, h, len(fields)), 4, data=np.stack(fields).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
@@ -101,13 +102,10 @@ class GLBackend:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
-                   "COLOR_SORT": any(f.kind == "color_sort" for f in self.cfg.forces),
-                   "SORT_JITTER": any(f.kind == "color_sort" and f.jitter > 0 for f in self.cfg.forces),
-                   "ACCEL_COUNT": sum(f.kind == "accelerate" for f in self.cfg.forces) or None,
-                   "PIN_COUNT": sum(f.kind == "pin" for f in self.cfg.forces) or None,
-                   "FIELD_COUNT": None if self._field is None else self._field.layers,
                    "FIELD_BINDING": 5 if name == "resolve" else 4}
-        return self.ctx.compute_shader(assemble(name, defines))
+        for family, members in self._families:
+            defines.update(family.defines(members))
+        return self.ctx.compute_shader(assemble(name, defines, self._families))
 
     # -- tile skipping -------------------------------------------------------------
     def _init_tiles(self) -> None:
@@ -185,7 +183,8 @@ class GLBackend:
         textures = list(self._textures.values()) + [t for _, t in self._exports.values()] + self._field_list()
         if self._delete_map:
             textures.append(self._delete_map[1])
-        size = sum(t.width * t.height * t.components * (4 if t.dtype == "f4" else 1) for t in textures)
+        size = sum(t.width * t.height * getattr(t, "layers", 1) * t.components * (4 if t.dtype == "f4" else 1)
+                   for t in textures)
         buffers = [self._gone] + ([self._busy, self._recent, self._tile_args] if self.tiled else [])
         return size + sum(b.size for b in buffers)
 
@@ -405,22 +404,9 @@ class GLBackend:
         self._set(name, "u_borders", tuple(p.borders))
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
-        if p.color_sort is not None:
-            strength, region, jitter = p.color_sort
-            self._set(name, "u_sort_strength", float(np.float32(strength)))
-            self._set(name, "u_sort_region", region)
-            self._set(name, "u_sort_jitter", jitter)
-        if p.accelerations:
-            cast = int if self.codes else float
-            self._set(name, "u_accel", _array([tuple(cast(v) for v in inc) for inc, _ in p.accelerations]))
-            self._set(name, "u_accel_region", _array([region for _, region in p.accelerations]))
-        if p.pins:
-            self._set(name, "u_pin_color", _array([key for key, _ in p.pins]))
-            self._set(name, "u_pin_region", _array([region for _, region in p.pins]))
-        if p.field_forces:
-            self._set(name, "u_field_dt", _array([dt for dt, _, _ in p.field_forces]))
-            self._set(name, "u_field_region", _array([region for _, region, _ in p.field_forces]))
-            self._set(name, "u_field_brake", _array([brake for _, _, brake in p.field_forces]))
+        for family, _ in self._families:
+            family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
+                                self.codes)
 
     def _lazy(self, name: str) -> moderngl.ComputeShader:
         """A program compiled on first use (features a scene may never touch)."""
@@ -498,12 +484,14 @@ def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
     increment (8-bit steps between carried codes) changes nothing at all."""
-    if p.accelerations:
-        uniform = (tuple(p.gravity.tolist()), tuple((tuple(inc.tolist()), r) for inc, r in p.accelerations))
+    accelerations = p.forces.get("accelerate")
+    if accelerations:
+        uniform = (tuple(p.gravity.tolist()), FAMILY_BY_NAME["accelerate"].settle_key(accelerations, p.salt))
     else:
         uniform = tuple(np.sign(p.gravity).tolist())
-    jitter = p.salt if p.color_sort is not None and p.color_sort[2] else None   # its coin changes every step
-    return uniform, (p.pins, p.color_sort, jitter, p.field_forces, tuple(p.borders), p.bounce)
+    others = tuple((name, FAMILY_BY_NAME[name].settle_key(records, p.salt)) for name, records in p.forces.items()
+                   if name != "accelerate")
+    return uniform, (others, tuple(p.borders), p.bounce)
 
 
 def _neutral(uniform: tuple) -> bool:
@@ -513,11 +501,6 @@ def _neutral(uniform: tuple) -> bool:
 def _same_forces(key: tuple[tuple, tuple], last: tuple[tuple, tuple] | None) -> bool:
     """Whether a pass with forces ``key`` leaves a tile settled under ``last`` as it is."""
     return last is not None and key[1] == last[1] and (_neutral(key[0]) or key[0] == last[0])
-
-
-def _array(values: list) -> object:
-    """A uniform array's value as moderngl takes it: a one-element array bare."""
-    return values[0] if len(values) == 1 else values
 
 
 def _chunks(items: tuple, size: int) -> Iterator[list]:

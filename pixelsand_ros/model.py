@@ -23,6 +23,12 @@ LEAVE = 9     # moves out through an open side and is gone
 #: Border kinds, in the order the shaders encode them.
 BORDER_CODES = {"closed": 0, "open": 1, "bounce": 2}
 
+#: The GL intent textures store code + INTENT_BIAS for a particle and 0 for an
+#: empty pixel, in the bits CODE_MASK; REST_BIT flags a particle resting.
+INTENT_BIAS = 1
+CODE_MASK = 15
+REST_BIT = 16
+
 #: 8-bit mode: speed codes s in [-127, 127] (1 code = max_speed/127 px/s),
 #: move codes m (1 code = 1/254 px, so one step of speed s moves 2s codes
 #: exactly); both stored as byte = code + 128.

@@ -10,12 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from .config import SimConfig
-from .forces import FIELD_KINDS, field_texture
-from .model import (LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target, rest_speed2,
+from .forces import active_families
+from .model import (BORDER_CODES, LEAVE, MOVE_CODES_PER_PX, NONE, RING, SPEED_CODE_MAX, clamp_target, rest_speed2,
                     codes_to_speed, opposite, pixel_coin, scan_ring, speed_color, speed_to_codes, step_dt)
 from .step_params import Explosion, StepParams
 
 F32 = np.float32
+CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
 #: ring index of the unit move (ix, iy), looked up at (iy + 1) * 3 + (ix + 1)
 _MOVE_INDEX = np.full(9, NONE, np.int32)
 for _i, (_dx, _dy) in enumerate(RING):
@@ -79,6 +80,14 @@ class FloatArith:
     def transfer(self, ratio: float, v):
         return F32(ratio) * v
 
+    def times(self, factor: float, v):
+        """A speed times a factor (a multiply force)."""
+        return v * F32(factor)
+
+    def as_speed(self, v):
+        """A float32 px/s speed (change) as this precision stores it."""
+        return v
+
     def to_speed(self, v):
         return v
 
@@ -132,6 +141,14 @@ class CodeArith:
     def transfer(self, ratio: float, v):
         return round_half_away(F32(ratio) * v.astype(np.float32)).astype(np.int32)
 
+    def times(self, factor: float, v):
+        """A speed times a factor (a multiply force), rounded to a code."""
+        return round_half_away(v.astype(np.float32) * F32(factor)).astype(np.int32)
+
+    def as_speed(self, v):
+        """A float32 px/s speed (change) as codes, rounded halves away from zero."""
+        return round_half_away(v * self.scale).astype(np.int32)
+
     def to_speed(self, v):
         return codes_to_speed(v, float(self.max_speed))
 
@@ -157,8 +174,10 @@ class NumpyBackend:
         self.intent = np.full((h, w), NONE, np.int32)
         self.delete = np.full((h, w), NONE, np.int32)
         self.gone = 0
-        #: one HxWx4 field per field force, in configuration order
-        self.fields = [field_texture(f, w, h, cfg.seed) for f in cfg.forces if f.kind in FIELD_KINDS]
+        self.families = active_families(cfg.forces)
+        #: the static HxWx4 fields the families read, in their order (FieldFamily: one per field force)
+        self.fields = [layer for family, members in self.families
+                       for layer in family.field_layers(members, w, h, cfg.seed)]
         self.ys, self.xs = np.mgrid[0:h, 0:w]     # pixel indices, made once (regions, sliding)
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
@@ -254,36 +273,35 @@ class NumpyBackend:
         vx, vy = self.vel[..., 0].copy(), self.vel[..., 1].copy()
         for e in p.explosions:
             self._explode(e, filled, vx, vy)
-        if p.color_sort is not None:          # set, then multiply, then add (the original's order)
-            vx, vy = self._color_sort(*p.color_sort, p.salt, vx, vy)
-        for f, (_, region, factor) in zip(self.fields, p.field_forces):
-            vx, vy = self._field_brake(f, region, factor, vx, vy)
+        for family, _ in self.families:       # set, then multiply, then add (the original's order)
+            vx, vy = family.cpu_set(self, p.forces[family.name], vx, vy, p.salt)
+        for family, _ in self.families:
+            vx, vy = family.cpu_multiply(self, p.forces[family.name], vx, vy, p.salt)
         vx = vx + p.gravity[0]
         vy = vy + p.gravity[1]
-        for inc, region in p.accelerations:
-            inside = self._in_region(region)
-            vx, vy = np.where(inside, vx + inc[0], vx), np.where(inside, vy + inc[1], vy)
-        for f, (dt, region, _) in zip(self.fields, p.field_forces):
-            dvx, dvy = self._field_push(f, dt, region)
-            vx, vy = vx + dvx, vy + dvy
+        for family, _ in self.families:
+            vx, vy = family.cpu_add(self, p.forces[family.name], vx, vy, p.salt)
         pushed = np.zeros(filled.shape, bool)     # a speed component taken by a wall or a resting particle
         left, right, top, bottom = p.borders
         for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
                                           (right, vx, (slice(None), -1), 1),
                                           (top, vy, (0, slice(None)), -1),
                                           (bottom, vy, (-1, slice(None)), 1)):
-            if kind == 1:       # open: nothing
+            if kind == OPEN:    # nothing
                 continue
             strip = axis[edge]
             out = strip * outward > 0
-            factor = 0.0 if kind == 0 else p.bounce
+            factor = 0.0 if kind == CLOSED else p.bounce
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
-            if kind == 0:
+            if kind == CLOSED:
                 pushed[edge] |= out
         if self.cfg.resting:
             vx, vy = self._support(vx, vy, pushed)
         vx, vy = a.clamp(vx, vy)
-        held = self._pinned(p)
+        held = None
+        for family, _ in self.families:
+            mask = family.cpu_hold(self, p.forces[family.name])
+            held = mask if held is None or mask is None else held | mask
         if held is not None:    # after every force, and the move too: a pinned particle never steps
             vx, vy = np.where(held, a.zero, vx), np.where(held, a.zero, vy)
             self.move = np.where(held[..., None], a.zero, self.move).astype(self.move.dtype)
@@ -309,61 +327,10 @@ class NumpyBackend:
         pushed |= sup_y | sup_x
         return np.where(sup_x, zero, vx), np.where(sup_y, zero, vy)
 
-    def _pinned(self, p: StepParams) -> np.ndarray | None:
-        """Pixels a pin force holds this step (mirrors pinned in intent_rule.glsl)."""
-        if not p.pins:
-            return None
-        held = np.zeros(self.color.shape[:2], bool)
-        for key, region in p.pins:
-            match = self._in_region(region)
-            if key[3]:
-                match &= (self.color[..., :3] == np.array(key[:3], np.uint8)).all(-1)
-            held |= match
-        return held
-
-    def _in_region(self, region) -> np.ndarray:
+    def in_region(self, region) -> np.ndarray:
+        """The pixels of a region (x0, y0, x1, y1 px, end exclusive)."""
         x0, y0, x1, y1 = region
         return (self.xs >= x0) & (self.ys >= y0) & (self.xs < x1) & (self.ys < y1)
-
-    def _field_brake(self, field: np.ndarray, region, factor: float, vx, vy):
-        """Inside a collect target: speed times the brake factor (a multiply force)."""
-        braked = self._in_region(region) & (field[..., 2] > F32(0.5))
-        if isinstance(self.arith, CodeArith):
-            bx = round_half_away(vx.astype(np.float32) * F32(factor)).astype(np.int32)
-            by = round_half_away(vy.astype(np.float32) * F32(factor)).astype(np.int32)
-        else:
-            bx, by = vx * F32(factor), vy * F32(factor)
-        return np.where(braked, bx, vx), np.where(braked, by, vy)
-
-    def _field_push(self, field: np.ndarray, dt: float, region) -> tuple[np.ndarray, np.ndarray]:
-        """Speed change from a static field (mirrors field_push in intent_rule.glsl)."""
-        inside = self._in_region(region)
-        dvx, dvy = field[..., 0] * F32(dt), field[..., 1] * F32(dt)
-        if isinstance(self.arith, CodeArith):
-            dvx = round_half_away(dvx * self.arith.scale).astype(np.int32)
-            dvy = round_half_away(dvy * self.arith.scale).astype(np.int32)
-        return np.where(inside, dvx, self.arith.zero), np.where(inside, dvy, self.arith.zero)
-
-    def _color_sort(self, strength: float, region, jitter: float, salt: int,
-                    vx, vy) -> tuple[np.ndarray, np.ndarray]:
-        """Speeds with the colour sort set where it acts (mirrors intent_rule.glsl)."""
-        h, w = self.color.shape[:2]
-        inside = self._in_region(region)
-        tx = (F32(1) - self.color[..., 0].astype(np.float32) / F32(255)) * F32(w)
-        ty = (F32(1) - self.color[..., 1].astype(np.float32) / F32(255)) * F32(h)
-        dx, dy = tx - self.xc, ty - self.yc
-        dist = np.sqrt(dx * dx + dy * dy)
-        pull = np.minimum(F32(strength), dist)
-        sx, sy = dx / dist * pull, dy / dist * pull
-        if jitter != 0:    # a sideways component, to one side or the other by a coin (intent_rule.glsl)
-            side = (pixel_coin(self.xs, self.ys, salt) * 2 - 1).astype(np.float32) * F32(jitter)
-            sx, sy = sx + -sy * side, sy + sx * side
-        if isinstance(self.arith, CodeArith):
-            sx = round_half_away(sx * self.arith.scale).astype(np.int32)
-            sy = round_half_away(sy * self.arith.scale).astype(np.int32)
-        zero = dist == 0
-        sx, sy = np.where(zero, self.arith.zero, sx), np.where(zero, self.arith.zero, sy)
-        return np.where(inside, sx, vx), np.where(inside, sy, vy)
 
     def _explode(self, e: Explosion, filled, vx, vy) -> None:
         """Add one explosion to vx, vy in place, then clamp; inside its bounding box only."""
@@ -397,7 +364,7 @@ class NumpyBackend:
         h, w = filled.shape
         tx = np.arange(w)[None, :] + ix
         ty = np.arange(h)[:, None] + iy
-        left, right, top, bottom = (k != 1 for k in p.borders)   # True = not open
+        left, right, top, bottom = (k != OPEN for k in p.borders)
         blocked = ((tx < 0) & left) | ((tx >= w) & right) | ((ty < 0) & top) | ((ty >= h) & bottom)
         outside = (tx < 0) | (tx >= w) | (ty < 0) | (ty >= h)
         intent = _MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]

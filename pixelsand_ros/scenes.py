@@ -150,18 +150,9 @@ MAX_EMITTER_RATE = 1e6        # particles/s
 MAX_ENTRIES = 64
 #: firings of one timed explosion in one frame at most; more (a long frame) are dropped
 MAX_FIRINGS_PER_FRAME = 8
-_FORCE = {"kind": "string", "strength": "number", "region": "mapping", "start": "number", "duration": "number",
-          "cell": "int", "angle": "number", "point": "pair", "window": "int", "seed": "int",
-          "target": "string", "brake": "number", "vector": "pair", "magnitude": "number", "color": "list",
-          "jitter": "number", "tile": "bool"}
-#: keys only some kinds take
-_KIND_KEYS = {"color_sort": {"jitter"}, "noise_wind": {"cell", "angle", "point", "window", "seed", "tile"},
-              "collect": {"target", "brake"}, "accelerate": {"vector", "angle", "magnitude"},
-              "pin": {"color"}}
-#: kinds without a strength key (accelerate gives a vector or a magnitude)
-_NO_STRENGTH = {"accelerate", "pin"}
+#: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
+_FORCE_COMMON = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
-_FORCE_KINDS = tuple(_KIND_KEYS)
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
             "stop": "number"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
@@ -235,18 +226,19 @@ def parse_scene(data: Any, source: str) -> Scene:
 
 
 def _force(i: int, f: Any) -> Any:
-    from .forces import Accelerate, Collect, ColorSort, NoiseWind, Pin, Region
+    from .forces import KINDS, Region
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
-    _check_keys(where, f, _FORCE)
     kind = f.get("kind")
-    if kind not in _FORCE_KINDS:
-        raise SceneError(f"{where}.kind: must be one of {', '.join(_FORCE_KINDS)}, got {kind!r}")
-    allowed = _KIND_KEYS[kind] | (set() if kind in _NO_STRENGTH else {"strength"})
-    extra = (set(f) & set().union(*_KIND_KEYS.values(), {"strength"})) - allowed
+    if kind not in KINDS:
+        raise SceneError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
+    cls = KINDS[kind]
+    any_kind = {**_FORCE_COMMON, **{k: t for c in KINDS.values() for k, t in c.SCENE_KEYS.items()}}
+    _check_keys(where, f, any_kind)
+    extra = set(f) - set(_FORCE_COMMON) - set(cls.SCENE_KEYS)
     if extra:
         raise SceneError(f"{where}: {', '.join(sorted(extra))} does not apply to {kind}")
-    if "strength" not in f and kind not in _NO_STRENGTH:
+    if "strength" in cls.SCENE_KEYS and "strength" not in f:
         raise SceneError(f"{where}: needs strength")
     region = f.get("region", {})
     _check_keys(f"{where}.region", region, _REGION)
@@ -254,20 +246,7 @@ def _force(i: int, f: Any) -> Any:
         reg = Region(tuple(region.get("rect", (0.0, 0.0, 1.0, 1.0))), tuple(region.get("rate", (0.0,) * 4)))
         life = {"region": reg, "start": float(f.get("start", 0.0)),
                 "duration": None if f.get("duration") is None else float(f["duration"])}
-        if kind == "color_sort":
-            return ColorSort(float(f["strength"]), jitter=float(f.get("jitter", 0.0)), **life)
-        if kind == "accelerate":
-            return Accelerate(vector=None if "vector" not in f else tuple(f["vector"]),
-                              angle=f.get("angle"), magnitude=f.get("magnitude"), **life)
-        if kind == "pin":
-            return Pin(color=None if "color" not in f else tuple(f["color"]), **life)
-        if kind == "collect":
-            if "target" not in f:
-                raise SceneError(f"{where}: collect needs a target image (builtin:NAME or a PNG path)")
-            return Collect(f["target"], float(f["strength"]), float(f.get("brake", 30.0)), **life)
-        return NoiseWind(float(f["strength"]), cell=f.get("cell", 24), angle=float(f.get("angle", 0.0)),
-                         point=None if "point" not in f else tuple(float(v) for v in f["point"]),
-                         window=f.get("window", 3), seed=f.get("seed", 0), tile=f.get("tile", False), **life)
+        return cls.from_scene(f, life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
 

@@ -2,14 +2,20 @@
 
 A program is its pass file behind common.glsl, with #defines for exactly the
 features it is built with, so nothing unused is compiled. A pass file that
-says ``#include_rule`` gets intent_rule.glsl there.
+says ``#include_rule`` gets intent_rule.glsl there, and intent_rule.glsl's
+``#include_forces`` the GLSL of each force family in use
+(``shaders/forces/<name>.glsl``), with each family's statements for a phase
+of the force step in the macros ``FORCES_SET``, ``FORCES_MULTIPLY``,
+``FORCES_ADD`` and ``FORCES_HOLD``.
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Mapping
+from typing import Mapping, Sequence
 
+from . import model
+from .forces import PHASES
 from .resources import shader_path
 
 GLSL_VERSION = "#version 430\n"
@@ -20,8 +26,9 @@ def _read(name: str) -> str:
     return shader_path(name).read_text()
 
 
-def assemble(pass_name: str, defines: Mapping[str, object]) -> str:
-    """Source of ``shaders/<pass_name>.glsl`` with common.glsl and ``defines``.
+def assemble(pass_name: str, defines: Mapping[str, object], families: Sequence = ()) -> str:
+    """Source of ``shaders/<pass_name>.glsl`` with common.glsl and ``defines``,
+    and the force ``families`` ((family, its forces) pairs) in use.
 
     A define whose value is ``True`` is written without a value; ``False`` or
     ``None`` leaves it out.
@@ -32,9 +39,41 @@ def assemble(pass_name: str, defines: Mapping[str, object]) -> str:
             lines.append(f"#define {key}\n")
         elif value not in (False, None):
             lines.append(f"#define {key} {value}\n")
+    lines.append(MODEL_CONSTANTS)
     lines.append(_read("common.glsl"))
     body = _read(pass_name + ".glsl")
     if "#include_rule" in body:   # the intent rule shared by the intent and resolve passes
-        body = body.replace("#include_rule", f"#line 1 2\n{_read('intent_rule.glsl')}\n#line 1 1")
+        body = body.replace("#include_rule", f"#line 1 2\n{_rule(families)}\n#line 1 1")
     lines.append(f"#line 1 1\n{body}")
     return "".join(lines)
+
+
+def _model_constants() -> str:
+    """Every number the shaders share with the Python side, from model.py (typed once)."""
+    move_index = [model.NONE] * 9
+    for i, (dx, dy) in enumerate(model.RING):
+        move_index[(dy + 1) * 3 + dx + 1] = i
+    consts = {"NONE": f"{model.NONE}u", "LEAVE": f"{model.LEAVE}u", "INTENT_BIAS": f"{model.INTENT_BIAS}u",
+              "CODE_MASK": f"{model.CODE_MASK}u", "REST_BIT": f"{model.REST_BIT}u",
+              "SCAN_BACKWARDS": f"{model.SCAN_BACKWARDS}u", "SPEED_CODE_MAX": model.SPEED_CODE_MAX,
+              "MOVE_CODES_PER_PX": model.MOVE_CODES_PER_PX, "CODE_OFFSET": model.CODE_OFFSET,
+              **{kind.upper(): code for kind, code in model.BORDER_CODES.items()}}
+    lines = [f"const {'uint' if str(v).endswith('u') else 'int'} {k} = {v};" for k, v in consts.items()]
+    lines.append("const ivec2 RING[8] = ivec2[8](" + ", ".join(f"ivec2({dx}, {dy})" for dx, dy in model.RING) + ");")
+    lines.append("// ring index of a unit move (dx, dy), at (dy + 1) * 3 + (dx + 1)")
+    lines.append("const uint MOVE_INDEX[9] = uint[9](" + ", ".join(f"{k}u" for k in move_index) + ");")
+    return "// from pixelsand_ros/model.py\n" + "\n".join(lines) + "\n"
+
+
+MODEL_CONSTANTS = _model_constants()
+
+
+def _rule(families: Sequence) -> str:
+    """intent_rule.glsl with the force families' GLSL and phase statements in it."""
+    hooks = "".join(f"#define FORCES_{phase.upper()} "
+                    + " ".join(family.calls[phase] for family, _ in families if phase in family.calls) + "\n"
+                    for phase in PHASES)
+    snippets = "".join(f"#line 1 {3 + i}\n{_read(f'forces/{family.name}.glsl')}\n"
+                       for i, (family, _) in enumerate(families))   # source string 3 + i: the i-th family
+    before, after = _read("intent_rule.glsl").split("#include_forces\n", 1)
+    return f"{before}{hooks}{snippets}#line {before.count(chr(10)) + 2} 2\n{after}"

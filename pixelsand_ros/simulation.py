@@ -16,7 +16,7 @@ import numpy as np
 from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
-from .forces import FIELD_KINDS, NO_REGION, brake_factor, field_ticks, find
+from .forces import StepClock, active_families
 from .step_params import Explosion, StepParams
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
@@ -74,7 +74,8 @@ class Simulation:
         self._steps = 0
         self._carry = 0.0                      # fraction of a step carried between frames
         self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
-        self._accel_carry: dict[int, np.ndarray] = {}   # the same, per accelerate force
+        self._accel_carry: dict[object, np.ndarray] = {}   # the same, per accelerate force
+        self._families = active_families(self._config.forces)
         self._pending: list[Explosion] = []
 
     # -- configuration ---------------------------------------------------------
@@ -238,33 +239,21 @@ class Simulation:
                           gravity=self._gravity_increment(),
                           salt=step_salt(cfg.seed, self._steps),
                           explosions=explosions,
-                          color_sort=self._color_sort_params(),
-                          field_forces=self._field_params(),
-                          accelerations=self._accel_params(),
-                          pins=self._pin_params(),
+                          forces=self._force_records(),
                           borders=tuple(BORDER_CODES[b] for b in cfg.borders),
                           bounce=cfg.bounce,
                           transfer_ratio=cfg.transfer_ratio)
 
-    def _color_sort_params(self):
-        force = find(self._config.forces, ("color_sort",))
-        if force is None:
-            return None
-        region = force.region_at(self.sim_time, self.dt, self.width, self.height)
-        return (force.strength, region, float(np.float32(force.jitter)))
+    def _force_records(self) -> dict[str, tuple]:
+        """This step's records of every force family in use."""
+        cfg = self._config
+        clock = StepClock(t=self.sim_time, dt=self.dt, steps=self._steps, width=cfg.width, height=cfg.height,
+                          max_speed=cfg.max_speed, codes=cfg.precision == "rgba8", increment=self._carried)
+        return {family.name: family.records(members, clock) for family, members in self._families}
 
-    def _field_params(self) -> tuple:
-        """(time it acts for, region px, brake) of each field force, in configuration order."""
-        out = []
-        t = self.sim_time
-        for force in (f for f in self._config.forces if f.kind in FIELD_KINDS):
-            k = field_ticks(force.strength, self._config.max_speed, self.dt, self._config.precision == "rgba8")
-            if not force.active(t, self.dt) or self._steps % k:
-                out.append((0.0, NO_REGION, 1.0))
-                continue
-            dt = float(np.float32(self.dt) * np.float32(k))
-            out.append((dt, force.region.pixels(t, self.width, self.height), brake_factor(force, dt)))
-        return tuple(out)
+    def _carried(self, accel: Sequence[float], key) -> np.ndarray:
+        """This step's increment of an acceleration whose rgba8 carry is kept under ``key``."""
+        return self._increment(accel, self._accel_carry.setdefault(key, np.zeros(2)))
 
     def _gravity_increment(self) -> np.ndarray:
         return self._increment(self._config.gravity, self._gravity_carry)
@@ -281,28 +270,6 @@ class Simulation:
         whole = np.clip(np.trunc(carry), -GRAVITY_CODES_CAP, GRAVITY_CODES_CAP)
         carry -= np.trunc(carry)
         return whole.astype(np.int32)
-
-    def _accel_params(self) -> tuple:
-        """(increment, region px) of each accelerate force; its carry moves only while it acts."""
-        out = []
-        idle = np.zeros(2, np.float32 if self._config.precision == "float" else np.int32)
-        t = self.sim_time
-        for i, force in enumerate(f for f in self._config.forces if f.kind == "accelerate"):
-            if force.active(t, self.dt):
-                carry = self._accel_carry.setdefault(i, np.zeros(2))
-                region = force.region.pixels(t, self.width, self.height)
-                out.append((self._increment(force.acceleration, carry), region))
-            else:
-                out.append((idle, NO_REGION))
-        return tuple(out)
-
-    def _pin_params(self) -> tuple:
-        """(colour key, region px) of each pin force: key (r, g, b, 1), or 0s for any colour."""
-        out = []
-        for force in (f for f in self._config.forces if f.kind == "pin"):
-            key = (0, 0, 0, 0) if force.color is None else (*force.color, 1)
-            out.append((tuple(int(v) for v in key), force.region_at(self.sim_time, self.dt, self.width, self.height)))
-        return tuple(out)
 
     def advance(self, seconds: float, time_scale: float = 1.0,
                 max_substeps: int | None = None, deadline: float | None = None) -> FrameResult:

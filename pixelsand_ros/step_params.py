@@ -4,6 +4,7 @@ either backend, so both see exactly the same numbers."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
@@ -30,16 +31,9 @@ class StepParams:
     scan_order: int            # the gather scan: start and direction (model.scan_order)
     gravity: np.ndarray
     salt: int = 0
-    #: colour sort: (strength px/s, region x0, y0, x1, y1 px, jitter); an
-    #: empty region when it does not act this step
-    color_sort: tuple[float, tuple[int, int, int, int], float] | None = None
-    #: field forces (noise winds, collects) in configuration order: (time it acts for this step s,
-    #: region px, brake factor); an empty region when it does not act this step
-    field_forces: tuple[tuple[float, tuple[int, int, int, int], float], ...] = field(default=())
-    #: accelerate forces in configuration order: (speed increment of this step as gravity's, region px)
-    accelerations: tuple[tuple[np.ndarray, tuple[int, int, int, int]], ...] = field(default=())
-    #: pin forces in configuration order: ((r, g, b, 1) or (0, 0, 0, 0) for any colour, region px)
-    pins: tuple[tuple[tuple[int, int, int, int], tuple[int, int, int, int]], ...] = field(default=())
+    #: this step's records of each force family the configuration uses (pixelsand_ros.forces),
+    #: by family name, one record per force in configuration order
+    forces: Mapping[str, tuple] = field(default_factory=dict)
     explosions: tuple[Explosion, ...] = field(default=())
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5

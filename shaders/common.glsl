@@ -9,22 +9,14 @@ layout(local_size_x = LOCAL_X, local_size_y = LOCAL_Y) in;
 
 uniform ivec2 u_size;
 
-const ivec2 RING[8] = ivec2[8](ivec2(1, 0), ivec2(1, 1), ivec2(0, 1), ivec2(-1, 1),
-                               ivec2(-1, 0), ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1));
-// ring index of a unit move (dx, dy), at (dy + 1) * 3 + (dx + 1)
-const uint MOVE_INDEX[9] = uint[9](5u, 6u, 7u, 4u, 8u, 0u, 3u, 2u, 1u);
-const uint NONE = 8u;
-const uint LEAVE = 9u;
-// The intent texture stores code + 1 for a particle and 0 for an empty pixel:
-// the 0 an out-of-bounds imageLoad returns then also means "nothing there",
-// reads back as 0xFFFFFFFF after the bias (matching no ring index, no LEAVE),
-// and neighbour scans need no bounds checks.
-const uint INTENT_BIAS = 1u;
-// Above the code (bits 0-3), bit 4 flags a particle that rests this step
-// (SimConfig.resting); CODE_MASK leaves the code.
-const uint REST_BIT = 16u;
-const uint CODE_MASK = 15u;
-const int OPEN = 1;
+// RING, MOVE_INDEX, NONE, LEAVE, the border codes (CLOSED, OPEN, BOUNCE), the
+// 8-bit scales and the intent-texture bits come from model.py (the assembler
+// writes them above). The intent texture stores code + INTENT_BIAS for a
+// particle and 0 for an empty pixel: the 0 an out-of-bounds imageLoad returns
+// then also means "nothing there", reads back as 0xFFFFFFFF after the bias
+// (matching no ring index, no LEAVE), and neighbour scans need no bounds
+// checks. Above the code (CODE_MASK), REST_BIT flags a particle that rests
+// this step (SimConfig.resting).
 
 #ifdef TILED
 // Only the tiles in the list run (one workgroup per tile): see tiles.glsl,
@@ -47,27 +39,27 @@ bool inside(ivec2 p) {
 uint opposite(uint k) { return (k + 4u) & 7u; }
 // ring index of the j-th neighbour a gather scan of `order` looks at: from its start (bits 0-2),
 // clockwise or, with bit 3 set, counter-clockwise (model.scan_ring)
-uint scan_ring(uint j, uint order) { return ((order & 8u) != 0u ? order - j : order + j) & 7u; }
+uint scan_ring(uint j, uint order) { return ((order & SCAN_BACKWARDS) != 0u ? order - j : order + j) & 7u; }
 
 float round_half_away(float x) { return sign(x) * floor(abs(x) + 0.5); }
 vec2 round_half_away(vec2 x) { return sign(x) * floor(abs(x) + 0.5); }
 
 #ifdef PRECISION_RGBA8
-// 8-bit mode: integer speed codes (1 = max_speed/127 px/s) and move codes
-// (1 = 1/254 px), stored as code + 128.
+// 8-bit mode: integer speed codes (1 = max_speed/SPEED_CODE_MAX px/s) and move
+// codes (1 = 1/MOVE_CODES_PER_PX px), stored as code + CODE_OFFSET.
 #define SVEC2 ivec2
 #define SVEC4 ivec4
 #define SCALAR int
 #define STATE_FMT rgba8ui
 #define STATE_IMG uimage2D
-SVEC4 decode(uvec4 b) { return ivec4(b) - 128; }
-uvec4 encode(SVEC4 s) { return uvec4(s + 128); }
+SVEC4 decode(uvec4 b) { return ivec4(b) - CODE_OFFSET; }
+uvec4 encode(SVEC4 s) { return uvec4(s + CODE_OFFSET); }
 
 SVEC2 clamp_speed(SVEC2 v) {
     precise vec2 f = vec2(v);
     precise float m2 = f.x * f.x + f.y * f.y;
-    if (m2 > 16129.0) {
-        precise float s = 127.0 / sqrt(m2);
+    if (m2 > float(SPEED_CODE_MAX * SPEED_CODE_MAX)) {
+        precise float s = float(SPEED_CODE_MAX) / sqrt(m2);
         precise vec2 scaled = f * s;
         return ivec2(trunc(scaled));
     }
@@ -87,8 +79,8 @@ SVEC2 transfer(float ratio, SVEC2 v) {
 // move += 2v codes; returns the whole-pixel step and leaves the remainder in m
 int accumulate(inout int m, int v) {
     m = m + 2 * v;
-    int step = int(m >= 127) - int(m <= -127);
-    m = m - step * 254;
+    int step = int(m >= MOVE_CODES_PER_PX / 2) - int(m <= -(MOVE_CODES_PER_PX / 2));
+    m = m - step * MOVE_CODES_PER_PX;
     return step;
 }
 #else

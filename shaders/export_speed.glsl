@@ -16,7 +16,7 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p)) return;
 #ifdef PRECISION_RGBA8
-    vec2 v = vec2(decode(imageLoad(u_state, p)).xy) * (u_max_speed / 127.0);
+    vec2 v = vec2(decode(imageLoad(u_state, p)).xy) * (u_max_speed / float(SPEED_CODE_MAX));
 #else
     vec2 v = decode(imageLoad(u_state, p)).xy;
 #endif

@@ -6,21 +6,21 @@
 // of the previous step (0: empty at its start; REST_BIT: rested in it).
 
 uniform SVEC2 u_gravity;     // speed increment of this step
-uniform ivec4 u_borders;     // left, right, top, bottom: 0 closed, 1 open, 2 bounce
+uniform ivec4 u_borders;     // left, right, top, bottom: CLOSED, OPEN or BOUNCE
 uniform float u_bounce;
 
-float wall_factor(int kind) { return kind == 0 ? 0.0 : u_bounce; }
+float wall_factor(int kind) { return kind == CLOSED ? 0.0 : u_bounce; }
 
 // a speed component c that points (`into`) a side of kind `kind`: a closed
 // side zeroes it (and marks it `pushed`), a bounce side reflects it, an open
 // one lets it be
 SCALAR wall(SCALAR c, bool into, int kind, inout bool pushed) {
     if (!into || kind == OPEN) return c;
-    pushed = pushed || kind == 0;
+    pushed = pushed || kind == CLOSED;
     return reflect_speed(c, wall_factor(kind));
 }
 
-#if defined(COLOR_SORT) || defined(FIELD_COUNT) || defined(ACCEL_COUNT) || defined(PIN_COUNT)
+// for the force families (shaders/forces/*.glsl): a region test and a float px/s speed as stored
 bool in_region(ivec2 p, ivec4 r) { return all(greaterThanEqual(p, r.xy)) && all(lessThan(p, r.zw)); }
 
 #ifdef PRECISION_RGBA8
@@ -28,7 +28,6 @@ uniform float u_code_scale;      // speed codes per px/s
 SVEC2 as_speed(vec2 v) { precise vec2 codes = v * u_code_scale; return ivec2(round_half_away(codes)); }
 #else
 SVEC2 as_speed(vec2 v) { return v; }
-#endif
 #endif
 
 #if defined(SLIDING) || defined(SORT_JITTER)
@@ -44,29 +43,7 @@ int pixel_coin(ivec2 p) {
 }
 #endif
 
-#ifdef COLOR_SORT
-uniform float u_sort_strength;   // px/s
-uniform ivec4 u_sort_region;     // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
-uniform float u_sort_jitter;     // sideways share of the pull
-
-// colour sort, a set force: speed min(strength, distance) toward ((1 - r)·W, (1 - g)·H)
-SVEC2 color_sort(ivec2 p, uvec4 c, SVEC2 v) {
-    if (!in_region(p, u_sort_region)) return v;
-    precise vec2 target = (vec2(1.0) - vec2(c.rg) / 255.0) * vec2(u_size);
-    precise vec2 d = target - (vec2(p) + 0.5);
-    precise float dist = sqrt(d.x * d.x + d.y * d.y);
-    if (dist == 0.0) return SVEC2(0);
-    precise float pull = min(u_sort_strength, dist);
-    precise vec2 toward = vec2(d.x / dist * pull, d.y / dist * pull);
-#ifdef SORT_JITTER
-    // a sideways component, to one side or the other by a coin (numpy_backend._color_sort)
-    precise float side = float(pixel_coin(p) * 2 - 1) * u_sort_jitter;
-    precise vec2 turned = vec2(toward.x + -toward.y * side, toward.y + toward.x * side);
-    toward = turned;
-#endif
-    return as_speed(toward);
-}
-#endif
+#include_forces
 
 #ifdef SLIDING
 
@@ -112,75 +89,15 @@ bool supported(ivec2 p, int dy) {
 }
 #endif
 
-#ifdef FIELD_COUNT
-// static fields (noise winds, collects), one layer each in configuration order, read as
-// float32 by both backends: pull x, y in px/s², and a brake mask (collect's target)
-layout(binding = FIELD_BINDING, rgba32f) readonly uniform image2DArray u_field;
-uniform float u_field_dt[FIELD_COUNT];        // how long each acts this step (8-bit: several steps at once)
-uniform ivec4 u_field_region[FIELD_COUNT];    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
-uniform float u_field_brake[FIELD_COUNT];     // the multiply inside the brake mask
-
-SVEC2 field_push(ivec2 p, int i) {
-    if (!in_region(p, u_field_region[i])) return SVEC2(0);
-    precise vec2 dv = imageLoad(u_field, ivec3(p, i)).xy * u_field_dt[i];
-    return as_speed(dv);
-}
-
-SVEC2 field_brake(ivec2 p, SVEC2 v, int i) {
-    if (!in_region(p, u_field_region[i]) || imageLoad(u_field, ivec3(p, i)).z <= 0.5) return v;
-#ifdef PRECISION_RGBA8
-    precise vec2 braked = vec2(v) * u_field_brake[i];
-    return ivec2(round_half_away(braked));
-#else
-    precise vec2 braked = v * u_field_brake[i];
-    return braked;
-#endif
-}
-#endif
-
-#ifdef ACCEL_COUNT
-// accelerate forces, in configuration order: this step's speed increment and region
-uniform SVEC2 u_accel[ACCEL_COUNT];
-uniform ivec4 u_accel_region[ACCEL_COUNT];
-#endif
-
-#ifdef PIN_COUNT
-uniform ivec4 u_pin_color[PIN_COUNT];    // (r, g, b, 1): that colour only; (0, 0, 0, 0): any
-uniform ivec4 u_pin_region[PIN_COUNT];
-
-bool pinned(ivec2 p, uvec4 c) {
-    bool held = false;
-    for (int i = 0; i < PIN_COUNT; ++i) {
-        ivec4 key = u_pin_color[i];
-        held = held || (in_region(p, u_pin_region[i]) && (key.w == 0 || all(equal(ivec3(c.rgb), key.rgb))));
-    }
-    return held;
-}
-#endif
-
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
 // returns its intent code as the intent texture stores it (code +
 // INTENT_BIAS, with REST_BIT when it rests).
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     SVEC2 v = s.xy;
-#ifdef COLOR_SORT
-    v = color_sort(p, c, v);     // set, then multiply, then add (the original's order)
-#endif
-#ifdef FIELD_COUNT
-    for (int i = 0; i < FIELD_COUNT; ++i) v = field_brake(p, v, i);    // multiply, in configuration order
-#endif
+    FORCES_SET          // the force families in use: set, then multiply, then add (the original's order)
+    FORCES_MULTIPLY
     v = v + u_gravity;
-#ifdef ACCEL_COUNT
-    for (int i = 0; i < ACCEL_COUNT; ++i) {
-        if (in_region(p, u_accel_region[i])) v = v + u_accel[i];
-    }
-#endif
-#ifdef FIELD_COUNT
-    for (int i = 0; i < FIELD_COUNT; ++i) {     // add, in configuration order
-        precise SVEC2 with_field = v + field_push(p, i);
-        v = with_field;
-    }
-#endif
+    FORCES_ADD
     bool pushed = false;     // a closed wall or (REST) a resting particle took a speed component
     v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);
     v.x = wall(v.x, p.x == u_size.x - 1 && v.x > SCALAR(0), u_borders.y, pushed);
@@ -194,14 +111,12 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
 
     SCALAR mx = s.z, my = s.w;
     bool held = false;
-#ifdef PIN_COUNT
-    held = pinned(p, c);
+    FORCES_HOLD
     if (held) {                  // after every force; with the move zeroed it never steps
         v = SVEC2(0);
         mx = SCALAR(0);
         my = SCALAR(0);
     }
-#endif
     bool rests = held;
 #ifdef REST
     rests = rests || (pushed && slow(v)) || (rested_before(p) && v == SVEC2(0));

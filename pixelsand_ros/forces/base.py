@@ -1,0 +1,166 @@
+"""What every force shares: its region and lifetime, the per-step clock it
+reads, and the :class:`Family` interface through which the backends, the
+simulation and the scene parser run a kind of force without knowing it.
+
+A force acts inside its region (a rectangle in fractions of the canvas whose
+edges may move at a rate per second, clamped to the canvas) and during its
+lifetime (from ``start`` for ``duration`` simulated seconds; None: forever;
+0: one step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, ClassVar
+
+import numpy as np
+
+from ..config import check_range
+
+#: the phases of the force step a family takes part in, in the original's order (set, multiply,
+#: add; gravity comes between multiply and add), then hold (after walls and the clamp)
+PHASES = ("set", "multiply", "add", "hold")
+
+
+@dataclass(frozen=True)
+class Region:
+    """x0, y0, x1, y1 as fractions of the canvas; ``rate``: how fast each edge moves, per second."""
+
+    rect: tuple[float, float, float, float] = (0.0, 0.0, 1.0, 1.0)
+    rate: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if len(self.rect) != 4 or len(self.rate) != 4:
+            raise ValueError("region rect and rate must be 4 numbers: x0, y0, x1, y1")
+        for i, v in enumerate(self.rect):
+            check_range(f"region rect[{i}]", v, 0.0, 1.0)
+        for i, v in enumerate(self.rate):
+            check_range(f"region rate[{i}]", v, -100.0, 100.0)
+        if self.rect[0] >= self.rect[2] or self.rect[1] >= self.rect[3]:
+            raise ValueError(f"region rect must have x0 < x1 and y0 < y1, got {self.rect}")
+
+    def pixels(self, t: float, width: int, height: int) -> tuple[int, int, int, int]:
+        """The region at time t in pixels, end exclusive (empty if it has closed)."""
+        edges = [min(1.0, max(0.0, e + r * t)) for e, r in zip(self.rect, self.rate)]
+        x0, x1 = round(edges[0] * width), round(edges[2] * width)
+        y0, y1 = round(edges[1] * height), round(edges[3] * height)
+        return (x0, y0, max(x0, x1), max(y0, y1))
+
+
+#: the region of a force that does not act (x0, y0, x1, y1: empty)
+NO_REGION = (0, 0, 0, 0)
+
+
+class Timed:
+    """A strength, a region and a lifetime. Each force dataclass declares the
+    fields (strength, region, start, duration) and, for scene files, the keys
+    of its own (``SCENE_KEYS``: key → schema type) and how to build itself
+    from them (``from_scene``)."""
+
+    kind: ClassVar[str] = ""
+    #: scene-file keys of this kind besides kind, region, start and duration
+    SCENE_KEYS: ClassVar[dict[str, str]] = {}
+    #: at most this many per configuration
+    MAX_COUNT: ClassVar[int] = 1
+
+    def _check_common(self) -> None:
+        check_range(f"{self.kind} strength", self.strength, 0.0, 1e9)
+        check_range(f"{self.kind} start", self.start, 0.0, 1e9)
+        if self.duration is not None:
+            check_range(f"{self.kind} duration", self.duration, 0.0, 1e9)
+
+    def active(self, t: float, dt: float) -> bool:
+        """Whether it acts in the step that starts at time t."""
+        if t + 1e-12 < self.start:
+            return False
+        if self.duration is None:
+            return True
+        return t < self.start + max(self.duration, dt * 0.5)
+
+    def region_at(self, t: float, dt: float, width: int, height: int) -> tuple[int, int, int, int]:
+        """Its region in pixels for the step that starts at time t; empty when it does not act."""
+        return self.region.pixels(t, width, height) if self.active(t, dt) else NO_REGION
+
+    @classmethod
+    def from_scene(cls, entry: dict, life: dict) -> "Timed":
+        """The force from a scene-file entry (keys checked against SCENE_KEYS);
+        ``life`` holds its region, start and duration."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class StepClock:
+    """What a family needs to make a step's records: the step's start time
+    and length, its index, the canvas, the precision, and the simulation's
+    rgba8 carry of sub-code accelerations (``increment(accel, key)``: this
+    step's speed increment of an acceleration, its carry kept under ``key``)."""
+
+    t: float
+    dt: float
+    steps: int
+    width: int
+    height: int
+    max_speed: float
+    codes: bool
+    increment: Callable[[tuple[float, float], Any], np.ndarray]
+
+    def region(self, force: Timed) -> tuple[int, int, int, int]:
+        return force.region_at(self.t, self.dt, self.width, self.height)
+
+
+class Family:
+    """One kind of force (or several sharing one mechanism) as the backends
+    run it: its per-step records, its GLSL (``shaders/forces/<name>.glsl`` with
+    ``defines`` and a statement per phase in ``calls``) and its numpy update
+    (``cpu_<phase>``, the same float32 operations in the same order). The
+    backends and the simulation loop over :data:`pixelsand_ros.forces.FAMILIES`;
+    a family with no force in a configuration is left out entirely."""
+
+    #: its key in StepParams.forces and the name of its GLSL file
+    name: ClassVar[str] = ""
+    #: the force dataclasses it runs
+    kinds: ClassVar[tuple[type, ...]] = ()
+    #: phase -> GLSL statement(s) run in intent_rule.glsl's next_intent (p, c, v, held in scope)
+    calls: ClassVar[dict[str, str]] = {}
+
+    def members(self, forces) -> list:
+        """The forces of a configuration it runs, in configuration order."""
+        return [f for f in forces if isinstance(f, self.kinds)]
+
+    def records(self, forces: list, clock: StepClock) -> tuple:
+        """This step's inputs, one record per force."""
+        raise NotImplementedError
+
+    def defines(self, forces: list) -> dict[str, object]:
+        """GLSL defines of a configuration with these forces (never empty)."""
+        raise NotImplementedError
+
+    def set_uniforms(self, set_uniform: Callable[[str, object], None], records: tuple, codes: bool) -> None:
+        """Hand a step's records to the GLSL (``set_uniform(name, value)``)."""
+        raise NotImplementedError
+
+    def settle_key(self, records: tuple, salt: int) -> tuple:
+        """What a settled tile's fixed point depends on in these records."""
+        return records
+
+    def field_layers(self, forces: list, width: int, height: int, seed: int) -> list[np.ndarray]:
+        """Static HxWx4 float32 fields this family reads (one texture layer each)."""
+        return []
+
+    # numpy: vx, vy in, vx, vy out (hold: the mask of particles held still, or None)
+    def cpu_set(self, b, records: tuple, vx, vy, salt: int):
+        return vx, vy
+
+    def cpu_multiply(self, b, records: tuple, vx, vy, salt: int):
+        return vx, vy
+
+    def cpu_add(self, b, records: tuple, vx, vy, salt: int):
+        return vx, vy
+
+    def cpu_hold(self, b, records: tuple):
+        return None
+
+
+def array_uniform(values: list) -> object:
+    """A uniform array's value as moderngl takes it: a one-element array bare."""
+    return values[0] if len(values) == 1 else values

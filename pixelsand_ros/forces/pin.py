@@ -1,0 +1,72 @@
+"""Pin: holds particles still (obstacles), after every other force."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from .base import Family, Region, StepClock, Timed, array_uniform
+
+
+@dataclass(frozen=True)
+class Pin(Timed):
+    """Holds particles still inside its region: speed and sub-pixel move set
+    to 0 after every other force, so they never move but still block and
+    take pushes (which they then drop). ``color`` (r, g, b) pins only
+    particles of exactly that colour, None every particle. Obstacles (the
+    glass of the hourglass scene) are pinned particles. Up to
+    ``MAX_COUNT`` per configuration."""
+
+    color: tuple[int, int, int] | None = None
+    region: Region = field(default_factory=Region)
+    start: float = 0.0
+    duration: float | None = None
+    kind: ClassVar[str] = "pin"
+    strength: ClassVar[float] = 0.0
+    SCENE_KEYS: ClassVar[dict[str, str]] = {"color": "list"}
+    MAX_COUNT: ClassVar[int] = 4
+
+    def __post_init__(self) -> None:
+        if self.color is not None and (len(self.color) != 3 or not all(
+                isinstance(c, (int, np.integer)) and not isinstance(c, bool) and 0 <= c <= 255 for c in self.color)):
+            raise ValueError(f"pin color must be three integers [r, g, b] in 0-255, got {self.color!r}")
+        self._check_common()
+
+    @classmethod
+    def from_scene(cls, entry: dict, life: dict) -> "Pin":
+        return cls(color=None if "color" not in entry else tuple(entry["color"]), **life)
+
+
+@dataclass(frozen=True)
+class PinRecord:
+    color: tuple[int, int, int, int]     # (r, g, b, 1): that colour only; (0, 0, 0, 0): any
+    region: tuple[int, int, int, int]    # px, end exclusive; empty when it does not act
+
+
+class PinFamily(Family):
+    name = "pin"
+    kinds = (Pin,)
+    calls = {"hold": "held = held || pinned(p, c);"}
+
+    def records(self, forces: list, clock: StepClock) -> tuple:
+        return tuple(PinRecord(tuple(int(v) for v in ((0, 0, 0, 0) if f.color is None else (*f.color, 1))),
+                               clock.region(f)) for f in forces)
+
+    def defines(self, forces: list) -> dict[str, object]:
+        return {"PIN_COUNT": len(forces)}
+
+    def set_uniforms(self, set_uniform, records: tuple, codes: bool) -> None:
+        set_uniform("u_pin_color", array_uniform([r.color for r in records]))
+        set_uniform("u_pin_region", array_uniform([r.region for r in records]))
+
+    def cpu_hold(self, b, records: tuple):
+        """Pixels a pin force holds this step (mirrors pinned in pin.glsl)."""
+        held = np.zeros(b.color.shape[:2], bool)
+        for r in records:
+            match = b.in_region(r.region)
+            if r.color[3]:
+                match &= (b.color[..., :3] == np.array(r.color[:3], np.uint8)).all(-1)
+            held |= match
+        return held
