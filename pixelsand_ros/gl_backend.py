@@ -14,6 +14,7 @@ occupancy (0: empty) between passes.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Iterator
 
 import moderngl
@@ -24,7 +25,7 @@ from .forces import FAMILIES, active_families
 from .gl_context import create_context
 from .model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
                     codes_to_speed, rest_speed2, speed_to_codes, step_dt)
-from .shaders import assemble
+from .gl_passes import Pass
 from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
@@ -47,6 +48,48 @@ def max_texture_size() -> int:
     return int(shared_context().info["GL_MAX_TEXTURE_SIZE"])
 
 
+@dataclass
+class StepState:
+    """Where the state is between passes, and what the next step must redo.
+    Every transition is a method here."""
+
+    state: int = 0              # state{state}: the current state (final, or post-intent when fused)
+    intent: int = 0             # intent{intent}: the current intent codes
+    needs_intent: bool = True   # the next step starts with an intent pass
+    fresh: bool = True          # just loaded or edited: no previous step's codes (sliding, rest flags)
+    last_scan: int = 0          # the last resolve's scan order (the delete-map view re-runs its scan)
+
+    def restart(self) -> None:
+        """After a load or a whole-canvas edit."""
+        self.needs_intent, self.fresh = True, True
+
+    def stamped(self) -> None:
+        """Particles were placed: their intents are due, the rest keeps its codes."""
+        self.needs_intent = True
+
+    def intent_ran(self) -> None:
+        self.fresh = False
+
+    def resolved(self, fused: bool, scan_order: int) -> None:
+        """A resolve pass wrote the other textures; fused, it ran the next step's intents too."""
+        self.swap()
+        self.needs_intent = not fused
+        self.last_scan = scan_order
+
+    def swap(self) -> None:
+        self.state ^= 1
+        self.intent ^= 1
+
+
+@dataclass
+class TileState:
+    """Tile skipping between steps."""
+
+    marked: bool = True           # tiles were marked busy since the last listing
+    last_forces: tuple | None = None   # what the last pass applied (a settled tile's fixed point depends on it)
+    generation: int = 1           # stamp of busy tiles; see resolve.glsl
+
+
 class GLBackend:
     """State in GL textures; :meth:`step` dispatches the passes of one step."""
 
@@ -65,11 +108,8 @@ class GLBackend:
             "intent0": ctx.texture((w, h), 1, dtype="u1"),
             "intent1": ctx.texture((w, h), 1, dtype="u1"),
         }
-        self._s = 0                  # state{_s}: the current state (final, or post-intent when fused)
-        self._i = 0                  # intent{_i}: the current intent codes
-        self._needs_intent = True    # the next step starts with an intent pass
+        self.at = StepState()        # which texture is current, what the next step must redo
         self.idle = False            # the last run() was left out: nothing could change
-        self._fresh = True           # just loaded or edited: no previous step's codes (sliding, rest flags)
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
@@ -83,14 +123,11 @@ class GLBackend:
         self._field = None if not fields else ctx.texture_array(
             (w, h, len(fields)), 4, data=np.stack(fields).tobytes(), dtype="f4")
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
-                          "resolve_fused": self._program("resolve", fused=True)}
+                          "resolve_fused": self._program("resolve", fused=True)}   # the rest on first use
         if self.tiled:
             self._init_tiles()
-        # compiled on first use only: explosions, and the delete-map debug view
-        self._explode: moderngl.ComputeShader | None = None
-        self._delete_map: tuple[moderngl.ComputeShader, moderngl.Texture] | None = None
-        self._last_scan = 0
-        self._exports: dict[str, tuple[moderngl.ComputeShader, moderngl.Texture]] = {}
+        self._delete_map: moderngl.Texture | None = None     # the delete-map debug view's output
+        self._exports: dict[str, moderngl.Texture] = {}     # export pass outputs, by map
         self._stamp_textures: dict[tuple[int, int], moderngl.Texture] = {}
         self._stamp_counter = ctx.buffer(reserve=4)
         for name in self._programs:
@@ -98,36 +135,32 @@ class GLBackend:
         self.load(np.zeros((h, w, 4), np.uint8), np.zeros((h, w, 2), np.float32))
 
     # -- programs and uniforms ---------------------------------------------
-    def _program(self, name: str, fused: bool = False) -> moderngl.ComputeShader:
+    def _program(self, name: str, fused: bool = False) -> Pass:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
-                   "FIELD_BINDING": 5 if name == "resolve" else 4}
+                   "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused}
         for family, members in self._families:
             defines.update(family.defines(members))
-        return self.ctx.compute_shader(assemble(name, defines, self._families))
+        return Pass(self.ctx, f"{name}_fused" if fused else name, defines, name, self._families)
 
     # -- tile skipping -------------------------------------------------------------
     def _init_tiles(self) -> None:
         n = self._groups[0] * self._groups[1]
         self._n_tiles = n
-        self._tile_prog = self.ctx.compute_shader(assemble("tiles", {"LOCAL_X": 64, "LOCAL_Y": 1,
-                                                                     "TILE_X": LOCAL_SIZE[0],
-                                                                     "TILE_Y": LOCAL_SIZE[1]}))
-        self._tile_prog["u_tiles"].value = self._groups
+        self._tile_prog = Pass(self.ctx, "tiles", {"LOCAL_X": 64, "LOCAL_Y": 1, "TILE_X": LOCAL_SIZE[0],
+                                                   "TILE_Y": LOCAL_SIZE[1]})
+        self._tile_prog.program["u_tiles"].value = self._groups
         self._busy = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)
         self._tile_args = self.ctx.buffer(reserve=12 + 4 * n)
         self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
-        self._marked = True      # tiles were marked busy since the last listing
-        self._last_forces = None     # what the last pass applied (a settled tile's fixed point depends on it)
-        self._generation = 1     # stamp of busy tiles; see resolve.glsl
+        self.tiles = TileState()
 
     def _mark_all_tiles(self) -> None:
         """After a load, an edit or a change of forces every tile runs for the next two steps."""
-        self._busy.write(np.full(self._n_tiles, self._generation, np.uint32).tobytes())
+        self._busy.write(np.full(self._n_tiles, self.tiles.generation, np.uint32).tobytes())
         self._recent.write(np.ones(self._n_tiles, np.uint32).tobytes())
-        self._marked = True
+        self.tiles.marked = True
 
     def _mark_blasted_tiles(self, explosions: tuple[Explosion, ...]) -> None:
         """The tiles an explosion reaches (it may wake resting sand there) run for
@@ -144,7 +177,7 @@ class GLBackend:
         ty0, ty1 = (max(0, min(ny - 1, int(v // th) + d)) for v, d in ((y0, -1), (y1, 1)))
         span = tx1 - tx0 + 1
         for ty in range(ty0, ty1 + 1):
-            self._busy.write(np.full(span, self._generation, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
+            self._busy.write(np.full(span, self.tiles.generation, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
             self._recent.write(np.ones(span, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
 
     def _list_tiles(self, applied: list[tuple], explosions: tuple[Explosion, ...]) -> None:
@@ -153,29 +186,28 @@ class GLBackend:
             self._mark_blasted_tiles(explosions)
         changed = False
         for key in applied:
-            last = self._last_forces
+            last = self.tiles.last_forces
             changed = changed or not _same_forces(key, last)
-            self._last_forces = key if last is None or not _neutral(key[0]) else (last[0], key[1])
+            self.tiles.last_forces = key if last is None or not _neutral(key[0]) else (last[0], key[1])
         if changed:
             self._mark_all_tiles()
-        self._marked = False
-        self._tile_prog["u_generation"].value = self._generation
-        self._generation = (self._generation + 1) & 0xFFFFFFFF
+        self.tiles.marked = False
+        self._tile_prog.program["u_generation"].value = self.tiles.generation
+        self.tiles.generation = (self.tiles.generation + 1) & 0xFFFFFFFF
         for name in ("resolve", "resolve_fused"):
-            self._set(name, "u_generation", self._generation)
+            self._set(name, "u_generation", self.tiles.generation)
         self._tile_args.write(self._args_reset)
-        self._bind(self._intent(), self._intent(1))
-        self._busy.bind_to_storage_buffer(1)
-        self._recent.bind_to_storage_buffer(2)
-        self._tile_args.bind_to_storage_buffer(3)
-        self._tile_prog.run(-(-self._n_tiles // 64))
+        self._tile_prog.bind(codes=self._intent(), codes_last=self._intent(1), busy=self._busy, recent=self._recent,
+                             tile_args=self._tile_args)
+        self._tile_prog.program.run(-(-self._n_tiles // 64))
         self.ctx.memory_barrier()
 
-    def _dispatch(self, prog: moderngl.ComputeShader) -> None:
+    def _dispatch(self, pass_: Pass) -> None:
         if self.tiled:
-            prog.run_indirect(self._tile_args)
+            pass_.bind(tile_list=self._tile_args)
+            pass_.program.run_indirect(self._tile_args)
         else:
-            prog.run(*self._groups)
+            pass_.program.run(*self._groups)
         self.ctx.memory_barrier()
 
     def memory_bytes(self) -> int:
@@ -205,9 +237,9 @@ class GLBackend:
         """Whether these steps (``forces``: their _forces_of keys) can change
         nothing: the last step ran no tile, nothing was marked since, and they
         bring no explosion and no other forces than the last pass applied."""
-        return (self.tiled and not self._marked and self._last_forces is not None
+        return (self.tiled and not self.tiles.marked and self.tiles.last_forces is not None
                 and not any(p.explosions for p in steps)
-                and all(_same_forces(key, self._last_forces) for key in forces)
+                and all(_same_forces(key, self.tiles.last_forces) for key in forces)
                 and self._listed() == 0)
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
@@ -215,7 +247,7 @@ class GLBackend:
         key = (prog_name, uniform)
         if self._uniform_cache.get(key, _UNSET) == value:
             return
-        prog = self._explode if prog_name == "explode" else self._programs[prog_name]
+        prog = self._programs[prog_name].program
         if prog_name not in self._members:     # `name in prog` walks every member: cache them
             self._members[prog_name] = set(prog)
         if uniform in self._members[prog_name]:
@@ -235,20 +267,16 @@ class GLBackend:
         self._set(name, "u_tiles_x", self._groups[0])
 
     def _state(self, which: int = 0) -> moderngl.Texture:
-        return self._textures[f"state{self._s ^ which}"]
+        return self._textures[f"state{self.at.state ^ which}"]
 
     def _intent(self, which: int = 0) -> moderngl.Texture:
-        return self._textures[f"intent{self._i ^ which}"]
+        return self._textures[f"intent{self.at.intent ^ which}"]
 
     def _color(self) -> moderngl.Texture:
         return self._textures["color"]
 
-    def _bind(self, *textures: moderngl.Texture) -> None:
-        for unit, tex in enumerate(textures):
-            tex.bind_to_image(unit, read=True, write=True)
-
-    def _run(self, prog: moderngl.ComputeShader) -> None:
-        prog.run(*self._groups)
+    def _run(self, pass_: Pass) -> None:
+        pass_.program.run(*self._groups)
         self.ctx.memory_barrier()
 
     # -- state in and out ----------------------------------------------------
@@ -264,8 +292,7 @@ class GLBackend:
         self._intent().write(occupancy.tobytes())
         self._intent(1).write(np.zeros_like(occupancy).tobytes())   # no last step to show
         self._state().write(state.tobytes())
-        self._needs_intent = True
-        self._fresh = True
+        self.at.restart()
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()
@@ -297,33 +324,28 @@ class GLBackend:
     def read_delete(self) -> np.ndarray:
         """The last step's delete signals, recomputed from its intents."""
         if self._delete_map is None:
-            prog = self.ctx.compute_shader(assemble("delete_map", {"LOCAL_X": LOCAL_SIZE[0],
-                                                                   "LOCAL_Y": LOCAL_SIZE[1]}))
-            prog["u_size"].value = (self.cfg.width, self.cfg.height)
-            self._delete_map = (prog, self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1"))
-        prog, src = self._delete_map
-        prog["u_scan_order"].value = self._last_scan
-        self._bind(self._intent(1), src)
-        self._run(prog)
-        return self._read(src, np.uint8, 1)[..., 0].copy()
+            self._delete_map = self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1")
+        pass_ = self._lazy("delete_map")
+        self._set("delete_map", "u_scan_order", self.at.last_scan)
+        pass_.bind(intent=self._intent(1), src=self._delete_map)
+        self._run(pass_)
+        return self._read(self._delete_map, np.uint8, 1)[..., 0].copy()
 
     def _export(self, kind: str) -> moderngl.Texture:
         """Run the export pass for ``speed`` or ``speed_color`` (compiled on first use)."""
+        name = f"export_{kind}"
         if kind not in self._exports:
             defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1], "PRECISION_RGBA8": self.codes,
                        "SPEED_COLOR": kind == "speed_color"}
-            prog = self.ctx.compute_shader(assemble("export_speed", defines))
-            prog["u_size"].value = (self.cfg.width, self.cfg.height)
-            if "u_max_speed" in prog:   # unused (optimised out) for float speeds
-                prog["u_max_speed"].value = float(self.cfg.max_speed)
+            self._programs[name] = Pass(self.ctx, name, defines, "export_speed")
+            self._set_static_uniforms(name)
+            self._set(name, "u_max_speed", float(self.cfg.max_speed))   # unused (optimised out) for float speeds
             size = (self.cfg.width, self.cfg.height)
-            tex = (self.ctx.texture(size, 4, dtype="u1") if kind == "speed_color"
-                   else self.ctx.texture(size, 2, dtype="f4"))
-            self._exports[kind] = (prog, tex)
-        prog, tex = self._exports[kind]
-        self._bind(self._state(), tex)
-        self._run(prog)
-        return tex
+            self._exports[kind] = (self.ctx.texture(size, 4, dtype="u1") if kind == "speed_color"
+                                   else self.ctx.texture(size, 2, dtype="f4"))
+        self._programs[name].bind(state=self._state(), out=self._exports[kind])
+        self._run(self._programs[name])
+        return self._exports[kind]
 
     def read_into(self, what: str, buffer) -> None:
         """Copy ``image``, ``speed`` or ``speed_color`` straight into a writable buffer."""
@@ -346,14 +368,10 @@ class GLBackend:
                 item.release()
         for prog in self._programs.values():
             prog.release()
-        if self._explode is not None:
-            self._explode.release()
-        for tex in self._field_list() + list(self._stamp_textures.values()):
+        extra = self._field_list() + list(self._stamp_textures.values()) + list(self._exports.values())
+        for tex in extra + ([self._delete_map] if self._delete_map else []):
             tex.release()
         self._stamp_counter.release()
-        for pair in ([self._delete_map] if self._delete_map else []) + list(self._exports.values()):
-            for item in pair:
-                item.release()
         self._textures.clear()
         self._programs.clear()
 
@@ -370,33 +388,37 @@ class GLBackend:
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
             if self.tiled:
-                applied = ([forces[k]] if self._needs_intent else []) + ([forces[k + 1]] if fused else [])
+                applied = ([forces[k]] if self.at.needs_intent else []) + ([forces[k + 1]] if fused else [])
                 self._list_tiles(applied, p.explosions)
-            if self._needs_intent:
+            if self.at.needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
                 self._set_intent_uniforms("intent", p)
-                self._set("intent", "u_fresh", self._fresh)
-                previous = self._intent(0 if self._fresh else 1)
-                self._bind(self._color(), self._state(), self._intent(), previous, *self._field_list())
+                self._set("intent", "u_fresh", self.at.fresh)
+                previous = self._intent(0 if self.at.fresh else 1)
+                self._programs["intent"].bind(color=self._color(), state=self._state(), intent=self._intent(),
+                                              codes_prev=previous, **self._fields())
                 self._dispatch(self._programs["intent"])
-                self._fresh = False
+                self.at.intent_ran()
             name = "resolve_fused" if fused else "resolve"
             self._set(name, "u_scan_order", p.scan_order)
             self._set(name, "u_ratio", float(np.float32(p.transfer_ratio)))
             if fused:
                 self._set_intent_uniforms(name, nxt)
-            self._gone.bind_to_storage_buffer(0)
-            self._bind(self._color(), self._state(), self._intent(), self._state(1), self._intent(1),
-                       *(self._field_list() if fused else []))
+            self._programs[name].bind(gone=self._gone, color=self._color(), state=self._state(), intent=self._intent(),
+                                      state_out=self._state(1), intent_out=self._intent(1),
+                                      **(self._fields() if fused else {}))
+            if self.tiled:
+                self._programs[name].bind(busy=self._busy)
             self._dispatch(self._programs[name])
-            self._s ^= 1
-            self._i ^= 1
-            self._needs_intent = not fused
-            self._last_scan = p.scan_order
+            self.at.resolved(fused, p.scan_order)
 
     def _field_list(self) -> list[moderngl.Texture]:
         return [] if self._field is None else [self._field]
+
+    def _fields(self) -> dict[str, moderngl.Texture]:
+        """The field texture by its unit name, where the families have one."""
+        return {} if self._field is None else {"field": self._field}
 
     def _set_intent_uniforms(self, name: str, p: StepParams) -> None:
         gravity = tuple(int(g) for g in p.gravity) if self.codes else tuple(float(g) for g in p.gravity)
@@ -408,7 +430,7 @@ class GLBackend:
             family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
                                 self.codes)
 
-    def _lazy(self, name: str) -> moderngl.ComputeShader:
+    def _lazy(self, name: str) -> Pass:
         """A program compiled on first use (features a scene may never touch)."""
         if name not in self._programs:
             self._programs[name] = self._program(name)
@@ -420,12 +442,12 @@ class GLBackend:
         self._set("shift", "u_offset", (dx % self.cfg.width, dy % self.cfg.height))
         old = self._color()
         new = self.ctx.texture(old.size, 4, dtype="u1")   # a rare edit: a fresh texture, no spare kept
-        self._bind(old, self._state(), self._intent(), new, self._state(1), self._intent(1))
+        prog.bind(color=old, state=self._state(), occupancy=self._intent(), color_out=new, state_out=self._state(1),
+                  occupancy_out=self._intent(1))
         self._run(prog)
         old.release()
         self._textures["color"] = new
-        self._s ^= 1
-        self._i ^= 1
+        self.at.swap()
         self._after_edit()
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
@@ -441,40 +463,37 @@ class GLBackend:
         self._stamp_counter.write(np.zeros(1, np.uint32).tobytes())
         self._set("stamp", "u_origin", (x, y))
         self._set("stamp", "u_stamp_size", (w, h))
-        self._stamp_counter.bind_to_storage_buffer(0)
-        self._bind(self._color(), self._state(), tex, self._intent(), self._intent(1))
-        prog.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
+        prog.bind(counter=self._stamp_counter, color=self._color(), state=self._state(), stamp=tex,
+                  occupancy=self._intent(), codes_prev=self._intent(1))
+        prog.program.run(-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.ctx.memory_barrier()
         placed = int(np.frombuffer(self._stamp_counter.read(), np.uint32)[0])
         # only the stamped rectangle changed: the rest keeps its codes, rest flags and skipped tiles
-        self._needs_intent = True
+        self.at.stamped()
         self.idle = False
         if self.tiled:
             self._mark_rect_tiles(x, y, x + w - 1, y + h - 1)
-            self._marked = True
+            self.tiles.marked = True
         return placed
 
     def _after_edit(self) -> None:
         """The whole canvas moved outside a step (a shift): as after a load, the
         next step starts afresh, and sliding's "previous step" is the shifted
         canvas, with no rest flags."""
-        self._needs_intent = True
-        self._fresh = True
+        self.at.restart()
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()
 
     def _run_explosions(self, chunk: list[Explosion]) -> None:
-        if self._explode is None:
-            self._explode = self._program("explode")
-            self._set_static_uniforms("explode")
+        explode = self._lazy("explode")
         data = np.zeros((MAX_EXPLOSIONS, 4), np.float32)
         data[:len(chunk)] = [(e.x, e.y, e.strength, e.radius) for e in chunk]
-        self._explode["u_explosions"].write(data.tobytes())
+        explode.program["u_explosions"].write(data.tobytes())
         self._set("explode", "u_count", len(chunk))
         # between steps the current codes are the occupancy, the other ones the last step's (rest flags)
-        self._bind(self._intent(), self._state(), self._intent(1))
-        self._run(self._explode)
+        explode.bind(occupancy=self._intent(), state=self._state(), codes_prev=self._intent(1))
+        self._run(explode)
 
 
 def _forces_of(p: StepParams) -> tuple[tuple, tuple]:

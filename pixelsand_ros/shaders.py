@@ -37,7 +37,7 @@ def assemble(pass_name: str, defines: Mapping[str, object], families: Sequence =
     for key, value in sorted(defines.items()):
         if value is True:
             lines.append(f"#define {key}\n")
-        elif value not in (False, None):
+        elif value is not False and value is not None:   # 0 is a value (a binding unit)
             lines.append(f"#define {key} {value}\n")
     lines.append(MODEL_CONSTANTS)
     lines.append(_read("common.glsl"))

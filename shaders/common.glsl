@@ -21,7 +21,7 @@ uniform ivec2 u_size;
 #ifdef TILED
 // Only the tiles in the list run (one workgroup per tile): see tiles.glsl,
 // which stores each as x | y << 16 (no integer division per lane here).
-layout(std430, binding = 3) readonly buffer TileList { uint dispatch[3]; uint tile_list[]; };
+layout(std430, binding = B_TILE_LIST) readonly buffer TileList { uint dispatch[3]; uint tile_list[]; };
 uniform int u_tiles_x;
 ivec2 tile_id() {
     uint t = tile_list[gl_WorkGroupID.x];

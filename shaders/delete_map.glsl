@@ -2,8 +2,8 @@
 // ring index of the neighbour each empty pixel gathered, or NONE), from that
 // step's intents (0: a pixel empty at its start).
 
-layout(binding = 0, r8ui) readonly uniform uimage2D u_intent;
-layout(binding = 1, r8ui) writeonly uniform uimage2D u_src;
+layout(binding = B_INTENT, r8ui) readonly uniform uimage2D u_intent;
+layout(binding = B_SRC, r8ui) writeonly uniform uimage2D u_src;
 
 uniform uint u_scan_order;
 

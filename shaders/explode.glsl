@@ -3,13 +3,13 @@
 // codes stay in range). Up to MAX_EXPLOSIONS per dispatch;
 // the simulation dispatches again for more. In place on the state.
 
-layout(binding = 0, r8ui) readonly uniform uimage2D u_occupancy;   // intent codes, 0: empty
-layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
+layout(binding = B_OCCUPANCY, r8ui) readonly uniform uimage2D u_occupancy;   // intent codes, 0: empty
+layout(binding = B_STATE, STATE_FMT) uniform STATE_IMG u_state;
 
 #ifdef REST
 // the previous step's codes: a particle the blast pushes loses its rest
 // flag, so it neither rests on nor supports its neighbours (intent_rule.glsl)
-layout(binding = 2, r8ui) uniform uimage2D u_codes_prev;
+layout(binding = B_CODES_PREV, r8ui) uniform uimage2D u_codes_prev;
 #endif
 
 uniform int u_count;

@@ -3,11 +3,11 @@
 // (SPEED_COLOR defined), so the readback is one copy of exactly what a
 // message carries.
 
-layout(binding = 0, STATE_FMT) readonly uniform STATE_IMG u_state;
+layout(binding = B_STATE, STATE_FMT) readonly uniform STATE_IMG u_state;
 #ifdef SPEED_COLOR
-layout(binding = 1, rgba8ui) writeonly uniform uimage2D u_out;
+layout(binding = B_OUT, rgba8ui) writeonly uniform uimage2D u_out;
 #else
-layout(binding = 1, rg32f) writeonly uniform image2D u_out;
+layout(binding = B_OUT, rg32f) writeonly uniform image2D u_out;
 #endif
 
 uniform float u_max_speed;

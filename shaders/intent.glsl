@@ -7,11 +7,11 @@
 // replaces are both nonzero exactly where a particle is, and the rest flags
 // are not read then (u_fresh).
 
-layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
-layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
-layout(binding = 2, r8ui) uniform uimage2D u_intent;
+layout(binding = B_COLOR, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = B_STATE, STATE_FMT) uniform STATE_IMG u_state;
+layout(binding = B_INTENT, r8ui) uniform uimage2D u_intent;
 #if defined(SLIDING) || defined(REST)
-layout(binding = 3, r8ui) readonly uniform uimage2D u_codes_prev;
+layout(binding = B_CODES_PREV, r8ui) readonly uniform uimage2D u_codes_prev;
 #endif
 #define PREV_CODES u_codes_prev
 

@@ -24,24 +24,24 @@
 // gatherer and zeroes its own. So no pixel is read by one invocation and
 // written by another, and the colour is clean after every pass.
 
-layout(binding = 0, rgba8ui) uniform uimage2D u_color;
-layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
-layout(binding = 2, r8ui) readonly uniform uimage2D u_intent;
-layout(binding = 3, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
-layout(binding = 4, r8ui) writeonly uniform uimage2D u_intent_out;
+layout(binding = B_COLOR, rgba8ui) uniform uimage2D u_color;
+layout(binding = B_STATE, STATE_FMT) readonly uniform STATE_IMG u_state;
+layout(binding = B_INTENT, r8ui) readonly uniform uimage2D u_intent;
+layout(binding = B_STATE_OUT, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = B_INTENT_OUT, r8ui) writeonly uniform uimage2D u_intent_out;
 #ifdef FUSED
 #define PREV_CODES u_intent
 #include_rule
 #endif
 
-layout(std430, binding = 0) buffer Counters { uint gone; };
+layout(std430, binding = B_GONE) buffer Counters { uint gone; };
 #ifdef TILED
 // A pixel with a particle that is not resting, at the start or at the end of
 // the pass, stamps its tile busy with this pass's generation (every writer
 // stores the same value, so no barrier or reset is needed); tiles.glsl reads
 // a tile as busy when its stamp is current. Without REST every particle is
 // "not resting", and busy means occupied.
-layout(std430, binding = 1) writeonly buffer Busy { uint busy_tiles[]; };
+layout(std430, binding = B_BUSY) writeonly buffer Busy { uint busy_tiles[]; };
 uniform uint u_generation;
 #endif
 

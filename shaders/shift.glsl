@@ -3,12 +3,12 @@
 // steps on the finished state; reads colour, state and occupancy, writes
 // their other buffers (colour: a fresh texture that replaces the old one).
 
-layout(binding = 0, rgba8ui) readonly uniform uimage2D u_color;
-layout(binding = 1, STATE_FMT) readonly uniform STATE_IMG u_state;
-layout(binding = 2, r8ui) readonly uniform uimage2D u_occupancy;
-layout(binding = 3, rgba8ui) writeonly uniform uimage2D u_color_out;
-layout(binding = 4, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
-layout(binding = 5, r8ui) writeonly uniform uimage2D u_occupancy_out;
+layout(binding = B_COLOR, rgba8ui) readonly uniform uimage2D u_color;
+layout(binding = B_STATE, STATE_FMT) readonly uniform STATE_IMG u_state;
+layout(binding = B_OCCUPANCY, r8ui) readonly uniform uimage2D u_occupancy;
+layout(binding = B_COLOR_OUT, rgba8ui) writeonly uniform uimage2D u_color_out;
+layout(binding = B_STATE_OUT, STATE_FMT) writeonly uniform STATE_IMG u_state_out;
+layout(binding = B_OCCUPANCY_OUT, r8ui) writeonly uniform uimage2D u_occupancy_out;
 
 uniform ivec2 u_offset;   // in [0, size): the shift, wrapped
 

@@ -4,13 +4,13 @@
 // occupancy of this step and of the previous one (the codes sliding and the
 // rest rule read), not resting; every other pixel keeps both.
 
-layout(binding = 0, rgba8ui) uniform uimage2D u_color;
-layout(binding = 1, STATE_FMT) uniform STATE_IMG u_state;
-layout(binding = 2, rgba8ui) readonly uniform uimage2D u_stamp;
-layout(binding = 3, r8ui) uniform uimage2D u_occupancy;   // intent codes, 0: empty
-layout(binding = 4, r8ui) writeonly uniform uimage2D u_codes_prev;
+layout(binding = B_COLOR, rgba8ui) uniform uimage2D u_color;
+layout(binding = B_STATE, STATE_FMT) uniform STATE_IMG u_state;
+layout(binding = B_STAMP, rgba8ui) readonly uniform uimage2D u_stamp;
+layout(binding = B_OCCUPANCY, r8ui) uniform uimage2D u_occupancy;   // intent codes, 0: empty
+layout(binding = B_CODES_PREV, r8ui) writeonly uniform uimage2D u_codes_prev;
 
-layout(std430, binding = 0) buffer Counters { uint placed; };
+layout(std430, binding = B_COUNTER) buffer Counters { uint placed; };
 
 uniform ivec2 u_origin;      // where the stamp's top-left pixel lands
 uniform ivec2 u_stamp_size;

@@ -15,12 +15,12 @@
 uniform ivec2 u_tiles;       // tiles across, down
 uniform uint u_generation;   // the stamp the last resolve pass gave busy tiles
 
-layout(std430, binding = 1) readonly buffer Busy { uint busy_tiles[]; };
+layout(std430, binding = B_BUSY) readonly buffer Busy { uint busy_tiles[]; };
 // 1 where the tile ran for a reason at the previous listing
-layout(std430, binding = 2) buffer Recent { uint recent[]; };
-layout(std430, binding = 3) buffer TileArgs { uint groups[3]; uint list[]; };
-layout(binding = 0, r8ui) readonly uniform uimage2D u_codes;        // for the next step
-layout(binding = 1, r8ui) readonly uniform uimage2D u_codes_last;   // of the last step
+layout(std430, binding = B_RECENT) buffer Recent { uint recent[]; };
+layout(std430, binding = B_TILE_ARGS) buffer TileArgs { uint groups[3]; uint list[]; };
+layout(binding = B_CODES, r8ui) readonly uniform uimage2D u_codes;        // for the next step
+layout(binding = B_CODES_LAST, r8ui) readonly uniform uimage2D u_codes_last;   // of the last step
 
 bool busy_tile(ivec2 q) {
     return all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles))

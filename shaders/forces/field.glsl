@@ -1,7 +1,7 @@
 // Static fields (forces/field.py): noise winds and collects, one layer each in
 // configuration order, read as float32 by both backends: pull x, y in px/s²,
 // and a brake mask (collect's target).
-layout(binding = FIELD_BINDING, rgba32f) readonly uniform image2DArray u_field;
+layout(binding = B_FIELD, rgba32f) readonly uniform image2DArray u_field;
 uniform float u_field_dt[FIELD_COUNT];        // how long each acts this step (8-bit: several steps at once)
 uniform ivec4 u_field_region[FIELD_COUNT];    // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
 uniform float u_field_brake[FIELD_COUNT];     // the multiply inside the brake mask
