@@ -36,7 +36,7 @@
     reliability: reliable
     # QoS history depth of the image topics; [1, 100]; read-only: fixed at start
     depth: 1
-    # seed of the tie-break order (same seed and inputs: same frames); [0, 4611686018427387904]; read-only: fixed at start
+    # seed of the tie-break order (same seed and inputs: same frames); [0, 9223372036854775807]; read-only: fixed at start
     seed: 1
     # simulated seconds per real second; [0, 100]
     time_scale: 1.0

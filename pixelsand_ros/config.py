@@ -7,6 +7,7 @@ is accepted; the library, the CLI and the node all validate through them.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -34,8 +35,13 @@ def show_number(value: float) -> str:
 
 
 def is_int(value) -> bool:
-    """An integer, and not a bool (YAML and ROS both hand out bools)."""
-    return isinstance(value, int) and not isinstance(value, bool)
+    """An integer (numpy's too), and not a bool (YAML and ROS both hand out bools)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def is_number(value) -> bool:
+    """A real number (an int or a float, numpy's too), and not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def check_int(name: str, value: int, low: int, high: int) -> int:

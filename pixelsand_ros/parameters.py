@@ -108,7 +108,7 @@ PARAMS: dict[str, Param] = {p.name: p for p in (
           choices=("reliable", "best_effort")),
     Param("depth", "int", "QoS history depth of the image topics", live=False, bounds=(1, 100)),
     Param("seed", "int", "seed of the tie-break order (same seed and inputs: same frames)", live=False,
-          bounds=(0, 2**62)),
+          bounds=(0, 2**63 - 1)),
     Param("time_scale", "double", "simulated seconds per real second", bounds=(0.0, 100.0)),
     Param("max_substeps_per_frame", "int", "cap on steps per frame; time beyond it is dropped and counted",
           bounds=(1, 1_000_000)),
@@ -145,7 +145,7 @@ def coerce(name: str, value: Any) -> Any:
     if param.type == "double" and isinstance(value, int):
         return float(value)
     if param.type == "double[]" and isinstance(value, (list, tuple)) and all(
-            isinstance(v, int) and not isinstance(v, bool) for v in value):
+            C.is_int(v) for v in value):
         return [float(v) for v in value]
     return value
 

@@ -15,7 +15,7 @@ import re
 import numpy as np
 import yaml
 
-from .config import MAX_SPEED_RANGE, SimConfig, check_range, check_vector, show_number
+from .config import MAX_SPEED_RANGE, SimConfig, check_range, check_vector, is_int, is_number, show_number
 from .images import resolve_image
 from .resources import config_path
 from .simulation import STRENGTH_LIMIT
@@ -161,13 +161,12 @@ _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "i
 
 
 def _check_kind(where: str, value: Any, kind: str) -> Any:
-    number = (int, float)
     ok = {"string": isinstance(value, str), "mapping": isinstance(value, dict),
-          "number": isinstance(value, number) and not isinstance(value, bool),
-          "int": isinstance(value, int) and not isinstance(value, bool),
+          "number": is_number(value),
+          "int": is_int(value),
           "bool": isinstance(value, bool), "list": isinstance(value, list),
           "pair": isinstance(value, list) and len(value) == 2
-                  and all(isinstance(v, number) and not isinstance(v, bool) for v in value),
+                  and all(is_number(v) for v in value),
           "borders": isinstance(value, str) or (isinstance(value, list) and all(isinstance(v, str) for v in value))
           }[kind]
     if not ok:
@@ -266,14 +265,14 @@ def _emitter(i: int, e: Any) -> Emitter:
     if "rect" not in e or "rate" not in e:
         raise SceneError(f"{where}: needs rect [x0, y0, x1, y1] (fractions of the canvas) and rate (particles/s)")
     rect = e["rect"]
-    if (len(rect) != 4 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1
+    if (len(rect) != 4 or not all(is_number(v) and 0 <= v <= 1
                                   for v in rect) or rect[0] >= rect[2] or rect[1] >= rect[3]):
         raise SceneError(f"{where}.rect: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
                          f"got {rect!r}")
     rate = _checked(f"{where}.rate", check_range, e["rate"], 0.0, MAX_EMITTER_RATE)
     colors = e.get("colors", [list(c) for c in Emitter.colors])
     if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
-            isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in c) for c in colors)):
+            is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
         raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {colors!r}")
     speed = _checked(f"{where}.speed", check_vector, e.get("speed", (0.0, 0.0)), MAX_SPEED_RANGE[1])
     start = _checked(f"{where}.start", check_range, e.get("start", 0.0), 0.0, MAX_SCENE_TIME)

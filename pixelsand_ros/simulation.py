@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range,
+from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range, is_int,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
 from .forces import StepClock, active_families
@@ -194,7 +194,7 @@ class Simulation:
         """Scroll the whole state by (dx, dy) pixels (x right, y down); what
         leaves one side re-enters on the other."""
         for name, v in (("dx", dx), ("dy", dy)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            if not is_int(v):
                 raise ValueError(f"shift {name} must be an integer number of pixels, got {v!r}")
         self._backend.shift(int(dx), int(dy))
 
@@ -210,7 +210,7 @@ class Simulation:
         if max(rgba.shape[:2]) > MAX_SIDE:
             raise ValueError(f"stamp sides must be at most {MAX_SIDE}, got {rgba.shape[1]}x{rgba.shape[0]}")
         for name, v in (("x", x), ("y", y)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or abs(v) > COORD_LIMIT:
+            if not is_int(v) or abs(v) > COORD_LIMIT:
                 raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {v!r}")
         vx, vy = check_vector("stamp speed", speed, self._config.max_speed)
         if math.hypot(vx, vy) > self._config.max_speed:
@@ -221,7 +221,7 @@ class Simulation:
     # -- stepping --------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Run ``n`` steps of 1/max_speed seconds each."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_STEPS_PER_CALL:
+        if not is_int(n) or not 0 <= n <= MAX_STEPS_PER_CALL:
             raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {n!r}")
         left = int(n)
         while left:   # in batches, so a long run never holds millions of StepParams

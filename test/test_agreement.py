@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import PRECISIONS
-from scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, resting_pile, run_case,
+from pixelsand_ros.config import PRECISIONS
+from .scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, resting_pile, run_case,
                               streams, wall_at_max_speed)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig

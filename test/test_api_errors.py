@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from conftest import BACKENDS
-from scenes_for_tests import dense_pile
+from pixelsand_ros.config import BACKENDS
+from .scenes_for_tests import dense_pile
 from pixelsand_ros import gl_context
 from pixelsand_ros.simulation import SimConfig, Simulation
 

@@ -4,7 +4,7 @@ the state, on both backends, and the backends agree."""
 import numpy as np
 import pytest
 
-from conftest import BACKENDS, PRECISIONS
+from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.forces import Accelerate, ColorSort, Pin, Region
 from pixelsand_ros.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.scenes import SceneError, load_scene_file

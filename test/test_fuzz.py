@@ -18,7 +18,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
-from ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node
+from .ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node
 from pixelsand_ros.parameters import PARAMS
 from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene
 from pixelsand_ros.simulation import Simulation

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from conftest import BACKENDS, PRECISIONS
-from scenes_for_tests import INVARIANT_CASES, InvariantChecker, borders_case, exploded_box, run_case, unique_colours
+from pixelsand_ros.config import BACKENDS, PRECISIONS
+from .scenes_for_tests import INVARIANT_CASES, InvariantChecker, borders_case, exploded_box, run_case, unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 STEPS = 200

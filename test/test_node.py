@@ -15,7 +15,7 @@ from geometry_msgs.msg import AccelStamped, PointStamped
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
-from ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node
+from .ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node
 from pixelsand_ros.image_codec import decode_image
 from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png
 

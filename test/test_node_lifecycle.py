@@ -14,7 +14,7 @@ from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit
+from .ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
-from ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit
+from .ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit
 from pixelsand_ros.images import write_png
 
 W, H = 64, 48

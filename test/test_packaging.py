@@ -54,7 +54,7 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     assert out.stdout.split() == [str(share), str(share)]
 
     # what `ros2 run pixelsand_ros pixelsand_node` starts: the installed script publishes frames
-    from ros_harness import ROS_ENV, Client, stop_node
+    from .ros_harness import ROS_ENV, Client, stop_node
     from sensor_msgs.msg import Image
     proc = subprocess.Popen([str(node), "--ros-args", "-p", "width:=40", "-p", "height:=30"],
                             env={**run_env, **ROS_ENV, "PYTHONPATH": f"{site}:{os.environ.get('PYTHONPATH', '')}"},

@@ -70,3 +70,37 @@ def test_bounds_are_shown_exactly():
     with pytest.raises(ValueError) as err:
         check_range("gravity[0]", 1.0000000001e9, -1e9, 1e9)
     assert "[-1000000000, 1000000000], got 1000000000.1" in str(err.value)
+
+
+def test_scene_keys_that_name_parameters_accept_the_same_values():
+    """The scene schema and the node's table agree: same type, and each bound
+    holds in a scene file as it does for the parameter."""
+    from pixelsand_ros.scenes import _CANVAS, _TOP, SceneError, parse_scene
+    types = {"number": "double", "int": "int", "bool": "bool", "string": "string", "pair": "double[]",
+             "borders": "string[]"}
+    schema = {**{k: v for k, v in _TOP.items() if k in PARAMS}, **_CANVAS}
+    assert set(schema) >= {"max_speed", "precision", "gravity", "transfer_ratio", "borders", "bounce", "sliding",
+                           "resting", "seed", "image", "width", "height"}
+    for key, kind in schema.items():
+        assert types[kind] == PARAMS[key].type, key
+
+    def scene(key, value):
+        data = {"canvas": {key: value}} if key in _CANVAS else {key: value}
+        return parse_scene(data, "s.yaml")
+    for key in schema:
+        bounds = PARAMS[key].bounds
+        if bounds is None:
+            continue
+        for edge in bounds:
+            scene(key, type(edge)(edge) if key in _CANVAS or key == "seed" else float(edge))
+            PARAMS[key].validate(edge)
+        beyond = bounds[1] + 1 if isinstance(bounds[1], int) else bounds[1] * 1.5 + 1
+        with pytest.raises(SceneError):
+            scene(key, beyond)
+        with pytest.raises(ValueError):
+            PARAMS[key].validate(beyond)
+    for key in ("precision", "borders"):
+        for choice in PARAMS[key].choices:
+            scene(key, choice)
+        with pytest.raises(SceneError):
+            scene(key, "lava")

@@ -4,7 +4,7 @@ costs nothing, and whatever pushes it wakes it; measured on the state."""
 import numpy as np
 import pytest
 
-from conftest import BACKENDS, PRECISIONS
+from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.invariants import unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 

@@ -18,7 +18,7 @@ from rcl_interfaces.srv import DescribeParameters
 from sensor_msgs.msg import CompressedImage, Image
 from std_srvs.srv import SetBool, Trigger
 
-from ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,
+from .ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,
                          stats, stop_node)
 from pixelsand_ros.parameters import PARAMS
 

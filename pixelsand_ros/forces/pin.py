@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..config import is_int
 from .base import Family, Region, StepClock, Timed, array_uniform
 
 
@@ -30,7 +31,7 @@ class Pin(Timed):
 
     def __post_init__(self) -> None:
         if self.color is not None and (len(self.color) != 3 or not all(
-                isinstance(c, (int, np.integer)) and not isinstance(c, bool) and 0 <= c <= 255 for c in self.color)):
+                is_int(c) and 0 <= c <= 255 for c in self.color)):
             raise ValueError(f"pin color must be three integers [r, g, b] in 0-255, got {self.color!r}")
         self._check_common()
 

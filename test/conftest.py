@@ -1,7 +1,0 @@
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-BACKENDS = ("gl", "numpy")
-PRECISIONS = ("float", "rgba8")
