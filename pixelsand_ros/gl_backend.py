@@ -503,13 +503,10 @@ def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
     increment (8-bit steps between carried codes) changes nothing at all."""
-    accelerations = p.forces.get("accelerate")
-    if accelerations:
-        uniform = (tuple(p.gravity.tolist()), FAMILY_BY_NAME["accelerate"].settle_key(accelerations, p.salt))
-    else:
-        uniform = tuple(np.sign(p.gravity).tolist())
-    others = tuple((name, FAMILY_BY_NAME[name].settle_key(records, p.salt)) for name, records in p.forces.items()
-                   if name != "accelerate")
+    keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
+    adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
+    uniform = (tuple(p.gravity.tolist()), adding) if adding else tuple(np.sign(p.gravity).tolist())
+    others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
 
 

@@ -313,10 +313,7 @@ def load_scene_file(path: str | Path) -> Scene:
     scene = parse_scene(data, str(path))
     if not scene.image.startswith("builtin:"):
         scene = replace(scene, image=str((path.parent / scene.image).resolve()))
-    forces = tuple(replace(f, target=str((path.parent / f.target).resolve()))
-                   if f.kind == "collect" and not f.target.startswith("builtin:") else f
-                   for f in scene.config.forces)
-    return scene.with_config(forces=forces)
+    return scene.with_config(forces=tuple(f.relative_to(path.parent) for f in scene.config.forces))
 
 
 def builtin_scenes() -> list[str]:

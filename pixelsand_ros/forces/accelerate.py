@@ -66,6 +66,7 @@ class AccelRecord:
 class AccelerateFamily(Family):
     name = "accelerate"
     kinds = (Accelerate,)
+    adds_to_gravity = True
     calls = {"add": "for (int i = 0; i < ACCEL_COUNT; ++i) { if (in_region(p, u_accel_region[i])) "
                     "v = v + u_accel[i]; }"}
 

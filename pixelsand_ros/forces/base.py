@@ -81,6 +81,10 @@ class Timed:
         """Its region in pixels for the step that starts at time t; empty when it does not act."""
         return self.region.pixels(t, width, height) if self.active(t, dt) else NO_REGION
 
+    def relative_to(self, folder) -> "Timed":
+        """The force with the file paths it names taken relative to ``folder`` (a scene file's)."""
+        return self
+
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "Timed":
         """The force from a scene-file entry (keys checked against SCENE_KEYS);
@@ -122,6 +126,8 @@ class Family:
     kinds: ClassVar[tuple[type, ...]] = ()
     #: phase -> GLSL statement(s) run in intent_rule.glsl's next_intent (p, c, v, held in scope)
     calls: ClassVar[dict[str, str]] = {}
+    #: its speed increments add to gravity's, so a settled tile depends on their values, not their signs
+    adds_to_gravity: ClassVar[bool] = False
 
     def members(self, forces) -> list:
         """The forces of a configuration it runs, in configuration order."""

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -74,6 +75,11 @@ class Collect(Timed):
             pull = np.where(inside[..., None], deeper, pull)
         out[..., :2] = pull
         return out
+
+    def relative_to(self, folder) -> "Collect":
+        if self.target.startswith("builtin:"):
+            return self
+        return replace(self, target=str((Path(folder) / self.target).resolve()))
 
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "Collect":
