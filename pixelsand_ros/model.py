@@ -80,16 +80,21 @@ def step_salt(seed: int, step: int) -> int:
     return (scan_rotation(seed, step) * 0x01000193 + (step * 0x9E3779B1) + seed * 0x85EBCA77) & 0xFFFFFFFF
 
 
+#: the per-pixel coin's hash: multipliers of x, y and the mix, and its three shifts
+COIN_X, COIN_Y, COIN_MIX = 0x9E3779B1, 0x85EBCA77, 0x2C1B3C6D
+COIN_SHIFTS = (15, 12, 16)
+
+
 def pixel_coin(x, y, salt: int):
     """One pseudo-random bit per pixel: 0 or 1, the same in numpy and GLSL
     (uint32 arithmetic that wraps)."""
     with np.errstate(over="ignore"):
-        h = (np.uint32(x) * np.uint32(0x9E3779B1) + np.uint32(y) * np.uint32(0x85EBCA77)
+        h = (np.uint32(x) * np.uint32(COIN_X) + np.uint32(y) * np.uint32(COIN_Y)
              + np.uint32(salt))
-        h = h ^ (h >> np.uint32(15))
-        h = h * np.uint32(0x2C1B3C6D)
-        h = h ^ (h >> np.uint32(12))
-    return ((h >> np.uint32(16)) & np.uint32(1)).astype(np.int32)
+        h = h ^ (h >> np.uint32(COIN_SHIFTS[0]))
+        h = h * np.uint32(COIN_MIX)
+        h = h ^ (h >> np.uint32(COIN_SHIFTS[1]))
+    return ((h >> np.uint32(COIN_SHIFTS[2])) & np.uint32(1)).astype(np.int32)
 
 
 def step_dt(max_speed: float) -> np.float32:

@@ -216,7 +216,7 @@ class PixelSandNode(Node):
             "frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
             "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
-            "images_replaced")}
+            "images_replaced", "ticks_while_loading")}
         self.refusals = RefusalLog(self.get_logger())
         self._force = (0.0, 0.0)   # ~/force, added to gravity
         self._declare_parameters()
@@ -541,6 +541,7 @@ class PixelSandNode(Node):
         now = self.get_clock().now()
         elapsed = (now - self._last_tick).nanoseconds * 1e-9
         self._last_tick = now
+        self.counters["ticks_while_loading"] += int(self.loader.busy)
         self._apply_loaded()
         if not self.paused and elapsed > 0:
             self._advance(min(elapsed, 1.0))   # a stall longer than 1 s is dropped, not replayed

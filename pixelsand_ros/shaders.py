@@ -57,6 +57,8 @@ def _model_constants() -> str:
               "CODE_MASK": f"{model.CODE_MASK}u", "REST_BIT": f"{model.REST_BIT}u",
               "SCAN_BACKWARDS": f"{model.SCAN_BACKWARDS}u", "SPEED_CODE_MAX": model.SPEED_CODE_MAX,
               "MOVE_CODES_PER_PX": model.MOVE_CODES_PER_PX, "CODE_OFFSET": model.CODE_OFFSET,
+              "COIN_X": f"{model.COIN_X:#x}u", "COIN_Y": f"{model.COIN_Y:#x}u", "COIN_MIX": f"{model.COIN_MIX:#x}u",
+              **{f"COIN_SHIFT_{i}": f"{s}u" for i, s in enumerate(model.COIN_SHIFTS)},
               **{kind.upper(): code for kind, code in model.BORDER_CODES.items()}}
     lines = [f"const {'uint' if str(v).endswith('u') else 'int'} {k} = {v};" for k, v in consts.items()]
     lines.append("const ivec2 RING[8] = ivec2[8](" + ", ".join(f"ivec2({dx}, {dy})" for dx, dy in model.RING) + ");")

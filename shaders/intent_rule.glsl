@@ -35,11 +35,11 @@ uniform uint u_salt;
 
 // one pseudo-random bit per pixel and step (model.pixel_coin)
 int pixel_coin(ivec2 p) {
-    uint h = uint(p.x) * 0x9E3779B1u + uint(p.y) * 0x85EBCA77u + u_salt;
-    h ^= h >> 15;
-    h *= 0x2C1B3C6Du;
-    h ^= h >> 12;
-    return int((h >> 16) & 1u);
+    uint h = uint(p.x) * COIN_X + uint(p.y) * COIN_Y + u_salt;
+    h ^= h >> COIN_SHIFT_0;
+    h *= COIN_MIX;
+    h ^= h >> COIN_SHIFT_1;
+    return int((h >> COIN_SHIFT_2) & 1u);
 }
 #endif
 

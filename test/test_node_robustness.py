@@ -99,15 +99,16 @@ def test_big_images_load_while_frames_keep_coming(tmp_path):
     write_png(tmp_path / "big.png", big)
     with first_frame(f"width:={W}", f"height:={H}", name="loader") as (_, c, _):
         c.subscribe(DiagnosticStatus, "/loader/stats", "stats", depth=50)
-        assert set_parameter(c, "/loader", "image", str(tmp_path / "big.png")) == (True, "")
+        assert set_parameter(c, "/loader", "image", str(tmp_path / "big.png")) == (True, "")   # header only
+        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 1, 60, "the PNG decoded")
+        assert _stats(c)["ticks_while_loading"] >= 2          # ticks went on while it decoded
         pub = _publisher(c, Image, "/loader/reset_image", depth=2)
         pub.publish(Image(height=3000, width=4000, encoding="rgba8", step=16000, data=big.tobytes()))
-        c.wait_for(lambda: _stats(c)["images_loaded"] >= 1, 60, "the image loaded")
-        seen = [stats(m) for _, m in c.received["stats"]]
-        loading = [s["frames"] + s["idle_frames"] for s in seen if s["loading"] == 1]
-        assert len(loading) >= 2 and loading[-1] > loading[0]      # ticks went on while it decoded
-        frame = c.received["image"][-1][1]
-        assert np.frombuffer(bytes(frame.data), np.uint8).reshape(H, W, 4)[..., 3].any()
+        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 2, 60, "the message decoded")
+        c.received["image"].clear()
+        c.wait_for(lambda: c.received["image"], 10, "a frame after it")
+        frame = np.frombuffer(bytes(c.received["image"][-1][1].data), np.uint8).reshape(H, W, 4)
+        assert frame[..., 3].any() and _stats(c)["errors"] == 0
 
 
 def test_different_refusals_are_each_logged():

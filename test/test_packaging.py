@@ -36,8 +36,9 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "pixelsand_ros").is_file()
     share = prefix / "share" / "pixelsand_ros"
     assert (share / "package.xml").is_file()
-    assert sorted(p.name for p in (share / "shaders").iterdir()) == sorted(
-        p.name for p in (ROOT / "shaders").glob("*.glsl"))
+    assert sorted(str(p.relative_to(share)) for p in (share / "shaders").rglob("*.glsl")) == sorted(
+        str(p.relative_to(ROOT)) for p in (ROOT / "shaders").rglob("*.glsl"))
+    assert {p.name for p in (share / "launch").iterdir()} == {p.name for p in (ROOT / "launch").iterdir()}
     assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").glob("*.yaml")}
     assert {p.name for p in (share / "config" / "scenes").iterdir()} == {
         p.name for p in (ROOT / "config" / "scenes").glob("*.yaml")}
