@@ -95,23 +95,27 @@ def _scene_file(tmp_path, text: str) -> str:
     return str(path)
 
 
-def _centre_x(msg) -> float:
-    return float(np.nonzero(image_array(msg)[..., 3])[1].mean())
+def _centre_x(msg, of_emitted: bool = False) -> float:
+    """Mean x of the scattered sand, or of the emitted (pure blue) particles."""
+    img = image_array(msg)
+    blue = (img[..., 0] == 0) & (img[..., 1] == 0) & (img[..., 2] == 255)
+    return float(np.nonzero((img[..., 3] > 0) & (blue if of_emitted else ~blue))[1].mean())
 
 
 def test_node_runs_the_scene_forces_and_emitters(tmp_path):
     path = _scene_file(tmp_path, "canvas: {width: 64, height: 48}\ngravity: [0.0, 0.0]\nimage: builtin:scatter\n"
                                  "forces: [{kind: accelerate, vector: [400.0, 0.0]}]\n"
-                                 "emitters: [{rect: [0.0, 0.0, 0.2, 0.2], rate: 300}]\n")
-    with first_frame(f"scene:={path}", name="forced") as (_, c, frame):
+                                 "emitters: [{rect: [0.0, 0.0, 0.2, 0.2], rate: 300, colors: [[0, 0, 255], [0, 0, 255]]}]\n")
+    with first_frame(f"scene:={path}", name="forced") as (_, c, _):
         c.subscribe(DiagnosticStatus, "/forced/stats", "stats")
-        start = _centre_x(frame)
         c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["sim_time"] > 1.5, 60,
                    "1.5 s simulated")
         assert stats(c.received["stats"][-1][1])["emitted"] > 0
         c.received["image"].clear()      # a frame published after those 1.5 s
         c.wait_for(lambda: c.received["image"], 30, "a later frame")
-        assert _centre_x(c.received["image"][-1][1]) > start + 10     # blown to the right
+        later = c.received["image"][-1][1]
+        assert _centre_x(later) > 0.75 * 64       # the scattered sand (centred at 32 at the start) is blown right
+        assert _centre_x(later, of_emitted=True) > 0.2 * 64      # and so is what the emitter placed
 
 
 def test_node_stops_stepping_when_settled_and_wakes_on_input(tmp_path):
