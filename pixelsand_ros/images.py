@@ -228,11 +228,11 @@ def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int
     return w, h
 
 
-def resolve_image(spec: str, w: int, h: int, seed: int = 0) -> np.ndarray:
-    """``builtin:NAME`` or a file path → an HxWx4 image fitted to the canvas."""
+def resolve_image(spec: str, w: int, h: int, seed: int = 0, max_pixels: int = MAX_PIXELS) -> np.ndarray:
+    """``builtin:NAME`` or a file path (at most ``max_pixels``) → an HxWx4 image fitted to the canvas."""
     if spec.startswith("builtin:"):
         return builtin(spec[len("builtin:"):], w, h, seed)
-    return fit_to_canvas(read_png(spec), w, h)
+    return fit_to_canvas(read_png(spec, max_pixels), w, h)
 
 
 BACKGROUND = (24, 26, 32)

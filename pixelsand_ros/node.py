@@ -45,7 +45,7 @@ from .display import SpeedLines
 from .gl_context import GLUnavailableError
 from .image_codec import (OUTPUT_ENCODINGS, check_image_fields, decode_image, encode_frame, encode_png,
                           parse_image_cdr)
-from .images import BUILTINS, builtin, fit_to_canvas, image_file_size, read_png
+from .images import BUILTINS, image_file_size, resolve_image
 from .parameters import PARAMS, Param, coerce, defaults, same_value
 from .resources import share_dir
 from .scenes import SceneRunner, load_scene
@@ -345,10 +345,7 @@ class PixelSandNode(Node):
 
     def _decode_image_param(self, spec: str) -> np.ndarray:
         """The image a parameter names, fitted to the canvas (slow for big files: off the executor)."""
-        w, h = self.sim.width, self.sim.height
-        if spec.startswith("builtin:"):
-            return builtin(spec[len("builtin:"):], w, h, self.sim.config.seed)
-        return fit_to_canvas(read_png(spec, IMAGE_MAX_PIXELS), w, h)
+        return resolve_image(spec, self.sim.width, self.sim.height, self.sim.config.seed, IMAGE_MAX_PIXELS)
 
     def _validate_parameters(self, params: list) -> SetParametersResult:
         for param in params:
