@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 import numpy as np
 from scipy import ndimage
@@ -177,19 +178,28 @@ def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     The size is checked from the header before decoding, so an image that
     would decode to more than ``max_pixels`` is refused without allocating it.
     """
+    with _open_checked(path, max_pixels) as im:
+        try:
+            return np.asarray(im.convert("RGBA"), np.uint8).copy()
+        except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+            raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+
+
+@contextmanager
+def _open_checked(path: str | Path, max_pixels: int) -> Iterator:
+    """The image file opened (header read, nothing decoded), or ValueError: not
+    a regular readable file, not an image, or more than ``max_pixels``."""
     from PIL import Image
-    path = Path(path)
     check_image_file(path)
     try:
-        with Image.open(path) as im:
-            w, h = im.size
-            if w * h > max_pixels:
-                raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
-            return np.asarray(im.convert("RGBA"), np.uint8).copy()
-    except ValueError:
-        raise
+        im = Image.open(path)
     except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
         raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+    with im:
+        w, h = im.size
+        if w * h > max_pixels:
+            raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
+        yield im
 
 
 def check_image_file(path: str | Path) -> None:
@@ -216,16 +226,8 @@ def check_image_file(path: str | Path) -> None:
 def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
     """(width, height) from the file's header, without decoding it; the same
     errors as :func:`read_png`, so a file that passes this almost always decodes."""
-    from PIL import Image
-    check_image_file(path)
-    try:
-        with Image.open(path) as im:
-            w, h = im.size
-    except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
-        raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
-    if w * h > max_pixels:
-        raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
-    return w, h
+    with _open_checked(path, max_pixels) as im:
+        return im.size
 
 
 def resolve_image(spec: str, w: int, h: int, seed: int = 0, max_pixels: int = MAX_PIXELS) -> np.ndarray:

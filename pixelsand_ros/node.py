@@ -623,12 +623,14 @@ class PixelSandNode(Node):
             self._fps = (ticks - ticks0) / (wall - t0)
             self._dropping = self._dropped_s > dropped0
             self._window = (wall, self.sim.sim_time, ticks, self._dropped_s)
+        values = None     # the figures, gathered once for whichever of the two goes out now
         if wall - self._last_stats >= STATS_PERIOD_S:
             self._last_stats = wall
-            self.pub_stats.publish(self.stats_message())
-        if wall - self._last_diagnostics >= DIAGNOSTICS_PERIOD_S:
+            values = self._values()
+            self.pub_stats.publish(self.stats_message(values))
+        if wall - self._last_diagnostics >= DIAGNOSTICS_PERIOD_S and self.pub_diagnostics.get_subscription_count():
             self._last_diagnostics = wall
-            array_msg = DiagnosticArray(status=[self.diagnostic_status()])
+            array_msg = DiagnosticArray(status=[self.diagnostic_status(values or self._values())])
             array_msg.header.stamp = self.get_clock().now().to_msg()
             self.pub_diagnostics.publish(array_msg)
         period = self.p("status_period")
@@ -648,12 +650,12 @@ class PixelSandNode(Node):
                 "scene_explosions_dropped": self.runner.explosions_dropped,
                 "explosions_queued": len(self._explosions), "loading": int(self.loader.busy)}
 
-    def stats_message(self) -> DiagnosticStatus:
+    def stats_message(self, values: dict[str, Any]) -> DiagnosticStatus:
         return DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(), message="running",
                                 hardware_id=self.sim.backend_name,
-                                values=[KeyValue(key=k, value=str(v)) for k, v in self._values().items()])
+                                values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
-    def diagnostic_status(self) -> DiagnosticStatus:
+    def diagnostic_status(self, values: dict[str, Any]) -> DiagnosticStatus:
         """The node's health for /diagnostics: WARN while paused, slower than
         real time or dropping time, with the key figures as values."""
         problems = []
@@ -665,7 +667,7 @@ class PixelSandNode(Node):
             problems.append("dropping simulated time")
         level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
         values = {"backend": self.sim.backend_name, "canvas": f"{self.sim.width}x{self.sim.height}",
-                  "particles": self.sim.particle_count(), "rate": self.p("rate"), **self._values()}
+                  "particles": self.sim.particle_count(), "rate": self.p("rate"), **values}
         return DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
                                 message="; ".join(problems) if problems else "running",
                                 hardware_id=self.sim.backend_name,

@@ -301,7 +301,8 @@ class NumpyBackend:
         held = None
         for family, _ in self.families:
             mask = family.cpu_hold(self, p.forces[family.name])
-            held = mask if held is None or mask is None else held | mask
+            if mask is not None:
+                held = mask if held is None else held | mask
         if held is not None:    # after every force, and the move too: a pinned particle never steps
             vx, vy = np.where(held, a.zero, vx), np.where(held, a.zero, vy)
             self.move = np.where(held[..., None], a.zero, self.move).astype(self.move.dtype)

@@ -77,6 +77,7 @@ class Simulation:
         self._accel_carry: dict[object, np.ndarray] = {}   # the same, per accelerate force
         self._families = active_families(self._config.forces)
         self._pending: list[Explosion] = []
+        self._step_cost: float | None = None   # wall seconds per step, last measured (advance with a deadline)
 
     # -- configuration ---------------------------------------------------------
     @property
@@ -300,22 +301,24 @@ class Simulation:
     def _step_until(self, n: int, deadline: float | None) -> int:
         """Run up to ``n`` steps, none started after ``deadline``; return how many ran.
 
-        Steps go in chunks sized from the cost of the last one, so the
-        deadline is overrun by at most about one step."""
+        Steps go in chunks sized from the cost per step measured last (kept
+        between calls), so a frame that fits its budget runs as one batch with
+        one wait for the GL queue, and one that does not stops within about a
+        chunk of the deadline."""
         if deadline is None:
             self.step(n)
             return n
-        ran, chunk = 0, 1
+        ran = 0
         while ran < n:
             start = time.perf_counter()
             if start >= deadline:
                 break
-            take = min(chunk, n - ran)
+            fits = 1 if self._step_cost is None else int(0.75 * (deadline - start) / self._step_cost)
+            take = max(1, min(n - ran, STEP_BATCH, fits))
             self.step(take)
             self._backend.sync()
             ran += take
-            per_step = max((time.perf_counter() - start) / take, 1e-7)
-            chunk = max(1, min(STEP_BATCH, int((deadline - time.perf_counter()) / per_step / 2)))
+            self._step_cost = max((time.perf_counter() - start) / take, 1e-7)
         return ran
 
     # -- state out -------------------------------------------------------------
