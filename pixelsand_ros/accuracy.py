@@ -17,6 +17,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from .config import BACKENDS
 from .invariants import tracked, unique_colours
 from .simulation import SimConfig, Simulation
 
@@ -139,14 +140,14 @@ def collision() -> Case:
 CASES: dict[str, Callable[[], Case]] = {f.__name__: f for f in (free_fall, projectile, drift, explosion, collision)}
 
 
-def settings(quick: bool = False, backends: Iterable[str] = ("gl", "numpy")) -> list[Setting]:
-    """The sweep. The reference needs no frame readback, so it runs one frame size."""
+def settings(quick: bool = False, backends: Iterable[str] = BACKENDS) -> list[Setting]:
+    """The sweep. The reference (slow, and with the same error as the others) runs one frame size."""
     if quick:
         return [Setting(p, 240.0, 8, b) for p in PRECISIONS for b in backends]
     out = []
     for precision, max_speed in itertools.product(PRECISIONS, MAX_SPEEDS):
         for backend in backends:
-            for spf in (STEPS_PER_FRAME if backend == "gl" else (8,)):
+            for spf in (STEPS_PER_FRAME if backend != "numpy" else (8,)):
                 out.append(Setting(precision, max_speed, spf, backend))
     return out
 
@@ -241,7 +242,7 @@ def _error(r: Result) -> float:
     return r.pos_rms if r.pos_rms is not None else r.vel_rms
 
 
-def sweep(quick: bool = False, cases: Iterable[str] | None = None, backends=("gl", "numpy"),
+def sweep(quick: bool = False, cases: Iterable[str] | None = None, backends=BACKENDS,
           progress: Callable[[int, int, str], None] | None = None) -> list[Result]:
     """Run every case at every setting (``quick``: the default setting on both precisions)."""
     chosen = [CASES[name]() for name in (cases or CASES)]

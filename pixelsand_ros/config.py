@@ -14,7 +14,7 @@ from typing import Sequence
 from .model import BORDER_CODES
 
 PRECISIONS = ("float", "rgba8")
-BACKENDS = ("gl", "numpy")
+BACKENDS = ("gl", "cpu", "numpy")
 BORDER_KINDS = tuple(BORDER_CODES)
 
 MAX_SPEED_RANGE = (1.0, 100_000.0)        # px/s; the step is 1/max_speed s

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import BACKENDS
 from .forces import NoiseWind
 from .simulation import SimConfig, Simulation
 
@@ -99,11 +100,11 @@ def dune_lattice_closeness(seeds: int = 8) -> Estimate:
     return Estimate(float(np.mean(values)), float(np.std(values, ddof=1) / math.sqrt(seeds)), seeds)
 
 
-def measure(quick: bool = False, backends=("gl", "numpy")) -> dict:
+def measure(quick: bool = False, backends=BACKENDS) -> dict:
     """Every isotropy figure, for the accuracy report."""
     seeds = 100 if quick else 400
     heap_seeds = 4 if quick else 16
-    return {"contested_win_share": {b: contested_win_share(seeds if b == "gl" else seeds // 4, b).row()
+    return {"contested_win_share": {b: contested_win_share(seeds if b != "numpy" else seeds // 4, b).row()
                                     for b in backends},
-            "heap_offset_px": {b: heap_offset(heap_seeds if b == "gl" else 2, b).row() for b in backends},
+            "heap_offset_px": {b: heap_offset(heap_seeds if b != "numpy" else 2, b).row() for b in backends},
             "lattice_closeness": dune_lattice_closeness().row()}

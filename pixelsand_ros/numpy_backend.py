@@ -156,13 +156,15 @@ class CodeArith:
         return (m.astype(np.float32) / F32(MOVE_CODES_PER_PX)).astype(np.float32)
 
 
-class NumpyBackend:
-    """State as numpy arrays; one :meth:`step` per simulation step."""
+class ArrayCanvas:
+    """The state as numpy arrays, and everything but the step: loading,
+    edits, read-backs. The reference (:class:`NumpyBackend`) and the compiled
+    CPU backend (:mod:`pixelsand_ros.cpu_backend`) share it, so the two differ
+    in their step only."""
 
-    name = "numpy"
-    idle = False     # the reference always runs every step
+    idle = False     # every step runs
 
-    def __init__(self, cfg: SimConfig):
+    def __init__(self, cfg: SimConfig, intent_dtype=np.int32):
         self.cfg = cfg
         self.arith = FloatArith(cfg) if cfg.precision == "float" else CodeArith(cfg)
         h, w = cfg.height, cfg.width
@@ -171,21 +173,17 @@ class NumpyBackend:
         self.prev_rest = np.zeros((h, w), bool)    # rest flags of the previous step (config.resting)
         self.vel = self.arith.empty_state(h, w)
         self.move = self.arith.empty_state(h, w)
-        self.intent = np.full((h, w), NONE, np.int32)
-        self.delete = np.full((h, w), NONE, np.int32)
+        self.intent = np.full((h, w), NONE, intent_dtype)
+        self.delete = np.full((h, w), NONE, intent_dtype)
         self.gone = 0
         self.families = active_families(cfg.forces)
         #: the static HxWx4 fields the families read, in their order (FieldFamily: one per field force)
         self.fields = [layer for family, members in self.families
                        for layer in family.field_layers(members, w, h, cfg.seed)]
-        self.ys, self.xs = np.mgrid[0:h, 0:w]     # pixel indices, made once (regions, sliding)
-        # pixel centres, float32, as the shaders compute them
-        self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
-        self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
 
     # -- state in and out ------------------------------------------------
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
-        self.color = np.ascontiguousarray(rgba, np.uint8).copy()
+        self.color = np.array(rgba, np.uint8, order="C")
         self.prev_filled = self.color[..., 3] > 0     # occupancy sliding looks at (see _slide)
         self.prev_rest[:] = False
         self.vel = self.arith.from_speed(speed)
@@ -244,10 +242,24 @@ class NumpyBackend:
         """Steps run when called: nothing to wait for."""
 
     def active_fraction(self) -> float:
-        return 1.0   # the reference always steps the whole canvas
+        return 1.0   # every step covers the whole canvas
 
     def close(self) -> None:
         pass
+
+
+class NumpyBackend(ArrayCanvas):
+    """The reference: one vectorised :meth:`step` per simulation step."""
+
+    name = "numpy"
+
+    def __init__(self, cfg: SimConfig):
+        super().__init__(cfg)
+        h, w = cfg.height, cfg.width
+        self.ys, self.xs = np.mgrid[0:h, 0:w]     # pixel indices, made once (regions, sliding)
+        # pixel centres, float32, as the shaders compute them
+        self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
+        self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
 
     # -- the step ----------------------------------------------------------
     def run(self, steps: list[StepParams]) -> None:

@@ -43,6 +43,9 @@ def _make_backend(cfg: SimConfig):
     if cfg.backend == "numpy":
         from .numpy_backend import NumpyBackend
         return NumpyBackend(cfg)
+    if cfg.backend == "cpu":
+        from .cpu_backend import CompiledBackend
+        return CompiledBackend(cfg)
     from .gl_backend import GLBackend, max_texture_size
     limit = min(MAX_SIDE, max_texture_size())
     if cfg.width > limit or cfg.height > limit:

@@ -1,5 +1,6 @@
-"""The GL path and the CPU reference agree: occupancy and colours exactly,
-speeds to float tolerance (in practice, bit for bit)."""
+"""The GL path and the compiled CPU backend agree with the reference: the
+compiled one bit for bit in everything, GL in occupancy and colours exactly
+and in speeds to float tolerance (in practice, bit for bit too)."""
 
 from dataclasses import replace
 
@@ -17,21 +18,31 @@ CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 4
          borders_case("bounce"), borders_case("open")]
 
 
+def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> None:
+    """Image, debug maps and count of ``sim`` the reference's; speeds and moves bit for bit
+    (``exact``) or to float tolerance."""
+    np.testing.assert_array_equal(sim.read_image(), ref.read_image())
+    np.testing.assert_array_equal(sim.read_intent(), ref.read_intent())
+    np.testing.assert_array_equal(sim.read_delete(), ref.read_delete())
+    assert sim.particles_gone() == ref.particles_gone()
+    if exact:
+        assert sim.read_speed().tobytes() == ref.read_speed().tobytes()
+        assert sim.read_move().tobytes() == ref.read_move().tobytes()
+    else:
+        np.testing.assert_allclose(sim.read_speed(), ref.read_speed(), rtol=1e-6, atol=1e-4)
+        np.testing.assert_allclose(sim.read_move(), ref.read_move(), atol=1e-6)
+
+
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
-def test_gl_matches_reference(case, precision):
-    sims = [case.build(b, precision) for b in ("gl", "numpy")]
+@pytest.mark.parametrize("backend", ["gl", "cpu"])
+def test_backend_matches_reference(case, precision, backend):
+    sims = [case.build(b, precision) for b in (backend, "numpy")]
     try:
         for chunk in range(4):              # 4 × 60 = 240 steps, compared along the way
             for sim in sims:
                 run_case(case.shifted(chunk * 60), sim, 60)
-            gl, ref = sims
-            np.testing.assert_array_equal(gl.read_image(), ref.read_image())
-            np.testing.assert_allclose(gl.read_speed(), ref.read_speed(), rtol=1e-6, atol=1e-4)
-            np.testing.assert_allclose(gl.read_move(), ref.read_move(), atol=1e-6)
-            np.testing.assert_array_equal(gl.read_intent(), ref.read_intent())
-            np.testing.assert_array_equal(gl.read_delete(), ref.read_delete())
-            assert gl.particles_gone() == ref.particles_gone()
+            assert_same_state(*sims, exact=backend == "cpu")
         moved = (sims[0].read_image() != case.build("numpy", precision).read_image()).any()
         assert moved, "nothing happened: the comparison would be empty"
     finally:
@@ -42,15 +53,15 @@ def test_gl_matches_reference(case, precision):
 def test_explosion_flood_chunks_agree():
     """More explosions in one step than one GL dispatch takes (16): same result."""
     case = exploded_box(48, 40)
-    sims = [case.build(b, "float") for b in ("gl", "numpy")]
+    sims = [case.build(b, "float") for b in ("gl", "cpu", "numpy")]
     rng = np.random.default_rng(5)
     for x, y in rng.uniform(0, 40, (50, 2)):
         for sim in sims:
             sim.explode(float(x), float(y), 300.0, 8.0)
     for sim in sims:
         sim.step(30)
-    np.testing.assert_array_equal(sims[0].read_image(), sims[1].read_image())
-    np.testing.assert_allclose(sims[0].read_speed(), sims[1].read_speed(), atol=1e-4)
+    assert_same_state(sims[0], sims[2], exact=False)
+    assert_same_state(sims[1], sims[2])
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -107,7 +118,7 @@ def test_shift_and_stamp_agree_and_keep_going(precision):
     case = dense_pile(64, 48)
     stamp = np.zeros((10, 12, 4), np.uint8)
     stamp[2:8, 1:11] = (250, 10, 10, 255)
-    sims = [case.build(b, precision) for b in ("gl", "numpy")]
+    sims = [case.build(b, precision) for b in ("gl", "cpu", "numpy")]
     try:
         placed = []
         for sim in sims:
@@ -115,10 +126,10 @@ def test_shift_and_stamp_agree_and_keep_going(precision):
             sim.shift(7, -3)
             placed.append(sim.stamp(stamp, 40, 2))
             sim.step(40)
-        assert placed[0] == placed[1] > 0
-        gl, ref = sims
-        np.testing.assert_array_equal(gl.read_image(), ref.read_image())
-        np.testing.assert_array_equal(gl.read_speed(), ref.read_speed())
+        assert placed[0] == placed[1] == placed[2] > 0
+        gl, cpu, ref = sims
+        assert_same_state(gl, ref)
+        assert_same_state(cpu, ref)
     finally:
         for sim in sims:
             sim.close()

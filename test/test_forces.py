@@ -63,12 +63,12 @@ def test_color_sort_acts_only_in_its_region_and_lifetime(backend):
 
 
 def _agree_with_invariants(mask, precision, gravity, force, steps=150):
-    """Both backends on one canvas with a force (or a tuple of them): invariants
-    after every step, identical state at the end."""
+    """Every backend on one canvas with a force (or a tuple of them): invariants
+    after every step, identical state at the end (bit for bit)."""
     h, w = mask.shape
     forces = force if isinstance(force, tuple) else (force,)
     sims = [Simulation(SimConfig(width=w, height=h, backend=b, precision=precision, gravity=gravity,
-                                 sliding=True, forces=forces)) for b in ("gl", "numpy")]
+                                 sliding=True, forces=forces)) for b in BACKENDS]
     try:
         for sim in sims:
             sim.load_image(unique_colours(mask))
@@ -78,8 +78,11 @@ def _agree_with_invariants(mask, precision, gravity, force, steps=150):
                 sim.step()
             monitor.check()
         assert not monitor.failures
-        np.testing.assert_array_equal(sims[0].read_image(), sims[1].read_image())
-        np.testing.assert_array_equal(sims[0].read_speed(), sims[1].read_speed())
+        ref = sims[BACKENDS.index("numpy")]
+        for sim in sims:
+            assert sim.read_image().tobytes() == ref.read_image().tobytes(), sim.backend_name
+            assert sim.read_speed().tobytes() == ref.read_speed().tobytes(), sim.backend_name
+            assert sim.read_move().tobytes() == ref.read_move().tobytes(), sim.backend_name
     finally:
         for sim in sims:
             sim.close()

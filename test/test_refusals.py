@@ -23,7 +23,7 @@ def _state(sim: Simulation) -> tuple:
             sim._carry, sim.config, len(sim._pending), sim._gravity_carry.tobytes())
 
 
-@pytest.fixture(params=["gl", "numpy"])
+@pytest.fixture(params=["gl", "cpu", "numpy"])
 def sim(request):
     s = Simulation(SimConfig(width=W, height=H, backend=request.param, precision="rgba8", gravity=(0.0, 7.0)))
     s.load_image(builtin("pour", W, H, 1))

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from pixelsand_ros import accuracy, stability
+from pixelsand_ros.config import BACKENDS
 
 
 @pytest.fixture(scope="module")
@@ -31,10 +32,9 @@ def test_default_setting_error_within_bound(quick_results, case):
 def test_backends_report_the_same_error(quick_results, case):
     rows = [r for r in quick_results if r.case == case]
     for precision in ("float", "rgba8"):
-        gl, ref = (next(r for r in rows if r.setting.backend == b and r.setting.precision == precision)
-                   for b in ("gl", "numpy"))
-        assert (gl.pos_rms, gl.pos_max, gl.vel_rms, gl.vel_max) == (ref.pos_rms, ref.pos_max, ref.vel_rms,
-                                                                    ref.vel_max)
+        errors = {b: next((r.pos_rms, r.pos_max, r.vel_rms, r.vel_max) for r in rows
+                          if r.setting.backend == b and r.setting.precision == precision) for b in BACKENDS}
+        assert errors["gl"] == errors["cpu"] == errors["numpy"], errors
 
 
 def test_free_fall_error_is_the_integrators(quick_results):

@@ -127,7 +127,7 @@ def test_stamping_beside_a_settled_pile_leaves_it_settled(precision):
     """An emitter's stamps touch only their rectangle: the pile elsewhere keeps
     resting (its tiles stay skipped), and both backends still agree."""
     sims = [Simulation(SimConfig(width=96, height=64, sliding=True, resting=True, backend=b, precision=precision))
-            for b in ("gl", "numpy")]
+            for b in BACKENDS]
     try:
         for sim in sims:
             sim.load_image(_heap())
@@ -138,9 +138,10 @@ def test_stamping_beside_a_settled_pile_leaves_it_settled(precision):
             for sim in sims:
                 sim.stamp(grain, 4 + (k % 3), 2)
                 sim.step(6)
-        gl, ref = sims
-        np.testing.assert_array_equal(gl.read_image(), ref.read_image())
-        np.testing.assert_array_equal(gl.read_speed(), ref.read_speed())
+        gl, cpu, ref = sims
+        for sim in (gl, cpu):
+            np.testing.assert_array_equal(sim.read_image(), ref.read_image())
+            np.testing.assert_array_equal(sim.read_speed(), ref.read_speed())
         assert gl.active_fraction() < 0.3                           # only the stamped corner runs
         pile = settled[..., 3] > 0
         assert np.array_equal(gl.read_image()[pile], settled[pile])  # the pile itself never moved

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.scenes import SceneError, SceneRunner, builtin_scenes, load_scene, load_scene_file
+from pixelsand_ros.config import BACKENDS
 from pixelsand_ros.simulation import Simulation
 
 
@@ -105,7 +106,7 @@ def test_unknown_scene_name():
 def test_emitters_agree_between_backends_and_count_exactly(precision):
     scene = load_scene("fountain").with_config(width=80, height=60, precision=precision)
     results = []
-    for backend in ("gl", "numpy"):
+    for backend in BACKENDS:
         with Simulation(scene.with_config(backend=backend).config) as sim:
             sim.load_image(scene.initial_image())
             runner = SceneRunner(scene, sim)
@@ -113,7 +114,7 @@ def test_emitters_agree_between_backends_and_count_exactly(precision):
                 runner.advance(1 / 30)
                 assert sim.particle_count() == runner.emitted - sim.particles_gone()
             results.append((sim.read_image().tobytes(), runner.emitted, sim.particles_gone()))
-    assert results[0] == results[1]
+    assert results[0] == results[1] == results[2]
     assert results[0][1] > 0 and results[0][2] > 0
 
 

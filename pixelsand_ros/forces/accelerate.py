@@ -93,6 +93,10 @@ class AccelerateFamily(Family):
     def settle_key(self, records: tuple, salt: int) -> tuple:
         return tuple((tuple(r.increment.tolist()), r.region) for r in records)
 
+    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
+        return (np.array([r.increment for r in records], np.int32 if codes else np.float32).reshape(-1, 2),
+                np.array([r.region for r in records], np.int64).reshape(-1, 4))
+
     def cpu_add(self, b, records: tuple, vx, vy, salt: int):
         for r in records:
             inside = b.in_region(r.region)

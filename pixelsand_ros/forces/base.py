@@ -166,6 +166,11 @@ class Family:
     def cpu_hold(self, b, records: tuple):
         return None
 
+    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
+        """The records as the compiled CPU step reads them (cpu_kernels.py): typed arrays, one row
+        per force, the same shapes with no records (the family then takes no part)."""
+        return ()
+
 
 def array_uniform(values: list) -> object:
     """A uniform array's value as moderngl takes it: a one-element array bare."""

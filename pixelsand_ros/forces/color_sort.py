@@ -71,6 +71,10 @@ class ColorSortFamily(Family):
         # with jitter its coin changes every step, so a settled tile is settled for one step only
         return records, (salt if records[0].jitter else None)
 
+    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
+        r = records[0] if records else SortRecord(0.0, (0, 0, 0, 0), 0.0)
+        return np.array((r.strength, r.jitter), np.float32), np.array(r.region, np.int64)
+
     def cpu_set(self, b, records: tuple, vx, vy, salt: int):
         """Speeds with the colour sort set where it acts (mirrors color_sort.glsl)."""
         (r,) = records

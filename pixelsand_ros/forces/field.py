@@ -64,6 +64,10 @@ class FieldFamily(Family):
         set_uniform("u_field_region", array_uniform([r.region for r in records]))
         set_uniform("u_field_brake", array_uniform([r.brake for r in records]))
 
+    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
+        return (np.array([(r.dt, r.brake) for r in records], np.float32).reshape(-1, 2),
+                np.array([r.region for r in records], np.int64).reshape(-1, 4))
+
     def cpu_multiply(self, b, records: tuple, vx, vy, salt: int):
         """Inside a collect target: speed times the brake factor."""
         for layer, r in zip(b.fields, records):

@@ -62,6 +62,10 @@ class PinFamily(Family):
         set_uniform("u_pin_color", array_uniform([r.color for r in records]))
         set_uniform("u_pin_region", array_uniform([r.region for r in records]))
 
+    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
+        return (np.array([r.color for r in records], np.int64).reshape(-1, 4),
+                np.array([r.region for r in records], np.int64).reshape(-1, 4))
+
     def cpu_hold(self, b, records: tuple):
         """Pixels a pin force holds this step (mirrors pinned in pin.glsl)."""
         held = np.zeros(b.color.shape[:2], bool)
