@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -19,14 +20,7 @@ from .model import SPEED_CODE_MAX, clamp_target, rest_speed2, step_dt
 from .numpy_backend import ArrayCanvas
 from .step_params import StepParams
 
-#: numba's threading layer: workqueue's workers sleep between parallel regions (OpenMP's spin,
-#: taking the CPU from llvmpipe's and rclpy's threads). Must be set before the first parallel call.
-THREADING_LAYER = "workqueue"
-os.environ.setdefault("NUMBA_THREADING_LAYER", THREADING_LAYER)
-
-import numba  # noqa: E402  (after the threading layer is chosen)
-
-from . import cpu_kernels as K  # noqa: E402
+from . import cpu_kernels as K
 
 
 def available_threads() -> int:
@@ -35,6 +29,12 @@ def available_threads() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:    # not Linux
         return os.cpu_count() or 1
+
+
+def as_words(a: np.ndarray) -> np.ndarray:
+    """The last axis of an array (RGBA8 pixels, pairs of 32-bit speeds or moves) as one word
+    (uint32, uint64), the same memory."""
+    return a.view(np.uint32 if a.dtype == np.uint8 else np.uint64)[..., 0]
 
 
 class CompiledBackend(ArrayCanvas):
@@ -53,12 +53,10 @@ class CompiledBackend(ArrayCanvas):
 
     def __init__(self, cfg: SimConfig, threads: int = 0):
         super().__init__(cfg, intent_dtype=np.uint8)
-        h, w = cfg.height, cfg.width
-        self.threads = min(threads or available_threads(), numba.config.NUMBA_NUM_THREADS)
         self.codes = cfg.precision == "rgba8"
         used = {family.name for family, _ in self.families}
-        self.kernels = K.step_kernels(self.codes, cfg.sliding, cfg.resting,
-                                      *(family.name in used for family in FAMILIES))
+        self.kernel = K.step_kernel(self.codes, cfg.sliding, cfg.resting,
+                                    *(family.name in used for family in FAMILIES))
         self.zero = self.vel.dtype.type(0)
         ms = cfg.max_speed
         f32 = np.float32(ms)
@@ -66,23 +64,44 @@ class CompiledBackend(ArrayCanvas):
         self.k = np.array([f32, f32 * f32, clamp_target(ms), step_dt(ms), rest_speed2(ms),
                            np.float32(SPEED_CODE_MAX / ms)], np.float32)
         self.field_stack = (np.stack(self.fields) if self.fields else np.zeros((0, 1, 1, 4), np.float32))
-        # scratch of a step: forces' speed, move and intent; gathered speed; the new state
-        self.v1, self.m1, self.nv = (self.arith.empty_state(h, w) for _ in range(3))
-        self.color_out = np.zeros_like(self.color)
-        self.vel_out, self.move_out = self.arith.empty_state(h, w), self.arith.empty_state(h, w)
-        self.rest_out, self.filled_out = np.zeros((h, w), bool), np.zeros((h, w), bool)
-        self.gone_rows = np.zeros(h, np.int64)
         self._packs = {family.name: family.pack((), self.codes) for family in FAMILIES}
+        # the new state, swapped with the current one after each step
+        self.color_out = np.zeros_like(self.color)
+        self.vel_out, self.move_out = np.zeros_like(self.vel), np.zeros_like(self.move)
+        self.rest_out, self.filled_out = np.zeros_like(self.prev_rest), np.zeros_like(self.prev_filled)
+        self._pool: ThreadPoolExecutor | None = None
+        self.set_threads(threads)
+
+    def set_threads(self, threads: int) -> None:
+        """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""
+        self.threads = max(1, threads or available_threads())
+        bands, w = min(self.threads, self.cfg.height), self.cfg.width
+        # per band, 4-row rings: forces' speed, move and intent; gathered speed, source, moved flags
+        v, m = np.zeros((bands, 4, w, 2), self.vel.dtype), np.zeros((bands, 4, w, 2), self.move.dtype)
+        nv = np.zeros_like(v)
+        self.rings = (v, as_words(v), m, as_words(m), np.zeros((bands, 4, w), np.uint8), nv, as_words(nv),
+                      np.zeros((bands, 4, w), np.uint8), np.zeros((bands, 4, w), np.uint8),
+                      np.zeros((bands, w), np.uint8), np.zeros((bands, w), np.int64),   # movers; a list of columns
+                      np.zeros((bands, 4, w), np.int64), np.zeros((bands, 4, w), np.int64),  # particles; arrivals
+                      np.zeros((bands, 2, 4), np.int64))                                       # their counts
+        self.gone_bands = np.zeros(bands, np.int64)
+        if self._pool is not None:
+            self._pool.shutdown()
+        self._pool = ThreadPoolExecutor(bands - 1, thread_name_prefix="pixelsand-band") if bands > 1 else None
 
     def memory_bytes(self) -> int:
         return super().memory_bytes() + sum(a.nbytes for a in (
-            self.v1, self.m1, self.nv, self.color_out, self.vel_out, self.move_out, self.rest_out,
-            self.filled_out, self.prev_filled, self.prev_rest, self.field_stack))
+            self.color_out, self.vel_out, self.move_out, self.rest_out, self.filled_out, self.prev_filled,
+            self.prev_rest, self.field_stack, *self.rings))
 
     def run(self, steps: list[StepParams]) -> None:
-        numba.set_num_threads(self.threads)    # per calling thread in numba
         for p in steps:
             self.step(p)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def step(self, p: StepParams) -> None:
         for e in p.explosions:
@@ -90,18 +109,18 @@ class CompiledBackend(ArrayCanvas):
         packs = dict(self._packs)
         for family, _ in self.families:
             packs[family.name] = family.pack(p.forces[family.name], self.codes)
-        forces_pass, gather_pass, move_pass = self.kernels
-        g = np.asarray(p.gravity, self.vel.dtype)
-        ratio_bounce = np.array((p.transfer_ratio, p.bounce), np.float32)
-        forces_pass(self.color, self.vel, self.move, self.prev_filled, self.prev_rest, self.k, g,
-                    np.array(p.borders, np.int64), ratio_bounce, p.salt,
-                    *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"], *packs["pin"],
-                    self.zero, self.v1, self.m1, self.intent, self.rest_out, self.filled_out)
-        gather_pass(self.color, self.v1, self.intent, self.k, ratio_bounce, p.scan_order, self.zero,
-                    self.nv, self.delete)
-        move_pass(self.color, self.nv, self.m1, self.intent, self.delete, self.zero,
-                  self.color_out, self.vel_out, self.move_out, self.gone_rows)
-        self.gone += int(self.gone_rows.sum())
+        args = (self.color, as_words(self.color), self.vel, self.move, self.prev_filled, self.prev_rest, self.k,
+                np.asarray(p.gravity, self.vel.dtype), np.array(p.borders, np.int64),
+                np.array((p.transfer_ratio, p.bounce), np.float32), p.salt, p.scan_order,
+                *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"], *packs["pin"],
+                self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out), as_words(self.move_out),
+                self.filled_out,
+                self.rest_out, self.intent, self.delete, self.gone_bands)
+        others = [self._pool.submit(self.kernel, b, *args) for b in range(1, len(self.gone_bands))]
+        self.kernel(0, *args)
+        for band in others:
+            band.result()
+        self.gone += int(self.gone_bands.sum())
         self.color, self.color_out = self.color_out, self.color
         self.vel, self.vel_out = self.vel_out, self.vel
         self.move, self.move_out = self.move_out, self.move
