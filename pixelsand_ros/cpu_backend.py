@@ -18,7 +18,12 @@ from .config import SimConfig
 from .forces import FAMILIES
 from .model import SPEED_CODE_MAX, clamp_target, rest_speed2, step_dt
 from .numpy_backend import ArrayCanvas
+from .settling import forces_key, leaves_settled, neutral, settled_under
 from .step_params import StepParams
+
+#: rows around an unsettled particle that a step may change (a particle's pushes reach a row, the
+#: supports it reads another)
+SETTLE_REACH = 2
 
 from . import cpu_kernels as K
 
@@ -71,6 +76,16 @@ class CompiledBackend(ArrayCanvas):
         self.rest_out, self.filled_out = np.zeros_like(self.prev_rest), np.zeros_like(self.prev_filled)
         self._pool: ThreadPoolExecutor | None = None
         self.set_threads(threads)
+        # rows left out (see _row_modes): whether each row has unsettled particles (this step, the next)
+        h = cfg.height
+        self.busy, self.busy_out = np.ones(h, np.uint8), np.zeros(h, np.uint8)
+        self._reasons = (np.ones(h, bool), np.ones(h, bool))     # had a reason to run, one and two steps ago
+        self._ran_before = np.ones(h, bool)
+        self._held_still = np.zeros(h, bool)    # ran under a zero uniform force since the last nonzero one
+        self._settled_under = None
+        self.active_rows = h
+        self.idle_rows = 0
+        self.idle = False
 
     def set_threads(self, threads: int) -> None:
         """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""
@@ -95,27 +110,55 @@ class CompiledBackend(ArrayCanvas):
             self.prev_rest, self.field_stack, *self.rings))
 
     def run(self, steps: list[StepParams]) -> None:
+        idle = True
         for p in steps:
-            self.step(p)
+            idle = not self.step(p) and idle
+        self.idle = idle
+
+    # -- edits: what they touch runs for the next two steps (see _row_modes) --------------------
+    def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
+        super().load(rgba, speed)
+        self._touch_all()
+
+    def shift(self, dx: int, dy: int) -> None:
+        super().shift(dx, dy)
+        self._touch_all()
+
+    def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
+        placed = super().stamp(rgba, x, y, speed)
+        self.busy[max(0, y):max(0, y + rgba.shape[0])] = 1
+        return placed
+
+    def _touch_all(self) -> None:
+        self.busy[:] = 1
+        self._reasons = (np.ones_like(self.busy, bool), np.ones_like(self.busy, bool))
+
+    def active_fraction(self) -> float:
+        """Share of the rows the last step ran."""
+        return self.active_rows / self.cfg.height
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
 
-    def step(self, p: StepParams) -> None:
+    def step(self, p: StepParams) -> bool:
+        """One step; whether it changed anything (or could have)."""
         for e in p.explosions:
             self._explode(e)
+        modes = self._row_modes(p)
+        if self.idle_rows == len(modes):
+            return False    # every row settled or empty, in both buffers: nothing to do, nothing to swap
         packs = dict(self._packs)
         for family, _ in self.families:
             packs[family.name] = family.pack(p.forces[family.name], self.codes)
-        args = (self.color, as_words(self.color), self.vel, self.move, self.prev_filled, self.prev_rest, self.k,
-                np.asarray(p.gravity, self.vel.dtype), np.array(p.borders, np.int64),
-                np.array((p.transfer_ratio, p.bounce), np.float32), p.salt, p.scan_order,
-                *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"], *packs["pin"],
-                self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out), as_words(self.move_out),
-                self.filled_out,
-                self.rest_out, self.intent, self.delete, self.gone_bands)
+        args = (modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move, as_words(self.move),
+                self.prev_filled, self.prev_rest, self.k, np.asarray(p.gravity, self.vel.dtype),
+                np.array(p.borders, np.int64), np.array((p.transfer_ratio, p.bounce), np.float32), p.salt,
+                p.scan_order, *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"],
+                *packs["pin"], self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out),
+                as_words(self.move_out), self.filled_out, self.rest_out, self.intent, self.delete, self.busy_out,
+                self.gone_bands)
         others = [self._pool.submit(self.kernel, b, *args) for b in range(1, len(self.gone_bands))]
         self.kernel(0, *args)
         for band in others:
@@ -126,6 +169,36 @@ class CompiledBackend(ArrayCanvas):
         self.move, self.move_out = self.move_out, self.move
         self.prev_filled, self.filled_out = self.filled_out, self.prev_filled
         self.prev_rest, self.rest_out = self.rest_out, self.prev_rest
+        self.busy, self.busy_out = self.busy_out, self.busy
+        return True
+
+    def _row_modes(self, p: StepParams) -> np.ndarray:
+        """What this step does with each row (cpu_kernels.SKIP, COPY, RUN).
+
+        A row can change only if a particle that is not resting lies within two rows of it (one
+        moves at most a pixel a step and only one that is not resting moves, pushes or takes away
+        a support; a support is read a row away), or the forces a settled region depends on
+        change (settling.forces_key). A row runs while that holds and for two steps after (the
+        occupancy sliding reads is a step old); then it is copied to the other buffer once, then
+        left alone. A step whose uniform force is zero (8-bit: no gravity code this step) keeps
+        resting particles still whatever holds them, so the rows it ran run again at the next
+        step with a uniform force, which tells whether they are held."""
+        key = forces_key(p)
+        steady = self.cfg.skip_idle and leaves_settled(key, self._settled_under)
+        self._settled_under = settled_under(key, self._settled_under)
+        if steady:
+            reason = np.convolve(self.busy, np.ones(2 * SETTLE_REACH + 1, np.uint8), "same") > 0
+        else:
+            reason = np.ones(self.cfg.height, bool)
+        uniform = not neutral(key[0])
+        run = reason | self._reasons[0] | self._reasons[1] | (self._held_still & uniform)
+        self._held_still = (self._held_still | run) if not uniform else (self._held_still & ~run)
+        modes = np.where(run, K.RUN, np.where(self._ran_before, K.COPY, K.SKIP)).astype(np.uint8)
+        self._reasons = (reason, self._reasons[0])
+        self._ran_before = run
+        self.idle_rows = int(np.count_nonzero(modes == K.SKIP))
+        self.active_rows = int(np.count_nonzero(run))
+        return modes
 
     def _explode(self, e) -> None:
         """numpy_backend._explode's bounding box, then the compiled update inside it."""
@@ -136,6 +209,7 @@ class CompiledBackend(ArrayCanvas):
             return
         K.explode(self.color, self.vel, self.prev_rest,
                   np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1), np.float64), self.k, self.codes)
+        self.busy[y0:y1] = 1     # what it pushes no longer rests
 
 
 __all__ = ["CompiledBackend", "available_threads"]

@@ -21,18 +21,18 @@ import moderngl
 import numpy as np
 
 from .config import SimConfig
-from .forces import FAMILIES, active_families
+from .forces import active_families
 from .gl_context import create_context
 from .model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
                     codes_to_speed, rest_speed2, speed_to_codes, step_dt)
 from .gl_passes import Pass
+from .settling import forces_key, leaves_settled, settled_under
 from .step_params import Explosion, StepParams
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
 
 _shared_ctx: moderngl.Context | None = None
-FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
 _UNSET = object()
 
 
@@ -187,8 +187,8 @@ class GLBackend:
         changed = False
         for key in applied:
             last = self.tiles.last_forces
-            changed = changed or not _same_forces(key, last)
-            self.tiles.last_forces = key if last is None or not _neutral(key[0]) else (last[0], key[1])
+            changed = changed or not leaves_settled(key, last)
+            self.tiles.last_forces = settled_under(key, last)
         if changed:
             self._mark_all_tiles()
         self.tiles.marked = False
@@ -234,12 +234,12 @@ class GLBackend:
         return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0])
 
     def _quiet(self, steps: list[StepParams], forces: list[tuple]) -> bool:
-        """Whether these steps (``forces``: their _forces_of keys) can change
+        """Whether these steps (``forces``: their settling.forces_key) can change
         nothing: the last step ran no tile, nothing was marked since, and they
         bring no explosion and no other forces than the last pass applied."""
         return (self.tiled and not self.tiles.marked and self.tiles.last_forces is not None
                 and not any(p.explosions for p in steps)
-                and all(_same_forces(key, self.tiles.last_forces) for key in forces)
+                and all(leaves_settled(key, self.tiles.last_forces) for key in forces)
                 and self._listed() == 0)
 
     def _set(self, prog_name: str, uniform: str, value) -> None:
@@ -380,7 +380,7 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = [_forces_of(p) for p in steps] if self.tiled else []
+        forces = [forces_key(p) for p in steps] if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
@@ -494,29 +494,6 @@ class GLBackend:
         # between steps the current codes are the occupancy, the other ones the last step's (rest flags)
         explode.bind(occupancy=self._intent(), state=self._state(), codes_prev=self._intent(1))
         self._run(explode)
-
-
-def _forces_of(p: StepParams) -> tuple[tuple, tuple]:
-    """What a settled tile's fixed point depends on, as (uniform, other): the
-    forces of a step's force phase (scan order, salt and transfer ratio only
-    matter where something moves). A resting particle has no speed, so of
-    gravity alone only the sign of each component matters: the support rule
-    takes what points into a support, whatever its size, and a zero
-    increment (8-bit steps between carried codes) changes nothing at all."""
-    keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
-    adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    uniform = (tuple(p.gravity.tolist()), adding) if adding else tuple(np.sign(p.gravity).tolist())
-    others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
-    return uniform, (others, tuple(p.borders), p.bounce)
-
-
-def _neutral(uniform: tuple) -> bool:
-    return uniform == (0.0, 0.0) or uniform == (0, 0)
-
-
-def _same_forces(key: tuple[tuple, tuple], last: tuple[tuple, tuple] | None) -> bool:
-    """Whether a pass with forces ``key`` leaves a tile settled under ``last`` as it is."""
-    return last is not None and key[1] == last[1] and (_neutral(key[0]) or key[0] == last[0])
 
 
 def _chunks(items: tuple, size: int) -> Iterator[list]:

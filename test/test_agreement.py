@@ -64,10 +64,15 @@ def test_explosion_flood_chunks_agree():
     assert_same_state(sims[1], sims[2])
 
 
+#: the backends that leave out what cannot change (GL: tiles; CPU: rows)
+SKIPPING = ["gl", "cpu"]
+
+
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", INVARIANT_CASES, ids=lambda c: c.name)
-def test_tile_skipping_never_changes_the_result(case, precision):
-    sims = [case.build("gl", precision, skip_idle=skip) for skip in (True, False)]
+@pytest.mark.parametrize("backend", SKIPPING)
+def test_skipping_never_changes_the_result(case, precision, backend):
+    sims = [case.build(backend, precision, skip_idle=skip) for skip in (True, False)]
     try:
         for chunk in range(3):
             for sim in sims:
@@ -82,13 +87,14 @@ def test_tile_skipping_never_changes_the_result(case, precision):
             sim.close()
 
 
-#: scenes whose sand covers every tile, so the tiled path runs but skips nothing
-EVERY_TILE_BUSY = {"colorsort"}
+#: scenes whose sand covers every tile (every row), so the skipping path runs but skips nothing
+EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort", "fountain", "logo", "dune"}}
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
-def test_shipped_scene_identical_with_and_without_skipping(name):
-    scene = load_scene(name).with_config(width=160, height=120)
+@pytest.mark.parametrize("backend", SKIPPING)
+def test_shipped_scene_identical_with_and_without_skipping(name, backend):
+    scene = load_scene(name).with_config(width=160, height=120, backend=backend)
     images = []
     for skip in (True, False):
         with Simulation(replace(scene.config, skip_idle=skip)) as sim:
@@ -100,17 +106,18 @@ def test_shipped_scene_identical_with_and_without_skipping(name):
                 fractions.append(sim.active_fraction())
             images.append((sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(),
                            runner.emitted, sim.particles_gone()))
-            if skip and name not in EVERY_TILE_BUSY:
+            if skip and name not in EVERY_TILE_BUSY[backend]:
                 assert min(fractions) < 0.9, "nothing was skipped: the test compares nothing"
     assert images[0] == images[1]
 
 
-def test_sparse_canvas_runs_few_tiles():
+@pytest.mark.parametrize("backend,share", [("gl", 0.05), ("cpu", 0.1)])
+def test_sparse_canvas_runs_little_of_it(backend, share):
     mask = np.zeros((128, 256), bool)
     mask[10:14, 100:104] = True
-    with Case("speck", mask).build("gl", "float") as sim:
-        sim.step(3)
-        assert sim.active_fraction() < 0.05
+    with Case("speck", mask).build(backend, "float") as sim:
+        sim.step(4)     # (after a load everything runs: GL for two steps, the CPU backend for three)
+        assert sim.active_fraction() < share
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -20,7 +20,7 @@ def _heap(w=96, h=64, seed=2):
 
 
 def _settle(sim, limit=40):
-    """Step until a whole call is left out (GL) or the state stops changing (numpy)."""
+    """Step until a whole call is left out (GL, CPU) or the state stops changing (numpy)."""
     before = _state(sim)
     for _ in range(limit):
         sim.step(60)
@@ -44,8 +44,8 @@ def test_a_settled_pile_is_a_fixed_point(backend, precision):
         assert _state(sim) == settled
         assert sim.particle_count() == count
         assert not sim.read_speed().any()
-        if backend == "gl":
-            assert sim.idle and sim.active_fraction() == 0.0      # a settled pile costs no tile
+        if backend != "numpy":
+            assert sim.idle and sim.active_fraction() == 0.0      # a settled pile costs no tile, no row
 
 
 def test_without_the_rest_rule_a_pile_never_stops():
@@ -106,13 +106,14 @@ def test_a_still_particle_in_mid_air_is_not_a_support(backend):
 
 
 @pytest.mark.parametrize("x,y", [(7.5, 50.0), (31.9, 50.0), (38.0, 54.0), (58.0, 46.0)])
-def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(x, y):
+@pytest.mark.parametrize("backend", ["gl", "cpu"])
+def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(x, y, backend):
     """Only the tiles a blast reaches (and their neighbours) are woken: the
     result must still match the unskipped run exactly, wherever the blast
     sits against the 16×8 tile grid (38 − 6 and 58 + 6 are tile edges)."""
     states = []
     for skip in (True, False):
-        cfg = SimConfig(width=96, height=64, sliding=True, resting=True, skip_idle=skip, seed=3)
+        cfg = SimConfig(width=96, height=64, sliding=True, resting=True, skip_idle=skip, seed=3, backend=backend)
         with Simulation(cfg) as sim:
             sim.load_image(_heap())
             sim.step(900)
