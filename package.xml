@@ -22,7 +22,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <!-- moderngl and mcap (MCAP recordings) have no rosdep keys: pip installs them into a
        virtual environment that sees the system packages (see README) -->

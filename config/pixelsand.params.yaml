@@ -48,8 +48,10 @@
     explosion_radius: 40.0
     # encoding of ~/image (and ~/image/compressed); one of: rgba8, rgb8, bgr8, mono8
     encoding: rgba8
-    # OpenGL, or the CPU reference; one of: gl, numpy; read-only: fixed at start
-    backend: gl
+    # auto: OpenGL on a hardware GL renderer, else the compiled CPU backend; or gl, cpu, numpy (the reference) by name; one of: auto, gl, cpu, numpy; read-only: fixed at start
+    backend: auto
+    # worker threads of the CPU backend; 0 = every core the process may use; [0, 256]; read-only: fixed at start
+    threads: 0
     # fading trails on ~/image only, never in the state: the fade per frame; 0 = off; [0, 0.99]
     speed_lines: 0.0
     # seconds between status log lines; 0 = none; [0, 3600] s

@@ -1,5 +1,7 @@
-"""Benchmarks of ``pixelsand bench``: the GL step beside the CPU reference, the
-ceiling the hardware allows, scaling with canvas size, tile skipping, memory.
+"""Benchmarks of ``pixelsand bench``: the three backends side by side (each in
+its own process), the memory bandwidth that bounds the CPU backend, the first
+step's time, the ceiling GL allows, scaling with canvas size, tile skipping,
+memory.
 
 Figures are medians of several repetitions, and every ratio is taken against
 a baseline measured in the same run (these machines are noisy).
@@ -7,12 +9,17 @@ a baseline measured in the same run (these machines are noisy).
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from typing import Callable
 
 import numpy as np
 
-from .config import SimConfig
+from .config import BACKENDS, SimConfig
 from .images import sand
 from .simulation import Simulation
 
@@ -63,23 +70,112 @@ def step_rate(cfg: SimConfig, image: np.ndarray, speed: np.ndarray | None, steps
         return _median_rate(sim, steps, repeats)
 
 
-def gl_vs_reference(sizes, steps: int, repeats: int, precision: str = "float",
-                    on_first: Callable[[], None] | None = None) -> list[dict]:
-    """Steps/s and M cell-steps/s of both backends on the dense scene at each size."""
+def measure(backend: str, width: int, height: int, precision: str, steps: int, repeats: int,
+            threads: int = 0) -> dict:
+    """In this process: one backend on the dense scene, as :func:`side_by_side` runs it in a
+    process of its own. The reference runs fewer steps (it is slow), from the same start."""
+    from .backends import automatic
+    n = steps if backend != "numpy" else max(2, steps * 4096 // (width * height) // 4 + 1)
+    image, speed = dense_moving(width, height, 240.0)
+    cfg = SimConfig(width=width, height=height, backend=backend, precision=precision, seed=1, threads=threads)
+    with Simulation(cfg) as sim:
+        used = sim.threads
+    rate = step_rate(cfg, image, speed, max(2, n), repeats)
+    out = {"backend": backend, "steps_per_s": round(rate, 2), "msteps": round(rate * width * height / 1e6, 3),
+           "threads": used}
+    if backend == "gl":
+        from .gl_backend import shared_context
+        out["renderer"] = str(shared_context().info["GL_RENDERER"])
+    else:
+        out["auto_would_pick"] = automatic().name
+    return out
+
+
+def in_own_process(function: str, **kwargs) -> dict:
+    """``bench.<function>(**kwargs)`` in a new interpreter: its JSON result. A backend's thread
+    pool (or llvmpipe's) then never shares a process with another's."""
+    code = ("import json, sys\nfrom pixelsand_ros import bench\n"
+            f"print(json.dumps(bench.{function}(**json.loads(sys.argv[1]))))")
+    done = subprocess.run([sys.executable, "-c", code, json.dumps(kwargs)], capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"bench.{function}({kwargs}) failed: {done.stderr.strip()[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def side_by_side(sizes, steps: int, repeats: int, precision: str = "float", rounds: int = 3,
+                 backends=BACKENDS, threads: int = 0, progress: Callable[[str], None] = lambda _: None) -> list[dict]:
+    """M cell-steps/s of each backend on the dense scene at each size: every backend in its own
+    process, ``rounds`` rounds alternating between them, so that drift in the machine's speed
+    touches all alike; the medians over the rounds, and their ratios."""
     rows = []
     for w, h in sizes:
-        image, speed = dense_moving(w, h, 240.0)
-        row = {"size": f"{w}x{h}", "pixels": w * h}
-        for backend in ("gl", "numpy"):
-            n = steps if backend == "gl" else max(2, steps * 4096 // (w * h) // 4 + 1)
-            cfg = SimConfig(width=w, height=h, backend=backend, precision=precision, seed=1)
-            rate = step_rate(cfg, image, speed, max(2, n), repeats, on_first=on_first if backend == "gl" else None)
-            on_first = None
-            row[f"{backend}_steps_per_s"] = round(rate, 2)
-            row[f"{backend}_msteps"] = round(rate * w * h / 1e6, 3)
-        row["ratio"] = round(row["gl_msteps"] / row["numpy_msteps"], 2)
+        runs: dict[str, list[dict]] = {b: [] for b in backends}
+        for r in range(rounds):
+            for b in (backends[r % len(backends):] + backends[:r % len(backends)]):
+                runs[b].append(in_own_process("measure", backend=b, width=w, height=h, precision=precision,
+                                              steps=steps, repeats=repeats, threads=threads))
+                progress(f"{w}x{h} {precision} round {r + 1}: {b} {runs[b][-1]['msteps']} M cell-steps/s")
+        row = {"size": f"{w}x{h}", "pixels": w * h, "precision": precision}
+        for b, results in runs.items():
+            row[f"{b}_msteps"] = round(float(np.median([x["msteps"] for x in results])), 3)
+            row[f"{b}_rounds"] = [x["msteps"] for x in results]
+            if b == "gl":
+                row["renderer"] = results[0]["renderer"]
+            if b == "cpu":
+                row["cpu_threads"] = results[0]["threads"]
+        for num, den in (("cpu", "gl"), ("cpu", "numpy"), ("gl", "numpy")):
+            if num in runs and den in runs:
+                row[f"{num}_over_{den}"] = round(row[f"{num}_msteps"] / row[f"{den}_msteps"], 2)
         rows.append(row)
     return rows
+
+
+def triad(threads: int = 0, mib: int = 256, repeats: int = 5) -> dict:
+    """STREAM-like triad a = b + s·c over three float64 arrays of ``mib`` MiB each, compiled and
+    run on ``threads`` threads (as the CPU backend runs its bands): GB/s, counting 24 B an
+    element as STREAM does (reads of b and c, the write of a)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .cpu_backend import available_threads
+    from .cpu_kernels import triad_part
+    n = mib * 2**20 // 8
+    a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
+    threads = threads or available_threads()
+    bounds = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
+    best = 0.0
+    with ThreadPoolExecutor(threads) as pool:
+        for _ in range(repeats + 1):    # the first warms up (page faults, compile)
+            t = time.perf_counter()
+            list(pool.map(lambda lo_hi: triad_part(a, b, c, 3.0, *lo_hi), bounds))
+            best = max(best, 24 * n / (time.perf_counter() - t) / 1e9)
+    return {"threads": threads, "gb_per_s": round(best, 2), "mib_per_array": mib}
+
+
+def first_step(backend: str, cache_dir: str | None = None, runs: int = 3) -> dict:
+    """Process start to the default scene's first finished step (interpreter, imports, context
+    or compile or cache load, one step), measured from outside; ``cache_dir``: numba's cache."""
+    code = ("from pixelsand_ros.scenes import default_scene\nfrom pixelsand_ros.simulation import Simulation\n"
+            "scene = default_scene().with_config(backend=%r)\nsim = Simulation(scene.config)\n"
+            "sim.load_image(scene.initial_image())\nsim.step()\nsim.particle_count()\nprint('done')\n" % backend)
+    env = dict(os.environ, **({"NUMBA_CACHE_DIR": cache_dir} if cache_dir else {}))
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        if done.returncode != 0 or "done" not in done.stdout:
+            raise RuntimeError(f"first step on {backend} failed: {done.stderr.strip()[-2000:]}")
+        times.append(time.perf_counter() - t)
+    return {"backend": backend, "median_s": round(float(np.median(times)), 3), "runs": [round(x, 3) for x in times]}
+
+
+def first_steps(runs: int = 3) -> dict:
+    """The first step's time: GL, the CPU backend with a cold numba cache (compiling the default
+    scene's variant) and with the warm cache that leaves."""
+    with tempfile.TemporaryDirectory() as cache:
+        cold = first_step("cpu", cache, runs=1)
+        warm = first_step("cpu", cache, runs=runs)
+    return {"gl_s": first_step("gl", runs=runs)["median_s"], "cpu_cold_cache_s": cold["median_s"],
+            "cpu_warm_cache_s": warm["median_s"]}
 
 
 # -- the ceiling: the least work a gather-based step can do -----------------------------

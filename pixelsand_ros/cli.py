@@ -11,17 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from . import images
-from .config import BACKENDS, PRECISIONS
+from .config import BACKEND_CHOICES, BACKENDS, PRECISIONS
 from .display import SpeedLines
 from .gl_context import GLUnavailableError
 from .scenes import SceneRunner, load_scene
 from .simulation import Simulation
-
-
-def _process_age() -> float:
-    """Seconds since this process started."""
-    import psutil
-    return time.time() - psutil.Process().create_time()
 
 
 # -- render -------------------------------------------------------------------
@@ -32,7 +26,7 @@ def _render(args: argparse.Namespace) -> dict:
         raise ValueError(f"--sheet writes one PNG: --out must end in .png, got {args.out}")
     scene = load_scene(args.scene)
     changes = {k: v for k, v in (("backend", args.backend), ("precision", args.precision),
-                                 ("seed", args.seed)) if v is not None}
+                                 ("seed", args.seed), ("threads", args.threads)) if v is not None}
     scene = scene.with_config(**changes)
     out = Path(args.out)
     frames: list[np.ndarray] = []
@@ -54,7 +48,8 @@ def _render(args: argparse.Namespace) -> dict:
             else:
                 frames.append(images.on_background(shown))
         wall = time.perf_counter() - started
-        stats = {"scene": scene.name, "backend": sim.backend_name, "precision": sim.config.precision,
+        stats = {"scene": scene.name, "backend": sim.backend_name, "backend_reason": sim.backend_reason,
+                 "threads": sim.threads, "precision": sim.config.precision,
                  "width": sim.width, "height": sim.height, "frames": args.frames,
                  "steps": sim.steps, "sim_seconds": round(sim.sim_time, 4),
                  "particles_start": start_count, "particles_end": sim.particle_count(),
@@ -102,19 +97,33 @@ def _write_frames(out: Path, frames: list[np.ndarray], fps: float, sheet: int = 
 # -- bench --------------------------------------------------------------------
 def _bench(args: argparse.Namespace) -> dict:
     from . import bench
+    from .cpu_backend import BYTES_PER_CELL_STEP
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+    backends = tuple(args.backends.split(","))
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
-    first: dict = {}
-    rows = bench.gl_vs_reference(sizes, args.steps, args.repeats, args.precision,
-                                 on_first=lambda: first.setdefault("s", _process_age()))
+    rows = []
+    for precision in args.precisions.split(","):
+        rows += bench.side_by_side(sizes, args.steps, args.repeats, precision, args.rounds, backends, args.threads,
+                                   progress=say)
+    result: dict = {"rounds": args.rounds, "repeats": args.repeats, "results": rows}
+    for key in ("gl_msteps", "cpu_msteps", "numpy_msteps", "cpu_over_gl", "cpu_over_numpy", "gl_over_numpy"):
+        result[key] = {f"{r['size']} {r['precision']}": r[key] for r in rows if key in r}
+    if "cpu" in backends:
+        triad = bench.in_own_process("triad", threads=args.threads)
+        bound = triad["gb_per_s"] * 1e9 / BYTES_PER_CELL_STEP / 1e6
+        result["triad"] = triad
+        result["bytes_per_cell_step"] = BYTES_PER_CELL_STEP
+        result["bandwidth_bound_msteps"] = round(bound, 1)
+        result["cpu_share_of_bound"] = {k: round(v / bound, 3) for k, v in result["cpu_msteps"].items()}
+        say(f"triad {triad['gb_per_s']} GB/s on {triad['threads']} threads: {BYTES_PER_CELL_STEP} B a cell-step "
+            f"bound the CPU backend at {bound:.0f} M cell-steps/s")
     for r in rows:
-        say(f"{r['size']:>10}  gl {r['gl_steps_per_s']:9.1f} steps/s {r['gl_msteps']:7.2f} M cell-steps/s"
-            f" | numpy {r['numpy_steps_per_s']:8.2f} steps/s {r['numpy_msteps']:6.2f} M | ratio {r['ratio']:.2f}")
-    result = {"precision": args.precision, "repeats": args.repeats, "first_step_s": round(first.get("s", 0.0), 3),
-              "results": rows,
-              "gl_msteps": {r["size"]: r["gl_msteps"] for r in rows},
-              "numpy_msteps": {r["size"]: r["numpy_msteps"] for r in rows},
-              "ratio": {r["size"]: r["ratio"] for r in rows}}
+        say(f"{r['size']:>10} {r['precision']:>5}  " + "  ".join(
+            f"{b} {r[b + '_msteps']:8.2f}" for b in backends) + " M cell-steps/s  " + "  ".join(
+            f"{k} {r[k]}" for k in ("cpu_over_gl", "cpu_over_numpy") if k in r))
+    if args.first_step_runs:
+        result["first_step"] = bench.first_steps(args.first_step_runs)
+        say("first step from process start: " + ", ".join(f"{k} {v}" for k, v in result["first_step"].items()))
     if args.full:
         result["ceiling"] = bench.dense_vs_ceiling(512, 512, args.steps, args.repeats)
         say(f"ceiling 512x512: step {result['ceiling']['gl_msteps']} vs ceiling "
@@ -182,7 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "ROS 2 messages (/pixelsand/image and /pixelsand/speed) (default: %(default)s)")
     render.add_argument("--frames", type=_positive_int, default=150, help="frames to render (default: %(default)s)")
     render.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default: %(default)s)")
-    render.add_argument("--backend", choices=BACKENDS, help="override the scene's backend")
+    render.add_argument("--backend", choices=BACKEND_CHOICES, help="override the scene's backend (default auto)")
+    render.add_argument("--threads", type=int, help="CPU backend: worker threads (default 0: every core)")
     render.add_argument("--precision", choices=PRECISIONS, help="override the scene's precision")
     render.add_argument("--seed", type=int, help="override the scene's seed")
     render.add_argument("--sheet", type=_positive_int, metavar="N",
@@ -196,11 +206,19 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument("--format", choices=("yaml", "markdown"), default="yaml",
                         help="yaml: config/pixelsand.params.yaml; markdown: the README's table (default: yaml)")
 
-    bench = sub.add_parser("bench", help="steps/s of the GL path beside the CPU reference")
-    bench.add_argument("--sizes", default="256x256,512x512,1920x1080", help="WxH list (default: %(default)s)")
-    bench.add_argument("--steps", type=_positive_int, default=40, help="GL steps per repetition (default: %(default)s)")
+    bench = sub.add_parser("bench", help="the backends side by side, each in its own process; bandwidth bound; "
+                                         "first step")
+    bench.add_argument("--sizes", default="512x512,1920x1080", help="WxH list (default: %(default)s)")
+    bench.add_argument("--steps", type=_positive_int, default=40,
+                       help="GL and CPU steps per repetition (default: %(default)s; numpy fewer)")
     bench.add_argument("--repeats", type=_positive_int, default=5, help="repetitions; the median is reported")
-    bench.add_argument("--precision", choices=PRECISIONS, default="float")
+    bench.add_argument("--rounds", type=_positive_int, default=3,
+                       help="rounds alternating between the backends, a process each (default: %(default)s)")
+    bench.add_argument("--precisions", default="float,rgba8", help="comma-separated (default: %(default)s)")
+    bench.add_argument("--backends", default=",".join(BACKENDS), help="comma-separated (default: %(default)s)")
+    bench.add_argument("--threads", type=int, default=0, help="CPU backend threads (default 0: every core)")
+    bench.add_argument("--first-step-runs", type=int, default=3,
+                       help="processes timed to their first step per backend and cache state; 0: none")
     bench.add_argument("--full", action="store_true",
                        help="also: the ceiling at 512x512, sparse 1024x1024 with skipping on/off, idle and settled "
                             "cost, memory")

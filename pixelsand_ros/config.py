@@ -14,7 +14,12 @@ from typing import Sequence
 from .model import BORDER_CODES
 
 PRECISIONS = ("float", "rgba8")
+#: the backends by name: OpenGL compute, the compiled CPU step, the numpy reference
 BACKENDS = ("gl", "cpu", "numpy")
+#: what ``backend`` takes: a backend, or auto (GL on a hardware renderer, else the CPU backend)
+BACKEND_CHOICES = ("auto",) + BACKENDS
+#: most worker threads the CPU backend takes
+MAX_THREADS = 256
 BORDER_KINDS = tuple(BORDER_CODES)
 
 MAX_SPEED_RANGE = (1.0, 100_000.0)        # px/s; the step is 1/max_speed s
@@ -144,7 +149,12 @@ class SimConfig:
     bounce
         Factor applied to the reflected speed component at bounce sides.
     backend
-        ``"gl"`` (OpenGL compute) or ``"numpy"`` (the CPU reference).
+        ``"auto"`` (GL where the GL renderer is a hardware one, the compiled
+        CPU backend where it is software or missing), ``"gl"`` (OpenGL
+        compute), ``"cpu"`` (the step compiled for the CPU with numba) or
+        ``"numpy"`` (the reference).
+    threads
+        Worker threads of the CPU backend; 0: every core the process may use.
     sliding
         Granular sliding: a particle whose vertical move is blocked by a
         particle may take a free diagonal instead, so sand forms piles.
@@ -159,9 +169,10 @@ class SimConfig:
         changes until something pushes it. Explosions wake what they push;
         pinned particles rest.
     skip_idle
-        GL only: run the step only on tiles with a particle in or next to
-        them that is not resting (with ``resting``: a settled pile costs
-        nothing, and a step with nothing to do is left out whole). Never
+        GL and CPU backends: run the step only where a particle that is not
+        resting is near (GL: tiles with one in or next to them; CPU: rows
+        with one within two rows), so with ``resting`` a settled pile costs
+        nothing, and a step with nothing to do is left out whole. Never
         changes the result; off is for measuring what it saves.
     forces
         Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
@@ -179,7 +190,8 @@ class SimConfig:
     seed: int = 0
     borders: tuple[str, str, str, str] = field(default=("closed",) * 4)
     bounce: float = 0.5
-    backend: str = "gl"
+    backend: str = "auto"
+    threads: int = 0
     sliding: bool = False
     resting: bool = False
     skip_idle: bool = True
@@ -195,7 +207,8 @@ class SimConfig:
         check_seed(self.seed)
         set_(self, "borders", check_borders(self.borders))
         set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
-        check_choice("backend", self.backend, BACKENDS)
+        check_choice("backend", self.backend, BACKEND_CHOICES)
+        check_int("threads", self.threads, 0, MAX_THREADS)
         from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
         kinds = [getattr(f, "kind", None) for f in self.forces]
         over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]

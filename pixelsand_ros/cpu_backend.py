@@ -13,6 +13,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 from .config import SimConfig
 from .forces import FAMILIES
@@ -21,6 +22,11 @@ from .numpy_backend import ArrayCanvas
 from .settling import forces_key, leaves_settled, neutral, settled_under
 from .step_params import StepParams
 
+#: bytes a step reads and writes a pixel outside the rings (which stay in cache): colour, speed and
+#: move in and out (2 × 20), the occupancy and rest flags in and out (4), the intent and source maps (2)
+BYTES_PER_CELL_STEP = 46
+#: fewest pixels a band of rows gets a thread for
+MIN_BAND_PIXELS = 16384
 #: rows around an unsettled particle that a step may change (a particle's pushes reach a row, the
 #: supports it reads another)
 SETTLE_REACH = 2
@@ -90,7 +96,9 @@ class CompiledBackend(ArrayCanvas):
     def set_threads(self, threads: int) -> None:
         """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""
         self.threads = max(1, threads or available_threads())
-        bands, w = min(self.threads, self.cfg.height), self.cfg.width
+        w, h = self.cfg.width, self.cfg.height
+        # a band a thread, but none smaller than it is worth a thread's hand-off (≈50 µs a step)
+        bands = max(1, min(self.threads, h, w * h // MIN_BAND_PIXELS))
         # per band, 4-row rings: forces' speed, move and intent; gathered speed, source, moved flags
         v, m = np.zeros((bands, 4, w, 2), self.vel.dtype), np.zeros((bands, 4, w, 2), self.move.dtype)
         nv = np.zeros_like(v)
@@ -187,7 +195,7 @@ class CompiledBackend(ArrayCanvas):
         steady = self.cfg.skip_idle and leaves_settled(key, self._settled_under)
         self._settled_under = settled_under(key, self._settled_under)
         if steady:
-            reason = np.convolve(self.busy, np.ones(2 * SETTLE_REACH + 1, np.uint8), "same") > 0
+            reason = maximum_filter1d(self.busy, 2 * SETTLE_REACH + 1, mode="constant") > 0
         else:
             reason = np.ones(self.cfg.height, bool)
         uniform = not neutral(key[0])

@@ -189,6 +189,13 @@ def explode(color, vel, prev_rest, e, k, codes):
             prev_rest[y, x] = False
 
 
+@jit
+def triad_part(a, b, c, scale, lo, hi):
+    """a = b + scale·c over [lo, hi): the bandwidth benchmark (bench.triad)."""
+    for i in range(lo, hi):
+        a[i] = b[i] + scale * c[i]
+
+
 @functools.lru_cache(maxsize=None)
 def step_kernel(codes: bool, sliding: bool, resting: bool, sort: bool, accel: bool, field: bool, pin: bool):
     """One step, compiled with these features and no others.

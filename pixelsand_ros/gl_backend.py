@@ -44,6 +44,14 @@ def shared_context() -> moderngl.Context:
     return _shared_ctx
 
 
+def release_shared_context() -> None:
+    """Give the shared context back (a later shared_context() makes a new one)."""
+    global _shared_ctx
+    if _shared_ctx is not None:
+        _shared_ctx.release()
+        _shared_ctx = None
+
+
 def max_texture_size() -> int:
     return int(shared_context().info["GL_MAX_TEXTURE_SIZE"])
 

@@ -242,8 +242,13 @@ class PixelSandNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
             f"pixelsand: {self.sim.width}x{self.sim.height} {self.sim.config.precision} on "
-            f"{self.sim.backend_name}, {self.sim.particle_count()} particles, {self.p('rate'):g} Hz; "
-            f"shaders from {share_dir()}")
+            f"{self.backend_label()} ({self.sim.backend_reason}), {self.sim.particle_count()} particles, "
+            f"{self.p('rate'):g} Hz; shaders from {share_dir()}")
+
+    def backend_label(self) -> str:
+        """The backend as the log shows it: its name, and its threads where it has several."""
+        threads = self.sim.threads
+        return f"{self.sim.backend_name} ({threads} threads)" if threads > 1 else self.sim.backend_name
 
     # -- parameters ------------------------------------------------------------
     def p(self, name: str) -> Any:
@@ -334,8 +339,8 @@ class PixelSandNode(Node):
                             precision=self.p("precision"), gravity=tuple(self.p("gravity")),
                             transfer_ratio=self.p("transfer_ratio"), seed=self.p("seed"),
                             borders=tuple(self.p("borders")), bounce=self.p("bounce"),
-                            backend=self.p("backend"), sliding=self.p("sliding"), resting=self.p("resting"),
-                            forces=self.scene.config.forces)
+                            backend=self.p("backend"), threads=self.p("threads"), sliding=self.p("sliding"),
+                            resting=self.p("resting"), forces=self.scene.config.forces)
             self.scene = replace(self.scene, config=cfg, image=self.p("image"))
             return Simulation(cfg)
         except ValueError as exc:
@@ -638,12 +643,13 @@ class PixelSandNode(Node):
             self._last_status = wall
             self.get_logger().info(
                 f"{self._fps:5.1f} fps | real-time factor {self._rtf:4.2f} | {self.sim.particle_count()} particles"
+                f" | {self.backend_label()}"
                 f" | dropped {self._dropped_s:.2f} s | subscribers image={self.pub_image.get_subscription_count()}"
                 f" speed={self.pub_speed.get_subscription_count()}"
                 f" speed_color={self.pub_speed_color.get_subscription_count()}")
 
     def _values(self) -> dict[str, Any]:
-        return {**self.counters, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
+        return {**self.counters, "threads": self.sim.threads, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
                 "real_time_factor": round(self._rtf, 4), "fps": round(self._fps, 2),
                 "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused), "idle": int(self.sim.idle),
                 "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,
@@ -651,7 +657,8 @@ class PixelSandNode(Node):
                 "explosions_queued": len(self._explosions), "loading": int(self.loader.busy)}
 
     def stats_message(self, values: dict[str, Any]) -> DiagnosticStatus:
-        return DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(), message="running",
+        return DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_fully_qualified_name(),
+                                message=f"running on {self.backend_label()}: {self.sim.backend_reason}",
                                 hardware_id=self.sim.backend_name,
                                 values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
@@ -666,8 +673,9 @@ class PixelSandNode(Node):
         if self._dropping:
             problems.append("dropping simulated time")
         level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        values = {"backend": self.sim.backend_name, "canvas": f"{self.sim.width}x{self.sim.height}",
-                  "particles": self.sim.particle_count(), "rate": self.p("rate"), **values}
+        values = {"backend": self.sim.backend_name, "backend_reason": self.sim.backend_reason,
+                  "canvas": f"{self.sim.width}x{self.sim.height}", "particles": self.sim.particle_count(),
+                  "rate": self.p("rate"), **values}
         return DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
                                 message="; ".join(problems) if problems else "running",
                                 hardware_id=self.sim.backend_name,

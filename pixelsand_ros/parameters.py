@@ -116,7 +116,10 @@ PARAMS: dict[str, Param] = {p.name: p for p in (
           bounds=(0.0, STRENGTH_LIMIT)),
     Param("explosion_radius", "double", "radius of ~/explosion and clicks", "px", bounds=(0.1, 1e6)),
     Param("encoding", "string", "encoding of ~/image (and ~/image/compressed)", choices=tuple(OUTPUT_ENCODINGS)),
-    Param("backend", "string", "OpenGL, or the CPU reference", live=False, choices=C.BACKENDS),
+    Param("backend", "string", "auto: OpenGL on a hardware GL renderer, else the compiled CPU backend; or gl, cpu, "
+          "numpy (the reference) by name", live=False, choices=C.BACKEND_CHOICES),
+    Param("threads", "int", "worker threads of the CPU backend; 0 = every core the process may use", live=False,
+          bounds=(0, C.MAX_THREADS)),
     Param("speed_lines", "double", "fading trails on ~/image only, never in the state: the fade per frame; "
           "0 = off", bounds=(0.0, 0.99)),
     Param("status_period", "double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0)),
@@ -133,6 +136,7 @@ def defaults(scene: Scene) -> dict[str, Any]:
         "sliding": cfg.sliding, "resting": cfg.resting, "image": scene.image, "frame_id": "pixelsand",
         "reliability": "reliable", "depth": 1, "seed": cfg.seed, "time_scale": 1.0, "max_substeps_per_frame": 16,
         "explosion_strength": 600.0, "explosion_radius": 40.0, "encoding": "rgba8", "backend": cfg.backend,
+        "threads": cfg.threads,
         "speed_lines": 0.0, "status_period": 0.0,
     }
 

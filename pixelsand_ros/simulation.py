@@ -13,6 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import backends
 from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range, is_int,
                      check_vector, GRAVITY_LIMIT)
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
@@ -39,21 +40,6 @@ class FrameResult:
     cut: bool = False
 
 
-def _make_backend(cfg: SimConfig):
-    if cfg.backend == "numpy":
-        from .numpy_backend import NumpyBackend
-        return NumpyBackend(cfg)
-    if cfg.backend == "cpu":
-        from .cpu_backend import CompiledBackend
-        return CompiledBackend(cfg)
-    from .gl_backend import GLBackend, max_texture_size
-    limit = min(MAX_SIDE, max_texture_size())
-    if cfg.width > limit or cfg.height > limit:
-        raise ValueError(f"width and height must be at most {limit} (GL_MAX_TEXTURE_SIZE of this "
-                         f"context), got {cfg.width}x{cfg.height}")
-    return GLBackend(cfg)
-
-
 class Simulation:
     """A pixel-sand canvas that steps on the chosen backend.
 
@@ -73,7 +59,8 @@ class Simulation:
 
     def __init__(self, config: SimConfig | None = None):
         self._config = config if config is not None else SimConfig()
-        self._backend = _make_backend(self._config)
+        self._choice = backends.choose(self._config)
+        self._backend = backends.make(self._config, self._choice)
         self._steps = 0
         self._carry = 0.0                      # fraction of a step carried between frames
         self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
@@ -113,7 +100,18 @@ class Simulation:
 
     @property
     def backend_name(self) -> str:
+        """The backend that runs: gl, cpu or numpy (``auto`` resolved)."""
         return self._backend.name
+
+    @property
+    def backend_reason(self) -> str:
+        """Why this backend runs (for ``auto``: the GL renderer, or why there is no GL)."""
+        return self._choice.reason
+
+    @property
+    def threads(self) -> int:
+        """Threads the step runs on (the CPU backend's; 1 for the numpy reference; GL: 0)."""
+        return getattr(self._backend, "threads", 1 if self._backend.name == "numpy" else 0)
 
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Change the uniform acceleration (px/s², x right, y down)."""

@@ -32,7 +32,7 @@ def test_gl_side_limit_names_the_context_limit(monkeypatch):
     from pixelsand_ros import gl_backend
     monkeypatch.setattr(gl_backend, "max_texture_size", lambda: 64)
     with pytest.raises(ValueError, match="GL_MAX_TEXTURE_SIZE"):
-        Simulation(SimConfig(width=65, height=8))
+        Simulation(SimConfig(width=65, height=8, backend="gl"))
 
 
 @pytest.fixture(params=BACKENDS)

@@ -46,15 +46,20 @@ def test_render_sheet_puts_frames_side_by_side(tmp_path):
 
 
 def test_bench_json(tmp_path):
-    res = pixelsand("bench", "--sizes", "32x32,48x40", "--steps", "4", "--repeats", "2", "--json")
+    res = pixelsand("bench", "--sizes", "32x32,48x40", "--steps", "4", "--repeats", "2", "--rounds", "2",
+                    "--first-step-runs", "1", "--json")
     assert res.returncode == 0, res.stderr
     lines = res.stdout.strip().splitlines()
     assert len(lines) == 1
     data = json.loads(lines[0])
-    for key in ("gl_msteps", "numpy_msteps", "ratio"):
-        assert set(data[key]) == {"32x32", "48x40"}
+    keys = {f"{size} {precision}" for size in ("32x32", "48x40") for precision in ("float", "rgba8")}
+    for key in ("gl_msteps", "cpu_msteps", "numpy_msteps", "cpu_over_gl", "cpu_over_numpy"):
+        assert set(data[key]) == keys
         assert all(v > 0 for v in data[key].values())
-    assert data["first_step_s"] > 0
+    assert all(len(r["cpu_rounds"]) == 2 and r["renderer"] for r in data["results"])
+    assert data["triad"]["gb_per_s"] > 0 and data["bytes_per_cell_step"] > 0
+    assert set(data["cpu_share_of_bound"]) == keys
+    assert all(data["first_step"][k] > 0 for k in ("gl_s", "cpu_cold_cache_s", "cpu_warm_cache_s"))
 
 
 def test_bad_scene_is_one_clear_line():

@@ -32,7 +32,7 @@ def test_signal_exits_zero_within_two_seconds(sig):
     (("precision:=half",), {}, "precision"),
     (("image:=/nonexistent.png",), {}, "does not exist"),
     (("gravity:=[0.0, .nan]",), {}, "gravity"),
-    ((), {"LIBGL_DRIVERS_PATH": "/nonexistent"}, "libegl1 libgl1-mesa-dri"),
+    (("backend:=gl",), {"LIBGL_DRIVERS_PATH": "/nonexistent"}, "libegl1 libgl1-mesa-dri"),
 ])
 def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
     for k, v in env.items():
@@ -42,6 +42,23 @@ def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
     assert status == 1, out
     assert len(errors) == 1 and word in errors[0], out
     assert "Traceback" not in out
+
+
+def test_auto_backend_without_gl_runs_on_the_cpu_and_says_why(monkeypatch):
+    """No usable GL driver: `backend: auto` (the default) starts on the compiled CPU backend, and
+    the start-up line, ~/stats and /diagnostics name it and the reason."""
+    monkeypatch.setenv("LIBGL_DRIVERS_PATH", "/nonexistent")
+    with first_frame("width:=48", "height:=32") as (proc, client, frame):
+        assert (frame.width, frame.height) == (48, 32)
+        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats")
+        client.wait_for(lambda: client.received["stats"], 10, "stats")
+        status = client.received["stats"][-1][1]
+        assert status.hardware_id == "cpu"
+        assert "no OpenGL context" in status.message and "compiled CPU backend" in status.message
+    status_code, _, out = stop_node(proc)
+    assert status_code == 0, out
+    line = next(line for line in out.splitlines() if "pixelsand: 48x32" in line)
+    assert " on cpu" in line and "no OpenGL context" in line, line
 
 
 def test_params_file_namespace_and_remap():

@@ -1,0 +1,87 @@
+"""Frame rate of the node while explosions pour in: the default scene first
+with none, then with ``--per-second`` explosion messages a second on
+~/explosion (spread over the canvas), each phase read from the node's own
+~/stats, in one node.
+
+    .venv/bin/python benchmarks/explosion_load.py [--per-second 100] [--seconds 20] [--param backend=gl]
+
+Prints one JSON object: frames/s and real-time factor in both phases, their
+ratio, and how many explosions were received, applied and dropped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from ros_harness import Client, start_node, stats, stop_node  # noqa: E402
+
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+
+def phase(client: Client, seconds: float, pub=None, per_second: float = 0.0, size=(320, 240)) -> dict:
+    """Frames/s and real-time factor over ``seconds``, publishing explosions at ``per_second``."""
+    rng = np.random.default_rng(1)
+    client.received["stats"].clear()
+    client.wait_for(lambda: client.received["stats"], 10, "stats")
+    start_wall, start = time.monotonic(), stats(client.received["stats"][-1][1])
+    sent, next_at = 0, time.monotonic()
+    while time.monotonic() - start_wall < seconds:
+        if pub is not None and time.monotonic() >= next_at:
+            msg = PointStamped()
+            msg.point.x, msg.point.y = float(rng.uniform(0, size[0])), float(rng.uniform(0, size[1]))
+            msg.point.z = 400.0
+            pub.publish(msg)
+            sent += 1
+            next_at += 1.0 / per_second
+        client.executor.spin_once(timeout_sec=0.002)
+    end = stats(client.received["stats"][-1][1])
+    wall = client.received["stats"][-1][0] - start_wall
+    ticks = end["frames"] + end["idle_frames"] - start["frames"] - start["idle_frames"]
+    return {"seconds": round(wall, 1), "sent": sent, "fps": round(ticks / wall, 2),
+            "real_time_factor": round((end["sim_time"] - start["sim_time"]) / wall, 3),
+            "explosions_received": int(end["explosions_received"] - start["explosions_received"]),
+            "explosions_applied": int(end["explosions_applied"] - start["explosions_applied"]),
+            "explosions_dropped": int(end["explosions_dropped"] - start["explosions_dropped"]),
+            "dropped_s": round(end["dropped_s"] - start["dropped_s"], 3)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--per-second", type=float, default=100.0)
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--height", type=int, default=240)
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="another node parameter, e.g. backend=gl")
+    args = parser.parse_args()
+    params = [p.replace("=", ":=", 1) for p in args.param]
+    proc = start_node(f"width:={args.width}", f"height:={args.height}", "resting:=false", *params)
+    client = Client("pixelsand_explosion_bench")
+    try:
+        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
+        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
+        pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", 100)
+        client.wait_for(lambda: client.received["image"] and pub.get_subscription_count() > 0, 60, "the first frame")
+        client.spin_for(2.0)
+        quiet = phase(client, args.seconds)
+        loaded = phase(client, args.seconds, pub, args.per_second, (args.width, args.height))
+        result = {"canvas": f"{args.width}x{args.height}", "params": args.param, "per_second": args.per_second,
+                  "without": quiet, "with": loaded, "fps_kept": round(loaded["fps"] / quiet["fps"], 3)}
+    finally:
+        client.close()
+        stop_node(proc)
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""Which backend runs a simulation: the one named, or for ``auto`` the one
+that is fastest here, and why."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+from .config import MAX_SIDE, SimConfig
+from .gl_context import GLUnavailableError
+
+#: GL renderers that run on the CPU (Mesa's): the compiled CPU backend is faster than them
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A backend's name and why it was picked."""
+
+    name: str
+    reason: str
+
+
+@functools.lru_cache(maxsize=None)
+def automatic() -> Choice:
+    """GL where the renderer is a hardware one; the compiled CPU backend where
+    it is software or no GL context can be made (the numpy reference if numba
+    is missing too). Decided once a process: it makes a GL context to read the
+    renderer, and gives it back when GL is not chosen (llvmpipe keeps threads)."""
+    from .gl_backend import release_shared_context, shared_context
+    try:
+        renderer = str(shared_context().info["GL_RENDERER"])
+    except GLUnavailableError as exc:
+        gl_reason = f"no OpenGL context ({str(exc).split(' (')[0]})"
+        renderer = None
+    else:
+        if not any(name in renderer.lower() for name in SOFTWARE_RENDERERS):
+            return Choice("gl", f"auto: GL renderer '{renderer}' is hardware")
+        release_shared_context()
+        gl_reason = f"GL renderer '{renderer}' is software"
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        if renderer is not None:
+            return Choice("gl", f"auto: {gl_reason}, but numba is not installed for the CPU backend")
+        return Choice("numpy", f"auto: {gl_reason} and numba is not installed: the numpy reference")
+    return Choice("cpu", f"auto: {gl_reason}: the compiled CPU backend")
+
+
+def choose(cfg: SimConfig) -> Choice:
+    """The backend a configuration runs on."""
+    if cfg.backend == "auto":
+        return automatic()
+    return Choice(cfg.backend, "named in the configuration")
+
+
+def make(cfg: SimConfig, choice: Choice):
+    """The backend object (ValueError if the canvas is larger than it takes)."""
+    if choice.name == "numpy":
+        from .numpy_backend import NumpyBackend
+        return NumpyBackend(cfg)
+    if choice.name == "cpu":
+        from .cpu_backend import CompiledBackend
+        return CompiledBackend(cfg, cfg.threads)
+    from .gl_backend import GLBackend, max_texture_size
+    limit = min(MAX_SIDE, max_texture_size())
+    if cfg.width > limit or cfg.height > limit:
+        raise ValueError(f"width and height must be at most {limit} (GL_MAX_TEXTURE_SIZE of this "
+                         f"context), got {cfg.width}x{cfg.height}")
+    return GLBackend(cfg)

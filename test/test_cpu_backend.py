@@ -1,0 +1,130 @@
+"""The compiled CPU backend beyond agreeing with the reference (test_agreement):
+its threads, its compiled variants and their disk cache, and how ``auto``
+picks a backend."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pixelsand_ros import backends, cpu_kernels
+from pixelsand_ros.config import PRECISIONS, SimConfig
+from pixelsand_ros.forces import Pin, Region
+from pixelsand_ros.gl_context import GLUnavailableError
+from pixelsand_ros.simulation import Simulation
+from .scenes_for_tests import dense_pile, exploded_box, run_case
+
+
+def _state(sim: Simulation) -> tuple:
+    return (sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(),
+            sim.read_intent().tobytes(), sim.read_delete().tobytes(), sim.particles_gone())
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_threads_never_change_the_result(precision):
+    """Bands of rows on 1, 2 and 3 threads (each band recomputes its neighbours' edge rows):
+    the same state bit for bit, explosions and the rest rule included."""
+    case = exploded_box(256, 192)
+    states, bands = [], []
+    for threads in (1, 2, 3):
+        with case.build("cpu", precision, threads=threads, sliding=True, resting=True) as sim:
+            run_case(case, sim, 90)
+            states.append(_state(sim))
+            bands.append(len(sim._backend.gone_bands))
+    assert bands == [1, 2, 3]
+    assert states[0] == states[1] == states[2]
+
+
+def test_threads_are_the_cores_it_may_use_unless_given():
+    with Simulation(SimConfig(width=256, height=128, backend="cpu")) as sim:
+        assert sim.threads == len(os.sched_getaffinity(0))
+    with Simulation(SimConfig(width=256, height=128, backend="cpu", threads=1)) as sim:
+        assert sim.threads == 1
+    with pytest.raises(ValueError, match="threads must be in \\[0, 256\\]"):
+        SimConfig(threads=-1)
+
+
+def test_a_configuration_runs_a_variant_with_only_what_it_uses():
+    plain = Simulation(SimConfig(width=32, height=24, backend="cpu"))
+    piling = Simulation(SimConfig(width=32, height=24, backend="cpu", precision="rgba8", sliding=True,
+                                  resting=True, forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),)))
+    try:
+        # (precision codes, sliding, rest rule, colour sort, accelerate, field, pin)
+        assert plain._backend.kernel is cpu_kernels.step_kernel(False, False, False, False, False, False, False)
+        assert piling._backend.kernel is cpu_kernels.step_kernel(True, True, True, False, False, False, True)
+    finally:
+        plain.close()
+        piling.close()
+
+
+@pytest.mark.slow
+def test_a_second_start_loads_the_compiled_step_from_disk(tmp_path):
+    code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
+            "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3))\nsim.step(2)\n"
+            "stats = sim._backend.kernel.stats\n"
+            "print(json.dumps([sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]))\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                      check=True).stdout) for _ in range(2)]
+    assert runs[0] == [0, 1]      # compiled, and written to the cache
+    assert runs[1] == [1, 0]      # loaded
+
+
+class _Context:
+    def __init__(self, renderer: str):
+        self.info = {"GL_RENDERER": renderer}
+
+
+@pytest.mark.parametrize("renderer,name", [("llvmpipe (LLVM 15.0.6, 256 bits)", "cpu"), ("softpipe", "cpu"),
+                                           ("NVIDIA H100 PCIe/PCIe/SSE2", "gl"),
+                                           ("AMD Radeon RX 7900 (radeonsi, navi31)", "gl")])
+def test_auto_takes_gl_on_hardware_and_the_cpu_backend_on_software(monkeypatch, renderer, name):
+    from pixelsand_ros import gl_backend
+    monkeypatch.setattr(gl_backend, "shared_context", lambda: _Context(renderer))
+    monkeypatch.setattr(gl_backend, "release_shared_context", lambda: None)
+    backends.automatic.cache_clear()
+    try:
+        choice = backends.automatic()
+        assert choice.name == name and renderer in choice.reason
+        assert ("software" if name == "cpu" else "hardware") in choice.reason
+    finally:
+        backends.automatic.cache_clear()
+
+
+def test_auto_without_gl_takes_the_cpu_backend(monkeypatch):
+    from pixelsand_ros import gl_backend
+
+    def no_context():
+        raise GLUnavailableError("cannot create an OpenGL 4.3 context through EGL (no display). Install ...")
+    monkeypatch.setattr(gl_backend, "shared_context", no_context)
+    backends.automatic.cache_clear()
+    try:
+        choice = backends.automatic()
+        assert choice.name == "cpu" and "no OpenGL context" in choice.reason
+    finally:
+        backends.automatic.cache_clear()
+
+
+def test_auto_here_names_the_renderer():
+    with Simulation(SimConfig(width=16, height=12)) as sim:
+        assert sim.config.backend == "auto"
+        assert sim.backend_name in ("gl", "cpu") and sim.backend_reason.startswith("auto: ")
+        assert "GL renderer" in sim.backend_reason or "no OpenGL context" in sim.backend_reason
+
+
+def test_rows_of_a_settled_pile_are_left_out_and_woken_by_a_blast():
+    case = dense_pile(96, 64)
+    with case.build("cpu", "float", sliding=True, resting=True) as sim:
+        for _ in range(40):
+            sim.step(60)
+            if sim.idle:
+                break
+        assert sim.idle and sim.active_fraction() == 0.0
+        settled = sim.read_image()
+        sim.explode(48.0, 60.0, 400.0, 6.0)
+        sim.step(1)
+        assert not sim.idle and 0.0 < sim.active_fraction() < 0.5
+        assert np.array_equal(sim.read_image()[:40], settled[:40])    # far from the blast: untouched
