@@ -73,9 +73,11 @@ def step_rate(cfg: SimConfig, image: np.ndarray, speed: np.ndarray | None, steps
 def measure(backend: str, width: int, height: int, precision: str, steps: int, repeats: int,
             threads: int = 0) -> dict:
     """In this process: one backend on the dense scene, as :func:`side_by_side` runs it in a
-    process of its own. The reference runs fewer steps (it is slow), from the same start."""
+    process of its own: ``steps`` a repetition at 512² and proportionally fewer on larger
+    canvases (at least 4); the reference fewer still (it is slow), from the same start."""
     from .backends import automatic
-    n = steps if backend != "numpy" else max(2, steps * 4096 // (width * height) // 4 + 1)
+    n = max(4, steps * 512 * 512 // (width * height)) if backend != "numpy" else \
+        max(2, steps * 4096 // (width * height) // 4 + 1)
     image, speed = dense_moving(width, height, 240.0)
     cfg = SimConfig(width=width, height=height, backend=backend, precision=precision, seed=1, threads=threads)
     with Simulation(cfg) as sim:
