@@ -6,7 +6,9 @@ with none, then with ``--per-second`` explosion messages a second on
     .venv/bin/python benchmarks/explosion_load.py [--per-second 100] [--seconds 20] [--param backend=gl]
 
 Prints one JSON object: frames/s and real-time factor in both phases, their
-ratio, and how many explosions were received, applied and dropped.
+ratios, and how many explosions were received, applied and dropped. (A tick
+steps for at most 0.8 of a frame period, so the frame rate holds while the
+simulation falls behind: the real-time factor is what an overload shows in.)
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from node_realtime import node_arguments, node_params  # noqa: E402
 from ros_harness import Client, start_node, stats, stop_node  # noqa: E402
 
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -58,13 +62,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--per-second", type=float, default=100.0)
     parser.add_argument("--seconds", type=float, default=20.0)
-    parser.add_argument("--width", type=int, default=320)
-    parser.add_argument("--height", type=int, default=240)
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="another node parameter, e.g. backend=gl")
+    node_arguments(parser)
     args = parser.parse_args()
-    params = [p.replace("=", ":=", 1) for p in args.param]
-    proc = start_node(f"width:={args.width}", f"height:={args.height}", "resting:=false", *params)
+    proc = start_node("resting:=false", *node_params(args))
     client = Client("pixelsand_explosion_bench")
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1)
@@ -75,7 +75,8 @@ def main() -> int:
         quiet = phase(client, args.seconds)
         loaded = phase(client, args.seconds, pub, args.per_second, (args.width, args.height))
         result = {"canvas": f"{args.width}x{args.height}", "params": args.param, "per_second": args.per_second,
-                  "without": quiet, "with": loaded, "fps_kept": round(loaded["fps"] / quiet["fps"], 3)}
+                  "without": quiet, "with": loaded, "fps_kept": round(loaded["fps"] / quiet["fps"], 3),
+                  "real_time_factor_kept": round(loaded["real_time_factor"] / quiet["real_time_factor"], 3)}
     finally:
         client.close()
         stop_node(proc)

@@ -85,17 +85,27 @@ def measure_latency(client: Client, samples: int, width: int, height: int) -> di
             "latency_ms_max": round(max(latencies), 1)}
 
 
+def node_arguments(parser: argparse.ArgumentParser) -> None:
+    """The node's canvas and further parameters, as every node benchmark takes them."""
+    parser.add_argument("--width", type=int, default=320)
+    parser.add_argument("--height", type=int, default=240)
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="another node parameter, e.g. resting=false (sand never settles), backend=gl")
+
+
+def node_params(args: argparse.Namespace) -> list[str]:
+    """``node_arguments`` as start_node takes them (NAME:=VALUE; ':=' on the command line of a
+    benchmark would read as a remap to rclpy)."""
+    return [f"width:={args.width}", f"height:={args.height}"] + [p.replace("=", ":=", 1) for p in args.param]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--latency-samples", type=int, default=20)
-    parser.add_argument("--width", type=int, default=320)
-    parser.add_argument("--height", type=int, default=240)
-    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                        help="another node parameter, e.g. resting=false (sand never settles)")
+    node_arguments(parser)
     args = parser.parse_args()
-    params = [p.replace("=", ":=", 1) for p in args.param]   # ':=' here would read as a remap to rclpy
-    proc = start_node(f"width:={args.width}", f"height:={args.height}", *params)
+    proc = start_node(*node_params(args))
     client = Client("pixelsand_bench")
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1)

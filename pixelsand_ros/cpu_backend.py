@@ -27,6 +27,8 @@ from .step_params import StepParams
 BYTES_PER_CELL_STEP = 46
 #: fewest pixels a band of rows gets a thread for
 MIN_BAND_PIXELS = 16384
+#: a particle's cost in a step against an empty pixel's (balancing the bands)
+PARTICLE_COST = 5
 #: rows around an unsettled particle that a step may change (a particle's pushes reach a row, the
 #: supports it reads another)
 SETTLE_REACH = 2
@@ -108,6 +110,8 @@ class CompiledBackend(ArrayCanvas):
                       np.zeros((bands, 4, w), np.int64), np.zeros((bands, 4, w), np.int64),  # particles; arrivals
                       np.zeros((bands, 2, 4), np.int64))                                       # their counts
         self.gone_bands = np.zeros(bands, np.int64)
+        self.band_rows = np.array([k * h // bands for k in range(bands + 1)], np.int64)   # where each band starts
+        self.row_grains = np.zeros(h, np.int64)
         if self._pool is not None:
             self._pool.shutdown()
         self._pool = ThreadPoolExecutor(bands - 1, thread_name_prefix="pixelsand-band") if bands > 1 else None
@@ -160,13 +164,13 @@ class CompiledBackend(ArrayCanvas):
         packs = dict(self._packs)
         for family, _ in self.families:
             packs[family.name] = family.pack(p.forces[family.name], self.codes)
-        args = (modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move, as_words(self.move),
+        args = (self.band_rows, modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move, as_words(self.move),
                 self.prev_filled, self.prev_rest, self.k, np.asarray(p.gravity, self.vel.dtype),
                 np.array(p.borders, np.int64), np.array((p.transfer_ratio, p.bounce), np.float32), p.salt,
                 p.scan_order, *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"],
                 *packs["pin"], self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out),
                 as_words(self.move_out), self.filled_out, self.rest_out, self.intent, self.delete, self.busy_out,
-                self.gone_bands)
+                self.row_grains, self.gone_bands)
         others = [self._pool.submit(self.kernel, b, *args) for b in range(1, len(self.gone_bands))]
         self.kernel(0, *args)
         for band in others:
@@ -178,7 +182,18 @@ class CompiledBackend(ArrayCanvas):
         self.prev_filled, self.filled_out = self.filled_out, self.prev_filled
         self.prev_rest, self.rest_out = self.rest_out, self.prev_rest
         self.busy, self.busy_out = self.busy_out, self.busy
+        self._balance(modes)
         return True
+
+    def _balance(self, modes: np.ndarray) -> None:
+        """Band edges for the next step, so that each band has about the same work: a row costs
+        its width (rows left out next to nothing) and each particle in it more again."""
+        bands = len(self.gone_bands)
+        if bands == 1:
+            return
+        cost = np.where(modes == K.RUN, self.cfg.width + PARTICLE_COST * self.row_grains, 1.0)
+        edges = np.searchsorted(np.cumsum(cost), cost.sum() * np.arange(1, bands) / bands)
+        self.band_rows[1:-1] = np.clip(edges, np.arange(1, bands), self.cfg.height - np.arange(bands - 1, 0, -1))
 
     def _row_modes(self, p: StepParams) -> np.ndarray:
         """What this step does with each row (cpu_kernels.SKIP, COPY, RUN).

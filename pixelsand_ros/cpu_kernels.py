@@ -212,24 +212,25 @@ def step_kernel(codes: bool, sliding: bool, resting: bool, sort: bool, accel: bo
     only its own rows of the new state."""
 
     @jit
-    def step_band(b, modes, color, color32, vel, vel_words, move, move_words, prev_filled, prev_rest, k, g,
+    def step_band(b, band_rows, modes, color, color32, vel, vel_words, move, move_words, prev_filled, prev_rest, k, g,
                   borders, ratio_bounce, salt, scan, sort_f, sort_region, accel_inc, accel_region, fields, field_f,
                   field_region, pin_color, pin_region, zero, ring_v, ring_v_words, ring_m, ring_m_words, ring_i,
                   ring_nv, ring_nv_words, ring_src, ring_moved, ring_toward, ring_picked, ring_grains, ring_arrivals,
                   ring_counts, color32_out, vel_out_words, move_out_words, filled_out, rest_out, intent_out, src_out,
-                  busy_out, gone_bands):
+                  busy_out, row_grains, gone_bands):
         h, w = color.shape[0], color.shape[1]
         max2, target, dt, rest2, scale = k[1], k[2], k[3], k[4], k[5]
         ratio = ratio_bounce[0]
         table = SOURCE[scan]
         bands = gone_bands.shape[0]
         if True:
-            r0, r1 = b * h // bands, (b + 1) * h // bands
+            r0, r1 = band_rows[b], band_rows[b + 1]
             v1, m1, it, nv, sr = ring_v[b], ring_m[b], ring_i[b], ring_nv[b], ring_src[b]
             v1_words, m1_words, nv_words = ring_v_words[b], ring_m_words[b], ring_nv_words[b]
             moved, line, picked = ring_moved[b], ring_toward[b], ring_picked[b]
             # per row: its particles' columns, its arrivals' columns, and how many of each
-            grains, arrivals, grain_count, arrival_count = ring_grains[b], ring_arrivals[b], ring_counts[b, 0], ring_counts[b, 1]
+            grains, arrivals = ring_grains[b], ring_arrivals[b]
+            grain_count, arrival_count = ring_counts[b, 0], ring_counts[b, 1]
             gone = 0
             for f in range(r0 - 2, r1 + 2):
                 moved[f & 3] = 0    # row f's flags: set by the gathers of rows f - 1 to f + 1, read by its move
@@ -452,6 +453,7 @@ def step_kernel(codes: bool, sliding: bool, resting: bool, sort: bool, accel: bo
                 y = f - 2
                 if r0 <= y < r1 and modes[y] != RUN:
                     busy_out[y] = 0    # (nothing unsettled within two rows)
+                    row_grains[y] = 0
                     if modes[y] == COPY:
                         color32_out[y], vel_out_words[y], move_out_words[y] = color32[y], vel_words[y], move_words[y]
                 elif r0 <= y < r1:
@@ -472,10 +474,13 @@ def step_kernel(codes: bool, sliding: bool, resting: bool, sort: bool, accel: bo
                         out_color[x] = color32[fy, fx]
                         out_v[x] = nv_words[fy & 3, fx]
                         out_m[x] = m1_words[fy & 3, fx]
-                    n = 0    # the next step's unsettled particles: filled and not resting
+                    n, grains_out = 0, 0    # the next step's unsettled particles: filled and not resting
                     for x in range(w):
-                        n += (out_color[x] >> ALPHA_SHIFT != 0) & (rest_out[y, x] == 0)
+                        filled = out_color[x] >> ALPHA_SHIFT != 0
+                        n += filled & (rest_out[y, x] == 0)
+                        grains_out += filled
                     busy_out[y] = n > 0
+                    row_grains[y] = grains_out
             gone_bands[b] = gone
 
     return step_band
