@@ -300,6 +300,7 @@ def plot(results: list[Result], path) -> None:
     fig, axes = plt.subplots(math.ceil(len(cases) / cols), cols, figsize=(5 * cols, 4 * math.ceil(len(cases) / cols)),
                              squeeze=False)
     styles = {("gl", "float"): ("tab:blue", "o"), ("gl", "rgba8"): ("tab:orange", "s"),
+              ("cpu", "float"): ("tab:purple", "D"), ("cpu", "rgba8"): ("tab:brown", "P"),
               ("numpy", "float"): ("tab:green", "^"), ("numpy", "rgba8"): ("tab:red", "v")}
     for ax, case in zip(axes.flat, cases):
         rows = [r for r in results if r.case == case]

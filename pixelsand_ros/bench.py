@@ -237,7 +237,7 @@ def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
     the machine's speed affects both alike; the share is the median of the
     pairs' ratios."""
     image, speed = dense_moving(w, h, 240.0)
-    cfg = SimConfig(width=w, height=h, seed=1)
+    cfg = SimConfig(width=w, height=h, seed=1, backend="gl")
     pairs = [(step_rate(cfg, image, speed, steps, 1), ceiling(w, h, steps, 1)) for _ in range(2 * repeats + 1)]
     gl, top = (float(np.median(col)) for col in zip(*pairs))
     share = float(np.median([g / c for g, c in pairs]))
@@ -246,7 +246,7 @@ def dense_vs_ceiling(w: int, h: int, steps: int, repeats: int) -> dict:
             "share_min_max": [round(min(g / c for g, c in pairs), 3), round(max(g / c for g, c in pairs), 3)]}
 
 
-def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
+def scaling(sides, steps_at_512: int, repeats: int, backend: str = "gl") -> list[dict]:
     """M cell-steps/s of the dense scene at growing square canvases: the same
     number of steps up to 512², fewer (at least 2) beyond, so that every size
     times the scene at the same age where it can."""
@@ -254,7 +254,7 @@ def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
     for side in sides:
         image, speed = dense_moving(side, side, 240.0)
         n = max(2, min(steps_at_512, steps_at_512 * 512 * 512 // (side * side)))
-        rate = step_rate(SimConfig(width=side, height=side, seed=1), image, speed, n, repeats)
+        rate = step_rate(SimConfig(width=side, height=side, seed=1, backend=backend), image, speed, n, repeats)
         rows.append({"size": f"{side}x{side}", "pixels": side * side, "msteps": round(rate * side * side / 1e6, 3)})
     return rows
 
@@ -263,7 +263,7 @@ def scaling(sides, steps_at_512: int, repeats: int) -> list[dict]:
 SETTLED_GROUND = 0.2
 
 
-def sparse_skipping(side: int, steps: int, repeats: int) -> list[dict]:
+def sparse_skipping(side: int, steps: int, repeats: int, backend: str = "gl") -> list[dict]:
     """A falling stream on 5 % of the canvas with tile skipping on and off,
     the rest of the canvas empty (plain rules), or holding a layer of sand
     that has settled under the rest rule (with sliding) before the timing
@@ -274,7 +274,8 @@ def sparse_skipping(side: int, steps: int, repeats: int) -> list[dict]:
         out = {"size": f"{side}x{side}", "covered": 0.05, "rest": "settled sand" if ground else "empty"}
         settle = int(side * ground) + 20    # the rest rule settles a layer a row a step
         for skip in (True, False):
-            cfg = SimConfig(width=side, height=side, seed=1, skip_idle=skip, sliding=ground > 0, resting=ground > 0)
+            cfg = SimConfig(width=side, height=side, seed=1, backend=backend, skip_idle=skip, sliding=ground > 0,
+                            resting=ground > 0)
             rate = step_rate(cfg, image, None, steps, repeats, warmup=settle if ground else 3)
             out[f"steps_per_s_skip_{'on' if skip else 'off'}"] = round(rate, 2)
         out["speedup"] = round(out["steps_per_s_skip_on"] / out["steps_per_s_skip_off"], 2)
@@ -282,17 +283,17 @@ def sparse_skipping(side: int, steps: int, repeats: int) -> list[dict]:
     return rows
 
 
-def idle_vs_full(side: int, steps: int, repeats: int) -> dict:
+def idle_vs_full(side: int, steps: int, repeats: int, backend: str = "gl") -> dict:
     """Per-step cost of an empty canvas, and of one 60 % full of sand settled
     under the rest rule, relative to the dense scene (tile skipping on)."""
     empty = np.zeros((side, side, 4), np.uint8)
     lower = np.broadcast_to(np.arange(side)[:, None] >= side * 0.4, (side, side))
     settled = sand(side, side, np.random.default_rng(1), lower)
     full, speed = dense_moving(side, side, 240.0)
-    cfg = SimConfig(width=side, height=side, seed=1, sliding=True, resting=True)
+    cfg = SimConfig(width=side, height=side, seed=1, backend=backend, sliding=True, resting=True)
     idle_rate = step_rate(cfg, empty, None, steps, repeats)
     settled_rate = step_rate(cfg, settled, None, steps, repeats, warmup=int(side * 0.6) + 20)
-    full_rate = step_rate(SimConfig(width=side, height=side, seed=1), full, speed, steps, repeats)
+    full_rate = step_rate(SimConfig(width=side, height=side, seed=1, backend=backend), full, speed, steps, repeats)
     return {"size": f"{side}x{side}", "idle_ms": round(1e3 / idle_rate, 4),
             "settled_ms": round(1e3 / settled_rate, 4), "dense_ms": round(1e3 / full_rate, 3),
             "idle_over_dense": round(full_rate / idle_rate, 4),
@@ -304,7 +305,7 @@ def memory(limit_bytes: int = 2 * 2**30) -> list[dict]:
     from .gl_backend import max_texture_size
     rows = []
     for precision in ("float", "rgba8"):
-        with Simulation(SimConfig(width=256, height=256, precision=precision)) as sim:
+        with Simulation(SimConfig(width=256, height=256, precision=precision, backend="gl")) as sim:
             per_px = sim.memory_bytes() / (256 * 256)
         side = min(max_texture_size(), int((limit_bytes / per_px) ** 0.5))
         rows.append({"precision": precision, "bytes_per_pixel": round(per_px, 2),

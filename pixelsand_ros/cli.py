@@ -128,12 +128,15 @@ def _bench(args: argparse.Namespace) -> dict:
         result["ceiling"] = bench.dense_vs_ceiling(512, 512, args.steps, args.repeats)
         say(f"ceiling 512x512: step {result['ceiling']['gl_msteps']} vs ceiling "
             f"{result['ceiling']['ceiling_msteps']} M cell-steps/s ({result['ceiling']['share_of_ceiling']:.0%})")
-        result["sparse"] = bench.sparse_skipping(1024, args.steps, args.repeats)
-        for r in result["sparse"]:
-            say(f"sparse 1024x1024, 5 % falling, the rest {r['rest']}: skipping on {r['steps_per_s_skip_on']} "
-                f"steps/s, off {r['steps_per_s_skip_off']} ({r['speedup']}x)")
-        idle = result["idle"] = bench.idle_vs_full(512, args.steps, args.repeats)
-        say(f"512x512 ms/step: empty {idle['idle_ms']}, settled {idle['settled_ms']}, dense {idle['dense_ms']}")
+        skipping = [b for b in backends if b != "numpy"]     # (the reference never skips)
+        result["sparse"] = {b: bench.sparse_skipping(1024, args.steps, args.repeats, b) for b in skipping}
+        result["idle"] = {b: bench.idle_vs_full(512, args.steps, args.repeats, b) for b in skipping}
+        for b in skipping:
+            for r in result["sparse"][b]:
+                say(f"{b} sparse 1024x1024, 5 % falling, the rest {r['rest']}: skipping on "
+                    f"{r['steps_per_s_skip_on']} steps/s, off {r['steps_per_s_skip_off']} ({r['speedup']}x)")
+            idle = result["idle"][b]
+            say(f"{b} 512x512 ms/step: empty {idle['idle_ms']}, settled {idle['settled_ms']}, dense {idle['dense_ms']}")
         result["memory"] = bench.memory()
         say("memory: " + ", ".join(f"{m['precision']} {m['bytes_per_pixel']} B/px (2 GiB: "
                                    f"{m['largest_square_in_2GiB']})" for m in result["memory"]))
@@ -220,8 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--first-step-runs", type=int, default=3,
                        help="processes timed to their first step per backend and cache state; 0: none")
     bench.add_argument("--full", action="store_true",
-                       help="also: the ceiling at 512x512, sparse 1024x1024 with skipping on/off, idle and settled "
-                            "cost, memory")
+                       help="also: GL's ceiling at 512x512, sparse 1024x1024 with skipping on/off and idle and settled "
+                            "cost (GL and CPU backends), GL memory")
     bench.add_argument("--scaling", metavar="SIDES",
                        help="also M cell-steps/s at these square sides, e.g. 256,512,1024")
     bench.add_argument("--plot", metavar="PNG", help="with --scaling: write the scaling plot here")

@@ -164,8 +164,8 @@ class CompiledBackend(ArrayCanvas):
         packs = dict(self._packs)
         for family, _ in self.families:
             packs[family.name] = family.pack(p.forces[family.name], self.codes)
-        args = (self.band_rows, modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move, as_words(self.move),
-                self.prev_filled, self.prev_rest, self.k, np.asarray(p.gravity, self.vel.dtype),
+        args = (self.band_rows, modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move,
+                as_words(self.move), self.prev_filled, self.prev_rest, self.k, np.asarray(p.gravity, self.vel.dtype),
                 np.array(p.borders, np.int64), np.array((p.transfer_ratio, p.bounce), np.float32), p.salt,
                 p.scan_order, *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"],
                 *packs["pin"], self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out),

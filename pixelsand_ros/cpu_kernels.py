@@ -222,265 +222,263 @@ def step_kernel(codes: bool, sliding: bool, resting: bool, sort: bool, accel: bo
         max2, target, dt, rest2, scale = k[1], k[2], k[3], k[4], k[5]
         ratio = ratio_bounce[0]
         table = SOURCE[scan]
-        bands = gone_bands.shape[0]
-        if True:
-            r0, r1 = band_rows[b], band_rows[b + 1]
-            v1, m1, it, nv, sr = ring_v[b], ring_m[b], ring_i[b], ring_nv[b], ring_src[b]
-            v1_words, m1_words, nv_words = ring_v_words[b], ring_m_words[b], ring_nv_words[b]
-            moved, line, picked = ring_moved[b], ring_toward[b], ring_picked[b]
-            # per row: its particles' columns, its arrivals' columns, and how many of each
-            grains, arrivals = ring_grains[b], ring_arrivals[b]
-            grain_count, arrival_count = ring_counts[b, 0], ring_counts[b, 1]
-            gone = 0
-            for f in range(r0 - 2, r1 + 2):
-                moved[f & 3] = 0    # row f's flags: set by the gathers of rows f - 1 to f + 1, read by its move
-                # -- forces and intent of row f (numpy_backend._forces, _intent) --------------------------
-                y = f
-                if 0 <= y < h:
-                    s = y & 3
-                    own = r0 <= y < r1
-                    if modes[y] != RUN:    # settled or empty: no intent; a first such step copies the row
-                        it[s] = NONE
-                        grain_count[s] = 0
-                        if own and modes[y] == COPY:
-                            for x in range(w):
-                                filled_out[y, x] = color32[y, x] >> ALPHA_SHIFT != 0
-                            rest_out[y] = prev_rest[y]
-                            intent_out[y] = NONE
-                    else:
-                        here = color32[y]
-                        n = 0
-                        for x in range(w):    # the row's particles, listed without a branch
-                            it[s, x] = NONE
-                            grains[s, n] = x
-                            n += here[x] >> ALPHA_SHIFT != 0
-                        grain_count[s] = n
-                        if own:
-                            for x in range(w):
-                                filled_out[y, x] = here[x] >> ALPHA_SHIFT != 0
-                                rest_out[y, x] = False
-                        for j in range(n):    # (v1 and m1 are read at particles only)
-                            x = grains[s, j]
-                            vx, vy = vel[y, x, 0], vel[y, x, 1]
-                            mvx, mvy = move[y, x, 0], move[y, x, 1]
-                            # set, multiply, gravity, add: the original's order (forces.FAMILIES)
-                            if sort:
-                                if in_region(x, y, sort_region):
-                                    sx, sy, some = color_sort_speed(color[y, x, 0], color[y, x, 1], x, y, w, h,
-                                                                    sort_f[0], sort_f[1], salt)
-                                    if codes:
-                                        vx, vy = to_code(sx * scale), to_code(sy * scale)
-                                    else:
-                                        vx, vy = sx, sy
-                                    if not some:
-                                        vx, vy = zero, zero
-                            if field:
-                                for i in range(field_region.shape[0]):
-                                    if in_region(x, y, field_region[i]) and fields[i, y, x, 2] > F32(0.5):
-                                        if codes:
-                                            vx, vy = to_code(F32(vx) * field_f[i, 1]), to_code(F32(vy) * field_f[i, 1])
-                                        else:
-                                            vx, vy = vx * field_f[i, 1], vy * field_f[i, 1]
-                            vx, vy = vx + g[0], vy + g[1]
-                            if accel:
-                                for i in range(accel_region.shape[0]):
-                                    if in_region(x, y, accel_region[i]):
-                                        vx, vy = vx + accel_inc[i, 0], vy + accel_inc[i, 1]
-                            if field:
-                                for i in range(field_region.shape[0]):
-                                    inside = in_region(x, y, field_region[i])
-                                    px, py = fields[i, y, x, 0] * field_f[i, 0], fields[i, y, x, 1] * field_f[i, 0]
-                                    if codes:
-                                        vx = vx + (to_code(px * scale) if inside else 0)
-                                        vy = vy + (to_code(py * scale) if inside else 0)
-                                    else:
-                                        vx = vx + (px if inside else zero)
-                                        vy = vy + (py if inside else zero)
-                            # walls: left, right, top, bottom (a closed one takes what goes into it)
-                            pushed = False
-                            if x == 0 or x == w - 1 or y == 0 or y == h - 1:
-                                for side in range(4):
-                                    kind = borders[side]
-                                    at = (x == 0 if side == 0 else x == w - 1 if side == 1 else
-                                          y == 0 if side == 2 else y == h - 1)
-                                    if kind == OPEN or not at:
-                                        continue
-                                    a = vx if side < 2 else vy
-                                    if (a < 0) if side % 2 == 0 else (a > 0):
-                                        factor = F32(0) if kind == CLOSED else ratio_bounce[1]
-                                        a = -to_code(factor * F32(a)) if codes else -(factor * a)
-                                        if side < 2:
-                                            vx = a
-                                        else:
-                                            vy = a
-                                        pushed = pushed or kind == CLOSED
-                            if resting:    # numpy_backend._support
-                                sup_y = False
-                                for dy in (1, -1):
-                                    if (vy > 0 if dy == 1 else vy < 0) and filled_at(prev_rest, x, y + dy, False):
-                                        held = True
-                                        if sliding:
-                                            held = (filled_at(prev_filled, x + 1, y + dy, True)
-                                                    and filled_at(prev_filled, x - 1, y + dy, True))
-                                        sup_y = sup_y or held
-                                sup_x = ((vx > 0 and filled_at(prev_rest, x + 1, y, False))
-                                         or (vx < 0 and filled_at(prev_rest, x - 1, y, False)))
-                                pushed = pushed or sup_y or sup_x
-                                if sup_x:
-                                    vx = zero
-                                if sup_y:
-                                    vy = zero
-                            if codes:
-                                vx, vy = clamp_codes(vx, vy)
-                            else:
-                                vx, vy = clamp_float(vx, vy, max2, target)
-                            rest = False
-                            if pin:
-                                if pinned(color, x, y, pin_color, pin_region):
-                                    vx, vy, mvx, mvy, rest = zero, zero, zero, zero, True
-                            if resting:
-                                slow = max(abs(vx), abs(vy)) <= 1 if codes else vx * vx + vy * vy <= rest2
-                                if rest or (pushed and slow) or (prev_rest[y, x] and vx == 0 and vy == 0):
-                                    rest = True
-                                    vx, vy = zero, zero
-                            if own:
-                                rest_out[y, x] = rest
-                            v1[s, x, 0], v1[s, x, 1] = vx, vy
-                            # the move accumulator and the intent
-                            if rest:
-                                ix, iy = 0, 0
-                            elif codes:
-                                ix, mvx = accumulate_codes(mvx, vx)
-                                iy, mvy = accumulate_codes(mvy, vy)
-                            else:
-                                ix, mvx = accumulate_float(mvx, vx, dt)
-                                iy, mvy = accumulate_float(mvy, vy, dt)
-                            m1[s, x, 0], m1[s, x, 1] = mvx, mvy
-                            tx, ty = x + ix, y + iy
-                            if tx < 0 or tx >= w or ty < 0 or ty >= h:
-                                blocked = ((tx < 0 and borders[0] != OPEN) or (tx >= w and borders[1] != OPEN)
-                                           or (ty < 0 and borders[2] != OPEN) or (ty >= h and borders[3] != OPEN))
-                                code = NONE if blocked else LEAVE
-                            else:
-                                code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
-                                if sliding and ix == 0 and iy != 0 and filled_at(prev_filled, x, ty, False):
-                                    # numpy_backend._slide: a free diagonal, the side first by a coin
-                                    side = 1 if pixel_coin(x, y, salt) == 1 else -1
-                                    for dx in (side, -side):
-                                        if not filled_at(prev_filled, x + dx, ty, True):
-                                            code = MOVE_INDEX[(iy + 1) * 3 + (dx + 1)]
-                                            break
-                            it[s, x] = code
-                        if own:
-                            intent_out[y] = it[s]
-                # -- gather of row f - 1 (numpy_backend._move) ---------------------------------------------
-                # Which pixels hold sand is random, so a branch on it is often mispredicted: rows are
-                # swept without one, and what only some pixels need runs over a list of them.
-                y = f - 1
-                if max(r0 - 1, 0) <= y < min(r1 + 1, h):
-                    s = y & 3
-                    if modes[y] != RUN:
-                        sr[s] = NONE
-                        arrival_count[s] = 0
-                        if modes[y] == COPY and r0 <= y < r1:
-                            src_out[y] = NONE
-                    else:
-                        alpha = color32[y]
-                        # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of the row
-                        # per neighbour, indices from 0 up, so that it runs on vectors.
-                        line[:] = 0
-                        for i in range(8):
-                            ny = y + RY[i]
-                            if 0 <= ny < h:
-                                dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
-                                lo, hi = max(0, -dx), min(w, w - dx)
-                                here, there = line[lo:hi], it[ny & 3, lo + dx:hi + dx]
-                                for x in range(hi - lo):
-                                    here[x] |= bit * (there[x] == opposite)
-                        # an empty pixel's source: the first mover in scan order; its particle has moved
-                        n = 0
+        r0, r1 = band_rows[b], band_rows[b + 1]
+        v1, m1, it, nv, sr = ring_v[b], ring_m[b], ring_i[b], ring_nv[b], ring_src[b]
+        v1_words, m1_words, nv_words = ring_v_words[b], ring_m_words[b], ring_nv_words[b]
+        moved, line, picked = ring_moved[b], ring_toward[b], ring_picked[b]
+        # per row: its particles' columns, its arrivals' columns, and how many of each
+        grains, arrivals = ring_grains[b], ring_arrivals[b]
+        grain_count, arrival_count = ring_counts[b, 0], ring_counts[b, 1]
+        gone = 0
+        for f in range(r0 - 2, r1 + 2):
+            moved[f & 3] = 0    # row f's flags: set by the gathers of rows f - 1 to f + 1, read by its move
+            # -- forces and intent of row f (numpy_backend._forces, _intent) --------------------------
+            y = f
+            if 0 <= y < h:
+                s = y & 3
+                own = r0 <= y < r1
+                if modes[y] != RUN:    # settled or empty: no intent; a first such step copies the row
+                    it[s] = NONE
+                    grain_count[s] = 0
+                    if own and modes[y] == COPY:
                         for x in range(w):
-                            code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
-                            sr[s, x] = code
-                            arrivals[s, n] = x
-                            n += code < 8
-                        arrival_count[s] = n
-                        for j in range(n):
-                            x = arrivals[s, j]
-                            code = sr[s, x]
-                            moved[(y + RY[code]) & 3, x + RX[code]] = 1
-                        if r0 <= y < r1:
-                            src_out[y] = sr[s]
-                        # a particle's speed after the pushes it takes (in ring order) and the one it gives
-                        # when it is blocked: only particles with a mover next to them or moving themselves
-                        nv_words[s] = v1_words[s]
-                        n = 0
-                        for j in range(grain_count[s]):
-                            x = grains[s, j]
-                            picked[n] = x
-                            n += (line[x] != 0) | (it[s, x] < 8)
-                        for j in range(n):
-                            x = picked[j]
-                            vx, vy = v1[s, x, 0], v1[s, x, 1]
-                            movers = line[x]
-                            i = 0
-                            while movers:
-                                if movers & 1:
-                                    nx, ns = x + RX[i], (y + RY[i]) & 3
-                                    if codes:
-                                        vx = vx + to_code(ratio * F32(v1[ns, nx, 0]))
-                                        vy = vy + to_code(ratio * F32(v1[ns, nx, 1]))
-                                    else:
-                                        vx = vx + ratio * v1[ns, nx, 0]
-                                        vy = vy + ratio * v1[ns, nx, 1]
-                                movers >>= 1
-                                i += 1
-                            code = it[s, x]
-                            if code < 8 and alpha_at(color32, x + RX[code], y + RY[code]):
-                                if codes:    # (an intent < 8 stays on the canvas)
-                                    vx = vx - to_code(ratio * F32(v1[s, x, 0]))
-                                    vy = vy - to_code(ratio * F32(v1[s, x, 1]))
+                            filled_out[y, x] = color32[y, x] >> ALPHA_SHIFT != 0
+                        rest_out[y] = prev_rest[y]
+                        intent_out[y] = NONE
+                else:
+                    here = color32[y]
+                    n = 0
+                    for x in range(w):    # the row's particles, listed without a branch
+                        it[s, x] = NONE
+                        grains[s, n] = x
+                        n += here[x] >> ALPHA_SHIFT != 0
+                    grain_count[s] = n
+                    if own:
+                        for x in range(w):
+                            filled_out[y, x] = here[x] >> ALPHA_SHIFT != 0
+                            rest_out[y, x] = False
+                    for j in range(n):    # (v1 and m1 are read at particles only)
+                        x = grains[s, j]
+                        vx, vy = vel[y, x, 0], vel[y, x, 1]
+                        mvx, mvy = move[y, x, 0], move[y, x, 1]
+                        # set, multiply, gravity, add: the original's order (forces.FAMILIES)
+                        if sort:
+                            if in_region(x, y, sort_region):
+                                sx, sy, some = color_sort_speed(color[y, x, 0], color[y, x, 1], x, y, w, h,
+                                                                sort_f[0], sort_f[1], salt)
+                                if codes:
+                                    vx, vy = to_code(sx * scale), to_code(sy * scale)
                                 else:
-                                    vx = vx - ratio * v1[s, x, 0]
-                                    vy = vy - ratio * v1[s, x, 1]
-                            if codes:
-                                vx, vy = clamp_codes(vx, vy)
-                            else:
-                                vx, vy = clamp_float(vx, vy, max2, target)
-                            nv[s, x, 0], nv[s, x, 1] = vx, vy
-                # -- move of row f - 2 (numpy_backend._delete) ---------------------------------------------
-                # What stays is one masked copy of the row; then the arrivals, from the list of them.
-                y = f - 2
-                if r0 <= y < r1 and modes[y] != RUN:
-                    busy_out[y] = 0    # (nothing unsettled within two rows)
-                    row_grains[y] = 0
-                    if modes[y] == COPY:
-                        color32_out[y], vel_out_words[y], move_out_words[y] = color32[y], vel_words[y], move_words[y]
-                elif r0 <= y < r1:
-                    s = y & 3
-                    here, out_color, out_v, out_m = color32[y], color32_out[y], vel_out_words[y], move_out_words[y]
-                    here_v, here_m, codes_here, moved_here = nv_words[s], m1_words[s], it[s], moved[s]
+                                    vx, vy = sx, sy
+                                if not some:
+                                    vx, vy = zero, zero
+                        if field:
+                            for i in range(field_region.shape[0]):
+                                if in_region(x, y, field_region[i]) and fields[i, y, x, 2] > F32(0.5):
+                                    if codes:
+                                        vx, vy = to_code(F32(vx) * field_f[i, 1]), to_code(F32(vy) * field_f[i, 1])
+                                    else:
+                                        vx, vy = vx * field_f[i, 1], vy * field_f[i, 1]
+                        vx, vy = vx + g[0], vy + g[1]
+                        if accel:
+                            for i in range(accel_region.shape[0]):
+                                if in_region(x, y, accel_region[i]):
+                                    vx, vy = vx + accel_inc[i, 0], vy + accel_inc[i, 1]
+                        if field:
+                            for i in range(field_region.shape[0]):
+                                inside = in_region(x, y, field_region[i])
+                                px, py = fields[i, y, x, 0] * field_f[i, 0], fields[i, y, x, 1] * field_f[i, 0]
+                                if codes:
+                                    vx = vx + (to_code(px * scale) if inside else 0)
+                                    vy = vy + (to_code(py * scale) if inside else 0)
+                                else:
+                                    vx = vx + (px if inside else zero)
+                                    vy = vy + (py if inside else zero)
+                        # walls: left, right, top, bottom (a closed one takes what goes into it)
+                        pushed = False
+                        if x == 0 or x == w - 1 or y == 0 or y == h - 1:
+                            for side in range(4):
+                                kind = borders[side]
+                                at = (x == 0 if side == 0 else x == w - 1 if side == 1 else
+                                      y == 0 if side == 2 else y == h - 1)
+                                if kind == OPEN or not at:
+                                    continue
+                                a = vx if side < 2 else vy
+                                if (a < 0) if side % 2 == 0 else (a > 0):
+                                    factor = F32(0) if kind == CLOSED else ratio_bounce[1]
+                                    a = -to_code(factor * F32(a)) if codes else -(factor * a)
+                                    if side < 2:
+                                        vx = a
+                                    else:
+                                        vy = a
+                                    pushed = pushed or kind == CLOSED
+                        if resting:    # numpy_backend._support
+                            sup_y = False
+                            for dy in (1, -1):
+                                if (vy > 0 if dy == 1 else vy < 0) and filled_at(prev_rest, x, y + dy, False):
+                                    held = True
+                                    if sliding:
+                                        held = (filled_at(prev_filled, x + 1, y + dy, True)
+                                                and filled_at(prev_filled, x - 1, y + dy, True))
+                                    sup_y = sup_y or held
+                            sup_x = ((vx > 0 and filled_at(prev_rest, x + 1, y, False))
+                                     or (vx < 0 and filled_at(prev_rest, x - 1, y, False)))
+                            pushed = pushed or sup_y or sup_x
+                            if sup_x:
+                                vx = zero
+                            if sup_y:
+                                vy = zero
+                        if codes:
+                            vx, vy = clamp_codes(vx, vy)
+                        else:
+                            vx, vy = clamp_float(vx, vy, max2, target)
+                        rest = False
+                        if pin:
+                            if pinned(color, x, y, pin_color, pin_region):
+                                vx, vy, mvx, mvy, rest = zero, zero, zero, zero, True
+                        if resting:
+                            slow = max(abs(vx), abs(vy)) <= 1 if codes else vx * vx + vy * vy <= rest2
+                            if rest or (pushed and slow) or (prev_rest[y, x] and vx == 0 and vy == 0):
+                                rest = True
+                                vx, vy = zero, zero
+                        if own:
+                            rest_out[y, x] = rest
+                        v1[s, x, 0], v1[s, x, 1] = vx, vy
+                        # the move accumulator and the intent
+                        if rest:
+                            ix, iy = 0, 0
+                        elif codes:
+                            ix, mvx = accumulate_codes(mvx, vx)
+                            iy, mvy = accumulate_codes(mvy, vy)
+                        else:
+                            ix, mvx = accumulate_float(mvx, vx, dt)
+                            iy, mvy = accumulate_float(mvy, vy, dt)
+                        m1[s, x, 0], m1[s, x, 1] = mvx, mvy
+                        tx, ty = x + ix, y + iy
+                        if tx < 0 or tx >= w or ty < 0 or ty >= h:
+                            blocked = ((tx < 0 and borders[0] != OPEN) or (tx >= w and borders[1] != OPEN)
+                                       or (ty < 0 and borders[2] != OPEN) or (ty >= h and borders[3] != OPEN))
+                            code = NONE if blocked else LEAVE
+                        else:
+                            code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
+                            if sliding and ix == 0 and iy != 0 and filled_at(prev_filled, x, ty, False):
+                                # numpy_backend._slide: a free diagonal, the side first by a coin
+                                side = 1 if pixel_coin(x, y, salt) == 1 else -1
+                                for dx in (side, -side):
+                                    if not filled_at(prev_filled, x + dx, ty, True):
+                                        code = MOVE_INDEX[(iy + 1) * 3 + (dx + 1)]
+                                        break
+                        it[s, x] = code
+                    if own:
+                        intent_out[y] = it[s]
+            # -- gather of row f - 1 (numpy_backend._move) ---------------------------------------------
+            # Which pixels hold sand is random, so a branch on it is often mispredicted: rows are
+            # swept without one, and what only some pixels need runs over a list of them.
+            y = f - 1
+            if max(r0 - 1, 0) <= y < min(r1 + 1, h):
+                s = y & 3
+                if modes[y] != RUN:
+                    sr[s] = NONE
+                    arrival_count[s] = 0
+                    if modes[y] == COPY and r0 <= y < r1:
+                        src_out[y] = NONE
+                else:
+                    alpha = color32[y]
+                    # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of the row
+                    # per neighbour, indices from 0 up, so that it runs on vectors.
+                    line[:] = 0
+                    for i in range(8):
+                        ny = y + RY[i]
+                        if 0 <= ny < h:
+                            dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
+                            lo, hi = max(0, -dx), min(w, w - dx)
+                            here, there = line[lo:hi], it[ny & 3, lo + dx:hi + dx]
+                            for x in range(hi - lo):
+                                here[x] |= bit * (there[x] == opposite)
+                    # an empty pixel's source: the first mover in scan order; its particle has moved
+                    n = 0
                     for x in range(w):
-                        filled = here[x] >> ALPHA_SHIFT != 0
-                        gone += filled & (codes_here[x] == LEAVE)
-                        keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
-                        out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
-                        out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
-                        out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
-                    for j in range(arrival_count[s]):
+                        code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
+                        sr[s, x] = code
+                        arrivals[s, n] = x
+                        n += code < 8
+                    arrival_count[s] = n
+                    for j in range(n):
                         x = arrivals[s, j]
                         code = sr[s, x]
-                        fx, fy = x + RX[code], y + RY[code]
-                        out_color[x] = color32[fy, fx]
-                        out_v[x] = nv_words[fy & 3, fx]
-                        out_m[x] = m1_words[fy & 3, fx]
-                    n, grains_out = 0, 0    # the next step's unsettled particles: filled and not resting
-                    for x in range(w):
-                        filled = out_color[x] >> ALPHA_SHIFT != 0
-                        n += filled & (rest_out[y, x] == 0)
-                        grains_out += filled
-                    busy_out[y] = n > 0
-                    row_grains[y] = grains_out
-            gone_bands[b] = gone
+                        moved[(y + RY[code]) & 3, x + RX[code]] = 1
+                    if r0 <= y < r1:
+                        src_out[y] = sr[s]
+                    # a particle's speed after the pushes it takes (in ring order) and the one it gives
+                    # when it is blocked: only particles with a mover next to them or moving themselves
+                    nv_words[s] = v1_words[s]
+                    n = 0
+                    for j in range(grain_count[s]):
+                        x = grains[s, j]
+                        picked[n] = x
+                        n += (line[x] != 0) | (it[s, x] < 8)
+                    for j in range(n):
+                        x = picked[j]
+                        vx, vy = v1[s, x, 0], v1[s, x, 1]
+                        movers = line[x]
+                        i = 0
+                        while movers:
+                            if movers & 1:
+                                nx, ns = x + RX[i], (y + RY[i]) & 3
+                                if codes:
+                                    vx = vx + to_code(ratio * F32(v1[ns, nx, 0]))
+                                    vy = vy + to_code(ratio * F32(v1[ns, nx, 1]))
+                                else:
+                                    vx = vx + ratio * v1[ns, nx, 0]
+                                    vy = vy + ratio * v1[ns, nx, 1]
+                            movers >>= 1
+                            i += 1
+                        code = it[s, x]
+                        if code < 8 and alpha_at(color32, x + RX[code], y + RY[code]):
+                            if codes:    # (an intent < 8 stays on the canvas)
+                                vx = vx - to_code(ratio * F32(v1[s, x, 0]))
+                                vy = vy - to_code(ratio * F32(v1[s, x, 1]))
+                            else:
+                                vx = vx - ratio * v1[s, x, 0]
+                                vy = vy - ratio * v1[s, x, 1]
+                        if codes:
+                            vx, vy = clamp_codes(vx, vy)
+                        else:
+                            vx, vy = clamp_float(vx, vy, max2, target)
+                        nv[s, x, 0], nv[s, x, 1] = vx, vy
+            # -- move of row f - 2 (numpy_backend._delete) ---------------------------------------------
+            # What stays is one masked copy of the row; then the arrivals, from the list of them.
+            y = f - 2
+            if r0 <= y < r1 and modes[y] != RUN:
+                busy_out[y] = 0    # (nothing unsettled within two rows)
+                row_grains[y] = 0
+                if modes[y] == COPY:
+                    color32_out[y], vel_out_words[y], move_out_words[y] = color32[y], vel_words[y], move_words[y]
+            elif r0 <= y < r1:
+                s = y & 3
+                here, out_color, out_v, out_m = color32[y], color32_out[y], vel_out_words[y], move_out_words[y]
+                here_v, here_m, codes_here, moved_here = nv_words[s], m1_words[s], it[s], moved[s]
+                for x in range(w):
+                    filled = here[x] >> ALPHA_SHIFT != 0
+                    gone += filled & (codes_here[x] == LEAVE)
+                    keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
+                    out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
+                    out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
+                    out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
+                for j in range(arrival_count[s]):
+                    x = arrivals[s, j]
+                    code = sr[s, x]
+                    fx, fy = x + RX[code], y + RY[code]
+                    out_color[x] = color32[fy, fx]
+                    out_v[x] = nv_words[fy & 3, fx]
+                    out_m[x] = m1_words[fy & 3, fx]
+                n, grains_out = 0, 0    # the next step's unsettled particles: filled and not resting
+                for x in range(w):
+                    filled = out_color[x] >> ALPHA_SHIFT != 0
+                    n += filled & (rest_out[y, x] == 0)
+                    grains_out += filled
+                busy_out[y] = n > 0
+                row_grains[y] = grains_out
+        gone_bands[b] = gone
 
     return step_band

@@ -649,7 +649,8 @@ class PixelSandNode(Node):
                 f" speed_color={self.pub_speed_color.get_subscription_count()}")
 
     def _values(self) -> dict[str, Any]:
-        return {**self.counters, "threads": self.sim.threads, "steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6),
+        return {**self.counters, "threads": self.sim.threads, "steps": self.sim.steps,
+                "sim_time": round(self.sim.sim_time, 6),
                 "real_time_factor": round(self._rtf, 4), "fps": round(self._fps, 2),
                 "dropped_s": round(self._dropped_s, 4), "paused": int(self.paused), "idle": int(self.sim.idle),
                 "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,

@@ -273,11 +273,11 @@ def gl_limit_outcome() -> Outcome:
     side = max_texture_size()
     bytes_per_px = 4 * 2 + 16 * 2 + 1
     try:
-        Simulation(SimConfig(width=side + 1, height=8))
+        Simulation(SimConfig(width=side + 1, height=8, backend="gl"))
         verdict = "accepted"
     except ValueError as exc:
         verdict = f"refused: {exc}"
-    with Simulation(SimConfig(width=side, height=4)) as sim:
+    with Simulation(SimConfig(width=side, height=4, backend="gl")) as sim:
         sim.load_image(unique_colours(_sparse(side, 4)))
         monitor = InvariantMonitor(sim)
         for _ in range(20):
