@@ -21,7 +21,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.*")),
     ],
     install_requires=["numpy", "scipy", "moderngl>=5.8", "pillow", "pyyaml", "mcap>=1.1", "mcap-ros2-support>=0.5",
-                      "tqdm", "numba>=0.59"],
+                      "tqdm", "numba>=0.58"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest", "matplotlib", "hypothesis"],

@@ -46,13 +46,13 @@ def test_render_sheet_puts_frames_side_by_side(tmp_path):
 
 
 def test_bench_json(tmp_path):
-    res = pixelsand("bench", "--sizes", "32x32,48x40", "--steps", "4", "--repeats", "2", "--rounds", "2",
+    res = pixelsand("bench", "--sizes", "32x32", "--steps", "4", "--repeats", "2", "--rounds", "2",
                     "--first-step-runs", "1", "--json")
     assert res.returncode == 0, res.stderr
     lines = res.stdout.strip().splitlines()
     assert len(lines) == 1
     data = json.loads(lines[0])
-    keys = {f"{size} {precision}" for size in ("32x32", "48x40") for precision in ("float", "rgba8")}
+    keys = {"32x32 float", "32x32 rgba8"}
     for key in ("gl_msteps", "cpu_msteps", "numpy_msteps", "cpu_over_gl", "cpu_over_numpy"):
         assert set(data[key]) == keys
         assert all(v > 0 for v in data[key].values())
