@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
+from . import cpu_kernels as K
 from .config import SimConfig
 from .forces import FAMILIES
 from .model import SPEED_CODE_MAX, clamp_target, rest_speed2, step_dt
@@ -33,8 +34,6 @@ PARTICLE_COST = 5
 #: supports it reads another)
 SETTLE_REACH = 2
 
-from . import cpu_kernels as K
-
 
 def available_threads() -> int:
     """Cores this process may run on (its affinity mask, not the machine's count)."""
@@ -51,7 +50,7 @@ def as_words(a: np.ndarray) -> np.ndarray:
 
 
 class CompiledBackend(ArrayCanvas):
-    """State as numpy arrays; each step three compiled passes over them.
+    """State as numpy arrays; each step one compiled sweep over them, in bands of rows on threads.
 
     Parameters
     ----------
