@@ -23,12 +23,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from node_realtime import node_arguments, node_params  # noqa: E402
-from ros_harness import Client, start_node, stats, stop_node  # noqa: E402
+from node_realtime import node_arguments, watched_node  # noqa: E402
+from ros_harness import Client, stats  # noqa: E402
 
-from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
 
 
 def phase(client: Client, seconds: float, pub=None, per_second: float = 0.0, size=(320, 240)) -> dict:
@@ -64,22 +62,15 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=20.0)
     node_arguments(parser)
     args = parser.parse_args()
-    proc = start_node("resting:=false", *node_params(args))
-    client = Client("pixelsand_explosion_bench")
-    try:
-        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
-        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
+    with watched_node(args, "pixelsand_explosion_bench", "resting:=false") as client:
         pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", 100)
-        client.wait_for(lambda: client.received["image"] and pub.get_subscription_count() > 0, 60, "the first frame")
+        client.wait_for(lambda: pub.get_subscription_count() > 0, 30, "the explosion subscription")
         client.spin_for(2.0)
         quiet = phase(client, args.seconds)
         loaded = phase(client, args.seconds, pub, args.per_second, (args.width, args.height))
         result = {"canvas": f"{args.width}x{args.height}", "params": args.param, "per_second": args.per_second,
                   "without": quiet, "with": loaded, "fps_kept": round(loaded["fps"] / quiet["fps"], 3),
                   "real_time_factor_kept": round(loaded["real_time_factor"] / quiet["real_time_factor"], 3)}
-    finally:
-        client.close()
-        stop_node(proc)
     print(json.dumps(result))
     return 0
 

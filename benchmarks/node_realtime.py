@@ -14,7 +14,9 @@ import json
 import statistics
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -99,24 +101,32 @@ def node_params(args: argparse.Namespace) -> list[str]:
     return [f"width:={args.width}", f"height:={args.height}"] + [p.replace("=", ":=", 1) for p in args.param]
 
 
+@contextmanager
+def watched_node(args: argparse.Namespace, client_name: str, *params: str) -> Iterator[Client]:
+    """A node started with ``node_params(args)`` and ``params``, and a client subscribed to its
+    ~/image and ~/stats that has seen its first frame; both ended on leaving."""
+    proc = start_node(*params, *node_params(args))
+    client = Client(client_name)
+    try:
+        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
+        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
+        client.wait_for(lambda: client.received["image"], 60, "the first frame")
+        yield client
+    finally:
+        client.close()
+        stop_node(proc)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--latency-samples", type=int, default=20)
     node_arguments(parser)
     args = parser.parse_args()
-    proc = start_node(*node_params(args))
-    client = Client("pixelsand_bench")
-    try:
-        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
-        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
-        client.wait_for(lambda: client.received["image"], 30, "the first frame")
+    with watched_node(args, "pixelsand_bench") as client:
         result = {"canvas": f"{args.width}x{args.height}", "rate": 30.0, "params": args.param,
                   "realtime": measure_realtime(client, args.seconds),
                   "explosion_latency": measure_latency(client, args.latency_samples, args.width, args.height)}
-    finally:
-        client.close()
-        stop_node(proc)
     print(json.dumps(result))
     return 0
 

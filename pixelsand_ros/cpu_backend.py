@@ -8,7 +8,6 @@ new state into a second set of arrays and swaps.
 
 from __future__ import annotations
 
-import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -19,7 +18,7 @@ from . import cpu_kernels as K
 from .config import SimConfig
 from .forces import FAMILIES
 from .model import SPEED_CODE_MAX, clamp_target, rest_speed2, step_dt
-from .numpy_backend import ArrayCanvas
+from .numpy_backend import ArrayCanvas, explosion_box
 from .settling import forces_key, leaves_settled, neutral, settled_under
 from .step_params import StepParams
 
@@ -92,7 +91,6 @@ class CompiledBackend(ArrayCanvas):
         self._settled_under = None
         self.active_rows = h
         self.idle_rows = 0
-        self.idle = False
 
     def set_threads(self, threads: int) -> None:
         """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""
@@ -205,8 +203,11 @@ class CompiledBackend(ArrayCanvas):
         left alone. A step whose uniform force is zero (8-bit: no gravity code this step) keeps
         resting particles still whatever holds them, so the rows it ran run again at the next
         step with a uniform force, which tells whether they are held."""
+        if not self.cfg.skip_idle:
+            self.idle_rows, self.active_rows = 0, self.cfg.height
+            return np.full(self.cfg.height, K.RUN, np.uint8)
         key = forces_key(p)
-        steady = self.cfg.skip_idle and leaves_settled(key, self._settled_under)
+        steady = leaves_settled(key, self._settled_under)
         self._settled_under = settled_under(key, self._settled_under)
         if steady:
             reason = maximum_filter1d(self.busy, 2 * SETTLE_REACH + 1, mode="constant") > 0
@@ -223,10 +224,8 @@ class CompiledBackend(ArrayCanvas):
         return modes
 
     def _explode(self, e) -> None:
-        """numpy_backend._explode's bounding box, then the compiled update inside it."""
-        h, w = self.color.shape[:2]
-        x0, x1 = max(0, int(math.floor(e.x - e.radius)) - 1), min(w, int(math.ceil(e.x + e.radius)) + 1)
-        y0, y1 = max(0, int(math.floor(e.y - e.radius)) - 1), min(h, int(math.ceil(e.y + e.radius)) + 1)
+        """The reference's bounding box, then the compiled update inside it."""
+        x0, y0, x1, y1 = explosion_box(e, *self.color.shape[:2])
         if x0 >= x1 or y0 >= y1:
             return
         K.explode(self.color, self.vel, self.prev_rest,

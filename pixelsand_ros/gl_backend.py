@@ -102,6 +102,7 @@ class GLBackend:
     """State in GL textures; :meth:`step` dispatches the passes of one step."""
 
     name = "gl"
+    threads = 0      # (the GL driver's own)
 
     def __init__(self, cfg: SimConfig):
         self.cfg = cfg

@@ -33,6 +33,14 @@ def neighbour(a: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
     return out
 
 
+def explosion_box(e: Explosion, h: int, w: int) -> tuple[int, int, int, int]:
+    """The pixels an explosion can reach, with a pixel's margin: x0, y0, x1, y1 (end exclusive),
+    clipped to the canvas (empty if it lies off it)."""
+    x0, x1 = max(0, int(np.floor(e.x - e.radius)) - 1), min(w, int(np.ceil(e.x + e.radius)) + 1)
+    y0, y1 = max(0, int(np.floor(e.y - e.radius)) - 1), min(h, int(np.ceil(e.y + e.radius)) + 1)
+    return x0, y0, x1, y1
+
+
 def round_half_away(x: np.ndarray) -> np.ndarray:
     """Round to nearest, halves away from zero (as the shaders do)."""
     return np.sign(x) * np.floor(np.abs(x) + F32(0.5))
@@ -163,6 +171,7 @@ class ArrayCanvas:
     in their step only."""
 
     idle = False     # every step runs
+    threads = 1      # on the calling thread
 
     def __init__(self, cfg: SimConfig, intent_dtype=np.int32):
         self.cfg = cfg
@@ -347,9 +356,7 @@ class NumpyBackend(ArrayCanvas):
 
     def _explode(self, e: Explosion, filled, vx, vy) -> None:
         """Add one explosion to vx, vy in place, then clamp; inside its bounding box only."""
-        h, w = filled.shape
-        x0, x1 = max(0, int(np.floor(e.x - e.radius)) - 1), min(w, int(np.ceil(e.x + e.radius)) + 1)
-        y0, y1 = max(0, int(np.floor(e.y - e.radius)) - 1), min(h, int(np.ceil(e.y + e.radius)) + 1)
+        x0, y0, x1, y1 = explosion_box(e, *filled.shape)
         if x0 >= x1 or y0 >= y1:
             return
         win = (slice(y0, y1), slice(x0, x1))

@@ -111,7 +111,7 @@ class Simulation:
     @property
     def threads(self) -> int:
         """Threads the step runs on (the CPU backend's; 1 for the numpy reference; GL: 0)."""
-        return getattr(self._backend, "threads", 1 if self._backend.name == "numpy" else 0)
+        return self._backend.threads
 
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Change the uniform acceleration (px/s², x right, y down)."""
