@@ -1,6 +1,6 @@
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = "pixelsand_ros"
 
@@ -9,7 +9,7 @@ setup(
     version="0.1.0",
     description="Pixel-particle sand simulation on off-screen OpenGL, as a ROS 2 node and a library",
     license="Apache-2.0",
-    packages=[PACKAGE, f"{PACKAGE}.forces"],
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     python_requires=">=3.10",
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -30,7 +30,7 @@ setup(
     entry_points={
         "console_scripts": [
             "pixelsand = pixelsand_ros.cli:main",
-            "pixelsand_node = pixelsand_ros.node:main",
+            "pixelsand_node = pixelsand_ros.ros.node:main",
         ],
     },
 )

@@ -22,8 +22,8 @@ import time
 
 from sensor_msgs.msg import Image
 
-from pixelsand_ros.bench import dense_moving
-from pixelsand_ros.image_codec import encode_png
+from pixelsand_ros.tools.bench import dense_moving
+from pixelsand_ros.images.codec import encode_png
 from pixelsand_ros.scenes import SceneRunner, load_scene
 from pixelsand_ros.simulation import SimConfig, Simulation
 

@@ -1,5 +1,6 @@
 # Every parameter of the pixelsand node at its default (the built-in default scene).
-# Made by `pixelsand params --yaml` from pixelsand_ros/parameters.py; do not edit by hand.
+# Made by `pixelsand params --format yaml` from pixelsand_ros/ros/parameters.py and the settings of
+# SimConfig (pixelsand_ros/config.py); do not edit by hand.
 # Use: ros2 run pixelsand_ros pixelsand_node --ros-args --params-file <this file>
 # (any node name or namespace: the key /** matches them all)
 /**:
@@ -10,8 +11,6 @@
     width: 320
     # canvas height; [1, 16384] px; read-only: fixed at start
     height: 240
-    # frames per second; [0.1, 240] Hz
-    rate: 30.0
     # bound on |v|; one step lasts 1/max_speed s; [1, 100000] px/s; read-only: fixed at start
     max_speed: 240.0
     # 32-bit speed and move, or the original's 8-bit encoding; one of: float, rgba8; read-only: fixed at start
@@ -20,14 +19,22 @@
     gravity: [0.0, 300.0]
     # share of a blocked mover's speed passed to the particle it hits; [0, 1]
     transfer_ratio: 0.4
+    # seed of the tie-break order (same seed and inputs: same frames); [0, 9223372036854775807]; read-only: fixed at start
+    seed: 1
     # left, right, top, bottom (one value: all four sides); each one of: closed, open, bounce; 1 or 4 values
     borders: [closed, closed, closed, closed]
     # factor on the reflected speed at bounce borders; [0, 1]
     bounce: 0.5
+    # auto: OpenGL on a hardware GL renderer, else the compiled CPU backend; or gl, cpu, numpy (the reference) by name; one of: auto, gl, cpu, numpy; read-only: fixed at start
+    backend: auto
+    # worker threads of the CPU backend; 0 = every core the process may use; [0, 256]; read-only: fixed at start
+    threads: 0
     # granular sliding: blocked sand takes a free diagonal, so it piles; read-only: fixed at start
     sliding: true
     # the rest rule: settled sand rests until pushed and costs nothing; read-only: fixed at start
     resting: true
+    # frames per second; [0.1, 240] Hz
+    rate: 30.0
     # initial image; setting it to a new value loads it and resets the canvas; a PNG path or builtin:NAME (hourglass, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
     image: "builtin:pour"
     # header.frame_id of the published frames; any string
@@ -36,8 +43,6 @@
     reliability: reliable
     # QoS history depth of the image topics; [1, 100]; read-only: fixed at start
     depth: 1
-    # seed of the tie-break order (same seed and inputs: same frames); [0, 9223372036854775807]; read-only: fixed at start
-    seed: 1
     # simulated seconds per real second; [0, 100]
     time_scale: 1.0
     # cap on steps per frame; time beyond it is dropped and counted; [1, 1000000]
@@ -48,10 +53,6 @@
     explosion_radius: 40.0
     # encoding of ~/image (and ~/image/compressed); one of: rgba8, rgb8, bgr8, mono8
     encoding: rgba8
-    # auto: OpenGL on a hardware GL renderer, else the compiled CPU backend; or gl, cpu, numpy (the reference) by name; one of: auto, gl, cpu, numpy; read-only: fixed at start
-    backend: auto
-    # worker threads of the CPU backend; 0 = every core the process may use; [0, 256]; read-only: fixed at start
-    threads: 0
     # fading trails on ~/image only, never in the state: the fade per frame; 0 = off; [0, 0.99]
     speed_lines: 0.0
     # seconds between status log lines; 0 = none; [0, 3600] s

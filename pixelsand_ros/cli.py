@@ -13,9 +13,8 @@ import numpy as np
 from . import images
 from .config import BACKEND_CHOICES, BACKENDS, PRECISIONS
 from .display import SpeedLines
-from .gl_context import GLUnavailableError
 from .scenes import SceneRunner, load_scene
-from .simulation import Simulation
+from .simulation import GLUnavailableError, Simulation
 
 
 # -- render -------------------------------------------------------------------
@@ -33,7 +32,7 @@ def _render(args: argparse.Namespace) -> dict:
     lines = SpeedLines(args.speed_lines)
     recorder = None
     if out.suffix.lower() == ".mcap":
-        from .recording import Recorder
+        from .images.recording import Recorder
         recorder = Recorder(out, time.time() if args.stamp_origin is None else args.stamp_origin)
     with Simulation(scene.config) as sim:
         sim.load_image(scene.initial_image())
@@ -96,8 +95,8 @@ def _write_frames(out: Path, frames: list[np.ndarray], fps: float, sheet: int = 
 
 # -- bench --------------------------------------------------------------------
 def _bench(args: argparse.Namespace) -> dict:
-    from . import bench
-    from .cpu_backend import BYTES_PER_CELL_STEP
+    from .backends.cpu import BYTES_PER_CELL_STEP
+    from .tools import bench
     sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
     backends = tuple(args.backends.split(","))
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, file=sys.stderr, flush=True))
@@ -167,7 +166,7 @@ def _progress_bar(enabled: bool):
 
 
 def _accuracy(args: argparse.Namespace) -> dict:
-    from . import accuracy, isotropy, reports
+    from .tools import accuracy, isotropy, reports
     results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
                              progress=_progress_bar(not args.json))
     iso = isotropy.measure(quick=args.quick, backends=args.backends)
@@ -176,7 +175,7 @@ def _accuracy(args: argparse.Namespace) -> dict:
 
 
 def _stability(args: argparse.Namespace) -> dict:
-    from . import reports, stability
+    from .tools import reports, stability
     outcomes = stability.run_all(quick=args.quick, progress=_progress_bar(not args.json))
     return reports.write_stability(outcomes, Path(args.out))
 
@@ -258,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "render":
             print(json.dumps(_render(args)))
         elif args.command == "params":
-            from . import parameters
+            from .ros import parameters
             from .scenes import default_scene
             text = parameters.params_file_text if args.format == "yaml" else parameters.markdown_table
             print(text(default_scene()), end="")

@@ -1,17 +1,23 @@
-"""Simulation configuration and the validation every entry point shares.
+"""The simulation's configuration, each field declared once.
 
-Each ``check_*`` function raises :class:`ValueError` naming the value and what
-is accepted; the library, the CLI and the node all validate through them.
+Every field of :class:`SimConfig` carries a :class:`Setting` (its dataclass
+metadata): what it accepts, what it means, whether it may change on a
+running simulation, and whether it is a scene-file key and a node
+parameter. The scene parser, the node's parameter table (and with it the
+params file and the README's table) and the validation here all read those
+settings, so a new field is one declaration.
 """
 
 from __future__ import annotations
 
-import math
-import numbers
-from dataclasses import dataclass, field
-from typing import Sequence
+import functools
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Callable
 
+from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
 from .model import BORDER_CODES
+from .validate import (GRAVITY_LIMIT, MAX_PIXELS, MAX_SIDE, MAX_SPEED_RANGE, check_bool, check_choice, check_int,
+                       check_range, check_vector, show_number)
 
 PRECISIONS = ("float", "rgba8")
 #: the backends by name: OpenGL compute, the compiled CPU step, the numpy reference
@@ -21,108 +27,91 @@ BACKEND_CHOICES = ("auto",) + BACKENDS
 #: most worker threads the CPU backend takes
 MAX_THREADS = 256
 BORDER_KINDS = tuple(BORDER_CODES)
-
-MAX_SPEED_RANGE = (1.0, 100_000.0)        # px/s; the step is 1/max_speed s
-GRAVITY_LIMIT = 1e9                        # px/s², per component
-#: Canvas side limit without a GL context; the GL backend also checks its
-#: context's GL_MAX_TEXTURE_SIZE.
-MAX_SIDE = 16384
-#: Upper bound on pixels, whatever the side limits allow (memory guard).
-MAX_PIXELS = 16384 * 16384
+SIDES = ("left", "right", "top", "bottom")
 
 
-def show_number(value: float) -> str:
-    """A number as it must be shown in a message: exactly enough to tell it from
-    a bound (``repr``), integral values without a fraction."""
-    if isinstance(value, float) and value.is_integer() and abs(value) < 1e16:
-        return str(int(value))
-    return repr(value) if isinstance(value, float) else str(value)
+@dataclass(frozen=True)
+class Setting:
+    """One setting: its type (as a ROS parameter names types), what it means,
+    what it accepts and where it may be set.
+
+    ``bounds`` (numbers) and ``choices`` (strings, or each item of a string
+    array) are checked by :meth:`validate` and shown by ``ros2 param
+    describe``; ``constraint`` says in words what they cannot (array lengths,
+    paths); ``check`` (name, value) → normalised value adds a test of its own.
+    ``live``: may change while running. ``scene``: its key path in a scene
+    file ("canvas.width"), None if scene files do not set it. ``param``: a
+    node parameter.
+    """
+
+    type: str
+    description: str
+    unit: str = ""
+    live: bool = True
+    bounds: tuple[float, float] | None = None
+    choices: tuple[str, ...] | None = None
+    constraint: str = ""
+    check: Callable[[str, Any], Any] | None = None
+    scene: str | None = None
+    param: bool = True
+    name: str = ""
+
+    def validate(self, value: Any, name: str | None = None) -> Any:
+        """``value`` normalised (numbers as float, pairs as tuples), or ValueError saying what is
+        wrong with it and what is accepted."""
+        name = name or self.name
+        if self.type == "int":
+            value = check_int(name, value, *self.bounds)
+        elif self.type == "double":
+            value = check_range(name, value, *self.bounds)
+        elif self.type == "bool":
+            value = check_bool(name, value)
+        elif self.type == "string" and self.choices is not None:
+            value = check_choice(name, value, self.choices)
+        return value if self.check is None else self.check(name, value)
+
+    def constraints(self) -> str:
+        """The accepted values in words, for the descriptor and the docs."""
+        parts = []
+        if self.bounds is not None:
+            low, high = (show_number(b) for b in self.bounds)
+            parts.append(f"[{low}, {high}]" + (f" {self.unit}" if self.unit else ""))
+        elif self.unit:
+            parts.append(self.unit)
+        if self.choices is not None:
+            parts.append(("each one of: " if self.type.endswith("[]") else "one of: ") + ", ".join(self.choices))
+        if self.constraint:
+            parts.append(self.constraint)
+        if not self.live:
+            parts.append("read-only: fixed at start")
+        return "; ".join(parts)
 
 
-def is_int(value) -> bool:
-    """An integer (numpy's too), and not a bool (YAML and ROS both hand out bools)."""
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def is_number(value) -> bool:
-    """A real number (an int or a float, numpy's too), and not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def check_int(name: str, value: int, low: int, high: int) -> int:
-    """Return ``value``; ValueError unless it is an integer in [low, high]."""
-    if not is_int(value):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if not low <= value <= high:
-        raise ValueError(f"{name} must be in [{show_number(low)}, {show_number(high)}], got {value}")
-    return value
-
-
-def check_finite(name: str, value: float) -> float:
-    """Return ``value`` as float; ValueError unless it is a finite number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(number):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return number
-
-
-def check_range(name: str, value: float, low: float, high: float) -> float:
-    """Return ``value`` as float; ValueError unless finite and in [low, high]."""
-    number = check_finite(name, value)
-    if not low <= number <= high:
-        raise ValueError(f"{name} must be in [{show_number(low)}, {show_number(high)}], got {show_number(number)}")
-    return number
-
-
-def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
-    """Return ``value``; ValueError unless it is one of ``choices``."""
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
-    return value
-
-
-def check_size(width: int, height: int, max_side: int = MAX_SIDE) -> tuple[int, int]:
-    """Return (width, height); ValueError unless both are ints in [1, max_side]."""
-    for name, value in (("width", width), ("height", height)):
-        check_int(name, value, 1, max_side)
-    if width * height > MAX_PIXELS:
-        raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {width * height}")
-    return width, height
-
-
-def check_vector(name: str, value: Sequence[float], limit: float) -> tuple[float, float]:
-    """Return a finite 2-vector with components within ±limit."""
-    try:
-        x, y = value
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair [x, y], got {value!r}") from None
-    return (check_range(f"{name}[0]", x, -limit, limit),
-            check_range(f"{name}[1]", y, -limit, limit))
-
-
-def check_borders(value: Sequence[str]) -> tuple[str, str, str, str]:
+def check_borders(name: str, value) -> tuple[str, str, str, str]:
     """Return 4 border kinds (left, right, top, bottom); one kind means all four."""
     if isinstance(value, str):
         value = (value,)
-    kinds = tuple(value)
+    try:
+        kinds = tuple(value)
+    except TypeError:
+        raise ValueError(f"{name} must be 1 or 4 kinds (left, right, top, bottom), each one of "
+                         f"{', '.join(BORDER_KINDS)}; got {value!r}") from None
     if len(kinds) == 1:
         kinds = kinds * 4
     if len(kinds) != 4:
-        raise ValueError("borders must be 1 or 4 kinds (left, right, top, bottom), "
-                         f"got {len(kinds)}")
-    for side, kind in zip(("left", "right", "top", "bottom"), kinds):
-        check_choice(f"borders ({side})", kind, BORDER_KINDS)
+        raise ValueError(f"{name} must be 1 or 4 kinds (left, right, top, bottom), got {len(kinds)}")
+    for side, kind in zip(SIDES, kinds):
+        check_choice(f"{name} ({side})", kind, BORDER_KINDS)
     return kinds  # type: ignore[return-value]
 
 
-def check_seed(seed: int) -> int:
-    """Return ``seed``; ValueError unless it is a non-negative 63-bit int."""
-    if not is_int(seed) or not 0 <= seed < 2**63:
-        raise ValueError(f"seed must be an integer in [0, 2**63), got {seed!r}")
-    return seed
+def _gravity(name: str, value) -> tuple[float, float]:
+    return check_vector(name, value, GRAVITY_LIMIT)
+
+
+def setting(default: Any, *args, **kwargs) -> Any:
+    """A SimConfig field with its :class:`Setting`."""
+    return field(default=default, metadata={"setting": Setting(*args, **kwargs)})
 
 
 @dataclass(frozen=True)
@@ -181,44 +170,60 @@ class SimConfig:
         eight together (each a field of its own, applied in the order given).
     """
 
-    width: int = 320
-    height: int = 240
-    max_speed: float = 240.0
-    precision: str = "float"
-    gravity: tuple[float, float] = (0.0, 300.0)
-    transfer_ratio: float = 0.4
-    seed: int = 0
-    borders: tuple[str, str, str, str] = field(default=("closed",) * 4)
-    bounce: float = 0.5
-    backend: str = "auto"
-    threads: int = 0
-    sliding: bool = False
-    resting: bool = False
-    skip_idle: bool = True
+    width: int = setting(320, "int", "canvas width", "px", False, (1, MAX_SIDE), scene="canvas.width")
+    height: int = setting(240, "int", "canvas height", "px", False, (1, MAX_SIDE), scene="canvas.height")
+    max_speed: float = setting(240.0, "double", "bound on |v|; one step lasts 1/max_speed s", "px/s", False,
+                               MAX_SPEED_RANGE, scene="max_speed")
+    precision: str = setting("float", "string", "32-bit speed and move, or the original's 8-bit encoding",
+                             live=False, choices=PRECISIONS, scene="precision")
+    gravity: tuple[float, float] = setting(
+        (0.0, 300.0), "double[]", "uniform acceleration [x, y], x right, y down (plus ~/force)", "px/s²",
+        constraint=f"two numbers, each in [-{show_number(GRAVITY_LIMIT)}, {show_number(GRAVITY_LIMIT)}], also "
+                   "with ~/force added", check=_gravity, scene="gravity")
+    transfer_ratio: float = setting(0.4, "double", "share of a blocked mover's speed passed to the particle it hits",
+                                    bounds=(0.0, 1.0), scene="transfer_ratio")
+    seed: int = setting(0, "int", "seed of the tie-break order (same seed and inputs: same frames)", live=False,
+                        bounds=(0, 2**63 - 1), scene="seed")
+    borders: tuple[str, str, str, str] = setting(
+        ("closed",) * 4, "string[]", "left, right, top, bottom (one value: all four sides)", choices=BORDER_KINDS,
+        constraint="1 or 4 values", check=check_borders, scene="borders")
+    bounce: float = setting(0.5, "double", "factor on the reflected speed at bounce borders", bounds=(0.0, 1.0),
+                            scene="bounce")
+    backend: str = setting("auto", "string", "auto: OpenGL on a hardware GL renderer, else the compiled CPU backend; "
+                           "or gl, cpu, numpy (the reference) by name", live=False, choices=BACKEND_CHOICES)
+    threads: int = setting(0, "int", "worker threads of the CPU backend; 0 = every core the process may use",
+                           live=False, bounds=(0, MAX_THREADS))
+    sliding: bool = setting(False, "bool", "granular sliding: blocked sand takes a free diagonal, so it piles",
+                            live=False, scene="sliding")
+    resting: bool = setting(False, "bool", "the rest rule: settled sand rests until pushed and costs nothing",
+                            live=False, scene="resting")
+    skip_idle: bool = setting(True, "bool", "leave out what cannot change (never changes the result)", live=False,
+                              param=False)
     forces: tuple = ()
 
     def __post_init__(self) -> None:
-        check_size(self.width, self.height)
-        set_ = object.__setattr__  # frozen: normalise in place once
-        set_(self, "max_speed", check_range("max_speed", self.max_speed, *MAX_SPEED_RANGE))
-        check_choice("precision", self.precision, PRECISIONS)
-        set_(self, "gravity", check_vector("gravity", self.gravity, GRAVITY_LIMIT))
-        set_(self, "transfer_ratio", check_range("transfer_ratio", self.transfer_ratio, 0.0, 1.0))
-        check_seed(self.seed)
-        set_(self, "borders", check_borders(self.borders))
-        set_(self, "bounce", check_range("bounce", self.bounce, 0.0, 1.0))
-        check_choice("backend", self.backend, BACKEND_CHOICES)
-        check_int("threads", self.threads, 0, MAX_THREADS)
-        from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
-        kinds = [getattr(f, "kind", None) for f in self.forces]
-        over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
-        if sum(k in FIELD_KINDS for k in kinds) > MAX_FIELDS:
-            over.append("noise_wind + collect")
-        if None in kinds or over:
-            limits = ", ".join(f"{k} up to {n}" for k, n in MAX_PER_KIND.items())
-            raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}, "
-                             f"noise_wind and collect up to {MAX_FIELDS} together); "
-                             f"got {kinds}")
-        for flag in ("sliding", "resting", "skip_idle"):
-            if not isinstance(getattr(self, flag), bool):
-                raise ValueError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
+        for name, spec in settings().items():    # frozen: normalise in place once
+            object.__setattr__(self, name, spec.validate(getattr(self, name)))
+        if self.width * self.height > MAX_PIXELS:
+            raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {self.width * self.height}")
+        _check_forces(self.forces)
+
+
+def _check_forces(forces) -> None:
+    try:
+        kinds = [getattr(f, "kind", None) for f in forces]
+    except TypeError:
+        raise ValueError(f"forces must be a sequence of pixelsand_ros.forces objects, got {forces!r}") from None
+    over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
+    if sum(k in FIELD_KINDS for k in kinds) > MAX_FIELDS:
+        over.append("noise_wind + collect")
+    if None in kinds or over:
+        limits = ", ".join(f"{k} up to {n}" for k, n in MAX_PER_KIND.items())
+        raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}, "
+                         f"noise_wind and collect up to {MAX_FIELDS} together); got {kinds}")
+
+
+@functools.lru_cache(maxsize=None)
+def settings() -> dict[str, Setting]:
+    """Each SimConfig field's Setting, named after the field, in field order."""
+    return {f.name: replace(f.metadata["setting"], name=f.name) for f in fields(SimConfig) if "setting" in f.metadata}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import check_range
+from .validate import check_range
 
 
 class SpeedLines:

@@ -1,7 +1,8 @@
 """Constants and small rules of the step shared by every backend.
 
-Both backends (GL and numpy) import these so that they cannot drift apart:
-the neighbour ring, the intent codes, the tie-break rotation and the 8-bit
+Every backend imports these (the shaders get them written in as constants,
+the compiled step as globals), so that they cannot drift apart: the
+neighbour ring, the intent codes, the tie-break rotation and the 8-bit
 speed/move encoding.
 """
 
@@ -98,7 +99,7 @@ def pixel_coin(x, y, salt: int):
 
 
 def step_dt(max_speed: float) -> np.float32:
-    """The step length 1/max_speed as the float32 both backends use."""
+    """The step length 1/max_speed as the float32 every backend uses."""
     return np.float32(1.0 / max_speed)
 
 

@@ -15,10 +15,11 @@ import re
 import numpy as np
 import yaml
 
-from .config import MAX_SPEED_RANGE, SimConfig, check_range, check_vector, is_int, is_number, show_number
+from .config import SimConfig, settings
+from .forces import KINDS, Region
 from .images import resolve_image
 from .resources import config_path
-from .simulation import STRENGTH_LIMIT
+from .validate import MAX_SPEED_RANGE, STRENGTH_LIMIT, check_range, check_vector, is_int, is_number, show_number
 
 
 @dataclass(frozen=True)
@@ -129,12 +130,27 @@ class SceneError(ValueError):
     """A scene file that does not follow the schema; says where and what is accepted."""
 
 
-#: top-level keys: name → (kind, SimConfig field or None)
-_TOP = {"name": "string", "canvas": "mapping", "precision": "string", "max_speed": "number",
-        "gravity": "pair", "transfer_ratio": "number", "borders": "borders", "bounce": "number",
-        "sliding": "bool", "resting": "bool", "seed": "int", "image": "string", "explosions": "list",
-        "emitters": "list", "forces": "list"}
-_CANVAS = {"width": "int", "height": "int"}
+#: a scene file's own keys (the configuration's come from its settings): key → kind
+_SCENE_KEYS = {"name": "string", "image": "string", "explosions": "list", "emitters": "list", "forces": "list"}
+#: the kind of a scene value that sets a setting of this (parameter) type
+_KIND_OF_TYPE = {"int": "int", "double": "number", "string": "string", "bool": "bool", "double[]": "pair",
+                 "string[]": "borders"}
+#: SimConfig fields a scene file sets: field name → its key path, e.g. ("canvas", "width")
+CONFIG_KEYS = {name: tuple(spec.scene.split(".")) for name, spec in settings().items() if spec.scene}
+
+
+def schema() -> dict[str, Any]:
+    """The keys a scene file takes: key → its kind, or for a group (``canvas``) a mapping of its keys."""
+    top: dict[str, Any] = {"name": _SCENE_KEYS["name"]}
+    for name, path in CONFIG_KEYS.items():
+        kind = _KIND_OF_TYPE[settings()[name].type]
+        if len(path) == 1:
+            top[path[0]] = kind
+        else:
+            top.setdefault(path[0], {})[path[1]] = kind
+    return {**top, **_SCENE_KEYS}
+
+
 _EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
               "every": "number"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
@@ -178,20 +194,23 @@ def _check_keys(where: str, data: dict, accepted: dict) -> None:
     for key in data:
         if key not in accepted:
             raise SceneError(f"{where}: unknown key {key!r}; accepted: {', '.join(accepted)}")
-        _check_kind(f"{where}.{key}" if where else key, data[key], accepted[key])
+        kind = accepted[key]
+        _check_kind(f"{where}.{key}" if where else key, data[key], "mapping" if isinstance(kind, dict) else kind)
 
 
 def parse_scene(data: Any, source: str) -> Scene:
     """A scene from parsed YAML; ``source`` names it in errors."""
     if not isinstance(data, dict):
         raise SceneError(f"{source}: a scene file must be a mapping of keys, got {type(data).__name__}")
+    keys = schema()
     try:
-        _check_keys("", data, _TOP)
+        _check_keys("", data, keys)
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}".replace(": : ", ": top level: ")) from None
-    canvas = data.get("canvas", {})
     try:
-        _check_keys("canvas", canvas, _CANVAS)
+        for group, accepted in keys.items():
+            if isinstance(accepted, dict):
+                _check_keys(group, data.get(group, {}), accepted)
         for key in ("explosions", "emitters", "forces"):
             if len(data.get(key, [])) > MAX_ENTRIES:
                 raise SceneError(f"{key}: at most {MAX_ENTRIES} entries, got {len(data[key])}")
@@ -200,16 +219,9 @@ def parse_scene(data: Any, source: str) -> Scene:
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
-    fields = {k: data[k] for k in ("precision", "max_speed", "transfer_ratio", "bounce", "sliding", "resting",
-                                                 "seed")
-              if k in data}
-    if "gravity" in data:
-        fields["gravity"] = tuple(data["gravity"])
-    if "borders" in data:
-        fields["borders"] = data["borders"] if isinstance(data["borders"], str) else tuple(data["borders"])
-    fields["forces"] = forces
+    fields = {name: value for name, path in CONFIG_KEYS.items() if (value := _at(data, path)) is not None}
     try:
-        cfg = SimConfig(**{**canvas, **fields})
+        cfg = SimConfig(**fields, forces=forces)
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
     for i, e in enumerate(emitters):
@@ -224,8 +236,14 @@ def parse_scene(data: Any, source: str) -> Scene:
                  explosions=explosions, emitters=emitters)
 
 
+def _at(data: dict, path: tuple[str, ...]) -> Any:
+    """The value at a key path of parsed YAML, None where it is not given."""
+    for key in path:
+        data = data.get(key) if isinstance(data, dict) else None
+    return data
+
+
 def _force(i: int, f: Any) -> Any:
-    from .forces import KINDS, Region
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
     kind = f.get("kind")

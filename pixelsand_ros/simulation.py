@@ -1,6 +1,6 @@
-"""The public API: :class:`Simulation` over a GL or numpy backend.
+"""The public API: :class:`Simulation` over one of the backends.
 
-It owns what is the same for both backends: validation, the per-step inputs
+It owns what is the same for every backend: validation, the per-step inputs
 (tie-break rotation, gravity increment, queued explosions) and frame timing.
 """
 
@@ -14,16 +14,16 @@ from typing import Sequence
 import numpy as np
 
 from . import backends
-from .config import (MAX_SIDE, SimConfig, check_borders, check_finite, check_int, check_range, is_int,
-                     check_vector, GRAVITY_LIMIT)
-from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
+from .backends import Explosion, StepParams
+from .backends.gl.context import GLUnavailableError  # (without making a context)
+from .config import SimConfig, settings
 from .forces import StepClock, active_families
-from .step_params import Explosion, StepParams
+from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
+from .validate import (COORD_LIMIT, MAX_SIDE, STRENGTH_LIMIT, check_finite, check_int, check_range, check_vector,
+                       is_int)
 
-__all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion"]
+__all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion", "GLUnavailableError"]
 
-COORD_LIMIT = 1e7       # px: explosion centres beyond this are refused
-STRENGTH_LIMIT = 1e9    # px/s
 MAX_STEPS_PER_CALL = 10_000_000
 STEP_BATCH = 1024       # steps handed to the backend at once
 #: rgba8: at most this many speed codes of gravity in one step (2·max_speed)
@@ -113,19 +113,31 @@ class Simulation:
         """Threads the step runs on (the CPU backend's; 1 for the numpy reference; GL: 0)."""
         return self._backend.threads
 
+    def configure(self, **changes) -> None:
+        """Change settings that may change while running (those whose
+        :class:`~pixelsand_ros.config.Setting` is ``live``: gravity,
+        transfer_ratio, borders, bounce). ValueError, and nothing changes, for
+        a bad value or a setting fixed at construction."""
+        live = {name for name, spec in settings().items() if spec.live}
+        fixed = sorted(set(changes) - live)
+        if fixed:
+            raise ValueError(f"{', '.join(fixed)} cannot change on a running simulation; these can: "
+                             f"{', '.join(sorted(live))}")
+        self._config = replace(self._config, **changes)
+
     def set_gravity(self, gravity: Sequence[float]) -> None:
         """Change the uniform acceleration (px/s², x right, y down)."""
-        self._config = replace(self._config, gravity=check_vector("gravity", gravity, GRAVITY_LIMIT))
+        self.configure(gravity=gravity)
 
     def set_transfer_ratio(self, ratio: float) -> None:
-        self._config = replace(self._config, transfer_ratio=check_range("transfer_ratio", ratio, 0, 1))
+        self.configure(transfer_ratio=ratio)
 
     def set_borders(self, borders: Sequence[str]) -> None:
         """Border kinds, (left, right, top, bottom) or one for all sides."""
-        self._config = replace(self._config, borders=check_borders(borders))
+        self.configure(borders=borders)
 
     def set_bounce(self, factor: float) -> None:
-        self._config = replace(self._config, bounce=check_range("bounce", factor, 0, 1))
+        self.configure(bounce=factor)
 
     # -- state in --------------------------------------------------------------
     def load_image(self, rgba: np.ndarray, speed: np.ndarray | None = None) -> None:
@@ -250,7 +262,7 @@ class Simulation:
         """This step's records of every force family in use."""
         cfg = self._config
         clock = StepClock(t=self.sim_time, dt=self.dt, steps=self._steps, width=cfg.width, height=cfg.height,
-                          max_speed=cfg.max_speed, codes=cfg.precision == "rgba8", increment=self._carried)
+                          max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8", increment=self._carried)
         return {family.name: family.records(members, clock) for family, members in self._families}
 
     def _carried(self, accel: Sequence[float], key) -> np.ndarray:
@@ -370,14 +382,14 @@ class Simulation:
         return self._backend.particle_count()
 
     def active_fraction(self) -> float:
-        """Share of the canvas the last step ran on (GL tile skipping; 1.0 otherwise)."""
+        """Share of the canvas the last step ran on (GL: tiles, CPU backend: rows; the reference: 1.0)."""
         return self._backend.active_fraction()
 
     @property
     def idle(self) -> bool:
         """Whether the last :meth:`step` call was left out whole because nothing
-        could change (GL with tile skipping: everything empty or at rest, and
-        no explosion or change of forces). Its steps still count."""
+        could change (with ``skip_idle``, on the GL and CPU backends: everything
+        empty or at rest, and no explosion or change of forces). Its steps still count."""
         return self._backend.idle
 
     def memory_bytes(self) -> int:

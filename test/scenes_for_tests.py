@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pixelsand_ros.invariants import InvariantMonitor, unique_colours
+from pixelsand_ros.tools.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 

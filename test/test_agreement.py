@@ -14,6 +14,9 @@ from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
 
+#: every test here compares GL or the compiled CPU backend with the reference
+pytestmark = [pytest.mark.needs_gl, pytest.mark.needs_numba]
+
 CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open")]
 
@@ -36,24 +39,20 @@ def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> N
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", ["gl", "cpu"])
-def test_backend_matches_reference(case, precision, backend):
-    sims = [case.build(b, precision) for b in (backend, "numpy")]
-    try:
-        for chunk in range(4):              # 4 × 60 = 240 steps, compared along the way
-            for sim in sims:
-                run_case(case.shifted(chunk * 60), sim, 60)
-            assert_same_state(*sims, exact=backend == "cpu")
-        moved = (sims[0].read_image() != case.build("numpy", precision).read_image()).any()
-        assert moved, "nothing happened: the comparison would be empty"
-    finally:
+def test_backend_matches_reference(case, precision, backend, closing):
+    sims = [closing(case.build(b, precision)) for b in (backend, "numpy")]
+    for chunk in range(4):              # 4 × 60 = 240 steps, compared along the way
         for sim in sims:
-            sim.close()
+            run_case(case.shifted(chunk * 60), sim, 60)
+        assert_same_state(*sims, exact=backend == "cpu")
+    moved = (sims[0].read_image() != closing(case.build("numpy", precision)).read_image()).any()
+    assert moved, "nothing happened: the comparison would be empty"
 
 
-def test_explosion_flood_chunks_agree():
+def test_explosion_flood_chunks_agree(closing):
     """More explosions in one step than one GL dispatch takes (16): same result."""
     case = exploded_box(48, 40)
-    sims = [case.build(b, "float") for b in ("gl", "cpu", "numpy")]
+    sims = [closing(case.build(b, "float")) for b in ("gl", "cpu", "numpy")]
     rng = np.random.default_rng(5)
     for x, y in rng.uniform(0, 40, (50, 2)):
         for sim in sims:
@@ -71,20 +70,16 @@ SKIPPING = ["gl", "cpu"]
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", INVARIANT_CASES, ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", SKIPPING)
-def test_skipping_never_changes_the_result(case, precision, backend):
-    sims = [case.build(backend, precision, skip_idle=skip) for skip in (True, False)]
-    try:
-        for chunk in range(3):
-            for sim in sims:
-                run_case(case.shifted(chunk * 70), sim, 70)
-            on, off = sims
-            assert on.read_image().tobytes() == off.read_image().tobytes()
-            assert on.read_speed().tobytes() == off.read_speed().tobytes()
-            assert on.read_move().tobytes() == off.read_move().tobytes()
-            assert on.particles_gone() == off.particles_gone()
-    finally:
+def test_skipping_never_changes_the_result(case, precision, backend, closing):
+    sims = [closing(case.build(backend, precision, skip_idle=skip)) for skip in (True, False)]
+    for chunk in range(3):
         for sim in sims:
-            sim.close()
+            run_case(case.shifted(chunk * 70), sim, 70)
+        on, off = sims
+        assert on.read_image().tobytes() == off.read_image().tobytes()
+        assert on.read_speed().tobytes() == off.read_speed().tobytes()
+        assert on.read_move().tobytes() == off.read_move().tobytes()
+        assert on.particles_gone() == off.particles_gone()
 
 
 #: scenes whose sand covers every tile (every row), so the skipping path runs but skips nothing
@@ -121,29 +116,25 @@ def test_sparse_canvas_runs_little_of_it(backend, share):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_shift_and_stamp_agree_and_keep_going(precision):
+def test_shift_and_stamp_agree_and_keep_going(precision, closing):
     case = dense_pile(64, 48)
     stamp = np.zeros((10, 12, 4), np.uint8)
     stamp[2:8, 1:11] = (250, 10, 10, 255)
-    sims = [case.build(b, precision) for b in ("gl", "cpu", "numpy")]
-    try:
-        placed = []
-        for sim in sims:
-            sim.step(30)
-            sim.shift(7, -3)
-            placed.append(sim.stamp(stamp, 40, 2))
-            sim.step(40)
-        assert placed[0] == placed[1] == placed[2] > 0
-        gl, cpu, ref = sims
-        assert_same_state(gl, ref)
-        assert_same_state(cpu, ref)
-    finally:
-        for sim in sims:
-            sim.close()
+    sims = [closing(case.build(b, precision)) for b in ("gl", "cpu", "numpy")]
+    placed = []
+    for sim in sims:
+        sim.step(30)
+        sim.shift(7, -3)
+        placed.append(sim.stamp(stamp, 40, 2))
+        sim.step(40)
+    assert placed[0] == placed[1] == placed[2] > 0
+    gl, cpu, ref = sims
+    assert_same_state(gl, ref)
+    assert_same_state(cpu, ref)
 
 
 @pytest.mark.parametrize("first_read", ["read_into", "read_image"])
-def test_pixels_a_particle_left_read_as_empty(first_read):
+def test_pixels_a_particle_left_read_as_empty(first_read, closing):
     """GL keeps one colour texture, updated in place (the gatherer zeroes the
     pixel it empties): no colour a particle left behind may reach a reader,
     whichever read comes first after the steps, nor survive a shift or a stamp."""
@@ -151,27 +142,24 @@ def test_pixels_a_particle_left_read_as_empty(first_read):
     image[2:5, 1:4] = (200, 90, 30, 255)
     speed = np.zeros((12, 16, 2), np.float32)
     speed[2:5, 1:4] = (200.0, 100.0)
-    sims = [Simulation(SimConfig(width=16, height=12, backend=b, gravity=(0.0, 0.0))) for b in ("gl", "numpy")]
-    try:
-        for sim in sims:
-            sim.load_image(image, speed)
-            sim.step(5)
-        gl, ref = sims
-        if first_read == "read_into":
-            buf = bytearray(image.nbytes)
-            gl.read_into("image", buf)
-            got = np.frombuffer(buf, np.uint8).reshape(image.shape)
-        else:
-            got = gl.read_image()
-        np.testing.assert_array_equal(got, ref.read_image())
-        assert not np.array_equal(got, image), "nothing moved: no pixel was left behind"
-        for sim in sims:
-            sim.step(3)
-            sim.shift(5, -2)
-            sim.stamp(np.full((2, 2, 4), 255, np.uint8), 0, 0)
-            sim.step(2)
-        np.testing.assert_array_equal(gl.read_image(), ref.read_image())
-        assert gl.particle_count() == ref.particle_count()
-    finally:
-        for sim in sims:
-            sim.close()
+    sims = [closing(Simulation(SimConfig(width=16, height=12, backend=b, gravity=(0.0, 0.0))))
+            for b in ("gl", "numpy")]
+    for sim in sims:
+        sim.load_image(image, speed)
+        sim.step(5)
+    gl, ref = sims
+    if first_read == "read_into":
+        buf = bytearray(image.nbytes)
+        gl.read_into("image", buf)
+        got = np.frombuffer(buf, np.uint8).reshape(image.shape)
+    else:
+        got = gl.read_image()
+    np.testing.assert_array_equal(got, ref.read_image())
+    assert not np.array_equal(got, image), "nothing moved: no pixel was left behind"
+    for sim in sims:
+        sim.step(3)
+        sim.shift(5, -2)
+        sim.stamp(np.full((2, 2, 4), 255, np.uint8), 0, 0)
+        sim.step(2)
+    np.testing.assert_array_equal(gl.read_image(), ref.read_image())
+    assert gl.particle_count() == ref.particle_count()

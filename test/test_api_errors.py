@@ -8,7 +8,7 @@ import pytest
 
 from pixelsand_ros.config import BACKENDS
 from .scenes_for_tests import dense_pile
-from pixelsand_ros import gl_context
+from pixelsand_ros.backends.gl import context as gl_context
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 BAD_CONFIGS = [
@@ -28,8 +28,9 @@ def test_bad_config_is_refused(changes, word):
         SimConfig(**changes)
 
 
+@pytest.mark.needs_gl
 def test_gl_side_limit_names_the_context_limit(monkeypatch):
-    from pixelsand_ros import gl_backend
+    from pixelsand_ros.backends import gl as gl_backend
     monkeypatch.setattr(gl_backend, "max_texture_size", lambda: 64)
     with pytest.raises(ValueError, match="GL_MAX_TEXTURE_SIZE"):
         Simulation(SimConfig(width=65, height=8, backend="gl"))

@@ -10,10 +10,14 @@ import sys
 import numpy as np
 import pytest
 
-from pixelsand_ros import backends, cpu_kernels
+pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
+
+from pixelsand_ros import backends  # noqa: E402
+from pixelsand_ros.backends.cpu import forcing, sweep  # noqa: E402
+from pixelsand_ros.forces.pin import PinPack
 from pixelsand_ros.config import PRECISIONS, SimConfig
 from pixelsand_ros.forces import Pin, Region
-from pixelsand_ros.gl_context import GLUnavailableError
+from pixelsand_ros.simulation import GLUnavailableError
 from pixelsand_ros.simulation import Simulation
 from .scenes_for_tests import dense_pile, exploded_box, run_case
 
@@ -33,7 +37,7 @@ def test_threads_never_change_the_result(precision):
         with case.build("cpu", precision, threads=threads, sliding=True, resting=True) as sim:
             run_case(case, sim, 90)
             states.append(_state(sim))
-            bands.append(len(sim._backend.gone_bands))
+            bands.append(sim._backend.bands)
     assert bands == [1, 2, 3]
     assert states[0] == states[1] == states[2]
 
@@ -47,30 +51,44 @@ def test_threads_are_the_cores_it_may_use_unless_given():
         SimConfig(threads=-1)
 
 
-def test_a_configuration_runs_a_variant_with_only_what_it_uses():
-    plain = Simulation(SimConfig(width=32, height=24, backend="cpu"))
-    piling = Simulation(SimConfig(width=32, height=24, backend="cpu", precision="rgba8", sliding=True,
-                                  resting=True, forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),)))
-    try:
-        # (precision codes, sliding, rest rule, colour sort, accelerate, field, pin)
-        assert plain._backend.kernel is cpu_kernels.step_kernel(False, False, False, False, False, False, False)
-        assert piling._backend.kernel is cpu_kernels.step_kernel(True, True, True, False, False, False, True)
-    finally:
-        plain.close()
-        piling.close()
+def _compiled(dispatcher) -> set:
+    """The argument types a compiled function has been compiled for."""
+    return set(dispatcher.overloads)
+
+
+def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
+    """The force phase is compiled for the forces a configuration has (the uniform acceleration's
+    pack and one per family it uses, nothing else); the sweep does not depend on the forces, so
+    configurations of one precision share it."""
+    plain = closing(Simulation(SimConfig(width=32, height=24, backend="cpu")))
+    pinned = closing(Simulation(SimConfig(width=32, height=24, backend="cpu", sliding=True, resting=True,
+                                  forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),))))
+    sweeps_before = _compiled(sweep.sweep_band)
+    for sim in (plain, pinned):
+        sim.step(2)
+    assert plain._backend.pack_types == [forcing.Uniform]
+    assert pinned._backend.pack_types == [forcing.Uniform, PinPack]
+    new_sweeps = _compiled(sweep.sweep_band) - sweeps_before
+    assert len(new_sweeps) <= 1     # one sweep for both (none new where another test compiled it)
+    forces_types = {sig[-2] for sig in _compiled(forcing.forces_band)}
+    assert any("PinPack" in str(t) and "AccelPack" not in str(t) for t in forces_types)
 
 
 @pytest.mark.slow
 def test_a_second_start_loads_the_compiled_step_from_disk(tmp_path):
     code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
-            "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3))\nsim.step(2)\n"
-            "stats = sim._backend.kernel.stats\n"
-            "print(json.dumps([sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]))\n")
+            "from pixelsand_ros.forces import Accelerate\n"
+            "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3, "
+            "forces=(Accelerate(vector=(5.0, 0.0)),)))\nsim.step(2)\n"
+            "from pixelsand_ros.backends.cpu import forcing, sweep\n"
+            "stats = [f.stats for f in (forcing.forces_band, sweep.sweep_band)]\n"
+            "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
+            "sum(sum(s.cache_misses.values()) for s in stats)]))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                       check=True).stdout) for _ in range(2)]
-    assert runs[0] == [0, 1]      # compiled, and written to the cache
-    assert runs[1] == [1, 0]      # loaded
+    assert runs[0] == [0, 2]      # both passes compiled, and written to the cache
+    assert runs[1] == [2, 0]      # loaded
 
 
 class _Context:
@@ -82,7 +100,7 @@ class _Context:
                                            ("NVIDIA H100 PCIe/PCIe/SSE2", "gl"),
                                            ("AMD Radeon RX 7900 (radeonsi, navi31)", "gl")])
 def test_auto_takes_gl_on_hardware_and_the_cpu_backend_on_software(monkeypatch, renderer, name):
-    from pixelsand_ros import gl_backend
+    from pixelsand_ros.backends import gl as gl_backend
     monkeypatch.setattr(gl_backend, "shared_context", lambda: _Context(renderer))
     monkeypatch.setattr(gl_backend, "release_shared_context", lambda: None)
     backends.automatic.cache_clear()
@@ -95,7 +113,7 @@ def test_auto_takes_gl_on_hardware_and_the_cpu_backend_on_software(monkeypatch, 
 
 
 def test_auto_without_gl_takes_the_cpu_backend(monkeypatch):
-    from pixelsand_ros import gl_backend
+    from pixelsand_ros.backends import gl as gl_backend
 
     def no_context():
         raise GLUnavailableError("cannot create an OpenGL 4.3 context through EGL (no display). Install ...")

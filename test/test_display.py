@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.display import SpeedLines
-from pixelsand_ros.invariants import unique_colours
+from pixelsand_ros.tools.invariants import unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 

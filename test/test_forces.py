@@ -6,7 +6,7 @@ import pytest
 
 from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.forces import Accelerate, ColorSort, Pin, Region
-from pixelsand_ros.invariants import InvariantMonitor, unique_colours
+from pixelsand_ros.tools.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.scenes import SceneError, load_scene_file
 from pixelsand_ros.simulation import SimConfig, Simulation
 
@@ -62,37 +62,35 @@ def test_color_sort_acts_only_in_its_region_and_lifetime(backend):
         assert max(x for x in xs if x != 70) >= x_then
 
 
-def _agree_with_invariants(mask, precision, gravity, force, steps=150):
+def _agree_with_invariants(closing, mask, precision, gravity, force, steps=150):
     """Every backend on one canvas with a force (or a tuple of them): invariants
     after every step, identical state at the end (bit for bit)."""
     h, w = mask.shape
     forces = force if isinstance(force, tuple) else (force,)
-    sims = [Simulation(SimConfig(width=w, height=h, backend=b, precision=precision, gravity=gravity,
-                                 sliding=True, forces=forces)) for b in BACKENDS]
-    try:
+    sims = [closing(Simulation(SimConfig(width=w, height=h, backend=b, precision=precision, gravity=gravity,
+                                         sliding=True, forces=forces))) for b in BACKENDS]
+    for sim in sims:
+        sim.load_image(unique_colours(mask))
+    monitor = InvariantMonitor(sims[0])
+    for _ in range(steps):
         for sim in sims:
-            sim.load_image(unique_colours(mask))
-        monitor = InvariantMonitor(sims[0])
-        for _ in range(steps):
-            for sim in sims:
-                sim.step()
-            monitor.check()
-        assert not monitor.failures
-        ref = sims[BACKENDS.index("numpy")]
-        for sim in sims:
-            assert sim.read_image().tobytes() == ref.read_image().tobytes(), sim.backend_name
-            assert sim.read_speed().tobytes() == ref.read_speed().tobytes(), sim.backend_name
-            assert sim.read_move().tobytes() == ref.read_move().tobytes(), sim.backend_name
-    finally:
-        for sim in sims:
-            sim.close()
+            sim.step()
+        monitor.check()
+    assert not monitor.failures
+    ref = sims[BACKENDS.index("numpy")]
+    for sim in sims:
+        assert sim.read_image().tobytes() == ref.read_image().tobytes(), sim.backend_name
+        assert sim.read_speed().tobytes() == ref.read_speed().tobytes(), sim.backend_name
+        assert sim.read_move().tobytes() == ref.read_move().tobytes(), sim.backend_name
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("jitter", [0.0, 2.0])
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_color_sort_backends_agree_and_invariants_hold(precision, jitter):
+def test_color_sort_backends_agree_and_invariants_hold(precision, jitter, closing):
     mask = np.random.default_rng(4).random((48, 64)) < 0.2
-    _agree_with_invariants(mask, precision, (0.0, 50.0),
+    _agree_with_invariants(closing, mask, precision, (0.0, 50.0),
                            ColorSort(90.0, Region((0.1, 0.0, 0.9, 1.0), (0.0, 0.02, 0.0, -0.02)), jitter=jitter))
 
 
@@ -146,11 +144,13 @@ def test_bad_force_in_config():
         SimConfig(forces=tuple(Accelerate(vector=(0.0, 1.0)) for _ in range(5)))
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_noise_wind_backends_agree_and_invariants_hold(precision):
+def test_noise_wind_backends_agree_and_invariants_hold(precision, closing):
     from pixelsand_ros.forces import NoiseWind
     mask = np.random.default_rng(6).random((48, 64)) < 0.3
-    _agree_with_invariants(mask, precision, (0.0, 60.0),
+    _agree_with_invariants(closing, mask, precision, (0.0, 60.0),
                            NoiseWind(200.0, cell=12, angle=0.3,
                                      region=Region((0.0, 0.2, 1.0, 1.0), (0.0, -0.05, 0.0, 0.0))))
 
@@ -194,11 +194,13 @@ def test_noise_wind_in_a_scene_file(tmp_path):
         load_scene_file(path)
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_collect_backends_agree_and_invariants_hold(precision):
+def test_collect_backends_agree_and_invariants_hold(precision, closing):
     from pixelsand_ros.forces import Collect
     mask = np.random.default_rng(8).random((48, 64)) < 0.15
-    _agree_with_invariants(mask, precision, (0.0, 0.0), Collect("builtin:heap", 200.0, brake=20.0))
+    _agree_with_invariants(closing, mask, precision, (0.0, 0.0), Collect("builtin:heap", 200.0, brake=20.0))
 
 
 def test_collect_gathers_scattered_sand_into_the_target():
@@ -229,14 +231,16 @@ def test_nearest_target_is_the_euclidean_one():
         assert np.hypot(near[y, x, 0] - x, near[y, x, 1] - y) <= d.min() + 1.0
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_several_field_forces_compose_in_order_and_backends_agree(precision):
+def test_several_field_forces_compose_in_order_and_backends_agree(precision, closing):
     from pixelsand_ros.forces import Collect, NoiseWind, Region
     mask = np.random.default_rng(5).random((40, 56)) < 0.2
     forces = (NoiseWind(150.0, cell=12, angle=0.3, seed=1),
               Collect("builtin:heap", 120.0, brake=10.0, region=Region((0.0, 0.0, 0.7, 1.0)), start=0.05),
               NoiseWind(90.0, cell=20, point=(0.5, 0.5), seed=2, duration=0.3))
-    _agree_with_invariants(mask, precision, (0.0, 40.0), forces)
+    _agree_with_invariants(closing, mask, precision, (0.0, 40.0), forces)
 
 
 def test_the_order_of_field_forces_is_the_order_given():
@@ -261,15 +265,17 @@ def test_too_many_field_forces_are_refused():
         SimConfig(forces=tuple(NoiseWind(1.0, seed=i) for i in range(9)))
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 # -- accelerate and pin ---------------------------------------------------------------
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_accelerate_and_pin_backends_agree_and_invariants_hold(precision):
+def test_accelerate_and_pin_backends_agree_and_invariants_hold(precision, closing):
     mask = np.random.default_rng(8).random((48, 64)) < 0.25
     forces = (Accelerate(vector=(150.0, -40.0), region=Region((0.0, 0.0, 0.5, 1.0), (0.0, 0.0, 0.3, 0.0))),
               Accelerate(angle=2.5, magnitude=90.0, start=0.2, duration=0.3),
               Pin(region=Region((0.4, 0.7, 0.6, 1.0))),
               Pin(color=(0, 0, 0), start=0.1))     # unique_colours gives no pixel this colour: pins nothing
-    _agree_with_invariants(mask, precision, (0.0, 120.0), forces, steps=200)
+    _agree_with_invariants(closing, mask, precision, (0.0, 120.0), forces, steps=200)
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

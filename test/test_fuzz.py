@@ -9,19 +9,21 @@ import math
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, Point, PointStamped
-from hypothesis import HealthCheck, Phase, given, settings
-from hypothesis import strategies as st
-from rcl_interfaces.msg import Parameter as ParamMsg
-from rcl_interfaces.srv import SetParameters
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image
 
-from .ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node
-from pixelsand_ros.parameters import PARAMS
-from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene
-from pixelsand_ros.simulation import Simulation
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import AccelStamped, Point, PointStamped  # noqa: E402
+from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParamMsg  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+from .ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node  # noqa: E402
+from pixelsand_ros.ros.parameters import PARAMS  # noqa: E402
+from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene  # noqa: E402
+from pixelsand_ros.simulation import Simulation  # noqa: E402
 
 W, H = 48, 32
 #: against a running node (state carries from one example to the next), so no shrinking

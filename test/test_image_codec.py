@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import Image
 
-from pixelsand_ros.image_codec import INPUT_ENCODINGS, decode_image, parse_image_cdr
-from pixelsand_ros.images import fit_to_canvas
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+from pixelsand_ros.images.codec import INPUT_ENCODINGS, decode_image, parse_image_cdr  # noqa: E402
+from pixelsand_ros.images import fit_to_canvas  # noqa: E402
 
 
 @pytest.mark.parametrize("frame_id,encoding,w,h,channels", [

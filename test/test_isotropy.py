@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.forces import NoiseWind
-from pixelsand_ros.isotropy import contested_win_share, heap_offsets, lattice_closeness
+from pixelsand_ros.tools.isotropy import contested_win_share, heap_offsets, lattice_closeness
 from pixelsand_ros.model import scan_ring
 
 #: two-sided bound in standard errors (p ≈ 0.0005 for a fair result to fail)

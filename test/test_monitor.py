@@ -4,7 +4,7 @@ invariant test means something)."""
 import numpy as np
 import pytest
 
-from pixelsand_ros.invariants import InvariantMonitor, unique_colours
+from pixelsand_ros.tools.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.simulation import SimConfig
 
 

@@ -10,14 +10,16 @@ import zlib
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, PointStamped
-from sensor_msgs.msg import Image
-from std_srvs.srv import SetBool, Trigger
 
-from .ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node
-from pixelsand_ros.image_codec import decode_image
-from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from .ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node  # noqa: E402
+from pixelsand_ros.images.codec import decode_image  # noqa: E402
+from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png  # noqa: E402
 
 W, H, RATE, MAX_SPEED = 160, 120, 15.0, 240.0
 STEPS_PER_FRAME = int(MAX_SPEED / RATE)

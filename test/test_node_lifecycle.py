@@ -8,13 +8,15 @@ import time
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PointStamped
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Image
 
-from .ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from builtin_interfaces.msg import Time  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+from .ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit  # noqa: E402
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -10,14 +10,16 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, PointStamped
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image
-from std_srvs.srv import SetBool, Trigger
 
-from .ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit
-from pixelsand_ros.images import write_png
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from .ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit  # noqa: E402
+from pixelsand_ros.images import write_png  # noqa: E402
 
 W, H = 64, 48
 

@@ -18,6 +18,7 @@ def test_shaders_found_from_the_source_tree():
 
 
 @pytest.mark.slow
+@pytest.mark.needs_ros
 def test_colcon_build_installs_node_and_share(tmp_path):
     colcon = Path(sys.executable).with_name("colcon")
     if not colcon.exists():

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pixelsand_ros.parameters import PARAMS, coerce, defaults, markdown_table, params_file_text, same_value
+from pixelsand_ros.ros.parameters import PARAMS, coerce, defaults, markdown_table, params_file_text, same_value
 from pixelsand_ros.scenes import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,7 +66,7 @@ def test_same_value_compares_arrays_and_types():
 
 
 def test_bounds_are_shown_exactly():
-    from pixelsand_ros.config import check_range
+    from pixelsand_ros.validate import check_range
     with pytest.raises(ValueError) as err:
         check_range("gravity[0]", 1.0000000001e9, -1e9, 1e9)
     assert "[-1000000000, 1000000000], got 1000000000.1" in str(err.value)
@@ -75,10 +75,12 @@ def test_bounds_are_shown_exactly():
 def test_scene_keys_that_name_parameters_accept_the_same_values():
     """The scene schema and the node's table agree: same type, and each bound
     holds in a scene file as it does for the parameter."""
-    from pixelsand_ros.scenes import _CANVAS, _TOP, SceneError, parse_scene
+    from pixelsand_ros.scenes import SceneError, parse_scene, schema as scene_schema
     types = {"number": "double", "int": "int", "bool": "bool", "string": "string", "pair": "double[]",
              "borders": "string[]"}
-    schema = {**{k: v for k, v in _TOP.items() if k in PARAMS}, **_CANVAS}
+    top = scene_schema()
+    _CANVAS = top["canvas"]
+    schema = {**{k: v for k, v in top.items() if k in PARAMS}, **_CANVAS}
     assert set(schema) >= {"max_speed", "precision", "gravity", "transfer_ratio", "borders", "bounce", "sliding",
                            "resting", "seed", "image", "width", "height"}
     for key, kind in schema.items():

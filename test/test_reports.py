@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pixelsand_ros import accuracy, stability
+from pixelsand_ros.tools import accuracy, stability
 from pixelsand_ros.config import BACKENDS
 
 
@@ -28,6 +28,8 @@ def test_default_setting_error_within_bound(quick_results, case):
     assert r.vel_max <= accuracy.DEFAULT_VELOCITY_BOUND, r
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("case", list(accuracy.CASES))
 def test_backends_report_the_same_error(quick_results, case):
     rows = [r for r in quick_results if r.case == case]
@@ -88,6 +90,7 @@ def test_stability_command_writes_its_report(tmp_path):
     assert "All cases pass" in (tmp_path / "STABILITY.md").read_text()
 
 
+@pytest.mark.needs_gl
 def test_accuracy_command_writes_table_json_and_plot(tmp_path):
     res = _pixelsand("accuracy", "--quick", "--cases", "free_fall", "collision", "--backends", "gl",
                      "--out", str(tmp_path))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.config import BACKENDS, PRECISIONS
-from pixelsand_ros.invariants import unique_colours
+from pixelsand_ros.tools.invariants import unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 
 
@@ -123,29 +123,27 @@ def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(
     assert states[0] == states[1]
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_stamping_beside_a_settled_pile_leaves_it_settled(precision):
+def test_stamping_beside_a_settled_pile_leaves_it_settled(precision, closing):
     """An emitter's stamps touch only their rectangle: the pile elsewhere keeps
     resting (its tiles stay skipped), and both backends still agree."""
-    sims = [Simulation(SimConfig(width=96, height=64, sliding=True, resting=True, backend=b, precision=precision))
-            for b in BACKENDS]
-    try:
+    sims = [closing(Simulation(SimConfig(width=96, height=64, sliding=True, resting=True, backend=b,
+                                         precision=precision))) for b in BACKENDS]
+    for sim in sims:
+        sim.load_image(_heap())
+        sim.step(1500)
+    settled = sims[0].read_image()
+    grain = np.full((1, 1, 4), 255, np.uint8)
+    for k in range(40):
         for sim in sims:
-            sim.load_image(_heap())
-            sim.step(1500)
-        settled = sims[0].read_image()
-        grain = np.full((1, 1, 4), 255, np.uint8)
-        for k in range(40):
-            for sim in sims:
-                sim.stamp(grain, 4 + (k % 3), 2)
-                sim.step(6)
-        gl, cpu, ref = sims
-        for sim in (gl, cpu):
-            np.testing.assert_array_equal(sim.read_image(), ref.read_image())
-            np.testing.assert_array_equal(sim.read_speed(), ref.read_speed())
-        assert gl.active_fraction() < 0.3                           # only the stamped corner runs
-        pile = settled[..., 3] > 0
-        assert np.array_equal(gl.read_image()[pile], settled[pile])  # the pile itself never moved
-    finally:
-        for sim in sims:
-            sim.close()
+            sim.stamp(grain, 4 + (k % 3), 2)
+            sim.step(6)
+    gl, cpu, ref = sims
+    for sim in (gl, cpu):
+        np.testing.assert_array_equal(sim.read_image(), ref.read_image())
+        np.testing.assert_array_equal(sim.read_speed(), ref.read_speed())
+    assert gl.active_fraction() < 0.3                           # only the stamped corner runs
+    pile = settled[..., 3] > 0
+    assert np.array_equal(gl.read_image()[pile], settled[pile])  # the pile itself never moved

@@ -11,16 +11,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import Point
-from PIL import Image as PILImage
-from rcl_interfaces.srv import DescribeParameters
-from sensor_msgs.msg import CompressedImage, Image
-from std_srvs.srv import SetBool, Trigger
 
-from .ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import Point  # noqa: E402
+from PIL import Image as PILImage  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters  # noqa: E402
+from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from .ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,  # noqa: E402
                          stats, stop_node)
-from pixelsand_ros.parameters import PARAMS
+from pixelsand_ros.ros.parameters import PARAMS  # noqa: E402
 
 W, H, RATE = 96, 64, 15.0
 NODE = "/pixelsand"

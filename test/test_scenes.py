@@ -102,6 +102,8 @@ def test_unknown_scene_name():
         load_scene("nope")
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", ["float", "rgba8"])
 def test_emitters_agree_between_backends_and_count_exactly(precision):
     scene = load_scene("fountain").with_config(width=80, height=60, precision=precision)

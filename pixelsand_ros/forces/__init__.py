@@ -2,11 +2,12 @@
 
 The registry: :data:`FAMILIES` lists how each kind of force runs (its
 module's :class:`~pixelsand_ros.forces.base.Family`: per-step records, GLSL
-snippet and defines, numpy update), and :data:`KINDS` the force dataclasses
-by their scene-file name. The simulation, both backends and the scene parser
-loop over these; a kind a configuration does not use is not compiled in.
-A new force is one module here (its dataclass and family), its GLSL file in
-``shaders/forces/``, an entry below, and its tests.
+snippet and defines, numpy update, compiled rule), and :data:`KINDS` the
+force dataclasses by their scene-file name. The simulation, every backend
+and the scene parser loop over these; a kind a configuration does not use is
+not compiled in. A new force is one module here (its dataclass, its family
+and its compiled rule), its GLSL file in ``shaders/forces/``, an entry
+below, and its tests.
 """
 
 from __future__ import annotations

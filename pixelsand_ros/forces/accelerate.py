@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from ..config import GRAVITY_LIMIT, check_range, check_vector
+from ..compiled import in_region, jit, rect
+from ..validate import GRAVITY_LIMIT, check_range, check_vector
 from .base import NO_REGION, Family, Region, StepClock, Timed, array_uniform
 
 
@@ -59,8 +60,30 @@ class Accelerate(Timed):
 
 @dataclass(frozen=True, eq=False)
 class AccelRecord:
-    increment: np.ndarray                # this step's speed increment, as gravity's (float32 px/s or codes)
+    increment: np.ndarray                # this step's speed increment, as gravity's (float32 px/s or speed codes)
     region: tuple[int, int, int, int]    # px, end exclusive; empty when it does not act
+
+
+class AccelPack(NamedTuple):
+    """The records of a batch of steps for the compiled step: per step and force, its speed
+    increment and its region (x0, y0, x1, y1 px)."""
+
+    increment: np.ndarray
+    region: np.ndarray
+
+
+@jit(inner=True)
+def accelerate(pack, k, band):
+    """The accelerations' compiled rule over a band's particles, in configuration order (mirrors
+    ACCEL's GLSL and reference_add)."""
+    columns, counts, speed = band.columns, band.counts, band.speed
+    for i in range(pack.region.shape[1]):
+        region, ax, ay = rect(pack.region[k, i]), pack.increment[k, i, 0], pack.increment[k, i, 1]
+        for y in range(band.y0, band.y1):
+            for j in range(counts[y]):
+                x = columns[y, j]
+                if in_region(x, y, region):
+                    speed[y, x, 0], speed[y, x, 1] = speed[y, x, 0] + ax, speed[y, x, 1] + ay
 
 
 class AccelerateFamily(Family):
@@ -69,11 +92,13 @@ class AccelerateFamily(Family):
     adds_to_gravity = True
     calls = {"add": "for (int i = 0; i < ACCEL_COUNT; ++i) { if (in_region(p, u_accel_region[i])) "
                     "v = v + u_accel[i]; }"}
+    Pack = AccelPack
+    compiled_rules = {"add": accelerate}
 
     def records(self, forces: list, clock: StepClock) -> tuple:
         """Its carry (rgba8) moves only while it acts."""
         out = []
-        idle = np.zeros(2, np.int32 if clock.codes else np.float32)
+        idle = np.zeros(2, np.int32 if clock.rgba8 else np.float32)
         for i, force in enumerate(forces):
             if force.active(clock.t, clock.dt):
                 out.append(AccelRecord(clock.increment(force.acceleration, ("accelerate", i)),
@@ -85,19 +110,21 @@ class AccelerateFamily(Family):
     def defines(self, forces: list) -> dict[str, object]:
         return {"ACCEL_COUNT": len(forces)}
 
-    def set_uniforms(self, set_uniform, records: tuple, codes: bool) -> None:
-        cast = int if codes else float
+    def set_uniforms(self, set_uniform, records: tuple, rgba8: bool) -> None:
+        cast = int if rgba8 else float
         set_uniform("u_accel", array_uniform([tuple(cast(v) for v in r.increment) for r in records]))
         set_uniform("u_accel_region", array_uniform([r.region for r in records]))
 
     def settle_key(self, records: tuple, salt: int) -> tuple:
         return tuple((tuple(r.increment.tolist()), r.region) for r in records)
 
-    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
-        return (np.array([r.increment for r in records], np.int32 if codes else np.float32).reshape(-1, 2),
-                np.array([r.region for r in records], np.int64).reshape(-1, 4))
+    def pack(self, steps, rgba8: bool, layers: np.ndarray) -> "AccelPack":
+        n, count = len(steps), len(steps[0])
+        return AccelPack(np.array([[r.increment for r in records] for records in steps],
+                                  np.int32 if rgba8 else np.float32).reshape(n, count, 2),
+                         np.array([[r.region for r in records] for records in steps], np.int64).reshape(n, count, 4))
 
-    def cpu_add(self, b, records: tuple, vx, vy, salt: int):
+    def reference_add(self, b, records: tuple, vx, vy, salt: int):
         for r in records:
             inside = b.in_region(r.region)
             vx, vy = np.where(inside, vx + r.increment[0], vx), np.where(inside, vy + r.increment[1], vy)

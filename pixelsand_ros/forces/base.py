@@ -11,11 +11,11 @@ lifetime (from ``start`` for ``duration`` simulated seconds; None: forever;
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, ClassVar
+from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
-from ..config import check_range
+from ..validate import check_range
 
 #: the phases of the force step a family takes part in, in the original's order (set, multiply,
 #: add; gravity comes between multiply and add), then hold (after walls and the clamp)
@@ -105,7 +105,7 @@ class StepClock:
     width: int
     height: int
     max_speed: float
-    codes: bool
+    rgba8: bool
     increment: Callable[[tuple[float, float], Any], np.ndarray]
 
     def region(self, force: Timed) -> tuple[int, int, int, int]:
@@ -113,10 +113,29 @@ class StepClock:
 
 
 class Family:
-    """One kind of force (or several sharing one mechanism) as the backends
-    run it: its per-step records, its GLSL (``shaders/forces/<name>.glsl`` with
-    ``defines`` and a statement per phase in ``calls``) and its numpy update
-    (``cpu_<phase>``, the same float32 operations in the same order). The
+    """One kind of force (or several sharing one mechanism) as every backend
+    runs it:
+
+    - its per-step inputs (:meth:`records`), made once by the simulation;
+    - GL: ``shaders/forces/<name>.glsl``, its ``defines`` and one statement
+      per phase in ``calls``;
+    - the numpy reference: ``reference_<phase>``;
+    - the compiled CPU step: its records packed for a batch of steps
+      (:meth:`pack`, into its own ``Pack`` record type) and one compiled rule
+      per phase (``compiled_rules``), called once a band with ``(pack, k,
+      band)``: the pack, the step's index in the batch and the band's
+      particles (``backends.cpu.forcing.Particles``). A speed rule changes
+      ``band.speed`` in place, a hold rule sets ``band.held``. It loops over
+      the band's particles itself::
+
+          for y in range(band.y0, band.y1):
+              for j in range(band.counts[y]):
+                  x = band.columns[y, j]
+
+      and tests them with scalars only (``compiled.in_region``): a compiled
+      call that passes an array counts its references, per call.
+
+    All three use the same float32 operations in the same order. The
     backends and the simulation loop over :data:`pixelsand_ros.forces.FAMILIES`;
     a family with no force in a configuration is left out entirely."""
 
@@ -126,6 +145,10 @@ class Family:
     kinds: ClassVar[tuple[type, ...]] = ()
     #: phase -> GLSL statement(s) run in intent_rule.glsl's next_intent (p, c, v, held in scope)
     calls: ClassVar[dict[str, str]] = {}
+    #: its records for the compiled step (a NamedTuple of arrays, :meth:`pack`)
+    Pack: ClassVar[type] = tuple
+    #: phase -> its compiled per-particle rule (pixelsand_ros.compiled.jit)
+    compiled_rules: ClassVar[dict[str, Callable]] = {}
     #: its speed increments add to gravity's, so a settled tile depends on their values, not their signs
     adds_to_gravity: ClassVar[bool] = False
 
@@ -141,7 +164,7 @@ class Family:
         """GLSL defines of a configuration with these forces (never empty)."""
         raise NotImplementedError
 
-    def set_uniforms(self, set_uniform: Callable[[str, object], None], records: tuple, codes: bool) -> None:
+    def set_uniforms(self, set_uniform: Callable[[str, object], None], records: tuple, rgba8: bool) -> None:
         """Hand a step's records to the GLSL (``set_uniform(name, value)``)."""
         raise NotImplementedError
 
@@ -153,23 +176,24 @@ class Family:
         """Static HxWx4 float32 fields this family reads (one texture layer each)."""
         return []
 
+    def pack(self, steps: Sequence[tuple], rgba8: bool, layers: np.ndarray) -> tuple:
+        """The records of consecutive steps (one tuple of records per step) as the compiled step
+        reads them: typed arrays whose first axis is the step in the batch, in this family's
+        ``Pack`` record; ``layers`` are its static fields stacked (:meth:`field_layers`)."""
+        raise NotImplementedError
+
     # numpy: vx, vy in, vx, vy out (hold: the mask of particles held still, or None)
-    def cpu_set(self, b, records: tuple, vx, vy, salt: int):
+    def reference_set(self, b, records: tuple, vx, vy, salt: int):
         return vx, vy
 
-    def cpu_multiply(self, b, records: tuple, vx, vy, salt: int):
+    def reference_multiply(self, b, records: tuple, vx, vy, salt: int):
         return vx, vy
 
-    def cpu_add(self, b, records: tuple, vx, vy, salt: int):
+    def reference_add(self, b, records: tuple, vx, vy, salt: int):
         return vx, vy
 
-    def cpu_hold(self, b, records: tuple):
+    def reference_hold(self, b, records: tuple):
         return None
-
-    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
-        """The records as the compiled CPU step reads them (cpu_kernels.py): typed arrays, one row
-        per force, the same shapes with no records (the family then takes no part)."""
-        return ()
 
 
 def array_uniform(values: list) -> object:

@@ -7,8 +7,10 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+from scipy import ndimage
 
-from ..config import check_range
+from ..images import resolve_image
+from ..validate import check_range
 from .base import Region, Timed
 from .noise_wind import MAX_FIELDS
 
@@ -16,7 +18,6 @@ from .noise_wind import MAX_FIELDS
 def nearest_target(inside: np.ndarray) -> np.ndarray:
     """HxWx2 (x, y) of the nearest pixel of ``inside`` to every pixel, exactly
     (Euclidean; scipy's distance transform). Pixels of ``inside`` are their own."""
-    from scipy import ndimage
     _, (ys, xs) = ndimage.distance_transform_edt(~inside, return_indices=True)
     return np.stack([xs, ys], -1)
 
@@ -58,7 +59,6 @@ class Collect(Timed):
             raise ValueError("collect target must be builtin:NAME or a PNG path")
 
     def inside(self, width: int, height: int, seed: int = 0) -> np.ndarray:
-        from ..images import resolve_image
         return resolve_image(self.target, width, height, seed)[..., 3] > 0
 
     def field(self, width: int, height: int, seed: int = 0) -> np.ndarray:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from ..config import check_range
+from ..compiled import as_speed, in_region, jit, rect, pixel_coin as coin, zero
 from ..model import pixel_coin
+from ..validate import check_range
 from .base import Family, Region, StepClock, Timed
 
 F32 = np.float32
@@ -50,10 +51,48 @@ class SortRecord:
     jitter: float                        # float32-exact
 
 
+class SortPack(NamedTuple):
+    """The records of a batch of steps for the compiled step: per step and force, strength and
+    jitter (float32) and the region (x0, y0, x1, y1 px)."""
+
+    params: np.ndarray
+    region: np.ndarray
+
+
+@jit(inner=True)
+def sort_speed(pack, k, band):
+    """The colour sort's compiled rule, over a band's particles (mirrors color_sort.glsl and
+    reference_set): each speed inside the region set toward its colour's place."""
+    columns, counts, color, speed, prec = band.columns, band.counts, band.color, band.speed, band.prec
+    fw, fh = F32(band.width), F32(band.height)
+    for i in range(pack.region.shape[1]):
+        region, strength, jitter = rect(pack.region[k, i]), pack.params[k, i, 0], pack.params[k, i, 1]
+        for y in range(band.y0, band.y1):
+            for j in range(counts[y]):
+                x = columns[y, j]
+                if not in_region(x, y, region):
+                    continue
+                tx = (F32(1) - F32(color[y, x, 0]) / F32(255)) * fw
+                ty = (F32(1) - F32(color[y, x, 1]) / F32(255)) * fh
+                dx, dy = tx - (F32(x) + F32(0.5)), ty - (F32(y) + F32(0.5))
+                dist = np.sqrt(dx * dx + dy * dy)
+                if dist == 0:
+                    speed[y, x, 0], speed[y, x, 1] = zero(prec), zero(prec)
+                    continue
+                pull = min(strength, dist)
+                sx, sy = dx / dist * pull, dy / dist * pull
+                if jitter != 0:
+                    side = F32(coin(x, y, band.salt) * 2 - 1) * jitter
+                    sx, sy = sx + -sy * side, sy + sx * side
+                speed[y, x, 0], speed[y, x, 1] = as_speed(prec, sx), as_speed(prec, sy)
+
+
 class ColorSortFamily(Family):
     name = "color_sort"
     kinds = (ColorSort,)
     calls = {"set": "v = color_sort(p, c, v);"}
+    Pack = SortPack
+    compiled_rules = {"set": sort_speed}
 
     def records(self, forces: list, clock: StepClock) -> tuple:
         return tuple(SortRecord(f.strength, clock.region(f), float(F32(f.jitter))) for f in forces)
@@ -61,7 +100,7 @@ class ColorSortFamily(Family):
     def defines(self, forces: list) -> dict[str, object]:
         return {"COLOR_SORT": True, "SORT_JITTER": any(f.jitter > 0 for f in forces)}
 
-    def set_uniforms(self, set_uniform, records: tuple, codes: bool) -> None:
+    def set_uniforms(self, set_uniform, records: tuple, rgba8: bool) -> None:
         (r,) = records
         set_uniform("u_sort_strength", float(F32(r.strength)))
         set_uniform("u_sort_region", r.region)
@@ -71,11 +110,13 @@ class ColorSortFamily(Family):
         # with jitter its coin changes every step, so a settled tile is settled for one step only
         return records, (salt if records[0].jitter else None)
 
-    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
-        r = records[0] if records else SortRecord(0.0, (0, 0, 0, 0), 0.0)
-        return np.array((r.strength, r.jitter), np.float32), np.array(r.region, np.int64)
+    def pack(self, steps, rgba8: bool, layers: np.ndarray) -> "SortPack":
+        n, count = len(steps), len(steps[0])
+        return SortPack(np.array([[(r.strength, r.jitter) for r in records] for records in steps],
+                                 np.float32).reshape(n, count, 2),
+                        np.array([[r.region for r in records] for records in steps], np.int64).reshape(n, count, 4))
 
-    def cpu_set(self, b, records: tuple, vx, vy, salt: int):
+    def reference_set(self, b, records: tuple, vx, vy, salt: int):
         """Speeds with the colour sort set where it acts (mirrors color_sort.glsl)."""
         (r,) = records
         h, w = b.color.shape[:2]

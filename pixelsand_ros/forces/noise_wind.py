@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..config import check_range
+from ..validate import check_range
 from .base import Region, Timed
 
 #: field forces (noise winds and collects) a configuration may hold together

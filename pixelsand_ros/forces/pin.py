@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from ..config import is_int
+from ..compiled import in_region, jit, rect
+from ..validate import is_int
 from .base import Family, Region, StepClock, Timed, array_uniform
 
 
@@ -46,10 +47,35 @@ class PinRecord:
     region: tuple[int, int, int, int]    # px, end exclusive; empty when it does not act
 
 
+class PinPack(NamedTuple):
+    """The records of a batch of steps for the compiled step: per step and force, its colour
+    (r, g, b, 1; or 0, 0, 0, 0: any) and its region (x0, y0, x1, y1 px)."""
+
+    color: np.ndarray
+    region: np.ndarray
+
+
+@jit(inner=True)
+def pinned(pack, k, band):
+    """Marks the particles a pin force holds, over a band (mirrors pinned in pin.glsl and reference_hold)."""
+    columns, counts, color, held = band.columns, band.counts, band.color, band.held
+    for i in range(pack.region.shape[1]):
+        region, c = rect(pack.region[k, i]), pack.color[k, i]
+        any_color, r, g, b = c[3] == 0, c[0], c[1], c[2]
+        for y in range(band.y0, band.y1):
+            for j in range(counts[y]):
+                x = columns[y, j]
+                if in_region(x, y, region) and (any_color or (color[y, x, 0] == r and color[y, x, 1] == g
+                                                              and color[y, x, 2] == b)):
+                    held[y, x] = True
+
+
 class PinFamily(Family):
     name = "pin"
     kinds = (Pin,)
     calls = {"hold": "held = held || pinned(p, c);"}
+    Pack = PinPack
+    compiled_rules = {"hold": pinned}
 
     def records(self, forces: list, clock: StepClock) -> tuple:
         return tuple(PinRecord(tuple(int(v) for v in ((0, 0, 0, 0) if f.color is None else (*f.color, 1))),
@@ -58,15 +84,16 @@ class PinFamily(Family):
     def defines(self, forces: list) -> dict[str, object]:
         return {"PIN_COUNT": len(forces)}
 
-    def set_uniforms(self, set_uniform, records: tuple, codes: bool) -> None:
+    def set_uniforms(self, set_uniform, records: tuple, rgba8: bool) -> None:
         set_uniform("u_pin_color", array_uniform([r.color for r in records]))
         set_uniform("u_pin_region", array_uniform([r.region for r in records]))
 
-    def pack(self, records: tuple, codes: bool) -> tuple[np.ndarray, ...]:
-        return (np.array([r.color for r in records], np.int64).reshape(-1, 4),
-                np.array([r.region for r in records], np.int64).reshape(-1, 4))
+    def pack(self, steps, rgba8: bool, layers: np.ndarray) -> "PinPack":
+        n, count = len(steps), len(steps[0])
+        return PinPack(np.array([[r.color for r in records] for records in steps], np.int64).reshape(n, count, 4),
+                       np.array([[r.region for r in records] for records in steps], np.int64).reshape(n, count, 4))
 
-    def cpu_hold(self, b, records: tuple):
+    def reference_hold(self, b, records: tuple):
         """Pixels a pin force holds this step (mirrors pinned in pin.glsl)."""
         held = np.zeros(b.color.shape[:2], bool)
         for r in records:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .files import fit_indices
+
 #: encodings the node publishes, with channels per pixel
 OUTPUT_ENCODINGS = {"rgba8": 4, "rgb8": 3, "bgr8": 3, "mono8": 1}
 #: encodings ~/reset_image accepts
@@ -64,7 +66,6 @@ def decode_image(encoding: str, width: int, height: int, step: int, data: bytes 
     rows = np.frombuffer(data, np.uint8).reshape(height, step)
     if fit is None:
         return _to_rgba(rows[:, :width * channels].reshape(height, width, channels), encoding)
-    from .images import fit_indices
     ys, xs, (x0, y0) = fit_indices(width, height, *fit)
     picked = rows[ys][:, :width * channels].reshape(len(ys), width, channels)[:, xs]
     out = np.zeros((fit[1], fit[0], 4), np.uint8)

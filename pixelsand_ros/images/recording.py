@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .image_codec import OUTPUT_ENCODINGS, encode_frame
+from .codec import OUTPUT_ENCODINGS, encode_frame
 
 #: sensor_msgs/msg/Image and what it depends on, in the concatenated form a
 #: ROS 2 MCAP schema (encoding "ros2msg") carries

@@ -13,9 +13,10 @@ from typing import Callable
 
 import numpy as np
 
-from .config import MAX_SPEED_RANGE, SimConfig
+from ..config import SimConfig
+from ..validate import MAX_SPEED_RANGE
 from .invariants import INVARIANTS, InvariantMonitor, unique_colours
-from .simulation import Simulation
+from ..simulation import Simulation
 
 
 @dataclass(frozen=True)
@@ -269,7 +270,7 @@ def refused(name: str, changes: dict, word: str) -> Outcome:
 
 def gl_limit_outcome() -> Outcome:
     """The largest canvas the GL context allows, its memory, and what is refused."""
-    from .gl_backend import max_texture_size
+    from ..backends.gl import max_texture_size
     side = max_texture_size()
     bytes_per_px = 4 * 2 + 16 * 2 + 1
     try:

@@ -20,14 +20,14 @@ from typing import Iterator
 import moderngl
 import numpy as np
 
-from .config import SimConfig
-from .forces import active_families
-from .gl_context import create_context
-from .model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
+from ...config import SimConfig
+from ...forces import active_families
+from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
                     codes_to_speed, rest_speed2, speed_to_codes, step_dt)
-from .gl_passes import Pass
-from .settling import forces_key, leaves_settled, settled_under
-from .step_params import Explosion, StepParams
+from ..interface import Backend, Explosion, StepParams
+from ..settling import forces_key, leaves_settled, settled_under
+from .context import create_context
+from .passes import Pass
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
@@ -98,7 +98,7 @@ class TileState:
     generation: int = 1           # stamp of busy tiles; see resolve.glsl
 
 
-class GLBackend:
+class GLBackend(Backend):
     """State in GL textures; :meth:`step` dispatches the passes of one step."""
 
     name = "gl"
@@ -107,9 +107,9 @@ class GLBackend:
     def __init__(self, cfg: SimConfig):
         self.cfg = cfg
         self.ctx = ctx = shared_context()
-        self.codes = cfg.precision == "rgba8"
+        self.rgba8 = cfg.precision == "rgba8"
         w, h = cfg.width, cfg.height
-        state_dtype = "u1" if self.codes else "f4"
+        state_dtype = "u1" if self.rgba8 else "f4"
         self._textures = {
             "color": ctx.texture((w, h), 4, dtype="u1"),
             "state0": ctx.texture((w, h), 4, dtype=state_dtype),
@@ -146,7 +146,7 @@ class GLBackend:
     # -- programs and uniforms ---------------------------------------------
     def _program(self, name: str, fused: bool = False) -> Pass:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
-                   "PRECISION_RGBA8": self.codes, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
+                   "PRECISION_RGBA8": self.rgba8, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused}
         for family, members in self._families:
             defines.update(family.defines(members))
@@ -290,8 +290,8 @@ class GLBackend:
 
     # -- state in and out ----------------------------------------------------
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
-        state = np.zeros((self.cfg.height, self.cfg.width, 4), np.int32 if self.codes else np.float32)
-        if self.codes:
+        state = np.zeros((self.cfg.height, self.cfg.width, 4), np.int32 if self.rgba8 else np.float32)
+        if self.rgba8:
             state[..., :2] = speed_to_codes(speed, self.cfg.max_speed)
             state = (state + CODE_OFFSET).astype(np.uint8)
         else:
@@ -314,17 +314,17 @@ class GLBackend:
         return self._read(self._color(), np.uint8, 4).copy()
 
     def _read_state(self) -> np.ndarray:
-        if self.codes:
+        if self.rgba8:
             return self._read(self._state(), np.uint8, 4).astype(np.int32) - CODE_OFFSET
         return self._read(self._state(), np.float32, 4)
 
     def read_speed(self) -> np.ndarray:
         v = self._read_state()[..., :2]
-        return codes_to_speed(v, self.cfg.max_speed) if self.codes else v.copy()
+        return codes_to_speed(v, self.cfg.max_speed) if self.rgba8 else v.copy()
 
     def read_move(self) -> np.ndarray:
         m = self._read_state()[..., 2:]
-        return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.codes else m.copy()
+        return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.rgba8 else m.copy()
 
     def read_intent(self) -> np.ndarray:
         stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
@@ -344,7 +344,7 @@ class GLBackend:
         """Run the export pass for ``speed`` or ``speed_color`` (compiled on first use)."""
         name = f"export_{kind}"
         if kind not in self._exports:
-            defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1], "PRECISION_RGBA8": self.codes,
+            defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1], "PRECISION_RGBA8": self.rgba8,
                        "SPEED_COLOR": kind == "speed_color"}
             self._programs[name] = Pass(self.ctx, name, defines, "export_speed")
             self._set_static_uniforms(name)
@@ -430,14 +430,14 @@ class GLBackend:
         return {} if self._field is None else {"field": self._field}
 
     def _set_intent_uniforms(self, name: str, p: StepParams) -> None:
-        gravity = tuple(int(g) for g in p.gravity) if self.codes else tuple(float(g) for g in p.gravity)
+        gravity = tuple(int(g) for g in p.gravity) if self.rgba8 else tuple(float(g) for g in p.gravity)
         self._set(name, "u_gravity", gravity)
         self._set(name, "u_borders", tuple(p.borders))
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
         for family, _ in self._families:
             family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
-                                self.codes)
+                                self.rgba8)
 
     def _lazy(self, name: str) -> Pass:
         """A program compiled on first use (features a scene may never touch)."""
@@ -462,7 +462,7 @@ class GLBackend:
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         prog = self._lazy("stamp")
         self._set("stamp", "u_speed", tuple(int(v) for v in speed_to_codes(speed, self.cfg.max_speed))
-                  if self.codes else tuple(float(v) for v in speed))
+                  if self.rgba8 else tuple(float(v) for v in speed))
         h, w = rgba.shape[:2]
         # emitters stamp every frame with a patch of the same size: keep its texture
         if (w, h) not in self._stamp_textures:

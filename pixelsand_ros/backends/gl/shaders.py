@@ -14,9 +14,9 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import Mapping, Sequence
 
-from . import model
-from .forces import PHASES
-from .resources import shader_path
+from ... import model
+from ...forces import PHASES
+from ...resources import shader_path
 
 GLSL_VERSION = "#version 430\n"
 

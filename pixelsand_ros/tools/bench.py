@@ -19,9 +19,10 @@ from typing import Callable
 
 import numpy as np
 
-from .config import BACKENDS, SimConfig
-from .images import sand
-from .simulation import Simulation
+from ..compiled import jit
+from ..config import BACKENDS, SimConfig
+from ..images import sand
+from ..simulation import Simulation
 
 #: the dense scene: this share of the canvas is sand, moving
 DENSE_FILL = 0.30
@@ -75,7 +76,7 @@ def measure(backend: str, width: int, height: int, precision: str, steps: int, r
     """In this process: one backend on the dense scene, as :func:`side_by_side` runs it in a
     process of its own: ``steps`` a repetition at 512² and proportionally fewer on larger
     canvases (at least 4); the reference fewer still (it is slow), from the same start."""
-    from .backends import automatic
+    from ..backends import automatic
     n = max(4, steps * 512 * 512 // (width * height)) if backend != "numpy" else \
         max(2, steps * 4096 // (width * height) // 4 + 1)
     image, speed = dense_moving(width, height, 240.0)
@@ -86,7 +87,7 @@ def measure(backend: str, width: int, height: int, precision: str, steps: int, r
     out = {"backend": backend, "steps_per_s": round(rate, 2), "msteps": round(rate * width * height / 1e6, 3),
            "threads": used}
     if backend == "gl":
-        from .gl_backend import shared_context
+        from ..backends.gl import shared_context
         out["renderer"] = str(shared_context().info["GL_RENDERER"])
     else:
         out["auto_would_pick"] = automatic().name
@@ -96,7 +97,7 @@ def measure(backend: str, width: int, height: int, precision: str, steps: int, r
 def in_own_process(function: str, **kwargs) -> dict:
     """``bench.<function>(**kwargs)`` in a new interpreter: its JSON result. A backend's thread
     pool (or llvmpipe's) then never shares a process with another's."""
-    code = ("import json, sys\nfrom pixelsand_ros import bench\n"
+    code = ("import json, sys\nfrom pixelsand_ros.tools import bench\n"
             f"print(json.dumps(bench.{function}(**json.loads(sys.argv[1]))))")
     done = subprocess.run([sys.executable, "-c", code, json.dumps(kwargs)], capture_output=True, text=True)
     if done.returncode != 0:
@@ -138,8 +139,7 @@ def triad(threads: int = 0, mib: int = 256, repeats: int = 5) -> dict:
     element as STREAM does (reads of b and c, the write of a)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from .cpu_backend import available_threads
-    from .cpu_kernels import triad_part
+    from ..backends.cpu import available_threads
     n = mib * 2**20 // 8
     a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
     threads = threads or available_threads()
@@ -151,6 +151,13 @@ def triad(threads: int = 0, mib: int = 256, repeats: int = 5) -> dict:
             list(pool.map(lambda lo_hi: triad_part(a, b, c, 3.0, *lo_hi), bounds))
             best = max(best, 24 * n / (time.perf_counter() - t) / 1e9)
     return {"threads": threads, "gb_per_s": round(best, 2), "mib_per_array": mib}
+
+
+@jit
+def triad_part(a, b, c, scale, lo, hi):
+    """a = b + scale·c over [lo, hi)."""
+    for i in range(lo, hi):
+        a[i] = b[i] + scale * c[i]
 
 
 def first_step(backend: str, cache_dir: str | None = None, runs: int = 3) -> dict:
@@ -203,7 +210,7 @@ void main() {
 def ceiling(w: int, h: int, steps: int, repeats: int) -> float:
     """Steps/s of a chain of one copy and two 9-tap gathers over an RGBA32F
     state of the canvas size: what a gather-based step cannot go below."""
-    from .gl_backend import shared_context
+    from ..backends.gl import shared_context
     ctx = shared_context()
     copy, gather = ctx.compute_shader(_COPY), ctx.compute_shader(_GATHER9)
     tex = [ctx.texture((w, h), 4, dtype="f4") for _ in range(2)]
@@ -302,7 +309,7 @@ def idle_vs_full(side: int, steps: int, repeats: int, backend: str = "gl") -> di
 
 def memory(limit_bytes: int = 2 * 2**30) -> list[dict]:
     """GL bytes per pixel of each precision and the largest square canvas in ``limit_bytes``."""
-    from .gl_backend import max_texture_size
+    from ..backends.gl import max_texture_size
     rows = []
     for precision in ("float", "rgba8"):
         with Simulation(SimConfig(width=256, height=256, precision=precision, backend="gl")) as sim:

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import accuracy as A
 from . import stability as S
-from .backends import automatic
+from ..backends import automatic
 
 REGENERATE_ACCURACY = "pixelsand accuracy --out docs"
 REGENERATE_STABILITY = "pixelsand stability --out docs"

@@ -1,5 +1,6 @@
 """The compiled CPU backend: the reference's step, compiled with numba and
-run on the cores it is given (cpu_kernels.py has the rules).
+run on the cores it is given (``forcing.py`` has the force phase, which
+runs the force families' rules, ``sweep.py`` the rest of the step).
 
 The state lives in the same arrays as the reference's (ArrayCanvas), so
 loading, edits and read-backs are the reference's own; the step writes the
@@ -9,18 +10,20 @@ new state into a second set of arrays and swaps.
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from . import cpu_kernels as K
-from .config import SimConfig
-from .forces import FAMILIES
-from .model import SPEED_CODE_MAX, clamp_target, rest_speed2, step_dt
-from .numpy_backend import ArrayCanvas, explosion_box
-from .settling import forces_key, leaves_settled, neutral, settled_under
-from .step_params import StepParams
+from ...compiled import Floats, Rgba8
+from ...config import SimConfig
+from ...model import clamp_target, rest_speed2, step_dt
+from ..canvas import ArrayCanvas, explosion_box
+from ..interface import Backend, StepParams
+from ..settling import forces_key, leaves_settled, neutral, settled_under
+from . import forcing as F
+from . import sweep as S
 
 #: bytes a step reads and writes a pixel outside the rings (which stay in cache): colour, speed and
 #: move in and out (2 × 20), the occupancy and rest flags in and out (4), the intent and source maps (2)
@@ -48,14 +51,14 @@ def as_words(a: np.ndarray) -> np.ndarray:
     return a.view(np.uint32 if a.dtype == np.uint8 else np.uint64)[..., 0]
 
 
-class CompiledBackend(ArrayCanvas):
+class CompiledBackend(ArrayCanvas, Backend):
     """State as numpy arrays; each step one compiled sweep over them, in bands of rows on threads.
 
     Parameters
     ----------
     cfg
-        The configuration; its precision, sliding, rest rule and force
-        families pick the compiled variant.
+        The configuration; its precision and force families are the types
+        the step is compiled for.
     threads
         Worker threads (0: every core this process may use).
     """
@@ -64,18 +67,21 @@ class CompiledBackend(ArrayCanvas):
 
     def __init__(self, cfg: SimConfig, threads: int = 0):
         super().__init__(cfg, intent_dtype=np.uint8)
-        self.codes = cfg.precision == "rgba8"
-        used = {family.name for family, _ in self.families}
-        self.kernel = K.step_kernel(self.codes, cfg.sliding, cfg.resting,
-                                    *(family.name in used for family in FAMILIES))
-        self.zero = self.vel.dtype.type(0)
+        self.rgba8 = cfg.precision == "rgba8"
         ms = cfg.max_speed
-        f32 = np.float32(ms)
-        #: max_speed, max², clamp target, step length, rest speed², px/s → codes
-        self.k = np.array([f32, f32 * f32, clamp_target(ms), step_dt(ms), rest_speed2(ms),
-                           np.float32(SPEED_CODE_MAX / ms)], np.float32)
-        self.field_stack = (np.stack(self.fields) if self.fields else np.zeros((0, 1, 1, 4), np.float32))
-        self._packs = {family.name: family.pack((), self.codes) for family in FAMILIES}
+        self.prec = (Rgba8(self.arith.scale, np.float32(2) * np.float32(ms)) if self.rgba8 else
+                     Floats(np.float32(ms) * np.float32(ms), clamp_target(ms), step_dt(ms), rest_speed2(ms)))
+        # a configuration with no force family has no force phase: the sweep adds gravity itself
+        self.rules = S.Rules(cfg.sliding, cfg.resting, not self.families,
+                             any("hold" in family.compiled_rules for family, _ in self.families))
+        #: each family's static fields stacked (its pack's layers)
+        self._layers = {family.name: np.stack(layers) if (layers := family.field_layers(members, cfg.width,
+                                                                                        cfg.height, cfg.seed))
+                        else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
+        h, w = cfg.height, cfg.width
+        #: the force phase's list of particles (each band its own rows), and those it holds still
+        self.columns, self.counts = np.zeros((h, w) if self.families else (0, 0), np.int32), np.zeros(h, np.int64)
+        self.held = np.zeros((h, w) if self.rules.holding else (0, 0), bool)
         # the new state, swapped with the current one after each step
         self.color_out = np.zeros_like(self.color)
         self.vel_out, self.move_out = np.zeros_like(self.vel), np.zeros_like(self.move)
@@ -83,7 +89,6 @@ class CompiledBackend(ArrayCanvas):
         self._pool: ThreadPoolExecutor | None = None
         self.set_threads(threads)
         # rows left out (see _row_modes): whether each row has unsettled particles (this step, the next)
-        h = cfg.height
         self.busy, self.busy_out = np.ones(h, np.uint8), np.zeros(h, np.uint8)
         self._reasons = (np.ones(h, bool), np.ones(h, bool))     # had a reason to run, one and two steps ago
         self._ran_before = np.ones(h, bool)
@@ -98,25 +103,33 @@ class CompiledBackend(ArrayCanvas):
         w, h = self.cfg.width, self.cfg.height
         # a band a thread, but none smaller than it is worth a thread's hand-off (≈50 µs a step)
         bands = max(1, min(self.threads, h, w * h // MIN_BAND_PIXELS))
-        # per band, 4-row rings: forces' speed, move and intent; gathered speed, source, moved flags
-        v, m = np.zeros((bands, 4, w, 2), self.vel.dtype), np.zeros((bands, 4, w, 2), self.move.dtype)
-        nv = np.zeros_like(v)
-        self.rings = (v, as_words(v), m, as_words(m), np.zeros((bands, 4, w), np.uint8), nv, as_words(nv),
-                      np.zeros((bands, 4, w), np.uint8), np.zeros((bands, 4, w), np.uint8),
-                      np.zeros((bands, w), np.uint8), np.zeros((bands, w), np.int64),   # movers; a list of columns
-                      np.zeros((bands, 4, w), np.int64), np.zeros((bands, 4, w), np.int64),  # particles; arrivals
-                      np.zeros((bands, 2, 4), np.int64))                                       # their counts
-        self.gone_bands = np.zeros(bands, np.int64)
+        self.rings = [self._rings(w) for _ in range(bands)]
         self.band_rows = np.array([k * h // bands for k in range(bands + 1)], np.int64)   # where each band starts
         self.row_grains = np.zeros(h, np.int64)
         if self._pool is not None:
             self._pool.shutdown()
         self._pool = ThreadPoolExecutor(bands - 1, thread_name_prefix="pixelsand-band") if bands > 1 else None
+        #: a band's sweep reads the rows its neighbours' force phases wrote: all wait here in between
+        self._forces_done = threading.Barrier(bands)
+
+    def _rings(self, w: int) -> S.Rings:
+        """One band's rows in flight (sweep.Rings)."""
+        speed, move = np.zeros((4, w, 2), self.vel.dtype), np.zeros((4, w, 2), self.move.dtype)
+        pushed = np.zeros_like(speed)
+        return S.Rings(speed, as_words(speed), move, as_words(move), np.zeros((4, w), np.uint8), pushed,
+                       as_words(pushed), np.zeros((4, w), np.uint8), np.zeros((4, w), np.uint8),
+                       np.zeros((4, w), np.int64), np.zeros((4, w), np.int64), np.zeros((2, 4), np.int64),
+                       np.zeros(w, np.uint8), np.zeros(w, np.int64))
+
+    @property
+    def bands(self) -> int:
+        return len(self.rings)
 
     def memory_bytes(self) -> int:
         return super().memory_bytes() + sum(a.nbytes for a in (
             self.color_out, self.vel_out, self.move_out, self.rest_out, self.filled_out, self.prev_filled,
-            self.prev_rest, self.field_stack, *self.rings))
+            self.prev_rest, self.columns, self.counts, self.held, *self._layers.values(),
+            *(a for ring in self.rings for a in ring)))
 
     def run(self, steps: list[StepParams]) -> None:
         idle = True
@@ -158,21 +171,23 @@ class CompiledBackend(ArrayCanvas):
         modes = self._row_modes(p)
         if self.idle_rows == len(modes):
             return False    # every row settled or empty, in both buffers: nothing to do, nothing to swap
-        packs = dict(self._packs)
-        for family, _ in self.families:
-            packs[family.name] = family.pack(p.forces[family.name], self.codes)
-        args = (self.band_rows, modes, self.color, as_words(self.color), self.vel, as_words(self.vel), self.move,
-                as_words(self.move), self.prev_filled, self.prev_rest, self.k, np.asarray(p.gravity, self.vel.dtype),
-                np.array(p.borders, np.int64), np.array((p.transfer_ratio, p.bounce), np.float32), p.salt,
-                p.scan_order, *packs["color_sort"], *packs["accelerate"], self.field_stack, *packs["field"],
-                *packs["pin"], self.zero, *self.rings, as_words(self.color_out), as_words(self.vel_out),
-                as_words(self.move_out), self.filled_out, self.rest_out, self.intent, self.delete, self.busy_out,
-                self.row_grains, self.gone_bands)
-        others = [self._pool.submit(self.kernel, b, *args) for b in range(1, len(self.gone_bands))]
-        self.kernel(0, *args)
-        for band in others:
-            band.result()
-        self.gone += int(self.gone_bands.sum())
+        src = self._buffers(self.color, self.vel, self.move, self.prev_filled, self.prev_rest)
+        dst = self._buffers(self.color_out, self.vel_out, self.move_out, self.filled_out, self.rest_out)
+        maps = S.Maps(self.intent, self.delete, self.busy_out, self.row_grains)
+        steps = self._steps([p])
+        forces = self._forces([p]) if self.families else None
+
+        def band(b: int) -> int:
+            r0, r1 = self.band_rows[b], self.band_rows[b + 1]
+            if forces is not None:
+                F.forces_band(r0, r1, 0, src, self.held, self.columns, self.counts, steps, self.prec, forces, modes)
+                if self.bands > 1:
+                    self._forces_done.wait()
+            return S.sweep_band(r0, r1, 0, src, dst, self.held, maps, self.rings[b], steps, self.prec, self.rules,
+                                modes)
+        others = [self._pool.submit(band, b) for b in range(1, self.bands)]
+        gone = band(0) + sum(job.result() for job in others)
+        self.gone += int(gone)
         self.color, self.color_out = self.color_out, self.color
         self.vel, self.vel_out = self.vel_out, self.vel
         self.move, self.move_out = self.move_out, self.move
@@ -182,18 +197,42 @@ class CompiledBackend(ArrayCanvas):
         self._balance(modes)
         return True
 
+    @staticmethod
+    def _buffers(color, vel, move, filled, rest) -> S.Buffers:
+        return S.Buffers(color, as_words(color), vel, as_words(vel), move, as_words(move), filled, rest)
+
+    def _steps(self, steps: list[StepParams]) -> S.Steps:
+        """The inputs of consecutive steps besides the force families (sweep.Steps)."""
+        return S.Steps(np.array([p.gravity for p in steps], self.vel.dtype).reshape(-1, 2),
+                       np.array([p.scan_order for p in steps], np.int64), np.array([p.salt for p in steps], np.int64),
+                       np.array([p.borders for p in steps], np.int64).reshape(-1, 4),
+                       np.array([p.transfer_ratio for p in steps], np.float32),
+                       np.array([p.bounce for p in steps], np.float32))
+
+    @property
+    def pack_types(self) -> list[type]:
+        """The record types of the forces the force phase is compiled for (forcing.py)."""
+        return [F.Uniform] + [family.Pack for family, _ in self.families]
+
+    def _forces(self, steps: list[StepParams]) -> tuple:
+        """The forces of consecutive steps as the force phase takes them: the uniform acceleration's
+        pack, then each family's in use (forcing.py)."""
+        uniform = F.Uniform(np.array([p.gravity for p in steps], self.vel.dtype).reshape(-1, 2))
+        return (uniform, *(family.pack([p.forces[family.name] for p in steps], self.rgba8, self._layers[family.name])
+                           for family, _ in self.families))
+
     def _balance(self, modes: np.ndarray) -> None:
         """Band edges for the next step, so that each band has about the same work: a row costs
         its width (rows left out next to nothing) and each particle in it more again."""
-        bands = len(self.gone_bands)
+        bands = self.bands
         if bands == 1:
             return
-        cost = np.where(modes == K.RUN, self.cfg.width + PARTICLE_COST * self.row_grains, 1.0)
+        cost = np.where(modes == F.RUN, self.cfg.width + PARTICLE_COST * self.row_grains, 1.0)
         edges = np.searchsorted(np.cumsum(cost), cost.sum() * np.arange(1, bands) / bands)
         self.band_rows[1:-1] = np.clip(edges, np.arange(1, bands), self.cfg.height - np.arange(bands - 1, 0, -1))
 
     def _row_modes(self, p: StepParams) -> np.ndarray:
-        """What this step does with each row (cpu_kernels.SKIP, COPY, RUN).
+        """What this step does with each row (forcing.SKIP, COPY, RUN).
 
         A row can change only if a particle that is not resting lies within two rows of it (one
         moves at most a pixel a step and only one that is not resting moves, pushes or takes away
@@ -205,7 +244,7 @@ class CompiledBackend(ArrayCanvas):
         step with a uniform force, which tells whether they are held."""
         if not self.cfg.skip_idle:
             self.idle_rows, self.active_rows = 0, self.cfg.height
-            return np.full(self.cfg.height, K.RUN, np.uint8)
+            return np.full(self.cfg.height, F.RUN, np.uint8)
         key = forces_key(p)
         steady = leaves_settled(key, self._settled_under)
         self._settled_under = settled_under(key, self._settled_under)
@@ -216,10 +255,10 @@ class CompiledBackend(ArrayCanvas):
         uniform = not neutral(key[0])
         run = reason | self._reasons[0] | self._reasons[1] | (self._held_still & uniform)
         self._held_still = (self._held_still | run) if not uniform else (self._held_still & ~run)
-        modes = np.where(run, K.RUN, np.where(self._ran_before, K.COPY, K.SKIP)).astype(np.uint8)
+        modes = np.where(run, F.RUN, np.where(self._ran_before, F.COPY, F.SKIP)).astype(np.uint8)
         self._reasons = (reason, self._reasons[0])
         self._ran_before = run
-        self.idle_rows = int(np.count_nonzero(modes == K.SKIP))
+        self.idle_rows = int(np.count_nonzero(modes == F.SKIP))
         self.active_rows = int(np.count_nonzero(run))
         return modes
 
@@ -228,8 +267,8 @@ class CompiledBackend(ArrayCanvas):
         x0, y0, x1, y1 = explosion_box(e, *self.color.shape[:2])
         if x0 >= x1 or y0 >= y1:
             return
-        K.explode(self.color, self.vel, self.prev_rest,
-                  np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1), np.float64), self.k, self.codes)
+        S.explode(self.color, self.vel, self.prev_rest,
+                  np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1), np.float64), self.prec)
         self.busy[y0:y1] = 1     # what it pushes no longer rests
 
 

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import BACKENDS
-from .forces import NoiseWind
-from .simulation import SimConfig, Simulation
+from ..config import BACKENDS
+from ..forces import NoiseWind
+from ..simulation import SimConfig, Simulation
 
 CONTESTED_SPEED = 130.0      # px/s on each axis: one pixel diagonally in one step at max_speed 240
 HEAP_SIZE = (120, 60)        # canvas (w, h) of the poured heap

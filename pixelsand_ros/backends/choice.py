@@ -6,8 +6,11 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
-from .config import MAX_SIDE, SimConfig
-from .gl_context import GLUnavailableError
+from .. import compiled
+from ..config import SimConfig
+from ..validate import MAX_SIDE
+from .gl.context import GLUnavailableError
+from .interface import Backend
 
 #: GL renderers that run on the CPU (Mesa's): the compiled CPU backend is faster than them
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
@@ -27,7 +30,7 @@ def automatic() -> Choice:
     it is software or no GL context can be made (the numpy reference if numba
     is missing too). Decided once a process: it makes a GL context to read the
     renderer, and gives it back when GL is not chosen (llvmpipe keeps threads)."""
-    from .gl_backend import release_shared_context, shared_context
+    from .gl import release_shared_context, shared_context
     try:
         renderer = str(shared_context().info["GL_RENDERER"])
     except GLUnavailableError as exc:
@@ -38,9 +41,7 @@ def automatic() -> Choice:
             return Choice("gl", f"auto: GL renderer '{renderer}' is hardware")
         release_shared_context()
         gl_reason = f"GL renderer '{renderer}' is software"
-    try:
-        import numba  # noqa: F401
-    except ImportError:
+    if compiled.numba is None:
         if renderer is not None:
             return Choice("gl", f"auto: {gl_reason}, but numba is not installed for the CPU backend")
         return Choice("numpy", f"auto: {gl_reason} and numba is not installed: the numpy reference")
@@ -54,15 +55,15 @@ def choose(cfg: SimConfig) -> Choice:
     return Choice(cfg.backend, "named in the configuration")
 
 
-def make(cfg: SimConfig, choice: Choice):
+def make(cfg: SimConfig, choice: Choice) -> Backend:
     """The backend object (ValueError if the canvas is larger than it takes)."""
     if choice.name == "numpy":
-        from .numpy_backend import NumpyBackend
+        from .reference import NumpyBackend
         return NumpyBackend(cfg)
     if choice.name == "cpu":
-        from .cpu_backend import CompiledBackend
+        from .cpu import CompiledBackend
         return CompiledBackend(cfg, cfg.threads)
-    from .gl_backend import GLBackend, max_texture_size
+    from .gl import GLBackend, max_texture_size
     limit = min(MAX_SIDE, max_texture_size())
     if cfg.width > limit or cfg.height > limit:
         raise ValueError(f"width and height must be at most {limit} (GL_MAX_TEXTURE_SIZE of this "

@@ -1,13 +1,13 @@
 """When a settled region stays settled: what its fixed point depends on in a
-step's forces. Both backends that leave settled regions out (GL's tiles, the
+step's forces. The backends that leave settled regions out (GL's tiles, the
 compiled CPU backend's rows) decide by these."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .forces import FAMILIES
-from .step_params import StepParams
+from ..forces import FAMILIES
+from .interface import StepParams
 
 FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
 

@@ -17,9 +17,9 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .config import BACKENDS
+from ..config import BACKENDS
 from .invariants import tracked, unique_colours
-from .simulation import SimConfig, Simulation
+from ..simulation import SimConfig, Simulation
 
 TIMES = (0.25, 0.5, 0.75, 1.0)       # simulated seconds at which errors are measured
 MAX_SPEEDS = (120.0, 240.0, 480.0, 960.0)

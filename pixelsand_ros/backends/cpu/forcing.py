@@ -1,0 +1,118 @@
+"""The force phase of the compiled step, the one part that depends on which
+forces a configuration has.
+
+:func:`forces_band` lists a band's particles, row by row, and runs every
+force on them in place on their speed: the set, multiply and add phases of
+each force in turn (the original's order), then the hold phase. The forces
+come as a tuple of packs, the uniform acceleration's (:class:`Uniform`,
+gravity) and one per force family in use (each family's own ``Pack``
+record, :meth:`~pixelsand_ros.forces.Family.pack`). Which family's compiled
+rules run (``Family.compiled_rules``) is decided by each pack's type when
+numba compiles, so this module names no family, and a configuration with
+other forces compiles only this pass.
+
+A rule runs over the whole band (:class:`Particles`) in one call: a call
+that passes arrays counts their references, so a rule called per particle
+would pay for that per particle.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import numpy as np
+from numba.extending import overload
+
+from ...compiled import ALPHA_SHIFT, jit
+from ...forces import FAMILIES
+
+#: the phases that change a particle's speed, in the order they run, then the one that holds it
+PHASES = ("set", "multiply", "add", "hold")
+#: what a step does with a row (CompiledBackend._row_modes): nothing (it and its neighbours are
+#: settled or empty, and were last step too), copy it to the other buffer (as nothing but the first
+#: such step), or run it
+SKIP, COPY, RUN = 0, 1, 2
+
+
+class Particles(NamedTuple):
+    """A band's particles as the force rules see them: rows y0 to y1, each row's particles at
+    ``columns[y, :counts[y]]``, their colours, their speeds (which the rules change in place),
+    and whether a force holds each still (hold rules set ``held``)."""
+
+    y0: int
+    y1: int
+    columns: np.ndarray    # HxW int32
+    counts: np.ndarray     # H int64
+    color: np.ndarray      # HxWx4 uint8
+    speed: np.ndarray      # HxWx2 float32 px/s, or int32 speed codes
+    held: np.ndarray       # HxW bool
+    width: int
+    height: int
+    salt: int              # the step's salt (model.step_salt), for per-pixel coins
+    prec: tuple            # compiled.Floats or compiled.Rgba8: the precision and the step's constants
+
+
+class Uniform(NamedTuple):
+    """The uniform acceleration (gravity): per step, its speed increment (float32 px/s or speed codes)."""
+
+    increment: np.ndarray
+
+
+@jit(inner=True)
+def uniform_add(pack, k, band):
+    gx, gy = pack.increment[k, 0], pack.increment[k, 1]
+    columns, counts, speed = band.columns, band.counts, band.speed
+    for y in range(band.y0, band.y1):
+        for j in range(counts[y]):
+            x = columns[y, j]
+            speed[y, x, 0], speed[y, x, 1] = speed[y, x, 0] + gx, speed[y, x, 1] + gy
+
+
+#: (phase, pack type) → the compiled rule
+RULES: dict[tuple[str, type], Callable] = {("add", Uniform): uniform_add}
+for _family in FAMILIES:
+    for _phase, _rule in _family.compiled_rules.items():
+        RULES[(_phase, _family.Pack)] = _rule
+
+
+def apply_forces(forces, k, band):
+    """Every phase of every force in ``forces`` on the band's particles. Compiled code only."""
+    raise TypeError("apply_forces runs only in compiled code")
+
+
+@overload(apply_forces)
+def _apply_forces(forces, k, band):
+    """The calls for these pack types, written out: each pack's rule for each phase, in order."""
+    lines, rules = [], {}
+    for phase in PHASES:
+        for i, pack_type in enumerate(forces.types):
+            rule = RULES.get((phase, pack_type.instance_class))
+            if rule is not None:
+                rules[f"{phase}_{i}"] = rule
+                lines.append(f"    {phase}_{i}(forces[{i}], k, band)\n")
+    source = "def impl(forces, k, band):\n" + "".join(lines or ["    pass\n"])
+    env = dict(rules)
+    exec(source, env)   # noqa: S102 - made above from the registry, no input in it
+    return env["impl"]
+
+
+@jit
+def forces_band(r0, r1, k, src, held, columns, counts, steps, prec, forces, modes):
+    """The force phase of step k for rows [r0, r1): their particles listed (``columns``,
+    ``counts``; none in a row that does not run), ``held`` cleared there (where something may
+    hold), then every force applied to ``src.speed`` in place (nothing else reads the speed
+    before the forces)."""
+    color32 = src.color32
+    w = color32.shape[1]
+    for y in range(r0, r1):
+        n = 0
+        if modes[y] == RUN:
+            for x in range(w):    # listed without a branch (which pixels hold sand is random)
+                columns[y, n] = x
+                n += color32[y, x] >> ALPHA_SHIFT != 0
+            if held.shape[0]:
+                for j in range(n):
+                    held[y, columns[y, j]] = False
+        counts[y] = n
+    apply_forces(forces, k, Particles(r0, r1, columns, counts, src.color, src.speed, held, w, color32.shape[0],
+                                      steps.salt[k], prec))

@@ -1,0 +1,387 @@
+"""The step compiled for the CPU (numba): the reference's rules, per pixel.
+
+A step is :func:`sweep_band` over each band of rows (bands run in
+parallel), after the force phase (``forcing.forces_band``, the only part
+that depends on which forces a configuration has) where it has force
+families; with gravity alone the sweep adds gravity itself. The sweep is
+pipelined, with three stages per row:
+
+finish
+    gravity (without a force phase), walls, the rest rule, the clamp,
+    holding, the move accumulator and the intent (with sliding) of every
+    particle: the rest of the reference's ``_forces``, its ``_support``,
+    ``_intent`` and ``_slide``;
+gather
+    each particle's speed after the pushes it takes and gives, and each empty
+    pixel's source (the scan): ``_move``;
+move
+    the new state, written to the other buffer of a ping-pong pair:
+    ``_delete``.
+
+Row f's finish, row f − 1's gather and row f − 2's move run one after the
+other, each reading the one before it from small ring buffers of 4 rows that
+stay in cache (:class:`Rings`). A band starts two rows above its own and ends
+two below (its halo, computed by its neighbour too), so bands never read each
+other's rings; each writes only its own rows of the new state.
+
+Every rule uses the reference's float32 (or integer code) operations in the
+same order, so the result is bit for bit the reference's. Everything comes
+in by name, in records: the state (:class:`Buffers`), what the force phase
+held still, what else a step writes (:class:`Maps`), a band's rings, the
+steps' inputs (:class:`Steps`), the precision with its constants
+(``compiled.Floats``/``Rgba8``) and the rules (:class:`Rules`). The sweep
+does not depend on the forces, so numba compiles it once per precision and
+caches it on disk.
+
+The sweep is one function, and reads its arrays out of the records once: a
+compiled call or a record field read that takes an array counts the array's
+references (atomically, on memory the other band shares), which per row or
+per particle would cost more than the work.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ...compiled import ALPHA_SHIFT, F32, accumulate, clamp, jit, pixel_coin, push, reflect, slow, transfer, zero
+from ...model import BORDER_CODES, LEAVE, NONE, RING, scan_ring
+from .forcing import COPY, RUN, SKIP
+
+CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
+RX = np.array([d[0] for d in RING], np.int64)
+RY = np.array([d[1] for d in RING], np.int64)
+#: ring index of the unit move (ix, iy), looked up at (iy + 1) * 3 + (ix + 1)
+MOVE_INDEX = np.full(9, NONE, np.int64)
+for _i, (_dx, _dy) in enumerate(RING):
+    MOVE_INDEX[(_dy + 1) * 3 + (_dx + 1)] = _i
+#: SOURCE[order, movers]: the ring index the gather scan of ``order`` picks among ``movers``
+#: (bit i: the neighbour at RING[i] moves here), NONE if there are none
+SOURCE = np.full((16, 256), NONE, np.uint8)
+for _order in range(16):
+    for _movers in range(1, 256):
+        SOURCE[_order, _movers] = next(i for i in (scan_ring(j, _order) for j in range(8)) if _movers >> i & 1)
+
+
+class Buffers(NamedTuple):
+    """One side of the ping-pong pair: the state a step reads, or the one it writes.
+
+    ``filled`` and ``rest`` are one step behind the rest: the occupancy at
+    the start of the step before (sliding reads it) and that step's rest
+    flags (the rest rule's supports)."""
+
+    color: np.ndarray         # HxWx4 uint8
+    color32: np.ndarray       # the same memory, a uint32 a pixel
+    speed: np.ndarray         # HxWx2 float32 px/s, or int32 speed codes
+    speed_words: np.ndarray   # the same memory, a uint64 a pixel
+    move: np.ndarray          # HxWx2 float32 px, or int32 move codes
+    move_words: np.ndarray
+    filled: np.ndarray        # HxW bool
+    rest: np.ndarray          # HxW bool
+
+
+class Maps(NamedTuple):
+    """What a step writes besides the new state."""
+
+    intent: np.ndarray        # HxW uint8: each particle's intent (model.RING index, NONE, LEAVE)
+    source: np.ndarray        # HxW uint8: each arrival's source (the delete signals)
+    busy: np.ndarray          # H uint8: whether a row holds a particle that is not resting, for the next step
+    grains: np.ndarray        # H int64: particles a row holds, for balancing the bands
+
+
+class Rings(NamedTuple):
+    """One band's rows in flight, four of each (row y at y & 3)."""
+
+    speed: np.ndarray         # 4xWx2: speed after the force phase
+    speed_words: np.ndarray
+    move: np.ndarray          # 4xWx2: the move accumulator after the intent
+    move_words: np.ndarray
+    intent: np.ndarray        # 4xW uint8
+    pushed: np.ndarray        # 4xWx2: speed after the pushes taken and given (the gather)
+    pushed_words: np.ndarray
+    source: np.ndarray        # 4xW uint8: each empty pixel's source
+    moved: np.ndarray         # 4xW uint8: the particle here has moved away
+    grains: np.ndarray        # 4xW int64: columns of a row's particles
+    arrivals: np.ndarray      # 4xW int64: columns of a row's arrivals
+    counts: np.ndarray        # 2x4 int64: how many grains, how many arrivals
+    movers: np.ndarray        # W uint8: bit i, the neighbour at RING[i] moves onto the pixel
+    picked: np.ndarray        # W int64: columns of the particles the gather visits
+
+
+class Steps(NamedTuple):
+    """The inputs of a batch of steps besides the forces, one entry per step."""
+
+    gravity: np.ndarray       # Nx2: gravity's speed increment (float32 px/s or speed codes; Rules.gravity)
+    scan: np.ndarray          # int64: the gather scan's order (model.scan_order)
+    salt: np.ndarray          # int64: the per-pixel coin's salt (model.step_salt)
+    borders: np.ndarray       # Nx4 int64: border codes, left, right, top, bottom
+    ratio: np.ndarray         # float32 transfer ratio
+    bounce: np.ndarray        # float32 bounce factor
+
+
+class Rules(NamedTuple):
+    """The configuration's rules that are not forces, and what the force phase leaves to the sweep."""
+
+    sliding: bool
+    resting: bool
+    gravity: bool             # there is no force phase: the sweep adds gravity (Steps.gravity) itself
+    holding: bool             # a force may hold particles: the force phase marked them in ``held``
+
+
+@jit(inner=True)
+def copy(dst, src):
+    """dst[:] = src for one row: a loop, since a slice assignment compiles the message of its
+    shape check (seconds of a cold start)."""
+    for x in range(dst.shape[0]):
+        dst[x] = src[x]
+
+
+@jit(inner=True)
+def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
+    """The speed after the walls the particle touches (their kinds: left, right, top, bottom), and
+    whether a closed one took some of it."""
+    pushed = False
+    for side in range(4):
+        kind = left if side == 0 else right if side == 1 else top if side == 2 else bottom
+        at = x == 0 if side == 0 else x == w - 1 if side == 1 else y == 0 if side == 2 else y == h - 1
+        if kind == OPEN or not at:
+            continue
+        a = vx if side < 2 else vy
+        if (a < 0) if side % 2 == 0 else (a > 0):
+            a = reflect(prec, F32(0) if kind == CLOSED else bounce, a)
+            if side < 2:
+                vx = a
+            else:
+                vy = a
+            pushed = pushed or kind == CLOSED
+    return vx, vy, pushed
+
+
+@jit
+def sweep_band(r0, r1, k, src, dst, held, maps, ring, steps, prec, rules, modes):
+    """Step k of the batch for rows [r0, r1) of the canvas (a band), after its force phase;
+    ``held``: what the force phase held still (read where ``rules.holding``). Returns how many
+    particles left through open sides from the band."""
+    color32, speed, move, filled_in, rest_in = src.color32, src.speed, src.move, src.filled, src.rest
+    speed_words, move_words = src.speed_words, src.move_words
+    out_color32, out_speed_words, out_move_words = dst.color32, dst.speed_words, dst.move_words
+    filled_out, rest_out = dst.filled, dst.rest
+    intent_map, source_map, busy, grains_out = maps.intent, maps.source, maps.busy, maps.grains
+    r_speed, r_speed_words, r_move, r_move_words = ring.speed, ring.speed_words, ring.move, ring.move_words
+    r_intent, r_pushed, r_pushed_words, r_source = ring.intent, ring.pushed, ring.pushed_words, ring.source
+    r_moved, grains, arrivals, counts = ring.moved, ring.grains, ring.arrivals, ring.counts
+    line, picked = ring.movers, ring.picked
+    h, w = color32.shape
+    sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity, rules.holding
+    gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
+    z = zero(prec)
+    left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
+    salt, bounce, ratio, table = steps.salt[k], steps.bounce[k], steps.ratio[k], SOURCE[steps.scan[k]]
+    gone = 0
+    # Loops over a whole row run on row views (contiguous: they vectorize); loops over particles
+    # index the canvas arrays.
+    for f in range(r0 - 2, r1 + 2):
+        r_moved[f & 3] = 0    # row f's flags: set by the gathers of rows f - 1 to f + 1, read by its move
+
+        # -- finish of row f: walls, the rest rule, the clamp, holding, the intent ----------------
+        y = f
+        if 0 <= y < h:
+            s, own = y & 3, r0 <= y < r1
+            intent, here, row_grains = r_intent[s], color32[y], grains[s]
+            intent[:] = NONE
+            n = 0
+            if modes[y] == RUN:    # the row's particles, listed without a branch (sand lies at random)
+                for x in range(w):
+                    row_grains[n] = x
+                    n += here[x] >> ALPHA_SHIFT != 0
+            counts[0, s] = n
+            if own and modes[y] != SKIP:    # a first settled step (COPY) copies the row's flags
+                filled, rest_row = filled_out[y], rest_out[y]
+                for x in range(w):
+                    filled[x] = here[x] >> ALPHA_SHIFT != 0
+                if modes[y] == RUN:
+                    rest_row[:] = False
+                else:
+                    copy(rest_row, rest_in[y])
+                    intent_map[y] = NONE
+            for j in range(n):    # (the rings' speed and move are read at particles only)
+                x = row_grains[j]
+                vx, vy = speed[y, x, 0], speed[y, x, 1]
+                if gravity:
+                    vx, vy = vx + gx, vy + gy
+                mvx, mvy = move[y, x, 0], move[y, x, 1]
+                pushed = False
+                if x == 0 or x == w - 1 or y == 0 or y == h - 1:
+                    vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
+                if resting:    # the support: what points into a particle that rested last step is taken
+                    sup_y = False
+                    for dy in (1, -1):
+                        if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
+                            # vertically only where sliding would find no free diagonal either (off
+                            # the canvas counts as full)
+                            sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
+                                                             and (x - 1 < 0 or filled_in[y + dy, x - 1]))
+                    sup_x = ((vx > 0 and x + 1 < w and rest_in[y, x + 1])
+                             or (vx < 0 and x - 1 >= 0 and rest_in[y, x - 1]))
+                    pushed = pushed or sup_y or sup_x
+                    if sup_x:
+                        vx = z
+                    if sup_y:
+                        vy = z
+                vx, vy = clamp(prec, vx, vy)
+                rest = holding and held[y, x]
+                if rest:    # after every other force: it never moves, and still blocks
+                    vx, vy, mvx, mvy = z, z, z, z
+                if resting:
+                    if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
+                        rest = True
+                        vx, vy = z, z
+                if own:
+                    rest_out[y, x] = rest
+                r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
+                ix, iy = 0, 0
+                if not rest:
+                    ix, mvx = accumulate(prec, mvx, vx)
+                    iy, mvy = accumulate(prec, mvy, vy)
+                r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
+                tx, ty = x + ix, y + iy
+                if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
+                    blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
+                               or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
+                    intent[x] = NONE if blocked else LEAVE
+                    continue
+                code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
+                if sliding and ix == 0 and iy != 0 and filled_in[ty, x]:
+                    side = 1 if pixel_coin(x, y, salt) == 1 else -1    # a free diagonal, the side first by a coin
+                    for dx in (side, -side):
+                        if 0 <= x + dx < w and not filled_in[ty, x + dx]:
+                            code = MOVE_INDEX[(iy + 1) * 3 + (dx + 1)]
+                            break
+                intent[x] = code
+            if own and modes[y] == RUN:
+                copy(intent_map[y], intent)
+
+        # -- gather of row f - 1: each empty pixel's source, each particle's pushes -----------------
+        # Which pixels hold sand is random, so a branch on it is often mispredicted: the row is swept
+        # without one, and what only some pixels need runs over a list of them.
+        y = f - 1
+        if max(r0 - 1, 0) <= y < min(r1 + 1, h):
+            s, own = y & 3, r0 <= y < r1
+            source, here_arrivals = r_source[s], arrivals[s]
+            if modes[y] != RUN:
+                source[:] = NONE
+                counts[1, s] = 0
+                if modes[y] == COPY and own:
+                    source_map[y] = NONE
+            else:
+                # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of the row per
+                # neighbour, indices from 0 up, so that it runs on vectors.
+                line[:] = 0
+                for i in range(8):
+                    ny = y + RY[i]
+                    if 0 <= ny < h:
+                        dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
+                        lo, hi = max(0, -dx), min(w, w - dx)
+                        here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
+                        for x in range(hi - lo):
+                            here[x] |= bit * (there[x] == opposite)
+                # an empty pixel's source: the first mover in scan order; its particle has moved
+                alpha = color32[y]
+                n = 0
+                for x in range(w):
+                    code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
+                    source[x] = code
+                    here_arrivals[n] = x
+                    n += code < 8
+                counts[1, s] = n
+                for j in range(n):
+                    x = here_arrivals[j]
+                    code = source[x]
+                    r_moved[(y + RY[code]) & 3, x + RX[code]] = 1
+                if own:
+                    copy(source_map[y], source)
+                # a particle's speed after the pushes it takes (in ring order) and the one it gives
+                # when it is blocked: only particles with a mover next to them or moving themselves
+                copy(r_pushed_words[s], r_speed_words[s])
+                intent = r_intent[s]
+                n, row_grains = 0, grains[s]
+                for j in range(counts[0, s]):
+                    x = row_grains[j]
+                    picked[n] = x
+                    n += (line[x] != 0) | (intent[x] < 8)
+                for j in range(n):
+                    x = picked[j]
+                    vx, vy = r_speed[s, x, 0], r_speed[s, x, 1]
+                    movers = line[x]
+                    i = 0
+                    while movers:
+                        if movers & 1:
+                            nx, ns = x + RX[i], (y + RY[i]) & 3
+                            vx = vx + transfer(prec, ratio, r_speed[ns, nx, 0])
+                            vy = vy + transfer(prec, ratio, r_speed[ns, nx, 1])
+                        movers >>= 1
+                        i += 1
+                    code = intent[x]
+                    # (an intent < 8 stays on the canvas)
+                    if code < 8 and color32[y + RY[code], x + RX[code]] >> ALPHA_SHIFT != 0:
+                        vx = vx - transfer(prec, ratio, r_speed[s, x, 0])
+                        vy = vy - transfer(prec, ratio, r_speed[s, x, 1])
+                    r_pushed[s, x, 0], r_pushed[s, x, 1] = clamp(prec, vx, vy)
+
+        # -- move of row f - 2: what stays (one masked copy), then the arrivals ---------------------
+        y = f - 2
+        if r0 <= y < r1:
+            s = y & 3
+            here, out_color, out_v, out_m = color32[y], out_color32[y], out_speed_words[y], out_move_words[y]
+            if modes[y] != RUN:
+                busy[y] = 0    # (nothing unsettled within two rows)
+                grains_out[y] = 0
+                if modes[y] == COPY:
+                    copy(out_color, here)
+                    copy(out_v, speed_words[y])
+                    copy(out_m, move_words[y])
+                continue
+            here_v, here_m, codes_here, moved_here = r_pushed_words[s], r_move_words[s], r_intent[s], r_moved[s]
+            for x in range(w):
+                filled = here[x] >> ALPHA_SHIFT != 0
+                gone += filled & (codes_here[x] == LEAVE)
+                keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
+                out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
+                out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
+                out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
+            for j in range(counts[1, s]):
+                x = arrivals[s, j]
+                code = r_source[s, x]
+                fx, fy = x + RX[code], y + RY[code]
+                out_color[x] = color32[fy, fx]
+                out_v[x] = r_pushed_words[fy & 3, fx]
+                out_m[x] = r_move_words[fy & 3, fx]
+            rest_row = rest_out[y]
+            n, particles = 0, 0    # the next step's unsettled particles: filled and not resting
+            for x in range(w):
+                filled = out_color[x] >> ALPHA_SHIFT != 0
+                n += filled & (rest_row[x] == 0)
+                particles += filled
+            busy[y] = n > 0
+            grains_out[y] = particles
+    return gone
+
+
+@jit
+def explode(color, speed, rest, e, prec):
+    """The reference's ``_explode``: one explosion (x, y, strength, radius) into ``speed`` in place,
+    inside the box (x0, y0, x1, y1) = e[4:8]; what it pushes no longer rests."""
+    ex, ey, r, strength = F32(e[0]), F32(e[1]), F32(e[3]), F32(e[2])
+    for y in range(int(e[5]), int(e[7])):
+        for x in range(int(e[4]), int(e[6])):
+            if color[y, x, 3] == 0:
+                continue
+            dx, dy = (F32(x) + F32(0.5)) - ex, (F32(y) + F32(0.5)) - ey
+            d = np.sqrt(dx * dx + dy * dy)
+            if not (d < r and d > 0):
+                continue
+            f = (F32(1) - d / r) * strength
+            vx, vy = push(prec, speed[y, x, 0], speed[y, x, 1], f, dx / d, dy / d)
+            speed[y, x, 0], speed[y, x, 1] = clamp(prec, vx, vy)
+            rest[y, x] = False

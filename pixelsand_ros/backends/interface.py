@@ -1,0 +1,105 @@
+"""What every backend is to the simulation: the :class:`Backend` protocol, and
+what one step needs besides the state (:class:`StepParams`), built by the
+simulation and read by every backend, so all of them see the same numbers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Explosion:
+    """A one-shot radial push: centre (px), strength (px/s at the centre), radius (px)."""
+
+    x: float
+    y: float
+    strength: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class StepParams:
+    """Per-step inputs.
+
+    ``gravity`` is the speed increment of this step: float32 px/s in float
+    precision, integer speed codes in rgba8 precision (already accumulated
+    so small accelerations are not lost).
+    """
+
+    scan_order: int            # the gather scan: start and direction (model.scan_order)
+    gravity: np.ndarray
+    salt: int = 0
+    #: this step's records of each force family the configuration uses (pixelsand_ros.forces),
+    #: by family name, one record per force in configuration order
+    forces: Mapping[str, tuple] = field(default_factory=dict)
+    explosions: tuple[Explosion, ...] = field(default=())
+    borders: tuple[int, int, int, int] = (0, 0, 0, 0)
+    bounce: float = 0.5
+    transfer_ratio: float = 0.4
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """A simulation's state and its step, on one kind of machine.
+
+    The GL backend (``backends.gl``), the compiled CPU backend
+    (``backends.cpu``) and the numpy reference (``backends.reference``)
+    declare it. Every method takes checked input (the simulation checks it),
+    and the backends agree on what each returns: the tests hold them to the
+    reference bit for bit.
+    """
+
+    #: gl, cpu or numpy
+    name: str
+    #: threads the step runs on (0: the GL driver's own)
+    threads: int
+    #: the last :meth:`run` was left out whole: nothing could change
+    idle: bool
+    #: particles that left through open sides
+    gone: int
+
+    def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
+        """Reset the state: HxWx4 uint8 colours, HxWx2 float32 px/s speeds (0 where empty)."""
+
+    def run(self, steps: list[StepParams]) -> None:
+        """Run consecutive steps."""
+
+    def sync(self) -> None:
+        """Wait until every step asked for has run (so that timing a step measures it)."""
+
+    def read_color(self) -> np.ndarray:
+        """HxWx4 uint8, row 0 on top."""
+
+    def read_speed(self) -> np.ndarray:
+        """HxWx2 float32 px/s."""
+
+    def read_move(self) -> np.ndarray:
+        """HxWx2 float32 px."""
+
+    def read_intent(self) -> np.ndarray:
+        """HxW uint8 codes of the last step (model.RING index, NONE, LEAVE)."""
+
+    def read_delete(self) -> np.ndarray:
+        """HxW uint8 delete signals of the last step."""
+
+    def read_into(self, what: str, buffer) -> None:
+        """``image``, ``speed`` or ``speed_color`` straight into a buffer of the right size."""
+
+    def particle_count(self) -> int: ...
+
+    def shift(self, dx: int, dy: int) -> None:
+        """Scroll the whole state; what leaves one side re-enters on the other."""
+
+    def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
+        """Opaque pixels become particles where the canvas is empty; returns how many."""
+
+    def active_fraction(self) -> float:
+        """Share of the canvas the last step ran on."""
+
+    def memory_bytes(self) -> int: ...
+
+    def close(self) -> None:
+        """Release what it holds (GL objects, threads)."""

@@ -1,0 +1,164 @@
+"""Where the compiled CPU step is cached on disk, and when a cached copy is
+still good.
+
+numba caches each compiled function beside its source file and checks only
+that file; the compiled step, though, inlines the force rules of other files.
+So every function compiled here shares one stamp, a hash of every source
+file whose code it can contain (and of numba's version), and lives in a
+folder named after that stamp: a change to any of them recompiles all, and a
+cache written by another version of the package is never read (numba reads a
+cache's index before it checks its stamp, and an index naming a module that
+has since gone cannot even be read).
+
+The folder is the first of these that can be written:
+
+1. ``$NUMBA_CACHE_DIR/pixelsand_ros/`` where that is set;
+2. ``__pycache__/`` beside the package (a source checkout, an editable or
+   pip install into a writable place, a colcon install);
+3. the user's cache folder (``$XDG_CACHE_HOME`` or ``~/.cache``) under
+   ``pixelsand_ros/``.
+
+Where none can be written, compiled code lives in memory only and every
+process compiles again; :data:`CACHE` says which, once, in words.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+#: the package's folders and files whose code the compiled step can contain
+COMPILED_SOURCES = ("compiled.py", "model.py", "compile_cache.py", "forces", "backends/cpu")
+#: the cache folders' prefix; the rest of the name is the stamp
+PREFIX = "compiled-"
+#: another stamp's folder not written to for this long (s) is removed (another version of the
+#: package may still be running from it before that)
+STALE_S = 24 * 3600
+
+log = logging.getLogger("pixelsand_ros")
+
+
+def source_stamp() -> str:
+    """A hash of every source file the compiled step can contain, and of numba's version."""
+    import numba
+    digest = hashlib.sha256(numba.__version__.encode())
+    for entry in COMPILED_SOURCES:
+        path = PACKAGE_DIR / entry
+        for source in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            digest.update(source.relative_to(PACKAGE_DIR).as_posix().encode())
+            digest.update(source.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+def _candidates() -> list[Path]:
+    roots = []
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "pixelsand_ros")
+    roots.append(PACKAGE_DIR / "__pycache__")
+    try:
+        user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    except RuntimeError:    # no home to be found
+        return roots
+    return roots + [user / "pixelsand_ros"]
+
+
+@dataclass(frozen=True)
+class CacheLocation:
+    """Where compiled code is kept: ``path`` (None: in memory only) and a sentence saying so."""
+
+    path: Path | None
+    note: str
+
+
+def locate(stamp: str) -> CacheLocation:
+    """The first writable cache folder for this stamp (other stamps' stale folders there are removed)."""
+    tried = []
+    for root in _candidates():
+        folder = root / f"{PREFIX}{stamp}"
+        if _writable(folder):
+            _remove_stale(root, keep=folder)
+            return CacheLocation(folder, f"compiled CPU step cached in {folder}")
+        tried.append(str(root))
+    note = (f"cannot cache the compiled CPU step ({', '.join(tried)} not writable): it compiles again in every "
+            "process; set NUMBA_CACHE_DIR to a writable folder to keep it")
+    log.warning(note)
+    return CacheLocation(None, note)
+
+
+def _remove_stale(root: Path, keep: Path) -> None:
+    for old in root.glob(f"{PREFIX}*"):
+        try:
+            stale = old != keep and time.time() - old.stat().st_mtime > STALE_S
+        except OSError:
+            continue
+        if stale:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def cached(dispatcher):
+    """A numba dispatcher that caches in :data:`CACHE` (under the shared stamp), or in memory only."""
+    if CACHE.path is not None:
+        dispatcher._cache = _FunctionCache(dispatcher.py_func)   # (what Dispatcher.enable_caching sets)
+    return dispatcher
+
+
+def _cache_classes():
+    from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+
+    class Locator(_CacheLocator):
+        """Every function in the one folder, each source file in a subfolder of its own."""
+
+        def __init__(self, py_func, py_file):
+            self._lineno = py_func.__code__.co_firstlineno
+            self._path = str(CACHE.path / self.get_suitable_cache_subpath(py_file))
+
+        def get_cache_path(self):
+            return self._path
+
+        def get_source_stamp(self):
+            return STAMP
+
+        def get_disambiguator(self):
+            return str(self._lineno)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            locator = cls(py_func, py_file)
+            try:
+                locator.ensure_cache_path()
+            except OSError:
+                return None
+            return locator
+
+    class Impl(CompileResultCacheImpl):
+        _locator_classes = [Locator]
+
+    class Cache(FunctionCache):
+        _impl_class = Impl
+
+    return Cache
+
+
+try:
+    STAMP = source_stamp()
+except ImportError:     # no numba: nothing is compiled
+    STAMP, CACHE = "", CacheLocation(None, "numba is not installed: no compiled CPU step")
+else:
+    CACHE = locate(STAMP)
+    _FunctionCache = _cache_classes()

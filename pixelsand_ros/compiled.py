@@ -1,0 +1,248 @@
+"""Per-pixel rules in compiled form: what the compiled CPU step
+(``backends/cpu``) and the force families' compiled rules (``forces/*``)
+share.
+
+- :func:`jit`: numba's ``njit`` (cached on disk, no GIL, numpy's error
+  model) where numba is installed, the plain function otherwise (nothing
+  calls it then: the CPU backend needs numba).
+- The scalar rules every precision shares (:func:`round_half_away`,
+  :func:`pixel_coin`, :func:`in_region`). A rule called per pixel takes
+  scalars only: a compiled call that passes an array counts its references
+  (atomically), which costs more than the rule.
+- The two precisions as types: a step's constants travel in a
+  :class:`Floats` or a :class:`Rgba8` record, and the arithmetic that
+  differs between them (:func:`as_speed`, :func:`times`, :func:`clamp`, …)
+  is chosen by that record's type when numba compiles, so one rule serves
+  both precisions with no branch at run time. Each mirrors the method of the
+  same name of ``backends.canvas.FloatArith`` / ``Rgba8Arith`` (the
+  reference's), operation for operation.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from .compile_cache import cached
+from .model import COIN_MIX, COIN_SHIFTS, COIN_X, COIN_Y, MOVE_CODES_PER_PX, SPEED_CODE_MAX
+
+try:
+    import numba
+    from numba.extending import overload
+except ImportError:     # the GL and numpy backends run without it
+    numba = None
+
+F32 = np.float32
+MASK32 = 0xFFFFFFFF
+HALF_MOVE = MOVE_CODES_PER_PX // 2
+CODE_MAX2 = F32(SPEED_CODE_MAX * SPEED_CODE_MAX)
+#: where alpha sits in an RGBA8 pixel read as one uint32
+ALPHA_SHIFT = 24 if sys.byteorder == "little" else 0
+
+
+def jit(fn: Callable | None = None, *, inner: bool = False) -> Callable:
+    """``fn`` compiled by numba on first call (cached on disk: compile_cache.py), or ``fn`` itself
+    without numba.
+
+    ``inner``: called from compiled code only, so no Python wrapper is made for it (for a
+    function of large records, boxing and unboxing them is most of what it costs to compile)."""
+    if fn is None:
+        return lambda f: jit(f, inner=inner)
+    if numba is None:
+        return fn
+    return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner)(fn))
+
+
+# -- rules every precision shares --------------------------------------------------------------------
+@jit
+def round_half_away(x):
+    """float32 rounded to nearest, halves away from zero."""
+    return F32(np.sign(x)) * np.floor(np.abs(x) + F32(0.5))
+
+
+@jit(inner=True)
+def to_code(x):
+    """A float32 already scaled to speed codes, as an integer code."""
+    return np.int32(round_half_away(x))
+
+
+@jit(inner=True)
+def pixel_coin(x, y, salt):
+    """model.pixel_coin for one pixel (uint32 arithmetic, wrapped by masking)."""
+    h = (x * COIN_X + y * COIN_Y + salt) & MASK32
+    h = h ^ (h >> COIN_SHIFTS[0])
+    h = (h * COIN_MIX) & MASK32
+    h = h ^ (h >> COIN_SHIFTS[1])
+    return (h >> COIN_SHIFTS[2]) & 1
+
+
+@jit(inner=True)
+def rect(region):
+    """A region's row of 4 (x0, y0, x1, y1) as a tuple: per-pixel tests take scalars, not arrays
+    (a compiled call that passes an array counts its references)."""
+    return region[0], region[1], region[2], region[3]
+
+
+@jit(inner=True)
+def in_region(x, y, r):
+    """Whether pixel (x, y) lies in the region r = (x0, y0, x1, y1) (a tuple), end exclusive."""
+    return r[0] <= x < r[2] and r[1] <= y < r[3]
+
+
+# -- the two precisions --------------------------------------------------------------------------------
+class Floats(NamedTuple):
+    """float precision: float32 px/s and px, and a step's constants."""
+
+    max2: np.float32       # max_speed²
+    target: np.float32     # what a clamped speed is scaled to (model.clamp_target)
+    dt: np.float32         # the step's length
+    rest2: np.float32      # the rest rule's speed² (model.rest_speed2)
+
+
+class Rgba8(NamedTuple):
+    """rgba8 precision: integer speed and move codes (model.py), and a step's constants."""
+
+    scale: np.float32      # px/s → speed codes
+    push_cap: np.float32   # an explosion's push is capped at 2·max_speed px/s
+
+
+def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
+    """A compiled function whose first argument is a Floats or Rgba8 record and whose body is
+    ``floats`` or ``rgba8`` (plain functions of the same arguments), picked by that type when
+    numba compiles the caller. Called from Python it runs the body directly."""
+    def dispatch(prec, *args):
+        return (floats if isinstance(prec, Floats) else rgba8)(prec, *args)
+    dispatch.__name__ = dispatch.__qualname__ = name
+    if numba is not None:
+        bodies = {Floats: numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True)(floats),
+                  Rgba8: numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True)(rgba8)}
+
+        @overload(dispatch)
+        def _typed(prec, *args):
+            body = bodies[prec.instance_class]
+            return lambda prec, *args: body(prec, *args)
+    return dispatch
+
+
+def _zero_f(prec):
+    return F32(0)
+
+
+def _zero_c(prec):
+    return np.int32(0)
+
+
+#: 0 in the precision's speed type
+zero = by_precision("zero", _zero_f, _zero_c)
+
+
+def _as_speed_f(prec, v):
+    return v
+
+
+def _as_speed_c(prec, v):
+    return to_code(v * prec.scale)
+
+
+#: a float32 px/s speed (change) as the precision stores it
+as_speed = by_precision("as_speed", _as_speed_f, _as_speed_c)
+
+
+def _times_f(prec, factor, v):
+    return v * factor
+
+
+def _times_c(prec, factor, v):
+    return to_code(F32(v) * factor)
+
+
+#: a speed times a float32 factor (a multiply force)
+times = by_precision("times", _times_f, _times_c)
+
+
+def _transfer_f(prec, ratio, v):
+    return ratio * v
+
+
+def _transfer_c(prec, ratio, v):
+    return to_code(ratio * F32(v))
+
+
+#: the share ``ratio`` of a speed that a blocked mover passes on
+transfer = by_precision("transfer", _transfer_f, _transfer_c)
+
+
+def _reflect_f(prec, factor, v):
+    return -(factor * v)
+
+
+def _reflect_c(prec, factor, v):
+    return -to_code(factor * F32(v))
+
+
+#: a speed component reflected off a wall and scaled by ``factor``
+reflect = by_precision("reflect", _reflect_f, _reflect_c)
+
+
+def _clamp_f(prec, vx, vy):
+    m2 = vx * vx + vy * vy
+    if m2 > prec.max2:
+        s = prec.target / np.sqrt(m2)
+        return vx * s, vy * s
+    return vx, vy
+
+
+def _clamp_c(prec, vx, vy):
+    fx, fy = F32(vx), F32(vy)
+    m2 = fx * fx + fy * fy
+    if m2 > CODE_MAX2:
+        s = F32(SPEED_CODE_MAX) / np.sqrt(m2)
+        return np.int32(np.trunc(fx * s)), np.int32(np.trunc(fy * s))
+    return np.int32(vx), np.int32(vy)
+
+
+#: a speed with its magnitude limited to max_speed
+clamp = by_precision("clamp", _clamp_f, _clamp_c)
+
+
+def _slow_f(prec, vx, vy):
+    return vx * vx + vy * vy <= prec.rest2
+
+
+def _slow_c(prec, vx, vy):
+    return max(abs(vx), abs(vy)) <= 1
+
+
+#: at most the rest rule's speed
+slow = by_precision("slow", _slow_f, _slow_c)
+
+
+def _accumulate_f(prec, m, v):
+    m = m + v * prec.dt
+    step = np.int64(m >= F32(0.5)) - np.int64(m <= F32(-0.5))
+    return step, m - F32(step)
+
+
+def _accumulate_c(prec, m, v):
+    m = m + 2 * v
+    step = np.int64(m >= HALF_MOVE) - np.int64(m <= -HALF_MOVE)
+    return step, np.int32(m - step * MOVE_CODES_PER_PX)
+
+
+#: move += the step's travel; returns (intent −1/0/1, the move after giving up that pixel)
+accumulate = by_precision("accumulate", _accumulate_f, _accumulate_c)
+
+
+def _push_f(prec, vx, vy, f, ux, uy):
+    return vx + f * ux, vy + f * uy
+
+
+def _push_c(prec, vx, vy, f, ux, uy):
+    f = min(max(f, -prec.push_cap), prec.push_cap)
+    return vx + to_code(f * ux * prec.scale), vy + to_code(f * uy * prec.scale)
+
+
+#: a speed plus an explosion's push ``f`` along (ux, uy), before the clamp
+push = by_precision("push", _push_f, _push_c)

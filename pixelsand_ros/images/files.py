@@ -1,0 +1,115 @@
+"""Image files (read through one checked open), fitting an image to a canvas, and what names an image:
+``builtin:NAME`` or a path."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ..validate import MAX_PIXELS
+from .builtin import builtin
+
+
+def fit_to_canvas(rgba: np.ndarray, w: int, h: int) -> np.ndarray:
+    """Fit an image to a w×h canvas: scaled to fit inside it (keeping its aspect,
+    nearest neighbour, so colours stay exact), centred, the rest empty.
+    An image of the canvas size is returned unchanged."""
+    ih, iw = rgba.shape[:2]
+    if (iw, ih) == (w, h):
+        return rgba
+    ys, xs, (x0, y0) = fit_indices(iw, ih, w, h)
+    out = np.zeros((h, w, 4), np.uint8)
+    out[y0:y0 + len(ys), x0:x0 + len(xs)] = rgba[ys][:, xs]
+    return out
+
+
+def fit_indices(iw: int, ih: int, w: int, h: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """How an iw×ih image fits a w×h canvas: the source rows and columns it
+    keeps (nearest neighbour) and where the fitted block's top-left lands."""
+    scale = min(w / iw, h / ih)
+    nw, nh = max(1, min(w, round(iw * scale))), max(1, min(h, round(ih * scale)))
+    ys = np.minimum((np.arange(nh) + 0.5) * ih / nh, ih - 1).astype(np.intp)
+    xs = np.minimum((np.arange(nw) + 0.5) * iw / nw, iw - 1).astype(np.intp)
+    return ys, xs, ((w - nw) // 2, (h - nh) // 2)
+
+
+def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
+    """Read an image file as HxWx4 uint8.
+
+    The size is checked from the header before decoding, so an image that
+    would decode to more than ``max_pixels`` is refused without allocating it.
+    """
+    with _open_checked(path, max_pixels) as im:
+        try:
+            return np.asarray(im.convert("RGBA"), np.uint8).copy()
+        except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+            raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+
+
+@contextmanager
+def _open_checked(path: str | Path, max_pixels: int) -> Iterator:
+    """The image file opened (header read, nothing decoded), or ValueError: not
+    a regular readable file, not an image, or more than ``max_pixels``."""
+    from PIL import Image
+    check_image_file(path)
+    try:
+        im = Image.open(path)
+    except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+        raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+    with im:
+        w, h = im.size
+        if w * h > max_pixels:
+            raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
+        yield im
+
+
+def check_image_file(path: str | Path) -> None:
+    """ValueError unless ``path`` is a regular file this process can read,
+    saying what it is instead (missing, a directory, a FIFO, a link loop…)."""
+    import os
+    import stat
+    where = repr(str(path))
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        what = "is a broken symbolic link" if os.path.islink(path) else "does not exist"
+        raise ValueError(f"image file {where} {what}") from None
+    except OSError as exc:   # ELOOP, EACCES on a parent, ENAMETOOLONG...
+        raise ValueError(f"image file {where} cannot be opened: {exc.strerror}") from None
+    if stat.S_ISDIR(mode):
+        raise ValueError(f"image file {where} is a directory; give a PNG file")
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"image file {where} is not a regular file (a FIFO, socket or device); give a PNG file")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"image file {where} is not readable by this process (permissions)")
+
+
+def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
+    """(width, height) from the file's header, without decoding it; the same
+    errors as :func:`read_png`, so a file that passes this almost always decodes."""
+    with _open_checked(path, max_pixels) as im:
+        return im.size
+
+
+def resolve_image(spec: str, w: int, h: int, seed: int = 0, max_pixels: int = MAX_PIXELS) -> np.ndarray:
+    """``builtin:NAME`` or a file path (at most ``max_pixels``) → an HxWx4 image fitted to the canvas."""
+    if spec.startswith("builtin:"):
+        return builtin(spec[len("builtin:"):], w, h, seed)
+    return fit_to_canvas(read_png(spec, max_pixels), w, h)
+
+
+BACKGROUND = (24, 26, 32)
+
+
+def on_background(rgba: np.ndarray, bg: tuple[int, int, int] = BACKGROUND) -> np.ndarray:
+    """RGB for display: the image alpha-blended over a dark background."""
+    a = rgba[..., 3:4].astype(np.float32) / 255.0
+    return np.rint(rgba[..., :3] * a + np.array(bg, np.float32) * (1 - a)).astype(np.uint8)
+
+
+def write_png(path: str | Path, rgba: np.ndarray) -> None:
+    from PIL import Image
+    Image.fromarray(rgba, "RGBA").save(path)

@@ -1,0 +1,165 @@
+"""The frame loop: what a tick of the node does to the simulation, ROS-free.
+
+It owns the simulation's timeline (the scene's runner), the explosions
+queued between frames, the pause switch and the images being decoded for a
+reset; the node's inputs feed it and its timer calls :meth:`FrameLoop.tick`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any, Callable
+
+import numpy as np
+
+from ..scenes import Scene, SceneRunner
+from ..simulation import Simulation
+
+#: explosions kept between two frames; a flood beyond this drops the oldest (counted)
+MAX_QUEUED_EXPLOSIONS = 64
+#: a tick steps for at most this share of a frame period, and never longer than TICK_BUDGET_MAX_S
+TICK_BUDGET_SHARE = 0.8
+TICK_BUDGET_MAX_S = 0.5
+#: a stall longer than this (s) is dropped, not replayed
+MAX_TICK_S = 1.0
+
+
+class Loader:
+    """Decodes and fits images on a worker thread, so the executor keeps
+    ticking; the newest request replaces one still waiting or decoding."""
+
+    def __init__(self, counters: dict[str, int]) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pixelsand-load")
+        self._job: tuple[str, Future] | None = None
+        self._counters = counters
+
+    def submit(self, tag: str, work: Callable[[], np.ndarray]) -> None:
+        if self._job is not None:   # replaced before it was applied: its work is cancelled or discarded
+            self._job[1].cancel()
+            self._counters["images_replaced"] += 1
+        self._job = (tag, self._pool.submit(work))
+
+    def take(self) -> tuple[str, np.ndarray | None, str] | None:
+        """(tag, image, "") of a finished job, (tag, None, reason) of a failed one, or None."""
+        if self._job is None or not self._job[1].done():
+            return None
+        (tag, job), self._job = self._job, None
+        try:
+            return tag, job.result(), ""
+        except ValueError as exc:
+            return tag, None, str(exc)
+
+    @property
+    def busy(self) -> bool:
+        return self._job is not None
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+class FrameLoop:
+    """Advances the simulation frame by frame through its scene.
+
+    Parameters
+    ----------
+    sim, scene
+        The simulation and the scene it runs (timed explosions, emitters).
+    initial, image_spec
+        The image a reset goes back to, and what named it (the ``image`` parameter).
+    counters
+        The node's counters, which it adds to.
+    param
+        The node's live parameters by name (rate, time_scale, max_substeps_per_frame).
+    now
+        The node's clock now (s): the first tick steps the time since.
+    on_load
+        Called after each load (the publisher drops its trails and shows the new canvas).
+    """
+
+    def __init__(self, sim: Simulation, scene: Scene, initial: np.ndarray, image_spec: str, counters: dict[str, int],
+                 param: Callable[[str], Any], now: float, on_load: Callable[[], None] = lambda: None) -> None:
+        self.sim = sim
+        self.runner = SceneRunner(scene, sim)
+        self.initial, self.image_spec = initial, image_spec
+        self.counters = counters
+        self.param = param
+        self.on_load = on_load
+        self.loader = Loader(counters)
+        self.paused = False
+        self.dropped_s = 0.0
+        self._last_tick = now     # the clock at the last tick, s
+        self._explosions: deque[tuple[float, float, float, float]] = deque()
+
+    def queue_explosion(self, x: float, y: float, strength: float, radius: float) -> None:
+        """An explosion for the next frame (checked by the caller); a flood drops the oldest."""
+        self.counters["explosions_received"] += 1
+        if len(self._explosions) == MAX_QUEUED_EXPLOSIONS:
+            self._explosions.popleft()
+            self.counters["explosions_dropped"] += 1
+        self._explosions.append((x, y, strength, radius))
+
+    def advance(self, seconds: float) -> int:
+        """One frame of ``seconds``: the queued explosions, then the steps that fit the tick's
+        budget (the rest of the frame's time is dropped and counted). Returns the steps run."""
+        while self._explosions:
+            self.sim.explode(*self._explosions.popleft())
+            self.counters["explosions_applied"] += 1
+        budget = min(TICK_BUDGET_SHARE / self.param("rate"), TICK_BUDGET_MAX_S)
+        result = self.runner.advance(seconds, self.param("time_scale"), self.param("max_substeps_per_frame"),
+                                     deadline=time.perf_counter() + budget)
+        self.dropped_s += result.dropped_s
+        self.counters["ticks_cut"] += int(result.cut)
+        return result.steps
+
+    def tick(self, now: float) -> tuple[str, str] | None:
+        """A timer tick at ``now`` (the node's clock, s): apply an image that finished decoding,
+        then advance by the time since the last tick unless paused. Returns (tag, reason) of an
+        image that failed to decode."""
+        elapsed, self._last_tick = now - self._last_tick, now
+        self.counters["ticks_while_loading"] += int(self.loader.busy)
+        failed = self._apply_loaded()
+        if not self.paused and elapsed > 0:
+            self.advance(min(elapsed, MAX_TICK_S))
+        return failed
+
+    def pause(self, on: bool, now: float) -> None:
+        """Pause or resume at ``now``: the time until the next tick is not stepped."""
+        self.paused = on
+        self._last_tick = now
+
+    def _apply_loaded(self) -> tuple[str, str] | None:
+        done = self.loader.take()
+        if done is None:
+            return None
+        tag, image, reason = done
+        if image is None:
+            return tag, reason
+        self.counters["images_loaded"] += 1
+        if tag.startswith("image:"):   # the initial image from now on
+            self.image_spec, self.initial = tag[len("image:"):], image
+        self.load(image)
+        return None
+
+    def load(self, rgba: np.ndarray) -> None:
+        """Start again from an image: queued explosions and the scene's timeline go too."""
+        self.sim.load_image(rgba)
+        self.counters["explosions_dropped"] += len(self._explosions)
+        self._explosions.clear()
+        self.runner.restart()
+        self.on_load()
+
+    def reset(self) -> None:
+        self.load(self.initial)
+
+    def values(self) -> dict[str, Any]:
+        """Its figures for ~/stats and /diagnostics."""
+        return {"steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6), "dropped_s": round(self.dropped_s, 4),
+                "paused": int(self.paused), "idle": int(self.sim.idle),
+                "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,
+                "scene_explosions_dropped": self.runner.explosions_dropped,
+                "explosions_queued": len(self._explosions), "loading": int(self.loader.busy)}
+
+    def close(self) -> None:
+        self.loader.close()

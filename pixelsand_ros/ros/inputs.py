@@ -1,0 +1,155 @@
+"""What the node takes in besides parameters: ~/explosion, clicks on ~/image,
+~/force, ~/reset_image, and the ~/reset, ~/pause and ~/step services.
+
+Every input is checked where it arrives (for the value it makes together
+with the state, e.g. gravity plus ~/force); a refusal is warned about,
+throttled per reason, and counted, and changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+from geometry_msgs.msg import AccelStamped, Point, PointStamped
+from rclpy.qos import HistoryPolicy, QoSProfile
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from ..images.codec import check_image_fields, decode_image, parse_image_cdr
+from ..validate import GRAVITY_LIMIT, STRENGTH_LIMIT, check_vector, show_number
+from .frames import FrameLoop
+from .refusals import Refusals, guarded
+
+#: images decoded from files or messages: at most this many pixels (checked
+#: before decoding, so decompression bombs are refused cheaply)
+IMAGE_MAX_PIXELS = 8192 * 8192
+#: history of the explosion subscription: a burst of this many is received in full
+EXPLOSION_HISTORY = 2000
+#: requests a service keeps queued: bursts of this many calls are all answered
+SERVICE_HISTORY = 500
+#: explosion centres are accepted up to one canvas size outside the canvas
+OFF_CANVAS_MARGIN = 1.0
+
+
+def check_gravity(gravity, force) -> tuple[float, float]:
+    """gravity + ~/force, or ValueError unless each component stays within the limit."""
+    total = (gravity[0] + force[0], gravity[1] + force[1])
+    if not all(abs(v) <= GRAVITY_LIMIT for v in total):
+        g, f, t = ((show_number(float(a)), show_number(float(b))) for a, b in (gravity, force, total))
+        raise ValueError(f"gravity ({g[0]}, {g[1]}) plus ~/force ({f[0]}, {f[1]}) is ({t[0]}, {t[1]}); each "
+                         f"component must stay within ±{show_number(GRAVITY_LIMIT)} px/s²")
+    return total
+
+
+class Inputs:
+    """The node's subscriptions and services, feeding its frame loop.
+
+    Parameters
+    ----------
+    node
+        The node they belong to.
+    loop
+        The frame loop they feed.
+    refusals
+        Where refusals go.
+    param
+        The node's parameters by name (explosion_strength, explosion_radius, gravity, rate).
+    publish
+        Publishes the canvas now (after a reset or a ~/step).
+    """
+
+    def __init__(self, node, loop: FrameLoop, refusals: Refusals, param: Callable[[str], Any],
+                 publish: Callable[[], None]) -> None:
+        self.loop = loop
+        self.sim = loop.sim
+        self.refusals = refusals
+        self.counters = loop.counters
+        self.param = param
+        self.publish = publish
+        self.force = (0.0, 0.0)   # ~/force, added to gravity
+        self.clock = node.get_clock()
+        node.create_subscription(PointStamped, "~/explosion", self._on_explosion,
+                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EXPLOSION_HISTORY))
+        node.create_subscription(Point, "~/image_mouse_left", self._on_click, 10)
+        node.create_subscription(AccelStamped, "~/force", self._on_force, 10)
+        # serialized: parsed and decoded off the executor (images.codec.parse_image_cdr says why)
+        node.create_subscription(Image, "~/reset_image", self._on_reset_image, 2, raw=True)
+        services = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_HISTORY)
+        node.create_service(Trigger, "~/reset", self._on_reset, qos_profile=services)
+        node.create_service(SetBool, "~/pause", self._on_pause, qos_profile=services)
+        node.create_service(Trigger, "~/step", self._on_step, qos_profile=services)
+
+    def update_gravity(self) -> None:
+        """The simulation's gravity: the ``gravity`` parameter plus ~/force."""
+        self.sim.set_gravity(check_gravity(self.param("gravity"), self.force))
+
+    def queue_explosion(self, what: str, x: float, y: float, strength: float) -> None:
+        """Queue an explosion at (x, y) px, or refuse it saying why."""
+        if not all(math.isfinite(v) for v in (x, y, strength)):
+            return self.refusals.refuse(what, f"non-finite point ({x}, {y}, {strength})")
+        w, h = self.sim.width, self.sim.height
+        mx, my = OFF_CANVAS_MARGIN * w, OFF_CANVAS_MARGIN * h
+        if not (-mx <= x <= w + mx and -my <= y <= h + my):
+            return self.refusals.refuse(what, f"centre ({show_number(x)}, {show_number(y)}) is far off the {w}x{h} "
+                                              f"canvas; accepted: x in [{show_number(-mx)}, {show_number(w + mx)}], "
+                                              f"y in [{show_number(-my)}, {show_number(h + my)}]")
+        if strength > STRENGTH_LIMIT:
+            return self.refusals.refuse(what, f"strength {show_number(strength)} px/s above "
+                                              f"{show_number(STRENGTH_LIMIT)}")
+        self.loop.queue_explosion(x, y, strength, self.param("explosion_radius"))
+
+    @guarded
+    def _on_explosion(self, msg: PointStamped) -> None:
+        x, y, z = msg.point.x, msg.point.y, msg.point.z
+        if not math.isfinite(z):
+            return self.refusals.refuse("explosion", f"non-finite strength z = {z}")
+        self.queue_explosion("explosion", x, y, z if z > 0 else self.param("explosion_strength"))
+
+    @guarded
+    def _on_click(self, msg: Point) -> None:
+        """rqt_image_view's click on ~/image (pixel indices): an explosion at that pixel's centre."""
+        self.counters["clicks"] += 1
+        self.queue_explosion("click", msg.x + 0.5, msg.y + 0.5, self.param("explosion_strength"))
+
+    @guarded
+    def _on_force(self, msg: AccelStamped) -> None:
+        try:
+            force = check_vector("force", (msg.accel.linear.x, msg.accel.linear.y), GRAVITY_LIMIT)
+            check_gravity(self.param("gravity"), force)
+        except ValueError as exc:
+            return self.refusals.refuse("force", str(exc))
+        self.force = force
+        self.update_gravity()
+
+    @guarded
+    def _on_reset_image(self, raw: bytes) -> None:
+        try:   # the cheap checks here, so a bad message is refused at once
+            encoding, width, height, step, data = parse_image_cdr(raw)
+            check_image_fields(encoding, width, height, step, len(data), IMAGE_MAX_PIXELS)
+        except ValueError as exc:
+            return self.refusals.refuse("reset_image", str(exc))
+        args = (encoding, width, height, step, data, IMAGE_MAX_PIXELS, (self.sim.width, self.sim.height))
+        self.loop.loader.submit("reset_image", lambda: decode_image(*args))
+
+    @guarded
+    def _on_reset(self, _req, resp):
+        self.loop.reset()
+        resp.success, resp.message = True, "canvas reset to the initial image"
+        return resp
+
+    @guarded
+    def _on_pause(self, req, resp):
+        self.loop.pause(bool(req.data), self.clock.now().nanoseconds * 1e-9)
+        resp.success, resp.message = True, "paused" if self.loop.paused else "running"
+        return resp
+
+    @guarded
+    def _on_step(self, _req, resp):
+        if not self.loop.paused:
+            resp.success, resp.message = False, "not paused: call ~/pause with true first"
+            return resp
+        steps = self.loop.advance(1.0 / self.param("rate"))
+        self.publish()
+        resp.success, resp.message = True, f"advanced one frame ({steps} steps)"
+        return resp

@@ -1,0 +1,352 @@
+"""The ROS 2 node ``pixelsand``: parameters, topics and services mapped onto a
+:class:`~pixelsand_ros.simulation.Simulation`. The ROS layer (this package)
+is the only one that imports rclpy.
+
+The node is a few parts, each of its own module: the frame loop
+(:mod:`.frames`, ROS-free), the inputs (:mod:`.inputs`), the publishing of
+frames (:mod:`.publishing`) and the reporting (:mod:`.reporting`); this
+module declares and applies the parameters and ticks the parts in turn.
+
+No callback can raise: every input is validated where it arrives, and a
+refusal is logged (throttled per reason) and counted. Work per callback is
+bounded in wall time, large images are decoded off the executor thread, and
+the executor spins on a thread of its own so that SIGINT/SIGTERM end the
+process within a second whatever it is doing.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterNotDeclaredException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from ..images import BUILTINS, image_file_size, resolve_image
+from ..resources import share_dir
+from ..scenes import load_scene
+from ..simulation import GLUnavailableError, SimConfig, Simulation
+from .frames import FrameLoop
+from .inputs import IMAGE_MAX_PIXELS, Inputs, check_gravity
+from .parameters import CONFIG_PARAMS, PARAMS, Param, coerce, defaults, same_value
+from .publishing import FramePublisher
+from .refusals import WARN_THROTTLE_S, Refusals, guarded
+from .reporting import Reporter
+
+#: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
+SHUTDOWN_GRACE_S = 0.8
+#: while nothing can change, the last frames are published again this often (for late subscribers)
+IDLE_REPUBLISH_S = 1.0
+COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
+            "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
+            "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
+            "images_replaced", "ticks_while_loading")
+_ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
+              "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
+              "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY}
+
+
+def descriptor(param: Param) -> ParameterDescriptor:
+    """The ROS descriptor of a parameter-table row (ranges, accepted values, read-only)."""
+    unit = f" ({param.unit})" if param.unit else ""
+    d = ParameterDescriptor(name=param.name, type=_ROS_TYPES[param.type], description=param.description + unit,
+                            read_only=not param.live, additional_constraints=param.constraints())
+    if param.bounds is not None and param.type == "double":
+        d.floating_point_range = [FloatingPointRange(from_value=float(param.bounds[0]),
+                                                     to_value=float(param.bounds[1]), step=0.0)]
+    elif param.bounds is not None and param.type == "int":
+        d.integer_range = [IntegerRange(from_value=int(param.bounds[0]), to_value=int(param.bounds[1]), step=1)]
+    return d
+
+
+class StartupError(RuntimeError):
+    """The node cannot start: one line says why."""
+
+
+def backend_label(sim: Simulation) -> str:
+    """The backend as the log shows it: its name, and its threads where it has several."""
+    return f"{sim.backend_name} ({sim.threads} threads)" if sim.threads > 1 else sim.backend_name
+
+
+class Figures:
+    """What the reporter reads of the running node (reporting.Source)."""
+
+    def __init__(self, sim: Simulation, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int]) -> None:
+        self.sim, self.loop, self.frames, self.counters = sim, loop, frames, counters
+        self.backend, self.backend_reason = sim.backend_name, sim.backend_reason
+        self.label, self.canvas = backend_label(sim), f"{sim.width}x{sim.height}"
+
+    @property
+    def paused(self) -> bool:
+        return self.loop.paused
+
+    @property
+    def sim_time(self) -> float:
+        return self.sim.sim_time
+
+    @property
+    def dropped_s(self) -> float:
+        return self.loop.dropped_s
+
+    @property
+    def ticks(self) -> int:
+        return self.counters["frames"] + self.counters["idle_frames"]
+
+    def figures(self) -> dict[str, Any]:
+        return {**self.counters, "threads": self.sim.threads, **self.loop.values()}
+
+    def particles(self) -> int:
+        return self.sim.particle_count()
+
+    def subscribers(self) -> dict[str, int]:
+        return self.frames.subscribers()
+
+
+class PixelSandNode(Node):
+    """Steps the simulation on a timer and publishes what is subscribed."""
+
+    def __init__(self) -> None:
+        super().__init__("pixelsand")
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self.refusals = Refusals(self.get_logger(), self.counters)
+        self._declare_parameters()
+        self.sim = self._make_simulation()
+        initial = self._decode_image_param(self.p("image"))
+        self.sim.load_image(initial)
+        reliability = (ReliabilityPolicy.BEST_EFFORT if self.p("reliability") == "best_effort"
+                       else ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p("depth"), reliability=reliability)
+        self.frames = FramePublisher(self, self.sim, qos, self.counters, self.p)
+        self.loop = FrameLoop(self.sim, self.scene, initial, self.p("image"), self.counters, self.p, self._now(),
+                              on_load=self._loaded)
+        self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish)
+        self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
+        self.timer = None
+        self._make_timer()
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.get_logger().info(
+            f"pixelsand: {self.sim.width}x{self.sim.height} {self.sim.config.precision} on "
+            f"{backend_label(self.sim)} ({self.sim.backend_reason}), {self.sim.particle_count()} particles, "
+            f"{self.p('rate'):g} Hz; shaders from {share_dir()}")
+
+    # -- the frame loop ----------------------------------------------------------------
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    @guarded
+    def _on_tick(self) -> None:
+        now = self.get_clock().now()
+        failed = self.loop.tick(now.nanoseconds * 1e-9)
+        if failed is not None:
+            tag, reason = failed
+            self.refusals.refuse(tag, reason)
+            if tag.startswith("image:"):   # the parameter names an image that would not decode: put it back
+                self.set_parameters([Parameter("image", value=self.loop.image_spec)])
+        if self.sim.idle and self.frames.since_last() < IDLE_REPUBLISH_S:
+            self.counters["idle_frames"] += 1   # nothing could change: no step ran, nothing to read
+        else:
+            self.frames.publish(now.to_msg())
+        self.reporter.report()
+
+    def publish(self) -> None:
+        """Publish the canvas now."""
+        self.frames.publish(self.get_clock().now().to_msg())
+
+    def _loaded(self) -> None:
+        self.frames.reset()
+        self.publish()
+
+    def _make_timer(self) -> None:
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        self.timer = self.create_timer(1.0 / self.p("rate"), self._on_tick)
+
+    # -- parameters ------------------------------------------------------------
+    def p(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _declare_parameters(self) -> None:
+        # `-p rate:=30` arrives as an integer; take it as the double it means
+        for name, override in list(self._parameter_overrides.items()):
+            value = coerce(name, override.value)
+            if value is not override.value:
+                self._parameter_overrides[name] = Parameter(name, value=value)
+        self.declare_parameter("scene", "default", descriptor(PARAMS["scene"]))
+        try:
+            self.scene = load_scene(self.p("scene"))
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        for name, value in defaults(self.scene).items():
+            if name == "scene":
+                continue
+            try:
+                self.declare_parameter(name, value, descriptor(PARAMS[name]))
+            except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                raise StartupError(f"parameter {name}: {exc}") from None
+        for name in PARAMS:   # values given at start-up pass the same checks as live ones
+            try:
+                self._check(name, self.p(name), force=(0.0, 0.0))
+            except ValueError as exc:
+                raise StartupError(f"parameter {name}: {exc}") from None
+
+    def _check(self, name: str, value: Any, force: tuple[float, float] | None = None) -> None:
+        """ValueError unless ``value`` can be applied to ``name`` now."""
+        PARAMS[name].validate(value)
+        if name == "gravity":
+            check_gravity(value, self.inputs.force if force is None else force)
+        elif name == "image" and not value.startswith("builtin:"):
+            image_file_size(value, IMAGE_MAX_PIXELS)     # the header only: decoding comes later
+        elif name == "image" and value[len("builtin:"):] not in BUILTINS:
+            raise ValueError(f"unknown built-in image {value!r}; known: builtin:{', builtin:'.join(BUILTINS)}")
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """Every parameter request comes through here (the parameter services
+        call it): integers become doubles where a double is meant, a value equal
+        to the current one changes nothing (so `ros2 param load` of the shipped
+        file works, read-only entries included), and any refusal — rclpy's type,
+        range and read-only checks as well as ours — is logged and counted."""
+        try:
+            wanted = [self._as_declared(p) for p in parameter_list]
+            changed = [p for p in wanted if not (self.has_parameter(p.name)
+                                                 and same_value(self.get_parameter(p.name).value, p.value))]
+            if not changed:
+                return SetParametersResult(successful=True)
+            result = super().set_parameters_atomically(changed)
+        except ParameterNotDeclaredException:
+            unknown = ", ".join(p.name for p in parameter_list if not self.has_parameter(p.name))
+            result = SetParametersResult(successful=False, reason=f"no such parameter: {unknown}; this node has "
+                                                                  f"{', '.join(PARAMS)} (and use_sim_time)")
+            changed = parameter_list
+        except Exception as exc:  # noqa: BLE001 - a parameter request always gets an answer
+            self.counters["errors"] += 1
+            changed = parameter_list
+            result = SetParametersResult(successful=False, reason=f"internal error: {type(exc).__name__}: {exc}")
+        if not result.successful:
+            self.refusals.refuse("parameter " + ", ".join(p.name for p in changed), result.reason)
+        return result
+
+    @staticmethod
+    def _as_declared(param: Parameter) -> Parameter:
+        """An integer (array) sent for a double (array) parameter, as that double (array)."""
+        value = coerce(param.name, param.value)
+        if value is param.value:
+            return param
+        kind = Parameter.Type.DOUBLE if isinstance(value, float) else Parameter.Type.DOUBLE_ARRAY
+        return Parameter(param.name, kind, value)
+
+    def _make_simulation(self) -> Simulation:
+        try:
+            cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces)
+            self.scene = replace(self.scene, config=cfg, image=self.p("image"))
+            return Simulation(cfg)
+        except (ValueError, GLUnavailableError) as exc:
+            raise StartupError(str(exc)) from None
+
+    def _decode_image_param(self, spec: str) -> np.ndarray:
+        """The image a parameter names, fitted to the canvas (slow for big files: off the executor)."""
+        return resolve_image(spec, self.sim.width, self.sim.height, self.sim.config.seed, IMAGE_MAX_PIXELS)
+
+    def _validate_parameters(self, params: list) -> SetParametersResult:
+        for param in params:
+            if param.name not in PARAMS:
+                continue
+            try:
+                self._check(param.name, param.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=f"{param.name}: {exc}")
+        return SetParametersResult(successful=True)
+
+    @guarded
+    def _apply_parameters(self, params: list) -> None:
+        for param in params:
+            name, value = param.name, param.value
+            if name == "gravity":
+                self.inputs.update_gravity()
+            elif name in CONFIG_PARAMS:    # (live ones only: the rest are read-only)
+                self.sim.configure(**{name: value})
+            elif name == "rate":
+                self._make_timer()
+            elif name == "speed_lines":
+                self.frames.set_speed_lines(value)
+            elif name == "image" and value != self.loop.image_spec:
+                self.loop.loader.submit(f"image:{value}", lambda spec=value: self._decode_image_param(spec))
+
+    def destroy_node(self) -> None:
+        for part in ("frames", "loop"):
+            if hasattr(self, part):
+                getattr(self, part).close()
+        if hasattr(self, "sim"):
+            self.sim.close()
+        super().destroy_node()
+
+
+def _serve(stop: threading.Event, outcome: dict) -> None:
+    """Make the node and spin it until ``stop``; its GL context lives on this thread."""
+    node = None
+    try:
+        node = PixelSandNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except (ExternalShutdownException, KeyboardInterrupt):
+                raise
+            except Exception as exc:  # noqa: BLE001 - raised by rclpy's own callbacks (parameter services)
+                node.counters["errors"] += 1
+                node.get_logger().error(f"a callback failed; the node goes on: {type(exc).__name__}: {exc}",
+                                        throttle_duration_sec=WARN_THROTTLE_S)
+    except ExternalShutdownException:
+        pass
+    except StartupError as exc:
+        print(f"pixelsand_node: error: {exc}", file=sys.stderr)
+        outcome["status"] = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``pixelsand_node`` (``ros2 run pixelsand_ros pixelsand_node``).
+
+    The executor spins on a thread of its own; SIGINT and SIGTERM end its loop
+    between callbacks, so shutdown never races a callback still using the
+    context. One that is still running after SHUTDOWN_GRACE_S (a single step
+    of a huge canvas) is not waited for.
+    """
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    outcome = {"status": 0}
+    spinner = threading.Thread(target=_serve, args=(stop, outcome), name="pixelsand-spin", daemon=True)
+    spinner.start()
+    while spinner.is_alive() and not stop.wait(0.1):
+        pass
+    spinner.join(timeout=SHUTDOWN_GRACE_S)
+    if spinner.is_alive():
+        print("pixelsand_node: a step was still running at shutdown; exiting without waiting for it",
+              file=sys.stderr)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(outcome["status"])
+    rclpy.try_shutdown()
+    return outcome["status"]
+
+
+if __name__ == "__main__":
+    sys.exit(main())

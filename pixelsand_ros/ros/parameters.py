@@ -1,0 +1,145 @@
+"""The node's parameters in one table: type, range or accepted values, unit,
+whether a change applies live, and what each means.
+
+The rows for the simulation's own settings are SimConfig's
+(:func:`pixelsand_ros.config.settings`); the rows here are the node's own.
+The node's parameter descriptors, the shipped params file
+(``config/pixelsand.params.yaml``) and the README's parameter table are all
+made from :data:`PARAMS` (``pixelsand params --format yaml|markdown``); a
+test holds the committed files to it. ROS-free: the node turns these rows
+into ``rcl_interfaces`` descriptors.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..config import Setting, settings
+from ..images import BUILTINS
+from ..images.codec import OUTPUT_ENCODINGS
+from ..scenes import Scene, builtin_scenes
+from ..validate import STRENGTH_LIMIT, is_int
+
+#: a row of the table (the same kind of row as a SimConfig field's setting)
+Param = Setting
+
+#: ``type`` of a row → the Python type of its value (arrays: of each item)
+TYPES = {"double": float, "int": int, "string": str, "bool": bool, "double[]": float, "string[]": str}
+
+
+def _image(name: str, value: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ValueError("image must be a PNG path or builtin:NAME")
+    return value
+
+
+#: the node's own parameters (beyond SimConfig's), with their defaults
+NODE_PARAMS: dict[str, tuple[Param, Any]] = {p.name: (p, default) for p, default in (
+    (Param("string", "scene that gives the defaults of the other parameters", live=False, name="scene",
+           constraint="a built-in scene (" + ", ".join(builtin_scenes()) + ") or a path to a .yaml file"), "default"),
+    (Param("double", "frames per second", "Hz", bounds=(0.1, 240.0), name="rate"), 30.0),
+    (Param("string", "initial image; setting it to a new value loads it and resets the canvas", name="image",
+           constraint="a PNG path or builtin:NAME (" + ", ".join(BUILTINS) + "); at most 8192x8192 pixels",
+           check=_image), None),
+    (Param("string", "header.frame_id of the published frames", constraint="any string", name="frame_id"),
+     "pixelsand"),
+    (Param("string", "QoS reliability of the image topics", live=False, choices=("reliable", "best_effort"),
+           name="reliability"), "reliable"),
+    (Param("int", "QoS history depth of the image topics", live=False, bounds=(1, 100), name="depth"), 1),
+    (Param("double", "simulated seconds per real second", bounds=(0.0, 100.0), name="time_scale"), 1.0),
+    (Param("int", "cap on steps per frame; time beyond it is dropped and counted", bounds=(1, 1_000_000),
+           name="max_substeps_per_frame"), 16),
+    (Param("double", "strength of ~/explosion and clicks when z <= 0", "px/s", bounds=(0.0, STRENGTH_LIMIT),
+           name="explosion_strength"), 600.0),
+    (Param("double", "radius of ~/explosion and clicks", "px", bounds=(0.1, 1e6), name="explosion_radius"), 40.0),
+    (Param("string", "encoding of ~/image (and ~/image/compressed)", choices=tuple(OUTPUT_ENCODINGS),
+           name="encoding"), "rgba8"),
+    (Param("double", "fading trails on ~/image only, never in the state: the fade per frame; 0 = off",
+           bounds=(0.0, 0.99), name="speed_lines"), 0.0),
+    (Param("double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0),
+           name="status_period"), 0.0),
+)}
+#: the simulation's settings that are node parameters
+CONFIG_PARAMS: dict[str, Param] = {name: spec for name, spec in settings().items() if spec.param}
+#: every parameter of the node: its own first (scene), then the simulation's, then the rest of its own
+PARAMS: dict[str, Param] = {"scene": NODE_PARAMS["scene"][0], **CONFIG_PARAMS,
+                            **{name: p for name, (p, _) in NODE_PARAMS.items() if name != "scene"}}
+
+
+def defaults(scene: Scene) -> dict[str, Any]:
+    """Every parameter's default (in PARAMS order): the scene's values where it has them."""
+    own = {name: default for name, (_, default) in NODE_PARAMS.items()}
+    own["image"] = scene.image
+    return {name: own[name] if name in own else _as_param(getattr(scene.config, name)) for name in PARAMS}
+
+
+def _as_param(value: Any) -> Any:
+    """A SimConfig value as a ROS parameter holds it (tuples as lists)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+def coerce(name: str, value: Any) -> Any:
+    """An integer given for a double parameter, as a double (``rate:=30``); anything else as it is."""
+    param = PARAMS.get(name)
+    if param is None or TYPES[param.type] is not float or isinstance(value, bool):
+        return value
+    if param.type == "double" and isinstance(value, int):
+        return float(value)
+    if param.type == "double[]" and isinstance(value, (list, tuple)) and all(
+            is_int(v) for v in value):
+        return [float(v) for v in value]
+    return value
+
+
+# -- the generated texts ------------------------------------------------------------
+def _yaml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"' if ":" in value else value
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def params_file_text(scene: Scene) -> str:
+    """The shipped params file: every parameter at its default, keyed ``/**`` so
+    it applies whatever the node's name and namespace."""
+    lines = ["# Every parameter of the pixelsand node at its default (the built-in default scene).",
+             "# Made by `pixelsand params --format yaml` from pixelsand_ros/ros/parameters.py and the settings of",
+             "# SimConfig (pixelsand_ros/config.py); do not edit by hand.",
+             "# Use: ros2 run pixelsand_ros pixelsand_node --ros-args --params-file <this file>",
+             "# (any node name or namespace: the key /** matches them all)", "/**:", "  ros__parameters:"]
+    for name, value in defaults(scene).items():
+        param = PARAMS[name]
+        lines += [f"    # {param.description}; {param.constraints()}", f"    {name}: {_yaml_value(value)}"]
+    return "\n".join(lines) + "\n"
+
+
+def markdown_table(scene: Scene) -> str:
+    """The README's parameter table."""
+    rows = ["| name | type | default | accepted | live | meaning |", "| --- | --- | --- | --- | --- | --- |"]
+    for name, value in defaults(scene).items():
+        param = PARAMS[name]
+        accepted = param.constraints().replace("; read-only: fixed at start", "").replace("|", "\\|")
+        shown = _yaml_value(value).strip('"')
+        rows.append(f"| `{name}` | {param.type} | `{shown}` | {accepted} | {'yes' if param.live else 'no'} | "
+                    f"{param.description.replace('|', chr(92) + '|')} |")
+    return "\n".join(rows) + "\n"
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Whether two parameter values are equal (arrays item by item, NaN never equal)."""
+    def is_array(v) -> bool:
+        return isinstance(v, (list, tuple)) or hasattr(v, "tolist")
+    if is_array(a) != is_array(b):
+        return False
+    if is_array(a):
+        a, b = list(a), list(b)
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and math.isnan(a):
+        return False
+    return type(a) is type(b) and a == b

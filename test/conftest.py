@@ -1,0 +1,63 @@
+"""What every test module shares: simulations that are closed after the test
+(:func:`closing`), and skips that say why where EGL, numba or rclpy is missing.
+
+A test that needs one of them says so with a marker (``needs_gl``,
+``needs_numba``, ``needs_ros``); a test parametrized over backends needs GL
+for ``"gl"`` and numba for ``"cpu"`` without saying more.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+
+import pytest
+
+from pixelsand_ros.simulation import GLUnavailableError, Simulation
+
+
+@functools.lru_cache(maxsize=None)
+def missing(need: str) -> str | None:
+    """Why ``need`` (gl, numba, ros) cannot be had here, or None."""
+    if need == "gl":
+        from pixelsand_ros.backends.gl import shared_context
+        try:
+            shared_context()
+        except GLUnavailableError as exc:
+            return f"no OpenGL 4.3 context: {exc}"
+        return None
+    module = {"numba": "numba", "ros": "rclpy"}[need]
+    return None if importlib.util.find_spec(module) else f"{module} is not installed"
+
+
+#: what a backend parameter needs
+BACKEND_NEEDS = {"gl": "gl", "cpu": "numba"}
+
+
+def pytest_configure(config) -> None:
+    for need in ("gl", "numba", "ros"):
+        config.addinivalue_line("markers", f"needs_{need}: skipped, saying why, where {need} is missing")
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    for item in items:
+        needs = {mark.name[len("needs_"):] for mark in item.iter_markers() if mark.name.startswith("needs_")}
+        callspec = getattr(item, "callspec", None)
+        if callspec is not None:
+            needs |= {BACKEND_NEEDS[v] for v in callspec.params.values() if isinstance(v, str) and v in BACKEND_NEEDS}
+        reasons = [reason for need in sorted(needs) if (reason := missing(need))]
+        if reasons:
+            item.add_marker(pytest.mark.skip(reason="; ".join(reasons)))
+
+
+@pytest.fixture
+def closing():
+    """``closing(sim)`` returns ``sim``, and closes it after the test whatever the test did."""
+    opened: list[Simulation] = []
+
+    def track(sim: Simulation) -> Simulation:
+        opened.append(sim)
+        return sim
+    yield track
+    for sim in opened:
+        sim.close()
