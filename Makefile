@@ -1,10 +1,13 @@
 # Two commands on a fresh machine: `make run` and `make test`.
 PYTHON ?= python3
 VENV   ?= .venv
+# test processes in parallel (pytest-xdist; a module's tests stay on one worker): most tests wait on
+# nodes and frames, so two keep two cores busy
+TEST_WORKERS ?= 2
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run render test test-fast bench scene-images clean
+.PHONY: run warm render test test-fast bench scene-images clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
@@ -14,21 +17,25 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(PY) -m pip install -q "setuptools<80" colcon-core colcon-ros colcon-bash
 	touch $@
 
-## the main job: the node on the built-in default scene (Ctrl-C to stop)
-run: $(STAMP)
+## the main job: the node on the built-in default scene (Ctrl-C to stop), the CPU step compiled first
+run: warm
 	$(VENV)/bin/pixelsand_node --ros-args -p status_period:=5.0
+
+## compile the CPU backend's step for every shipped scene (a progress bar; quick once cached)
+warm: $(STAMP)
+	$(VENV)/bin/pixelsand warm
 
 ## the default scene rendered to out/render.gif, stats as JSON
 render: $(STAMP)
 	$(VENV)/bin/pixelsand render --out out/render.gif
 
-## the whole test suite, slow cases included
-test: $(STAMP)
-	$(PY) -m pytest -q
+## the whole test suite, slow cases included (the shipped scenes' CPU step compiled first, as make run does)
+test: warm
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadscope
 
 ## the suite without the cases marked slow
-test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+test-fast: warm
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadscope -m "not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/pixelsand bench

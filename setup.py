@@ -24,7 +24,7 @@ setup(
                       "tqdm", "numba>=0.58"],
     extras_require={
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "test": ["pytest", "matplotlib", "hypothesis"],
+        "test": ["pytest", "pytest-xdist", "matplotlib", "hypothesis"],
     },
     zip_safe=False,
     entry_points={

@@ -34,7 +34,11 @@ def _render(args: argparse.Namespace) -> dict:
     if out.suffix.lower() == ".mcap":
         from .images.recording import Recorder
         recorder = Recorder(out, time.time() if args.stamp_origin is None else args.stamp_origin)
-    with Simulation(scene.config) as sim:
+    from . import backends
+    if backends.choose(scene.config).name == "cpu" and not backends.compiled_ready(scene.config):
+        print("pixelsand: compiling the CPU step for this feature set (first start; `pixelsand warm` does it "
+              "ahead)", file=sys.stderr, flush=True)
+    with Simulation(scene.config) as sim:    # (it waits for the compile: a render is one batch of work)
         sim.load_image(scene.initial_image())
         runner = SceneRunner(scene, sim)
         start_count = sim.particle_count()
@@ -148,13 +152,38 @@ def _bench(args: argparse.Namespace) -> dict:
     return result
 
 
+# -- warm -------------------------------------------------------------------------
+def _warm(args: argparse.Namespace) -> dict:
+    from .backends.cpu.warm import ready, warm
+    from .compile_cache import CACHE
+    from .scenes import builtin_scenes
+    names = args.scenes.split(",") if args.scenes else builtin_scenes()
+    configs = []
+    for name in names:
+        scene = load_scene(name)
+        for precision in (args.precisions.split(",") if args.precisions else [scene.config.precision]):
+            configs.append((f"{scene.name} {precision}", scene.with_config(precision=precision).config))
+    show = _progress_bar(not args.json, unit="configuration")
+    done, compiled = {}, 0
+    for i, (label, cfg) in enumerate(configs):
+        if show:
+            show(i, len(configs), label)
+        was_ready = ready(cfg)
+        seconds = warm(cfg)
+        compiled += not was_ready
+        done[label] = {"seconds": round(seconds, 2), "was_cached": was_ready}
+    if show:
+        show(len(configs), len(configs), "done")
+    return {"cache": CACHE.note, "configurations": done, "compiled": compiled}
+
+
 # -- reports --------------------------------------------------------------------
-def _progress_bar(enabled: bool):
+def _progress_bar(enabled: bool, unit: str = "case"):
     """A progress callback (done, total, label) drawing a tqdm bar on stderr; None when disabled."""
     if not enabled:
         return None
     from tqdm import tqdm
-    bar = tqdm(file=sys.stderr, unit="case", dynamic_ncols=True)
+    bar = tqdm(file=sys.stderr, unit=unit, dynamic_ncols=True)
 
     def show(done: int, total: int, label: str) -> None:
         bar.total = total
@@ -203,6 +232,14 @@ def build_parser() -> argparse.ArgumentParser:
                         help="fading trails in [0, 0.99] on the frames only (default: 0, none)")
     render.add_argument("--stamp-origin", type=float, metavar="UNIX_S",
                         help=".mcap: the stamp of simulated time 0, seconds since the epoch (default: now)")
+
+    warm = sub.add_parser("warm", help="compile the CPU backend's step for the shipped scenes (or these) ahead of "
+                                       "their first start; quick where it is cached already")
+    warm.add_argument("--scenes", metavar="NAMES", help="comma-separated scene names or .yaml files (default: "
+                                                        "every built-in scene)")
+    warm.add_argument("--precisions", metavar="LIST", help="float,rgba8: each scene in these precisions "
+                                                           "(default: the scene's own)")
+    warm.add_argument("--json", action="store_true", help="no progress bar; print one JSON object")
 
     params = sub.add_parser("params", help="the node's parameters: the params file or the README table")
     params.add_argument("--format", choices=("yaml", "markdown"), default="yaml",
@@ -261,6 +298,11 @@ def main(argv: list[str] | None = None) -> int:
             from .scenes import default_scene
             text = parameters.params_file_text if args.format == "yaml" else parameters.markdown_table
             print(text(default_scene()), end="")
+        elif args.command == "warm":
+            result = _warm(args)
+            print(json.dumps(result) if args.json else
+                  f"{len(result['configurations'])} configurations ready ({result['compiled']} compiled); "
+                  f"{result['cache']}")
         elif args.command == "bench":
             result = _bench(args)
             print(json.dumps(result) if args.json else json.dumps(result, indent=1))

@@ -47,6 +47,14 @@ class Simulation:
     ----------
     config
         The configuration; defaults to ``SimConfig()``.
+    background_compile
+        Where the compiled CPU backend is chosen but its step for this
+        configuration is not cached yet: False (the default) compiles it on
+        the first step, which then takes seconds; True starts on a backend
+        that is ready at once (GL where a context can be made, else the numpy
+        reference), compiles in a child process, and hands the state over to
+        the CPU backend between two calls once it is ready. The backends agree
+        bit for bit, so the result is the same either way.
 
     Raises
     ------
@@ -57,10 +65,18 @@ class Simulation:
         If the GL backend is chosen and no GL context can be made.
     """
 
-    def __init__(self, config: SimConfig | None = None):
+    def __init__(self, config: SimConfig | None = None, background_compile: bool = False):
         self._config = config if config is not None else SimConfig()
         self._choice = backends.choose(self._config)
-        self._backend = backends.make(self._config, self._choice)
+        self._compilation = None    # the CPU backend being compiled, while another one runs
+        if background_compile and self._choice.name == "cpu" and not backends.compiled_ready(self._config):
+            self._running = backends.fallback(self._config)
+            self._backend = backends.make(self._config, self._running)
+            self._compilation = backends.compile_in_background(self._config)
+        else:
+            self._running = self._choice
+            self._backend = backends.make(self._config, self._choice)
+        self._compiled_after: float | None = None
         self._steps = 0
         self._carry = 0.0                      # fraction of a step carried between frames
         self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
@@ -105,8 +121,34 @@ class Simulation:
 
     @property
     def backend_reason(self) -> str:
-        """Why this backend runs (for ``auto``: the GL renderer, or why there is no GL)."""
+        """Why this backend runs (for ``auto``: the GL renderer, or why there is no GL), and, with
+        ``background_compile``, that the CPU step is compiling or how long it took."""
+        if self._compilation is not None:
+            return (f"{self._choice.reason}; compiling the CPU step for this feature set (first start): on "
+                    f"{self._running.name} until it is ready")
+        if self._compiled_after is not None:
+            return f"{self._choice.reason}; on cpu after {self._compiled_after:.1f} s on {self._running.name}"
         return self._choice.reason
+
+    @property
+    def compiling(self) -> bool:
+        """Whether the CPU step compiles in the background while another backend runs."""
+        return self._compilation is not None
+
+    def _hand_over(self) -> None:
+        """Between two steps: once the background compile is done, go on on the CPU backend from
+        the state the running backend reached (bit for bit what it would have been)."""
+        if self._compilation is None or not self._compilation.done():
+            return
+        compilation, self._compilation = self._compilation, None
+        if compilation.backend is None:    # it failed: the running backend goes on, and says why
+            self._running = backends.Choice(self._running.name, f"the CPU step did not compile ({compilation.error})")
+            self._choice = self._running
+            return
+        compilation.backend.import_state(self._backend.export_state())
+        self._backend.close()
+        self._backend = compilation.backend
+        self._compiled_after = compilation.seconds
 
     @property
     def threads(self) -> int:
@@ -138,6 +180,12 @@ class Simulation:
 
     def set_bounce(self, factor: float) -> None:
         self.configure(bounce=factor)
+
+    def prepare(self) -> None:
+        """Compile now what the first steps, explosions and stamps would compile on first use (GL
+        programs; the compiled CPU step, loaded from the disk cache or compiled), so that none of
+        them waits later: a node calls it before its first frame."""
+        self._backend.prepare()
 
     # -- state in --------------------------------------------------------------
     def load_image(self, rgba: np.ndarray, speed: np.ndarray | None = None) -> None:
@@ -237,6 +285,7 @@ class Simulation:
         """Run ``n`` steps of 1/max_speed seconds each."""
         if not is_int(n) or not 0 <= n <= MAX_STEPS_PER_CALL:
             raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {n!r}")
+        self._hand_over()
         left = int(n)
         while left:   # in batches, so a long run never holds millions of StepParams
             batch = []
@@ -401,7 +450,10 @@ class Simulation:
         return int(self._backend.gone)
 
     def close(self) -> None:
-        """Release the backend's resources (GL textures and programs)."""
+        """Release the backend's resources (GL textures and programs, threads, a compile under way)."""
+        if self._compilation is not None:
+            self._compilation.cancel()
+            self._compilation = None
         self._backend.close()
 
     def __enter__(self) -> "Simulation":

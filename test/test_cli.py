@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,6 +46,7 @@ def test_render_sheet_puts_frames_side_by_side(tmp_path):
     assert bad.returncode == 1 and "--out must end in .png" in bad.stderr
 
 
+@pytest.mark.slow
 def test_bench_json(tmp_path):
     res = pixelsand("bench", "--sizes", "32x32", "--steps", "4", "--repeats", "2", "--rounds", "2",
                     "--first-step-runs", "1", "--json")

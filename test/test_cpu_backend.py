@@ -146,3 +146,35 @@ def test_rows_of_a_settled_pile_are_left_out_and_woken_by_a_blast():
         sim.step(1)
         assert not sim.idle and 0.0 < sim.active_fraction() < 0.5
         assert np.array_equal(sim.read_image()[:40], settled[:40])    # far from the blast: untouched
+
+
+@pytest.mark.parametrize("running", ["numpy", "gl"])
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_background_compile_hands_over_bit_for_bit(monkeypatch, running, precision, closing):
+    """With background_compile, a configuration whose CPU step is not cached starts on a ready
+    backend while a child process compiles, and goes over to the CPU backend between two calls: the
+    state is bit for bit what the CPU backend alone makes."""
+    if running == "gl":
+        from .conftest import missing
+        if missing("gl"):
+            pytest.skip(missing("gl"))
+    from pixelsand_ros import simulation
+    monkeypatch.setattr(simulation.backends, "compiled_ready", lambda cfg: False)
+    monkeypatch.setattr(simulation.backends, "fallback", lambda cfg: backends.Choice(running, "ready at once"))
+    case = exploded_box(64, 40)
+    cfg = SimConfig(width=64, height=40, backend="cpu", precision=precision, seed=7, sliding=True, resting=True,
+                    gravity=(0.0, 120.0))
+    handed = closing(Simulation(cfg, background_compile=True))
+    alone = closing(Simulation(cfg))
+    assert handed.compiling and handed.backend_name == running and "compiling the CPU step" in handed.backend_reason
+    for sim in (handed, alone):
+        sim.load_image(case.build("numpy", precision).read_image())
+    chunks, on_running = 0, 0
+    while handed.compiling or chunks < 3:    # (chunks on the running backend, then on the CPU one)
+        on_running += handed.backend_name == running
+        for sim in (handed, alone):
+            run_case(case.shifted(chunks * 10), sim, 10)
+        chunks += not handed.compiling
+    assert on_running >= 1 and handed.steps == alone.steps
+    assert handed.backend_name == "cpu" and "on cpu after" in handed.backend_reason
+    assert _state(handed) == _state(alone)

@@ -6,6 +6,7 @@ where nothing may change their number, and its counters must add up."""
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -58,6 +59,15 @@ class Fuzzed:
         self.c.received["stats"].clear()
         self.c.wait_for(lambda: self.c.received["stats"], 10, "stats")
         return stats(self.c.received["stats"][-1][1])
+
+    def latest_stats(self, since: float | None = None) -> dict | None:
+        """The newest ~/stats received (after ``since``, a time.monotonic() instant), without waiting."""
+        if since is None:
+            self.c.wait_for(lambda: self.c.received["stats"], 10, "stats")
+        received = self.c.received["stats"]
+        if not received or (since is not None and received[-1][0] <= since):
+            return None
+        return stats(received[-1][1])
 
     def alive(self) -> None:
         assert self.proc.poll() is None, self.proc.communicate()[0]
@@ -134,15 +144,16 @@ def images(draw):
 @settings(FUZZ, max_examples=15)
 @given(st.lists(images(), min_size=1, max_size=3))
 def test_reset_images_are_applied_or_refused_and_counted(msgs, batch):
-    before = msgs.stats()
+    before = msgs.latest_stats()    # (what the last example ended with: it waited until all was counted)
+    sent = time.monotonic()
     for msg in batch:   # a moment apart: ~/reset_image keeps the 2 newest, by design (the newest wins)
         msgs.pubs["reset_image"].publish(msg)
         msgs.c.spin_for(0.05)
 
     def accounted() -> bool:
-        s = msgs.stats()
-        return s["loading"] == 0 and sum(s[k] - before[k] for k in ("refused", "images_loaded", "images_replaced")) \
-            >= len(batch)
+        s = msgs.latest_stats(since=sent)
+        return s is not None and s["loading"] == 0 and sum(
+            s[k] - before[k] for k in ("refused", "images_loaded", "images_replaced")) >= len(batch)
     msgs.c.wait_for(accounted, 10, "every image applied, refused or replaced")
     msgs.alive()
     assert msgs.stats()["errors"] == 0

@@ -25,7 +25,9 @@ def test_parse_reads_what_rclpy_serializes(frame_id, encoding, w, h, channels):
 
 
 @pytest.mark.parametrize("raw", [b"", b"\x00\x01\x00\x00", b"\x07\x07\x00\x00" + bytes(40),
-                                 serialize_message(Image(height=2, width=2, data=bytes(16)))[:-3]])
+                                 serialize_message(Image(height=2, width=2, data=bytes(16)))[:-3]],
+                         ids=["empty", "header only", "unknown encapsulation", "truncated"])   # (CDR padding is
+                                                                                               # not zeroed)
 def test_parse_refuses_what_is_not_an_image(raw):
     with pytest.raises(ValueError, match="sensor_msgs/msg/Image"):
         parse_image_cdr(raw)

@@ -47,20 +47,44 @@ def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
 
 
 def test_auto_backend_without_gl_runs_on_the_cpu_and_says_why(monkeypatch):
-    """No usable GL driver: `backend: auto` (the default) starts on the compiled CPU backend, and
-    the start-up line, ~/stats and /diagnostics name it and the reason."""
+    """No usable GL driver: `backend: auto` (the default) runs on the compiled CPU backend (on the
+    numpy reference first while the step compiles, where it is not cached yet), and the start-up
+    line, ~/stats and /diagnostics name it and the reason."""
     monkeypatch.setenv("LIBGL_DRIVERS_PATH", "/nonexistent")
     with first_frame("width:=48", "height:=32") as (proc, client, frame):
         assert (frame.width, frame.height) == (48, 32)
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats")
-        client.wait_for(lambda: client.received["stats"], 10, "stats")
+        client.wait_for(lambda: client.received["stats"] and client.received["stats"][-1][1].hardware_id == "cpu",
+                        180, "stats from the CPU backend")
         status = client.received["stats"][-1][1]
-        assert status.hardware_id == "cpu"
         assert "no OpenGL context" in status.message and "compiled CPU backend" in status.message
     status_code, _, out = stop_node(proc)
     assert status_code == 0, out
     line = next(line for line in out.splitlines() if "pixelsand: 48x32" in line)
-    assert " on cpu" in line and "no OpenGL context" in line, line
+    assert "no OpenGL context" in line, line
+    assert " on cpu" in line or ("on numpy until it is ready" in line and "now on cpu" in out), out
+
+
+@pytest.mark.slow
+def test_a_cold_start_publishes_at_once_and_goes_over_to_the_cpu_backend_when_compiled(tmp_path, monkeypatch):
+    """No compiled code cached (a new install): frames come from the first tick, on a backend that
+    is ready at once, while a child process compiles; then the node goes on on the CPU backend and
+    says so. Nothing here depends on how long the compile takes."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    with first_frame("width:=64", "height:=48", "rate:=20.0", name="cold") as (proc, client, frame):
+        client.subscribe(DiagnosticStatus, "/cold/stats", "stats")
+        client.wait_for(lambda: client.received["stats"], 15, "stats")
+        first = stats(client.received["stats"][0][1])
+        assert first["compiling"] == 1 and client.received["stats"][0][1].hardware_id in ("gl", "numpy")
+        client.wait_for(lambda: client.received["stats"][-1][1].hardware_id == "cpu", 180, "the CPU backend")
+        last = client.received["stats"][-1][1]
+        assert stats(last)["compiling"] == 0 and "on cpu after" in last.message
+        frames = len(client.received["image"])
+        client.wait_for(lambda: len(client.received["image"]) >= frames + 5, 15, "frames on the CPU backend")
+    status, _, out = stop_node(proc)
+    assert status == 0, out
+    assert "compiling the CPU step for this feature set (first start)" in out
+    assert "now on cpu" in out and "Traceback" not in out
 
 
 def test_params_file_namespace_and_remap():

@@ -75,7 +75,8 @@ def test_colcon_build_installs_node_and_share(tmp_path):
 @pytest.mark.slow
 def test_pip_install_finds_shaders_and_scenes(tmp_path):
     """A plain (non-editable) pip install: package and share/ land in the target
-    folder, and the simulation finds its shaders and scenes there."""
+    folder, and the simulation finds its shaders and scenes there; with nowhere to cache
+    compiled code, it runs all the same."""
     target = tmp_path / "site"
     res = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
                           str(ROOT)], capture_output=True, text=True, timeout=300)
@@ -92,3 +93,15 @@ def test_pip_install_finds_shaders_and_scenes(tmp_path):
     module, share, scenes = out.stdout.strip().splitlines()
     assert module.startswith(str(target)) and share == str(target / "share" / "pixelsand_ros")
     assert eval(scenes) == sorted(p.stem for p in (ROOT / "config" / "scenes").glob("*.yaml"))
+
+    # a read-only install with nowhere to cache: it still runs, compiling in memory, and says so once
+    shutil.rmtree(target / "pixelsand_ros" / "__pycache__")
+    (target / "pixelsand_ros" / "__pycache__").write_text("not a folder")
+    blocked = tmp_path / "a_file"
+    blocked.write_text("")
+    env = {**env, "NUMBA_CACHE_DIR": str(blocked / "numba"), "XDG_CACHE_HOME": str(blocked / "cache")}
+    out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    notes = [line for line in out.stderr.splitlines() if "cannot cache the compiled CPU step" in line]
+    assert len(notes) == 1 and "NUMBA_CACHE_DIR" in notes[0], out.stderr

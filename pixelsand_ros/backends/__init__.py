@@ -5,7 +5,8 @@ be left out of a step (``settling``); :func:`choose` and :func:`make` pick
 and build one. A backend's module is imported only when it is made, so the
 library runs without moderngl's EGL or numba where those are missing."""
 
-from .choice import Choice, automatic, choose, make
-from .interface import Backend, Explosion, StepParams
+from .choice import Choice, automatic, choose, compile_in_background, compiled_ready, fallback, make
+from .interface import Backend, Explosion, State, StepParams
 
-__all__ = ["Backend", "Choice", "Explosion", "StepParams", "automatic", "choose", "make"]
+__all__ = ["Backend", "Choice", "Explosion", "State", "StepParams", "automatic", "choose", "compile_in_background",
+           "compiled_ready", "fallback", "make"]

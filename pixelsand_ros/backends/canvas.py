@@ -11,7 +11,7 @@ from ..config import SimConfig
 from ..forces import active_families
 from ..model import (MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target, codes_to_speed, rest_speed2,
                      speed_color, speed_to_codes, step_dt)
-from .interface import Explosion
+from .interface import Explosion, State
 
 F32 = np.float32
 
@@ -183,6 +183,19 @@ class ArrayCanvas:
         self.intent.fill(NONE)
         self.delete.fill(NONE)
 
+    def export_state(self) -> State:
+        return State(self.color.copy(), self.vel.copy(), self.move.copy(), self.prev_filled.copy(),
+                     self.prev_rest.copy(), self.read_intent(), self.read_delete(), self.gone)
+
+    def import_state(self, state: State) -> None:
+        """Go on from another backend's state (Backend.export_state) as if it had run here."""
+        self.color = np.array(state.color, np.uint8, order="C")
+        self.vel = np.array(state.speed, self.vel.dtype, order="C")
+        self.move = np.array(state.move, self.move.dtype, order="C")
+        self.prev_filled, self.prev_rest = state.filled_before.copy(), state.rest_before.copy()
+        self.intent[:], self.delete[:] = state.intent, state.delete
+        self.gone = state.gone
+
     def read_color(self) -> np.ndarray:
         return self.color.copy()
 
@@ -232,6 +245,9 @@ class ArrayCanvas:
 
     def sync(self) -> None:
         """Steps run when called: nothing to wait for."""
+
+    def prepare(self) -> None:
+        """Nothing to compile (the compiled CPU backend overrides this)."""
 
     def active_fraction(self) -> float:
         return 1.0   # every step covers the whole canvas

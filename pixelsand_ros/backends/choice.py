@@ -55,6 +55,29 @@ def choose(cfg: SimConfig) -> Choice:
     return Choice(cfg.backend, "named in the configuration")
 
 
+def fallback(cfg: SimConfig) -> Choice:
+    """The backend that runs while the CPU step compiles: GL where a context can be made for this
+    canvas, else the numpy reference (both are ready at once)."""
+    from .gl import max_texture_size
+    try:
+        fits = max(cfg.width, cfg.height) <= min(MAX_SIDE, max_texture_size())
+    except GLUnavailableError:
+        fits = False
+    return Choice("gl" if fits else "numpy", "ready at once")
+
+
+def compiled_ready(cfg: SimConfig) -> bool:
+    """Whether the compiled CPU step for ``cfg``'s configuration is cached already (no compiling)."""
+    from .cpu.warm import ready
+    return ready(cfg)
+
+
+def compile_in_background(cfg: SimConfig):
+    """The CPU backend for ``cfg``, compiled while something else runs (``cpu.warm.Compilation``)."""
+    from .cpu.warm import Compilation
+    return Compilation(cfg)
+
+
 def make(cfg: SimConfig, choice: Choice) -> Backend:
     """The backend object (ValueError if the canvas is larger than it takes)."""
     if choice.name == "numpy":

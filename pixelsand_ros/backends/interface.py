@@ -41,6 +41,22 @@ class StepParams:
     transfer_ratio: float = 0.4
 
 
+@dataclass(frozen=True)
+class State:
+    """A backend's whole state between two steps, as arrays: what another
+    backend needs to go on from it bit for bit (``export_state``,
+    ``import_state``: the hand-over while the CPU step compiles)."""
+
+    color: np.ndarray          # HxWx4 uint8
+    speed: np.ndarray          # HxWx2 float32 px/s, or int32 speed codes (rgba8)
+    move: np.ndarray           # HxWx2 float32 px, or int32 move codes (rgba8)
+    filled_before: np.ndarray  # HxW bool: the occupancy at the start of the last step (sliding reads it)
+    rest_before: np.ndarray    # HxW bool: the last step's rest flags (the rest rule's supports)
+    intent: np.ndarray         # HxW uint8: the last step's intents (a debug map)
+    delete: np.ndarray         # HxW uint8: the last step's delete signals (a debug map)
+    gone: int                  # particles that have left through open sides
+
+
 @runtime_checkable
 class Backend(Protocol):
     """A simulation's state and its step, on one kind of machine.
@@ -63,6 +79,10 @@ class Backend(Protocol):
 
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:
         """Reset the state: HxWx4 uint8 colours, HxWx2 float32 px/s speeds (0 where empty)."""
+
+    def prepare(self) -> None:
+        """Compile now what the steps and edits would compile on first use (GL programs, the
+        compiled CPU step), so that none of them waits for a compiler later."""
 
     def run(self, steps: list[StepParams]) -> None:
         """Run consecutive steps."""
@@ -87,6 +107,9 @@ class Backend(Protocol):
 
     def read_into(self, what: str, buffer) -> None:
         """``image``, ``speed`` or ``speed_color`` straight into a buffer of the right size."""
+
+    def export_state(self) -> State:
+        """The whole state, for another backend to go on from (the array backends ``import_state`` it)."""
 
     def particle_count(self) -> int: ...
 

@@ -35,6 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..compile_cache import CACHE
 from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
@@ -86,8 +87,19 @@ class Figures:
 
     def __init__(self, sim: Simulation, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int]) -> None:
         self.sim, self.loop, self.frames, self.counters = sim, loop, frames, counters
-        self.backend, self.backend_reason = sim.backend_name, sim.backend_reason
-        self.label, self.canvas = backend_label(sim), f"{sim.width}x{sim.height}"
+        self.canvas = f"{sim.width}x{sim.height}"
+
+    @property
+    def backend(self) -> str:
+        return self.sim.backend_name
+
+    @property
+    def backend_reason(self) -> str:
+        return self.sim.backend_reason
+
+    @property
+    def label(self) -> str:
+        return backend_label(self.sim)
 
     @property
     def paused(self) -> bool:
@@ -106,7 +118,8 @@ class Figures:
         return self.counters["frames"] + self.counters["idle_frames"]
 
     def figures(self) -> dict[str, Any]:
-        return {**self.counters, "threads": self.sim.threads, **self.loop.values()}
+        return {**self.counters, "threads": self.sim.threads, "compiling": int(self.sim.compiling),
+                **self.loop.values()}
 
     def particles(self) -> int:
         return self.sim.particle_count()
@@ -126,6 +139,7 @@ class PixelSandNode(Node):
         self.sim = self._make_simulation()
         initial = self._decode_image_param(self.p("image"))
         self.sim.load_image(initial)
+        self.sim.prepare()    # what the first steps would compile (or load) now, before the first frame
         reliability = (ReliabilityPolicy.BEST_EFFORT if self.p("reliability") == "best_effort"
                        else ReliabilityPolicy.RELIABLE)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p("depth"), reliability=reliability)
@@ -134,6 +148,7 @@ class PixelSandNode(Node):
                               on_load=self._loaded)
         self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish)
         self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
+        self._backend_seen = self.sim.backend_name
         self.timer = None
         self._make_timer()
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -141,7 +156,8 @@ class PixelSandNode(Node):
         self.get_logger().info(
             f"pixelsand: {self.sim.width}x{self.sim.height} {self.sim.config.precision} on "
             f"{backend_label(self.sim)} ({self.sim.backend_reason}), {self.sim.particle_count()} particles, "
-            f"{self.p('rate'):g} Hz; shaders from {share_dir()}")
+            f"{self.p('rate'):g} Hz; shaders from {share_dir()}" + (f"; {CACHE.note}" if self.sim.compiling or
+                                                                       self.sim.backend_name == "cpu" else ""))
 
     # -- the frame loop ----------------------------------------------------------------
     def _now(self) -> float:
@@ -151,6 +167,9 @@ class PixelSandNode(Node):
     def _on_tick(self) -> None:
         now = self.get_clock().now()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
+        if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
+            self._backend_seen = self.sim.backend_name
+            self.get_logger().info(f"pixelsand: now on {backend_label(self.sim)} ({self.sim.backend_reason})")
         if failed is not None:
             tag, reason = failed
             self.refusals.refuse(tag, reason)
@@ -252,7 +271,7 @@ class PixelSandNode(Node):
         try:
             cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces)
             self.scene = replace(self.scene, config=cfg, image=self.p("image"))
-            return Simulation(cfg)
+            return Simulation(cfg, background_compile=True)    # frames from the first tick: see backend_reason
         except (ValueError, GLUnavailableError) as exc:
             raise StartupError(str(exc)) from None
 

@@ -9,18 +9,21 @@ new state into a second set of arrays and swaps.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
 from ...compiled import Floats, Rgba8
 from ...config import SimConfig
+from ...forces import StepClock, active_families
 from ...model import clamp_target, rest_speed2, step_dt
 from ..canvas import ArrayCanvas, explosion_box
-from ..interface import Backend, StepParams
+from ..interface import Backend, Explosion, StepParams
 from ..settling import forces_key, leaves_settled, neutral, settled_under
 from . import forcing as F
 from . import sweep as S
@@ -35,6 +38,17 @@ PARTICLE_COST = 5
 #: rows around an unsettled particle that a step may change (a particle's pushes reach a row, the
 #: supports it reads another)
 SETTLE_REACH = 2
+
+
+def sample_step(cfg: SimConfig) -> StepParams:
+    """A step's inputs for ``cfg``, of the types a real step's have (their values do not matter)."""
+    dtype = np.int32 if cfg.precision == "rgba8" else np.float32
+    clock = StepClock(t=0.0, dt=float(step_dt(cfg.max_speed)), steps=0, width=cfg.width, height=cfg.height,
+                      max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8",
+                      increment=lambda accel, key: np.zeros(2, dtype))
+    return StepParams(scan_order=0, gravity=np.zeros(2, dtype),
+                      forces={family.name: family.records(members, clock)
+                              for family, members in active_families(cfg.forces)})
 
 
 def available_threads() -> int:
@@ -146,6 +160,10 @@ class CompiledBackend(ArrayCanvas, Backend):
         super().shift(dx, dy)
         self._touch_all()
 
+    def import_state(self, state) -> None:
+        super().import_state(state)
+        self._touch_all()    # (it knows nothing of which rows have settled)
+
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         placed = super().stamp(rgba, x, y, speed)
         self.busy[max(0, y):max(0, y + rgba.shape[0])] = 1
@@ -171,20 +189,15 @@ class CompiledBackend(ArrayCanvas, Backend):
         modes = self._row_modes(p)
         if self.idle_rows == len(modes):
             return False    # every row settled or empty, in both buffers: nothing to do, nothing to swap
-        src = self._buffers(self.color, self.vel, self.move, self.prev_filled, self.prev_rest)
-        dst = self._buffers(self.color_out, self.vel_out, self.move_out, self.filled_out, self.rest_out)
-        maps = S.Maps(self.intent, self.delete, self.busy_out, self.row_grains)
-        steps = self._steps([p])
-        forces = self._forces([p]) if self.families else None
+        forcing, sweep = self._calls([p], modes)
 
         def band(b: int) -> int:
-            r0, r1 = self.band_rows[b], self.band_rows[b + 1]
-            if forces is not None:
-                F.forces_band(r0, r1, 0, src, self.held, self.columns, self.counts, steps, self.prec, forces, modes)
+            rows = self.band_rows[b], self.band_rows[b + 1]
+            if forcing is not None:
+                F.forces_band(*rows, *forcing)
                 if self.bands > 1:
                     self._forces_done.wait()
-            return S.sweep_band(r0, r1, 0, src, dst, self.held, maps, self.rings[b], steps, self.prec, self.rules,
-                                modes)
+            return S.sweep_band(*rows, *sweep(b))
         others = [self._pool.submit(band, b) for b in range(1, self.bands)]
         gone = band(0) + sum(job.result() for job in others)
         self.gone += int(gone)
@@ -196,6 +209,40 @@ class CompiledBackend(ArrayCanvas, Backend):
         self.busy, self.busy_out = self.busy_out, self.busy
         self._balance(modes)
         return True
+
+    def _calls(self, steps: list[StepParams], modes: np.ndarray) -> tuple:
+        """The arguments of the force phase (None without a force family) and of band b's sweep
+        (a function of b), after the rows, for steps k = 0 ... of the batch."""
+        src = self._buffers(self.color, self.vel, self.move, self.prev_filled, self.prev_rest)
+        dst = self._buffers(self.color_out, self.vel_out, self.move_out, self.filled_out, self.rest_out)
+        maps = S.Maps(self.intent, self.delete, self.busy_out, self.row_grains)
+        inputs = self._steps(steps)
+        forcing = ((0, src, self.held, self.columns, self.counts, inputs, self.prec, self._forces(steps), modes)
+                   if self.families else None)
+        return forcing, lambda b: (0, src, dst, self.held, maps, self.rings[b], inputs, self.prec, self.rules, modes)
+
+    def entry_points(self) -> list[tuple]:
+        """Every compiled function a step of this configuration calls, with the argument types it
+        calls it with."""
+        forcing, sweep = self._calls([sample_step(self.cfg)], np.zeros(self.cfg.height, np.uint8))
+        calls = [(S.sweep_band, (0, 0, *sweep(0))), (S.explode, self._explosion_args(Explosion(0, 0, 0, 1), 0, 0, 0, 0))]
+        if forcing is not None:
+            calls.append((F.forces_band, (0, 0, *forcing)))
+        return [(function, tuple(numba.typeof(a) for a in args)) for function, args in calls]
+
+    @staticmethod
+    def entry_key(entry_points: list[tuple]) -> str:
+        """The compiled code a configuration needs, as a key: a hash of the entry points' types."""
+        text = "\n".join(f"{function.__name__}{signature}" for function, signature in entry_points)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def prepare(self) -> str:
+        """Compile, or load from the disk cache, every compiled function a step of this
+        configuration calls, so that no step waits for numba; returns their :meth:`entry_key`."""
+        entry_points = self.entry_points()
+        for function, signature in entry_points:
+            function.compile(signature)
+        return self.entry_key(entry_points)
 
     @staticmethod
     def _buffers(color, vel, move, filled, rest) -> S.Buffers:
@@ -262,13 +309,16 @@ class CompiledBackend(ArrayCanvas, Backend):
         self.active_rows = int(np.count_nonzero(run))
         return modes
 
+    def _explosion_args(self, e: Explosion, x0: int, y0: int, x1: int, y1: int) -> tuple:
+        return (self.color, self.vel, self.prev_rest, np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1),
+                                                                np.float64), self.prec)
+
     def _explode(self, e) -> None:
         """The reference's bounding box, then the compiled update inside it."""
         x0, y0, x1, y1 = explosion_box(e, *self.color.shape[:2])
         if x0 >= x1 or y0 >= y1:
             return
-        S.explode(self.color, self.vel, self.prev_rest,
-                  np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1), np.float64), self.prec)
+        S.explode(*self._explosion_args(e, x0, y0, x1, y1))
         self.busy[y0:y1] = 1     # what it pushes no longer rests
 
 

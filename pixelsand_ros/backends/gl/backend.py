@@ -22,9 +22,9 @@ import numpy as np
 
 from ...config import SimConfig
 from ...forces import active_families
-from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target,
-                    codes_to_speed, rest_speed2, speed_to_codes, step_dt)
-from ..interface import Backend, Explosion, StepParams
+from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, SPEED_CODE_MAX,
+                     clamp_target, codes_to_speed, rest_speed2, speed_to_codes, step_dt)
+from ..interface import Backend, Explosion, State, StepParams
 from ..settling import forces_key, leaves_settled, settled_under
 from .context import create_context
 from .passes import Pass
@@ -326,6 +326,17 @@ class GLBackend(Backend):
         m = self._read_state()[..., 2:]
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.rgba8 else m.copy()
 
+    def export_state(self) -> State:
+        """The state as arrays. The last step's codes hold what the reference keeps in arrays: the
+        occupancy at the start of that step (a code, 0: empty) and its rest flags (REST_BIT); right
+        after a load or an edit that is the current occupancy, with nothing resting."""
+        state = self._read_state()    # (float px/s and px, or int32 codes)
+        speed, move = state[..., :2].copy(), state[..., 2:].copy()
+        before = self._read(self._intent(0 if self.at.fresh else 1), np.uint8, 1)[..., 0]
+        rest = np.zeros(before.shape, bool) if self.at.fresh else (before & REST_BIT) != 0
+        return State(self.read_color(), speed, move, (before & CODE_MASK) != 0, rest, self.read_intent(),
+                     self.read_delete(), self.gone)
+
     def read_intent(self) -> np.ndarray:
         stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
         return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
@@ -438,6 +449,12 @@ class GLBackend(Backend):
         for family, _ in self._families:
             family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
                                 self.rgba8)
+
+    def prepare(self) -> None:
+        """The programs otherwise compiled on first use: explosions, stamps (emitters), shifts and
+        the delete-map view (each a GL shader compile, a tenth of a second or more on llvmpipe)."""
+        for name in ("explode", "stamp", "shift", "delete_map"):
+            self._lazy(name)
 
     def _lazy(self, name: str) -> Pass:
         """A program compiled on first use (features a scene may never touch)."""

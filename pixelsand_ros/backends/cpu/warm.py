@@ -1,0 +1,146 @@
+"""The compiled CPU step, made before it is needed.
+
+numba compiles a configuration's step the first time it runs: seconds, with
+its compiler holding the GIL. :func:`warm` compiles it (or loads it from the
+disk cache) without running a step, and leaves a mark beside the cache, so
+that :func:`ready` can later tell without compiling. :class:`Compilation`
+does that in a child process while a simulation runs on another backend,
+then builds the CPU backend on a thread of its own, so that the one taking
+it over (``Simulation``) waits for nothing. ``python -m
+pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
+SimConfig from stdin.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from ...compile_cache import CACHE
+from ...config import SimConfig
+from .backend import CompiledBackend
+
+#: a canvas this size has the same compiled types as any other (what warming needs)
+TINY = 8
+#: how often (s) a thread holding the GIL hands it over while compiled code loads (Python's default: 0.005)
+LOADING_SWITCH_INTERVAL_S = 0.0005
+
+
+def _tiny(cfg: SimConfig) -> SimConfig:
+    return replace(cfg, width=TINY, height=TINY, threads=1, backend="cpu")
+
+
+def _mark(key: str) -> Path | None:
+    return None if CACHE.path is None else CACHE.path / f"ready-{key}"
+
+
+def variant_key(cfg: SimConfig) -> str:
+    """What compiled code a configuration needs, as a key (compiling nothing)."""
+    backend = CompiledBackend(_tiny(cfg), 1)
+    try:
+        return backend.entry_key(backend.entry_points())
+    finally:
+        backend.close()
+
+
+def warm(cfg: SimConfig) -> float:
+    """Compile (or load from the disk cache) the CPU step for ``cfg``'s configuration and mark it
+    ready; returns the seconds it took."""
+    start = time.perf_counter()
+    backend = CompiledBackend(_tiny(cfg), 1)
+    try:
+        key = backend.prepare()
+    finally:
+        backend.close()
+    mark = _mark(key)
+    if mark is not None:
+        mark.touch()
+    return time.perf_counter() - start
+
+
+def ready(cfg: SimConfig) -> bool:
+    """Whether ``cfg``'s compiled step is in the disk cache (warmed here or by another process)."""
+    mark = _mark(variant_key(cfg))
+    return mark is not None and mark.exists()
+
+
+class Compilation:
+    """A configuration's CPU backend, made while something else runs: the step compiled in a
+    child process (at a lower priority) into the disk cache, then the backend built and its
+    compiled code loaded on a thread of this process. Where nothing can be cached, the thread
+    compiles it here instead (numba's compiler then shares the GIL with the caller).
+
+    :attr:`backend` is the CPU backend once :meth:`done`, or None, with :attr:`error` saying why.
+    """
+
+    def __init__(self, cfg: SimConfig) -> None:
+        self.cfg = cfg
+        self.backend: CompiledBackend | None = None
+        self.error = ""
+        self.seconds = 0.0
+        self._child: subprocess.Popen | None = None
+        self._cancelled = False
+        self._started = time.perf_counter()
+        self._thread = threading.Thread(target=self._run, name="pixelsand-compile", daemon=True)
+        self._thread.start()
+
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def _run(self) -> None:
+        try:
+            if CACHE.path is not None:
+                self._compile_in_child()
+            if not self._cancelled:
+                self.backend = self._load()
+        except Exception as exc:  # noqa: BLE001 - reported to the simulation, which goes on without it
+            self.error = f"{type(exc).__name__}: {exc}"
+        self.seconds = time.perf_counter() - self._started
+
+    def _load(self) -> CompiledBackend:
+        """The backend, its compiled code loaded: some 0.2 s, mostly Python holding the GIL, so
+        this thread hands the GIL over more often meanwhile (sys.setswitchinterval) and the
+        caller's frames are not held up."""
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(LOADING_SWITCH_INTERVAL_S)
+        try:
+            backend = CompiledBackend(self.cfg, self.cfg.threads)
+            backend.prepare()
+            return backend
+        finally:
+            sys.setswitchinterval(interval)
+
+    def _compile_in_child(self) -> None:
+        self._child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        _, err = self._child.communicate(pickle.dumps(self.cfg))
+        if self._child.returncode != 0 and not self._cancelled:
+            lines = err.decode(errors="replace").strip().splitlines()
+            raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
+
+    def cancel(self) -> None:
+        """Stop (a child process still compiling is ended), and give back a backend already made."""
+        self._cancelled = True
+        if self._child is not None and self._child.poll() is None:
+            self._child.kill()
+        self._thread.join(timeout=5.0)
+        if self.backend is not None:
+            self.backend.close()
+            self.backend = None
+
+
+def main() -> int:
+    """The child: warm the configuration pickled on stdin, at a low priority."""
+    os.nice(10)
+    warm(pickle.loads(sys.stdin.buffer.read()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
