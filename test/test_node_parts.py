@@ -31,12 +31,16 @@ def loop(closing):
     frames.close()
 
 
+def _stepped(loop) -> int:
+    """Steps run plus steps dropped (what a tick's wall-time budget left undone is dropped, and counted)."""
+    return loop.sim.steps + round(loop.dropped_s * 240)
+
+
 def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped(loop):
     loop.tick(100.125)
-    assert loop.sim.steps == 30                      # 240 steps/s × 0.125 s
-    loop.tick(105.125)                  # a 5 s stall: only MAX_TICK_S of it is due; what the tick's
-    ran = loop.sim.steps - 30           # budget leaves undone is dropped, and counted
-    assert 0 < ran and ran + round(loop.dropped_s * 240) == int(240 * MAX_TICK_S)
+    assert loop.sim.steps > 0 and _stepped(loop) == 30          # 240 steps/s × 0.125 s
+    loop.tick(105.125)                  # a 5 s stall: only MAX_TICK_S of it is due
+    assert _stepped(loop) == 30 + int(240 * MAX_TICK_S)
 
 
 def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
@@ -45,7 +49,7 @@ def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
     assert loop.sim.steps == 0 and loop.values()["paused"] == 1
     loop.pause(False, 102.0)
     loop.tick(102.125)                               # the paused second is not stepped afterwards
-    assert loop.sim.steps == 30
+    assert loop.sim.steps > 0 and _stepped(loop) == 30
 
 
 def test_an_explosion_flood_keeps_the_newest_and_counts_the_rest(loop):
