@@ -15,7 +15,7 @@
     max_speed: 240.0
     # 32-bit speed and move, or the original's 8-bit encoding; one of: float, rgba8; read-only: fixed at start
     precision: float
-    # uniform acceleration [x, y], x right, y down (plus ~/force); px/s²; two numbers, each in [-1000000000, 1000000000], also with ~/force added
+    # uniform acceleration [x, y], x right, y down (plus ~/force; taken from ~/imu instead once it speaks while imu_scale > 0); px/s²; two numbers, each in [-1000000000, 1000000000], also with ~/force added
     gravity: [0.0, 300.0]
     # share of a blocked mover's speed passed to the particle it hits; [0, 1]
     transfer_ratio: 0.4
@@ -29,7 +29,7 @@
     backend: auto
     # worker threads of the CPU backend; 0 = every core the process may use; [0, 256]; read-only: fixed at start
     threads: 0
-    # granular sliding: blocked sand takes a free diagonal, so it piles; read-only: fixed at start
+    # granular sliding: blocked sand takes a free move 45° off its own, so it piles; read-only: fixed at start
     sliding: true
     # the rest rule: settled sand rests until pushed and costs nothing; read-only: fixed at start
     resting: true
@@ -55,5 +55,9 @@
     encoding: rgba8
     # fading trails on ~/image only, never in the state: the fade per frame; 0 = off; [0, 0.99]
     speed_lines: 0.0
+    # gravity from ~/imu (sensor_msgs/Imu): px/s² of gravity per m/s² of measured linear acceleration; 0 = off (gravity from the gravity parameter); [0, 1000000] px/s² per m/s²
+    imu_scale: 0.0
+    # the ~/imu axes that point along image x (right) and image y (down); a leading - flips one; each one of: x, -x, y, -y, z, -z; 2 values on different axes
+    imu_axes: [-y, -z]
     # seconds between status log lines; 0 = none; [0, 3600] s
     status_period: 0.0

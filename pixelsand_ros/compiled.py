@@ -97,7 +97,7 @@ class Floats(NamedTuple):
 
     max2: np.float32       # max_speed²
     target: np.float32     # what a clamped speed is scaled to (model.clamp_target)
-    dt: np.float32         # the step's length
+    half_dt: np.float32    # half the step's length
     rest2: np.float32      # the rest rule's speed² (model.rest_speed2)
 
 
@@ -219,19 +219,20 @@ def _slow_c(prec, vx, vy):
 slow = by_precision("slow", _slow_f, _slow_c)
 
 
-def _accumulate_f(prec, m, v):
-    m = m + v * prec.dt
+def _accumulate_f(prec, m, v0, v1):
+    m = m + (v0 + v1) * prec.half_dt
     step = np.int64(m >= F32(0.5)) - np.int64(m <= F32(-0.5))
     return step, m - F32(step)
 
 
-def _accumulate_c(prec, m, v):
-    m = m + 2 * v
+def _accumulate_c(prec, m, v0, v1):
+    m = m + 2 * v1
     step = np.int64(m >= HALF_MOVE) - np.int64(m <= -HALF_MOVE)
     return step, np.int32(m - step * MOVE_CODES_PER_PX)
 
 
-#: move += the step's travel; returns (intent −1/0/1, the move after giving up that pixel)
+#: move += the step's travel from the speeds before (v0) and after (v1) the forces; returns
+#: (intent −1/0/1, the move after giving up that pixel)
 accumulate = by_precision("accumulate", _accumulate_f, _accumulate_c)
 
 

@@ -145,12 +145,13 @@ class SimConfig:
     threads
         Worker threads of the CPU backend; 0: every core the process may use.
     sliding
-        Granular sliding: a particle whose vertical move is blocked by a
-        particle may take a free diagonal instead, so sand forms piles.
+        Granular sliding: a particle whose unit move is blocked by a
+        particle may take a free move 45° off it instead (the side first by
+        a per-pixel coin), so sand forms piles whichever way gravity points.
     resting
         The rest rule: a particle pushed into a closed wall or into a
-        resting particle loses the speed component into it (vertically only
-        where sliding would find no free diagonal either). One so pressed
+        resting particle loses the speed component into it (only where
+        sliding would find neither move 45° off it free either). One so pressed
         and left with at most one 8-bit speed code (max_speed/127) rests:
         its speed is zeroed and it does not move. It stays resting while the
         supports take every speed it is given. Resting particles are solid
@@ -177,7 +178,8 @@ class SimConfig:
     precision: str = setting("float", "string", "32-bit speed and move, or the original's 8-bit encoding",
                              live=False, choices=PRECISIONS, scene="precision")
     gravity: tuple[float, float] = setting(
-        (0.0, 300.0), "double[]", "uniform acceleration [x, y], x right, y down (plus ~/force)", "px/s²",
+        (0.0, 300.0), "double[]", "uniform acceleration [x, y], x right, y down (plus ~/force; taken from ~/imu "
+        "instead once it speaks while imu_scale > 0)", "px/s²",
         constraint=f"two numbers, each in [-{show_number(GRAVITY_LIMIT)}, {show_number(GRAVITY_LIMIT)}], also "
                    "with ~/force added", check=_gravity, scene="gravity")
     transfer_ratio: float = setting(0.4, "double", "share of a blocked mover's speed passed to the particle it hits",
@@ -193,7 +195,8 @@ class SimConfig:
                            "or gl, cpu, numpy (the reference) by name", live=False, choices=BACKEND_CHOICES)
     threads: int = setting(0, "int", "worker threads of the CPU backend; 0 = every core the process may use",
                            live=False, bounds=(0, MAX_THREADS))
-    sliding: bool = setting(False, "bool", "granular sliding: blocked sand takes a free diagonal, so it piles",
+    sliding: bool = setting(False, "bool",
+                            "granular sliding: blocked sand takes a free move 45° off its own, so it piles",
                             live=False, scene="sliding")
     resting: bool = setting(False, "bool", "the rest rule: settled sand rests until pushed and costs nothing",
                             live=False, scene="resting")

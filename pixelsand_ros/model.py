@@ -17,6 +17,11 @@ RING: tuple[tuple[int, int], ...] = (
     (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
 )
 
+#: Granular sliding: a unit move in ring direction k that a particle blocks turns by 45° to a free
+#: neighbouring direction, k + SLIDE_TURN first where the pixel's coin (pixel_coin) is 1 and
+#: k - SLIDE_TURN first where it is 0 (for a move down: the down-right diagonal first on a 1).
+SLIDE_TURN = -1
+
 #: Intent / delete-signal codes besides a ring index 0..7.
 NONE = 8      # no move (or a move blocked by a wall)
 LEAVE = 9     # moves out through an open side and is gone

@@ -164,7 +164,7 @@ _EXPLOSION_RANGES = {"at": (0.0, MAX_SCENE_TIME), "x": (-1.0, 2.0), "y": (-1.0, 
 MAX_EMITTER_RATE = 1e6        # particles/s
 #: entries per list (explosions, emitters, forces) a scene may have
 MAX_ENTRIES = 64
-#: firings of one timed explosion in one frame at most; more (a long frame) are dropped
+#: firings of one timed explosion in one stretch of steps at most; more (a long frame) are dropped
 MAX_FIRINGS_PER_FRAME = 8
 #: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
 _FORCE_COMMON = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
@@ -354,14 +354,18 @@ def default_scene() -> Scene:
 
 class SceneRunner:
     """Drives a :class:`Simulation` through a scene's timed explosions and
-    emitters frame by frame. ``emitted`` counts the particles its emitters
+    emitters frame by frame, for the simulated time it steps: what falls in a
+    stretch of it happens just before that stretch is stepped, and time a
+    capped or cut frame drops is dropped for the scene too (so a scene does
+    not depend on the machine). ``emitted`` counts the particles its emitters
     placed, so a closed scene keeps start + emitted particles."""
 
     def __init__(self, scene: Scene, sim) -> None:
         self.scene = scene
         self.sim = sim
         self.emitted = 0
-        self.explosions_dropped = 0   # firings beyond MAX_FIRINGS_PER_FRAME in one frame
+        self.exploded = 0             # timed explosions fired
+        self.explosions_dropped = 0   # firings beyond MAX_FIRINGS_PER_FRAME in one stretch
         self.restart()
 
     def schedule(self, t0: float, t1: float) -> None:
@@ -371,25 +375,27 @@ class SceneRunner:
             self.explosions_dropped += max(0, fires - MAX_FIRINGS_PER_FRAME)
             for _ in range(min(fires, MAX_FIRINGS_PER_FRAME)):
                 self.sim.explode(*e.in_pixels(self.sim.width, self.sim.height))
+                self.exploded += 1
 
     def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
                 deadline: float | None = None):
-        """Queue what fires during the frame, then advance the simulation by it
-        (see :meth:`Simulation.advance` for the cap and the deadline)."""
-        end = self.sim.sim_time - self._origin + seconds * time_scale
-        if end > self._until:   # time dropped by a capped frame is not replayed
-            self.schedule(self._until, end)
-            self._emit(self._until, end)
-            self._until = end
-        return self.sim.advance(seconds, time_scale, max_substeps, deadline)
+        """Advance the simulation by a frame (see :meth:`Simulation.advance` for the cap and the
+        deadline), the scene's explosions and emitters with it."""
+        return self.sim.advance(seconds, time_scale, max_substeps, deadline, before_steps=self._happen)
+
+    def _happen(self, t0: float, t1: float) -> None:
+        """What the scene makes happen in the simulated interval (t0, t1] about to be stepped."""
+        a, b = t0 - self._origin, t1 - self._origin
+        self.schedule(a, b)
+        self._emit(a, b)
 
     def _emit(self, t0: float, t1: float) -> None:
         """Spawn what each emitter owes for (t0, t1]; fractions carry over."""
         w, h = self.sim.width, self.sim.height
         for k, e in enumerate(self.scene.emitters):
             due = e.rate * e.active_time(t0, t1) + self._carry[k]
-            n = int(due)
-            self._carry[k] = due - n
+            n = int(due + 1e-9)    # (times are step counts over max_speed: 149.99999… is 150 due)
+            self._carry[k] = max(0.0, due - n)
             if n == 0:
                 continue
             x0, y0, x1, y1 = e.pixels(w, h)
@@ -405,6 +411,5 @@ class SceneRunner:
     def restart(self) -> None:
         """Scene time 0 is now: the timeline starts again (after a reset)."""
         self._origin = self.sim.sim_time
-        self._until = 0.0    # explosions and emitters are done up to this scene time
         self._carry = [0.0] * len(self.scene.emitters)
         self._rngs = [np.random.default_rng([self.sim.config.seed, k]) for k in range(len(self.scene.emitters))]

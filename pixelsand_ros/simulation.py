@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -334,15 +334,20 @@ class Simulation:
         carry -= np.trunc(carry)
         return whole.astype(np.int32)
 
-    def advance(self, seconds: float, time_scale: float = 1.0,
-                max_substeps: int | None = None, deadline: float | None = None) -> FrameResult:
+    def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
+                deadline: float | None = None,
+                before_steps: Callable[[float, float], None] | None = None) -> FrameResult:
         """Advance by a frame of ``seconds`` real time.
 
         Runs seconds·time_scale·max_speed steps, carrying the fraction to the
         next frame. At most ``max_substeps`` run, and none is started after
         ``deadline`` (a ``time.perf_counter()`` instant); the rest is dropped
         and reported, so a slow machine falls behind by a bounded amount
-        instead of spiralling. A refused call changes nothing.
+        instead of spiralling. ``before_steps(t0, t1)`` is called before each
+        run of steps with the simulated interval they step (so what a scene
+        makes happen in time, emitters and timed explosions, happens for the
+        time that is stepped, and not for time dropped). A refused call
+        changes nothing.
         """
         seconds = check_range("seconds", seconds, 0.0, 1e6)
         time_scale = check_range("time_scale", time_scale, 0.0, 1e3)
@@ -357,10 +362,10 @@ class Simulation:
                              "give max_substeps to cap it")
         self._carry = wanted - n
         capped = n if max_substeps is None else min(n, max_substeps)
-        ran = self._step_until(capped, deadline)
+        ran = self._step_until(capped, deadline, before_steps)
         return FrameResult(steps=ran, dropped_s=(n - ran) / self._config.max_speed, cut=ran < capped)
 
-    def _step_until(self, n: int, deadline: float | None) -> int:
+    def _step_until(self, n: int, deadline: float | None, before_steps) -> int:
         """Run up to ``n`` steps, none started after ``deadline``; return how many ran.
 
         Steps go in chunks sized from the cost per step measured last (kept
@@ -368,7 +373,7 @@ class Simulation:
         one wait for the GL queue, and one that does not stops within about a
         chunk of the deadline."""
         if deadline is None:
-            self.step(n)
+            self._chunk(n, before_steps)
             return n
         ran = 0
         while ran < n:
@@ -377,11 +382,16 @@ class Simulation:
                 break
             fits = 1 if self._step_cost is None else int(0.75 * (deadline - start) / self._step_cost)
             take = max(1, min(n - ran, STEP_BATCH, fits))
-            self.step(take)
+            self._chunk(take, before_steps)
             self._backend.sync()
             ran += take
             self._step_cost = max((time.perf_counter() - start) / take, 1e-7)
         return ran
+
+    def _chunk(self, n: int, before_steps) -> None:
+        if before_steps is not None and n:
+            before_steps(self.sim_time, (self._steps + n) / self._config.max_speed)
+        self.step(n)
 
     # -- state out -------------------------------------------------------------
     def read_image(self) -> np.ndarray:

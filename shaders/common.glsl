@@ -77,7 +77,8 @@ SVEC2 transfer(float ratio, SVEC2 v) {
 }
 
 // move += 2v codes; returns the whole-pixel step and leaves the remainder in m
-int accumulate(inout int m, int v) {
+// (the original's update, from the speed after the forces; v0 is not used)
+int accumulate(inout int m, int v0, int v) {
     m = m + 2 * v;
     int step = int(m >= MOVE_CODES_PER_PX / 2) - int(m <= -(MOVE_CODES_PER_PX / 2));
     m = m - step * MOVE_CODES_PER_PX;
@@ -89,7 +90,7 @@ int accumulate(inout int m, int v) {
 #define SCALAR float
 #define STATE_FMT rgba32f
 #define STATE_IMG image2D
-uniform float u_dt;
+uniform float u_half_dt;     // half a step, s
 uniform float u_max2;          // max_speed²
 uniform float u_clamp_target;  // a hair under max_speed
 SVEC4 decode(vec4 b) { return b; }
@@ -115,8 +116,10 @@ SVEC2 transfer(float ratio, SVEC2 v) {
     return t;
 }
 
-int accumulate(inout float m, float v) {
-    precise float moved = m + v * u_dt;
+// move += (v0 + v1)·dt/2 from the speeds before and after the forces: exact for an acceleration
+// constant over the step
+int accumulate(inout float m, float v0, float v1) {
+    precise float moved = m + (v0 + v1) * u_half_dt;
     int step = int(moved >= 0.5) - int(moved <= -0.5);
     precise float rest = moved - float(step);
     m = rest;

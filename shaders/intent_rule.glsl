@@ -47,16 +47,17 @@ int pixel_coin(ivec2 p) {
 
 #ifdef SLIDING
 
-// occupancy at the start of the previous step (numpy_backend._slide says why)
+// occupancy at the start of the previous step (the reference's _slide says why)
 bool empty_before(ivec2 q) { return inside(q) && imageLoad(PREV_CODES, q).r == 0u; }
 
-// granular sliding: a vertical move blocked by a particle takes a free diagonal
+// granular sliding: a unit move in ring direction k blocked by a particle turns by 45° to a free
+// neighbouring direction, k + SLIDE_TURN first where the coin is 1, k - SLIDE_TURN first where it is 0
 uint slide(ivec2 p, ivec2 step, uint code) {
-    if (step.x != 0 || step.y == 0 || code >= 8u || empty_before(p + step)) return code;
-    int first = pixel_coin(p) == 1 ? 1 : -1;
+    if (code >= 8u || empty_before(p + step)) return code;
+    int turn = pixel_coin(p) == 1 ? SLIDE_TURN : -SLIDE_TURN;
     for (int i = 0; i < 2; ++i) {
-        ivec2 d = ivec2(i == 0 ? first : -first, step.y);
-        if (empty_before(p + d)) return MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
+        uint k = uint(int(code) + (i == 0 ? turn : -turn)) & 7u;
+        if (empty_before(p + RING[k])) return k;
     }
     return code;
 }
@@ -64,8 +65,8 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 
 #ifdef REST
 // The rest rule (SimConfig.resting): a speed component into a particle that
-// rested in the previous step is taken away, vertically only where sliding
-// would find no free diagonal either (closed walls take theirs in the wall
+// rested in the previous step is taken away, where sliding would find neither
+// direction 45° off it free either (closed walls take theirs in the wall
 // rule). A particle rests (its speed zeroed, no move) when it was pressed
 // into a support and is left with at most one 8-bit speed code of speed, or
 // when it rested before and is left with none: whatever a support does not
@@ -80,10 +81,13 @@ bool slow(SVEC2 v) { precise float m2 = v.x * v.x + v.y * v.y; return m2 <= u_re
 #endif
 bool rested_before(ivec2 q) { return !u_fresh && (imageLoad(PREV_CODES, q).r & REST_BIT) != 0u; }
 
-bool supported(ivec2 p, int dy) {
-    if (!rested_before(p + ivec2(0, dy))) return false;
+// whether the particle that rested last step at p + d (d a unit axis step) takes the speed
+// component into it: with sliding, only where neither direction 45° off d is free either
+bool supported(ivec2 p, ivec2 d) {
+    if (!rested_before(p + d)) return false;
 #ifdef SLIDING
-    if (empty_before(p + ivec2(1, dy)) || empty_before(p + ivec2(-1, dy))) return false;
+    ivec2 across = ivec2(d.y, d.x);
+    if (empty_before(p + d + across) || empty_before(p + d - across)) return false;
 #endif
     return true;
 }
@@ -93,7 +97,7 @@ bool supported(ivec2 p, int dy) {
 // returns its intent code as the intent texture stores it (code +
 // INTENT_BIAS, with REST_BIT when it rests).
 uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
-    SVEC2 v = s.xy;
+    SVEC2 v = s.xy, v0 = s.xy;    // (v0: before the forces, for the move's integrator)
     FORCES_SET          // the force families in use: set, then multiply, then add (the original's order)
     FORCES_MULTIPLY
     v = v + u_gravity;
@@ -104,8 +108,10 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v.y = wall(v.y, p.y == 0 && v.y < SCALAR(0), u_borders.z, pushed);
     v.y = wall(v.y, p.y == u_size.y - 1 && v.y > SCALAR(0), u_borders.w, pushed);
 #ifdef REST
-    if (v.y != SCALAR(0) && supported(p, v.y > SCALAR(0) ? 1 : -1)) { v.y = SCALAR(0); pushed = true; }
-    if (v.x != SCALAR(0) && rested_before(p + ivec2(v.x > SCALAR(0) ? 1 : -1, 0))) { v.x = SCALAR(0); pushed = true; }
+    bool sup_y = v.y != SCALAR(0) && supported(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
+    bool sup_x = v.x != SCALAR(0) && supported(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
+    if (sup_y) { v.y = SCALAR(0); pushed = true; }
+    if (sup_x) { v.x = SCALAR(0); pushed = true; }
 #endif
     v = clamp_speed(v);
 
@@ -123,7 +129,7 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     if (rests) v = SVEC2(0);
 #endif
     ivec2 step = ivec2(0);
-    if (!rests) step = ivec2(accumulate(mx, v.x), accumulate(my, v.y));
+    if (!rests) step = ivec2(accumulate(mx, v0.x, v.x), accumulate(my, v0.y, v.y));
     uint code = NONE;
     if (step != ivec2(0)) {
         ivec2 t = p + step;

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
+from sensor_msgs.msg import Image, Imu  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from .ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node  # noqa: E402
@@ -217,6 +217,62 @@ def test_force_changes_the_drift(client):
     client.spin_for(1.0)
     v = image_array(next_frame(client, "speed"))
     assert np.abs(v[..., 0]).max() < 1.0 and v[..., 1].max() > 50
+    client.node.destroy_publisher(pub)
+
+
+def _wait_gravity(c: Client, x: float, y: float) -> dict:
+    end = time.monotonic() + 15
+    while time.monotonic() < end:
+        s = latest_stats(c)
+        if math.isclose(s["gravity_x"], x, abs_tol=1e-6) and math.isclose(s["gravity_y"], y, rel_tol=1e-9):
+            return s
+    raise AssertionError(f"gravity never became ({x}, {y}): {s['gravity_x']}, {s['gravity_y']}")
+
+
+def test_imu_tilts_the_sand(client):
+    """~/imu, once imu_scale is set: gravity is minus the measured acceleration along the axes
+    imu_axes names; the robot rolled right (REP 103: +roll) makes the sand slide right."""
+    pub = client.node.create_publisher(Imu, f"{NODE}/imu", 10)
+    client.wait_for(lambda: pub.get_subscription_count() > 0, 10, "imu subscriber")
+    msg = Imu()
+    msg.linear_acceleration.z = 9.81          # level, at rest: the reaction to gravity points up
+    before = latest_stats(client)
+    pub.publish(msg)
+    _wait_received(client, "imu_received", before["imu_received"])
+    _wait_gravity(client, 0.0, 300.0)          # imu_scale 0: off, gravity from the parameter
+    assert set_param(client, "imu_scale", 20.0)[0]
+    _wait_gravity(client, 0.0, 20.0 * 9.81)    # the reading that had arrived is taken at once
+    roll = math.radians(30.0)                  # right side down: up is now towards the body's left (+y)
+    msg.linear_acceleration.y, msg.linear_acceleration.z = 9.81 * math.sin(roll), 9.81 * math.cos(roll)
+    pub.publish(msg)
+    gx, gy = 20.0 * 9.81 * math.sin(roll), 20.0 * 9.81 * math.cos(roll)
+    _wait_gravity(client, gx, gy)
+    client.call(Trigger, f"{NODE}/reset", Trigger.Request())
+    client.spin_for(0.4)
+    v = image_array(next_frame(client, "speed"))
+    moving = np.abs(v).sum(-1) > 0
+    assert moving.any() and v[moving][:, 0].mean() > 10      # sliding right as it falls
+
+    refused = latest_stats(client)["refused"]
+    bad = Imu()
+    bad.linear_acceleration.z = math.nan
+    no_accel = Imu()
+    no_accel.linear_acceleration.z = 9.81
+    no_accel.linear_acceleration_covariance[0] = -1.0         # sensor_msgs/Imu: no estimate of this field
+    huge = Imu()
+    huge.linear_acceleration.y = 1e8                          # 2e9 px/s²: over the limit
+    for m in (bad, no_accel, huge):
+        pub.publish(m)
+        refused = _wait_received(client, "refused", refused)["refused"]
+    _wait_gravity(client, gx, gy)                             # none of them changed gravity
+    for axes in (["x", "-x"], ["q", "y"], ["y"]):
+        ok, reason = set_param(client, "imu_axes", axes)
+        assert not ok and "imu_axes" in reason, reason
+    assert set_param(client, "imu_axes", ["y", "-z"])[0]      # the body's left is image right now
+    _wait_gravity(client, -gx, gy)
+    assert set_param(client, "imu_scale", 0.0)[0]
+    _wait_gravity(client, 0.0, 300.0)
+    assert set_param(client, "imu_axes", ["-y", "-z"])[0]
     client.node.destroy_publisher(pub)
 
 

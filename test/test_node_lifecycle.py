@@ -148,7 +148,8 @@ def _centre_x(msg, of_emitted: bool = False) -> float:
 def test_node_runs_the_scene_forces_and_emitters(tmp_path):
     path = _scene_file(tmp_path, "canvas: {width: 64, height: 48}\ngravity: [0.0, 0.0]\nimage: builtin:scatter\n"
                                  "forces: [{kind: accelerate, vector: [400.0, 0.0]}]\n"
-                                 "emitters: [{rect: [0.0, 0.0, 0.2, 0.2], rate: 300, colors: [[0, 0, 255], [0, 0, 255]]}]\n")
+                                 "emitters: [{rect: [0.0, 0.0, 0.2, 0.2], rate: 300, "
+                                 "colors: [[0, 0, 255], [0, 0, 255]]}]\n")
     with first_frame(f"scene:={path}", name="forced") as (_, c, _):
         c.subscribe(DiagnosticStatus, "/forced/stats", "stats")
         c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["sim_time"] > 1.5, 60,

@@ -113,8 +113,12 @@ def test_a_tiny_period_is_bounded_per_frame():
     with Simulation(scene.config) as s:
         s.load_image(builtin("pour", 32, 24))
         runner = SceneRunner(scene, s)
-        runner.advance(1.0, max_substeps=4)     # 238 firings fall due; at most 8 are kept
-        assert runner.explosions_dropped == 238 - 8
+        runner.advance(1.0, max_substeps=240)   # a second stepped in one stretch: 238 firings; 8 are kept
+        assert (runner.exploded, runner.explosions_dropped) == (8, 238 - 8)
+        runner.restart()
+        runner.advance(1.0, max_substeps=4)     # 4 steps of the second: the time dropped fires nothing
+        assert (runner.exploded - 8, runner.explosions_dropped) == (scene.explosions[0].fires_in(0.0, 4 / 240),
+                                                                    238 - 8)
 
 
 # -- image files -------------------------------------------------------------------------

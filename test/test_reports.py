@@ -39,10 +39,13 @@ def test_backends_report_the_same_error(quick_results, case):
         assert errors["gl"] == errors["cpu"] == errors["numpy"], errors
 
 
-def test_free_fall_error_is_the_integrators(quick_results):
-    """Symplectic Euler leaves y behind by g·t·dt/2: the measured error is that, not noise."""
-    r = accuracy.default_result(quick_results, "free_fall")
-    assert r.pos_at_1s_max == pytest.approx(200.0 * 1.0 / (2 * 240.0), rel=1e-3)
+@pytest.mark.parametrize("case", ["free_fall", "projectile"])
+def test_ballistic_error_is_float_rounding(quick_results, case):
+    """The move integrator is exact for constant acceleration (the mean of the speeds before and
+    after the forces): what is left of the error is float rounding, not the g·t·dt/2 = 0.417 px of
+    updating the position with the new speed alone."""
+    r = accuracy.default_result(quick_results, case)
+    assert r.pos_at_1s_max <= accuracy.BALLISTIC_POSITION_BOUND_PX, r
 
 
 def test_pareto_front_is_not_dominated(quick_results):

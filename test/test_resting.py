@@ -87,21 +87,22 @@ def test_what_pushes_a_settled_pile_wakes_it(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_a_still_particle_in_mid_air_is_not_a_support(backend):
     """With no gravity nothing rests on nothing: a grain thrown at a still one
-    passes on part of its speed, exactly as without the rest rule."""
-    img = np.zeros((8, 40, 4), np.uint8)
+    passes on part of its speed, exactly as without the rest rule. (The canvas is wide enough
+    that neither reaches a wall, where the rest rule does act.)"""
+    img = np.zeros((8, 64, 4), np.uint8)
     img[4, 5] = (255, 0, 0, 255)
     img[4, 20] = (0, 255, 0, 255)
-    speed = np.zeros((8, 40, 2), np.float32)
+    speed = np.zeros((8, 64, 2), np.float32)
     speed[4, 5] = (100.0, 0.0)
     results = []
     for resting in (False, True):
-        cfg = SimConfig(width=40, height=8, gravity=(0.0, 0.0), resting=resting, backend=backend)
+        cfg = SimConfig(width=64, height=8, gravity=(0.0, 0.0), resting=resting, backend=backend)
         with Simulation(cfg) as sim:
             sim.load_image(img, speed)
             sim.step(120)
             results.append(_state(sim))
             green = sim.read_image()[..., 1] == 255
-            assert np.nonzero(green)[1][0] > 20               # the still grain was pushed
+            assert 20 < np.nonzero(green)[1][0] < 63               # the still grain was pushed, not to the wall
     assert results[0] == results[1]
 
 

@@ -134,3 +134,23 @@ def test_emitter_rate_and_window(tmp_path):
             runner.advance(1 / 30)
         # 300/s for one second; a few land on a pixel already taken
         assert 280 <= runner.emitted <= 300 and sim.particle_count() == runner.emitted
+
+
+@pytest.mark.parametrize("name", ["fountain", "default"])
+def test_emitters_and_timed_explosions_keep_to_the_simulated_time_stepped(name):
+    """A frame capped so that half its time is dropped emits and explodes for the half it steps:
+    at the same simulated time, a run that drops half of every frame has emitted as much and
+    fired the same explosions as one that drops nothing."""
+    scene = load_scene(name).with_config(width=160, height=120, backend="numpy" if name == "default" else "cpu")
+    per_frame = round(scene.config.max_speed / 30)
+    figures = []
+    for cap, frames in ((None, 90), (per_frame // 2, 180)):
+        with Simulation(scene.config) as sim:
+            sim.load_image(scene.initial_image())
+            runner = SceneRunner(scene, sim)
+            dropped = sum(runner.advance(1 / 30, max_substeps=cap).dropped_s for _ in range(frames))
+            figures.append((sim.steps, dropped, runner.emitted, runner.exploded))
+    (steps, dropped_none, emitted, exploded), (capped_steps, dropped, capped_emitted, capped_exploded) = figures
+    assert steps == capped_steps and dropped_none == 0 and dropped == pytest.approx(steps / scene.config.max_speed)
+    assert abs(capped_emitted - emitted) <= 0.01 * emitted and capped_exploded == exploded
+    assert (emitted > 500) if name == "fountain" else (exploded >= 1)

@@ -36,7 +36,7 @@ class FloatArith:
         self.max_speed = F32(cfg.max_speed)
         self.max2 = self.max_speed * self.max_speed
         self.target = clamp_target(cfg.max_speed)
-        self.dt = step_dt(cfg.max_speed)
+        self.half_dt = F32(step_dt(cfg.max_speed) * F32(0.5))
         self.zero = F32(0)
         self.rest2 = rest_speed2(cfg.max_speed)
 
@@ -62,9 +62,11 @@ class FloatArith:
         """At most the rest rule's speed (model.rest_speed2)."""
         return vx * vx + vy * vy <= self.rest2
 
-    def accumulate(self, m, v):
-        """move += v·dt; returns (intent −1/0/1, move after giving up that pixel)."""
-        m = m + v * self.dt
+    def accumulate(self, m, v0, v1):
+        """move += (v0 + v1)·dt/2, the speeds before and after the forces: exact for an
+        acceleration constant over the step (v0·dt + a·dt²/2); returns (intent −1/0/1, move after
+        giving up that pixel)."""
+        m = m + (v0 + v1) * self.half_dt
         step = (m >= F32(0.5)).astype(np.int32) - (m <= F32(-0.5)).astype(np.int32)
         return step, m - step.astype(np.float32)
 
@@ -123,9 +125,11 @@ class Rgba8Arith:
     def reflect(self, v, factor: float):
         return -round_half_away(F32(factor) * v.astype(np.float32)).astype(np.int32)
 
-    def accumulate(self, m, v):
+    def accumulate(self, m, v0, v1):
+        """move += the speed after the forces (in codes: 1 code of speed moves 2 move codes a step;
+        the original's update, which this precision reproduces); returns (intent, move)."""
         half = MOVE_CODES_PER_PX // 2
-        m = m + 2 * v
+        m = m + 2 * v1
         step = (m >= half).astype(np.int32) - (m <= -half).astype(np.int32)
         return step, m - step * MOVE_CODES_PER_PX
 

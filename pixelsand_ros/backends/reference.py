@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import SimConfig
-from ..model import BORDER_CODES, LEAVE, NONE, RING, opposite, pixel_coin, scan_ring
+from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, scan_ring
 from .canvas import ArrayCanvas, explosion_box
 from .interface import Backend, Explosion, StepParams
 
@@ -57,8 +57,8 @@ class NumpyBackend(ArrayCanvas, Backend):
 
     def _step(self, p: StepParams) -> None:
         filled = self.color[..., 3] > 0
-        vx, vy, rest = self._forces(p, filled)
-        mx, my, intent = self._intent(p, filled, vx, vy, rest)
+        (v0x, v0y), (vx, vy), rest = self._forces(p, filled)
+        mx, my, intent = self._intent(p, filled, v0x, v0y, vx, vy, rest)
         nvx, nvy, src = self._move(p, filled, intent, vx, vy)
         self._delete(filled, intent, src, nvx, nvy, mx, my)
         self.prev_filled = filled
@@ -69,6 +69,7 @@ class NumpyBackend(ArrayCanvas, Backend):
         vx, vy = self.vel[..., 0].copy(), self.vel[..., 1].copy()
         for e in p.explosions:
             self._explode(e, filled, vx, vy)
+        before = vx.copy(), vy.copy()    # the speed before the forces (the move's integrator reads it)
         for family, _ in self.families:       # set, then multiply, then add (the original's order)
             vx, vy = family.reference_set(self, p.forces[family.name], vx, vy, p.salt)
         for family, _ in self.families:
@@ -107,20 +108,24 @@ class NumpyBackend(ArrayCanvas, Backend):
             still = (vx == 0) & (vy == 0)
             rest = filled & (rest | (pushed & a.slow(vx, vy)) | (self.prev_rest & still))
             vx, vy = np.where(rest, a.zero, vx), np.where(rest, a.zero, vy)
-        return np.where(filled, vx, a.zero), np.where(filled, vy, a.zero), rest
+        return before, (np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)), rest
 
     def _support(self, vx, vy, pushed):
         """The rest rule's support: a speed component into a particle that rested
-        in the previous step is taken away (vertically only where sliding would
-        find no free diagonal either). Marks ``pushed`` where it acts."""
-        zero, solid = self.arith.zero, self.prev_rest
-        sup_y = np.zeros_like(pushed)
-        for dy, moving in ((1, vy > 0), (-1, vy < 0)):
-            held = moving & neighbour(solid, 0, dy, False)
-            if self.cfg.sliding:    # off the canvas counts as occupied, as in _slide
-                held &= neighbour(self.prev_filled, 1, dy, True) & neighbour(self.prev_filled, -1, dy, True)
-            sup_y |= held
-        sup_x = ((vx > 0) & neighbour(solid, 1, 0, False)) | ((vx < 0) & neighbour(solid, -1, 0, False))
+        in the previous step is taken away, where sliding would find neither of
+        the two directions 45° off it free either. Marks ``pushed`` where it acts."""
+        zero, solid, filled = self.arith.zero, self.prev_rest, self.prev_filled
+        supported = []
+        for v, axis in ((vx, (1, 0)), (vy, (0, 1))):
+            held_any = np.zeros_like(pushed)
+            for sign, moving in ((1, v > 0), (-1, v < 0)):
+                dx, dy = axis[0] * sign, axis[1] * sign
+                held = moving & neighbour(solid, dx, dy, False)
+                if self.cfg.sliding:    # off the canvas counts as occupied, as in _slide
+                    held &= neighbour(filled, dx + dy, dy + dx, True) & neighbour(filled, dx - dy, dy - dx, True)
+                held_any |= held
+            supported.append(held_any)
+        sup_x, sup_y = supported
         pushed |= sup_y | sup_x
         return np.where(sup_x, zero, vx), np.where(sup_y, zero, vy)
 
@@ -147,10 +152,11 @@ class NumpyBackend(ArrayCanvas, Backend):
         vy[win] = np.where(hit, cy, vy[win])
         self.prev_rest[win] &= ~hit     # what it pushes no longer rests, nor supports (explode.glsl)
 
-    def _intent(self, p: StepParams, filled, vx, vy, rest):
+    def _intent(self, p: StepParams, filled, v0x, v0y, vx, vy, rest):
+        """The move accumulators (from the speeds before, v0, and after the forces) and the intents."""
         a = self.arith
-        ix, mx = a.accumulate(self.move[..., 0], vx)
-        iy, my = a.accumulate(self.move[..., 1], vy)
+        ix, mx = a.accumulate(self.move[..., 0], v0x, vx)
+        iy, my = a.accumulate(self.move[..., 1], v0y, vy)
         # a resting (or pinned) particle keeps its move and does not step
         mx, my = np.where(rest, self.move[..., 0], mx), np.where(rest, self.move[..., 1], my)
         ix, iy = np.where(rest, 0, ix), np.where(rest, 0, iy)
@@ -170,28 +176,23 @@ class NumpyBackend(ArrayCanvas, Backend):
         return mx, my, intent
 
     def _slide(self, p: StepParams, filled, intent, ix, iy):
-        """A vertical move blocked by a particle takes a free diagonal instead,
-        the left or right one first by a per-pixel coin.
+        """A unit move blocked by a particle turns by 45° to a free neighbouring
+        direction of the ring: k + SLIDE_TURN first where the per-pixel coin is
+        1, k - SLIDE_TURN first where it is 0 (model.SLIDE_TURN).
 
         ``filled`` is the occupancy at the start of the previous step (of this
         one right after a load): the GL step folds the intent phase into the
         previous step's last pass, where only that occupancy is complete. A
         slide into a pixel filled since is blocked like any move."""
-        vertical = (ix == 0) & (iy != 0) & (intent < 8)
-        ahead = np.zeros_like(filled)
-        for dy in (-1, 1):
-            ahead |= vertical & (iy == dy) & neighbour(filled, 0, dy, False)
-        coin = pixel_coin(self.xs, self.ys, p.salt)
+        turn = np.where(pixel_coin(self.xs, self.ys, p.salt) == 1, SLIDE_TURN, -SLIDE_TURN)
+        free = [neighbour(~filled, dx, dy, False) for dx, dy in RING]    # (off the canvas is not free)
         result = intent.copy()
-        decided = ~ahead
-        for first in (True, False):
-            side = np.where(coin == 1, 1, -1) * (1 if first else -1)
-            for dx in (-1, 1):
-                for dy in (-1, 1):
-                    free = neighbour(~filled, dx, dy, False)
-                    take = ~decided & (side == dx) & (iy == dy) & free
-                    result = np.where(take, _MOVE_INDEX[(dy + 1) * 3 + (dx + 1)], result)
-                    decided |= take
+        for k, (dx, dy) in enumerate(RING):
+            blocked = (intent == k) & neighbour(filled, dx, dy, False)
+            first, second = (k + turn) % 8, (k - turn) % 8
+            free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
+            free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])
+            result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
         return result
 
     def _move(self, p: StepParams, filled, intent, vx, vy):

@@ -1,5 +1,5 @@
 """What the node takes in besides parameters: ~/explosion, clicks on ~/image,
-~/force, ~/reset_image, and the ~/reset, ~/pause and ~/step services.
+~/force, ~/imu, ~/reset_image, and the ~/reset, ~/pause and ~/step services.
 
 Every input is checked where it arrives (for the value it makes together
 with the state, e.g. gravity plus ~/force); a refusal is warned about,
@@ -12,13 +12,14 @@ import math
 from typing import Any, Callable
 
 from geometry_msgs.msg import AccelStamped, Point, PointStamped
-from rclpy.qos import HistoryPolicy, QoSProfile
-from sensor_msgs.msg import Image
+from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import Image, Imu
 from std_srvs.srv import SetBool, Trigger
 
 from ..images.codec import check_image_fields, decode_image, parse_image_cdr
 from ..validate import GRAVITY_LIMIT, STRENGTH_LIMIT, check_vector, show_number
 from .frames import FrameLoop
+from .imu import image_gravity
 from .refusals import Refusals, guarded
 
 #: images decoded from files or messages: at most this many pixels (checked
@@ -32,12 +33,15 @@ SERVICE_HISTORY = 500
 OFF_CANVAS_MARGIN = 1.0
 
 
-def check_gravity(gravity, force) -> tuple[float, float]:
-    """gravity + ~/force, or ValueError unless each component stays within the limit."""
+def check_gravity(gravity, force, source: str = "gravity") -> tuple[float, float]:
+    """gravity + ~/force, or ValueError unless each component stays within the limit.
+
+    ``source`` names where the gravity comes from in the message (the parameter, or ~/imu).
+    """
     total = (gravity[0] + force[0], gravity[1] + force[1])
     if not all(abs(v) <= GRAVITY_LIMIT for v in total):
         g, f, t = ((show_number(float(a)), show_number(float(b))) for a, b in (gravity, force, total))
-        raise ValueError(f"gravity ({g[0]}, {g[1]}) plus ~/force ({f[0]}, {f[1]}) is ({t[0]}, {t[1]}); each "
+        raise ValueError(f"{source} ({g[0]}, {g[1]}) plus ~/force ({f[0]}, {f[1]}) is ({t[0]}, {t[1]}); each "
                          f"component must stay within ±{show_number(GRAVITY_LIMIT)} px/s²")
     return total
 
@@ -54,7 +58,8 @@ class Inputs:
     refusals
         Where refusals go.
     param
-        The node's parameters by name (explosion_strength, explosion_radius, gravity, rate).
+        The node's parameters by name (explosion_strength, explosion_radius, gravity, imu_scale,
+        imu_axes, rate).
     publish
         Publishes the canvas now (after a reset or a ~/step).
     """
@@ -68,11 +73,14 @@ class Inputs:
         self.param = param
         self.publish = publish
         self.force = (0.0, 0.0)   # ~/force, added to gravity
+        self.imu_accel: tuple[float, float, float] | None = None    # the latest ~/imu reading, m/s²
+        self._imu_pending = False  # a reading arrived since gravity was last set: set once per tick
         self.clock = node.get_clock()
         node.create_subscription(PointStamped, "~/explosion", self._on_explosion,
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EXPLOSION_HISTORY))
         node.create_subscription(Point, "~/image_mouse_left", self._on_click, 10)
         node.create_subscription(AccelStamped, "~/force", self._on_force, 10)
+        node.create_subscription(Imu, "~/imu", self._on_imu, qos_profile_sensor_data)
         # serialized: parsed and decoded off the executor (images.codec.parse_image_cdr says why)
         node.create_subscription(Image, "~/reset_image", self._on_reset_image, 2, raw=True)
         services = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_HISTORY)
@@ -80,9 +88,30 @@ class Inputs:
         node.create_service(SetBool, "~/pause", self._on_pause, qos_profile=services)
         node.create_service(Trigger, "~/step", self._on_step, qos_profile=services)
 
+    def gravity(self, scale: float | None = None, axes=None, accel=None) -> tuple[tuple[float, float], str]:
+        """The gravity before ~/force, and where it comes from: ~/imu's latest reading while
+        imu_scale > 0 and one has arrived, else the ``gravity`` parameter. ``scale``, ``axes``
+        and ``accel`` stand in for the current ones (to check a value before it is taken)."""
+        scale = self.param("imu_scale") if scale is None else scale
+        accel = self.imu_accel if accel is None else accel
+        if scale > 0 and accel is not None:
+            return image_gravity(accel, self.param("imu_axes") if axes is None else axes, scale), "gravity from ~/imu"
+        return tuple(self.param("gravity")), "gravity"
+
+    def total_gravity(self, **candidate) -> tuple[float, float]:
+        """:meth:`gravity` plus ~/force, or ValueError unless each component stays within the limit."""
+        gravity, source = self.gravity(**candidate)
+        return check_gravity(gravity, self.force, source)
+
     def update_gravity(self) -> None:
-        """The simulation's gravity: the ``gravity`` parameter plus ~/force."""
-        self.sim.set_gravity(check_gravity(self.param("gravity"), self.force))
+        """Set the simulation's gravity: :meth:`total_gravity`."""
+        self._imu_pending = False
+        self.sim.set_gravity(self.total_gravity())
+
+    def before_tick(self) -> None:
+        """Take the latest ~/imu reading (readings come faster than frames; one is enough a frame)."""
+        if self._imu_pending:
+            self.update_gravity()
 
     def queue_explosion(self, what: str, x: float, y: float, strength: float) -> None:
         """Queue an explosion at (x, y) px, or refuse it saying why."""
@@ -116,11 +145,29 @@ class Inputs:
     def _on_force(self, msg: AccelStamped) -> None:
         try:
             force = check_vector("force", (msg.accel.linear.x, msg.accel.linear.y), GRAVITY_LIMIT)
-            check_gravity(self.param("gravity"), force)
+            gravity, source = self.gravity()
+            check_gravity(gravity, force, source)
         except ValueError as exc:
             return self.refusals.refuse("force", str(exc))
         self.force = force
         self.update_gravity()
+
+    @guarded
+    def _on_imu(self, msg: Imu) -> None:
+        self.counters["imu_received"] += 1
+        a = msg.linear_acceleration
+        accel = (a.x, a.y, a.z)
+        if msg.linear_acceleration_covariance[0] == -1.0:   # sensor_msgs/Imu: "no estimate" of this field
+            return self.refusals.refuse("imu", "linear_acceleration_covariance[0] is -1: the message carries no "
+                                               "linear acceleration")
+        if not all(math.isfinite(v) for v in accel):
+            return self.refusals.refuse("imu", f"non-finite linear_acceleration {accel}; accepted: finite m/s²")
+        try:
+            self.total_gravity(accel=accel)
+        except ValueError as exc:
+            return self.refusals.refuse("imu", str(exc))
+        self.imu_accel = accel
+        self._imu_pending = True
 
     @guarded
     def _on_reset_image(self, raw: bytes) -> None:

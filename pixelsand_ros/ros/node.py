@@ -54,7 +54,7 @@ IDLE_REPUBLISH_S = 1.0
 COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
             "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
-            "images_replaced", "ticks_while_loading")
+            "images_replaced", "ticks_while_loading", "imu_received")
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY}
@@ -118,8 +118,9 @@ class Figures:
         return self.counters["frames"] + self.counters["idle_frames"]
 
     def figures(self) -> dict[str, Any]:
+        gravity = self.sim.config.gravity
         return {**self.counters, "threads": self.sim.threads, "compiling": int(self.sim.compiling),
-                **self.loop.values()}
+                "gravity_x": gravity[0], "gravity_y": gravity[1], **self.loop.values()}
 
     def particles(self) -> int:
         return self.sim.particle_count()
@@ -166,6 +167,7 @@ class PixelSandNode(Node):
     @guarded
     def _on_tick(self) -> None:
         now = self.get_clock().now()
+        self.inputs.before_tick()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
         if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
             self._backend_seen = self.sim.backend_name
@@ -223,10 +225,13 @@ class PixelSandNode(Node):
                 raise StartupError(f"parameter {name}: {exc}") from None
 
     def _check(self, name: str, value: Any, force: tuple[float, float] | None = None) -> None:
-        """ValueError unless ``value`` can be applied to ``name`` now."""
+        """ValueError unless ``value`` can be applied to ``name`` now; ``force``: the ~/force to
+        check with (given at start-up, before any input has arrived)."""
         PARAMS[name].validate(value)
         if name == "gravity":
             check_gravity(value, self.inputs.force if force is None else force)
+        elif name in ("imu_scale", "imu_axes") and force is None:   # with the latest ~/imu reading
+            self.inputs.total_gravity(**{name[len("imu_"):]: value})
         elif name == "image" and not value.startswith("builtin:"):
             image_file_size(value, IMAGE_MAX_PIXELS)     # the header only: decoding comes later
         elif name == "image" and value[len("builtin:"):] not in BUILTINS:
@@ -293,7 +298,7 @@ class PixelSandNode(Node):
     def _apply_parameters(self, params: list) -> None:
         for param in params:
             name, value = param.name, param.value
-            if name == "gravity":
+            if name in ("gravity", "imu_scale", "imu_axes"):
                 self.inputs.update_gravity()
             elif name in CONFIG_PARAMS:    # (live ones only: the rest are read-only)
                 self.sim.configure(**{name: value})

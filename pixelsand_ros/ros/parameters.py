@@ -20,6 +20,7 @@ from ..images import BUILTINS
 from ..images.codec import OUTPUT_ENCODINGS
 from ..scenes import Scene, builtin_scenes
 from ..validate import STRENGTH_LIMIT, is_int
+from . import imu
 
 #: a row of the table (the same kind of row as a SimConfig field's setting)
 Param = Setting
@@ -57,6 +58,12 @@ NODE_PARAMS: dict[str, tuple[Param, Any]] = {p.name: (p, default) for p, default
            name="encoding"), "rgba8"),
     (Param("double", "fading trails on ~/image only, never in the state: the fade per frame; 0 = off",
            bounds=(0.0, 0.99), name="speed_lines"), 0.0),
+    (Param("double", "gravity from ~/imu (sensor_msgs/Imu): px/s² of gravity per m/s² of measured linear "
+           "acceleration; 0 = off (gravity from the gravity parameter)", "px/s² per m/s²", bounds=(0.0, 1e6),
+           name="imu_scale"), 0.0),
+    (Param("string[]", "the ~/imu axes that point along image x (right) and image y (down); a leading - flips "
+           "one", choices=imu.AXES, constraint="2 values on different axes", check=imu.check_axes,
+           name="imu_axes"), list(imu.DEFAULT_AXES)),
     (Param("double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0),
            name="status_period"), 0.0),
 )}

@@ -31,6 +31,8 @@ DEFAULT = {"precision": "float", "max_speed": 240.0}   # the library's defaults
 DEFAULT_POSITION_BOUND_PX = 1.0
 #: and on its velocity error (px/s), for every case
 DEFAULT_VELOCITY_BOUND = 2.0
+#: the default setting's position error after 1 s in free fall and in flight (px): float rounding
+BALLISTIC_POSITION_BOUND_PX = 0.01
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,10 @@
 - ``lattice_closeness``: the share of noise-wind valley pixels within 1 px of
   a line of the noise lattice against that share over the whole canvas (1:
   the tracks do not follow the lattice).
+- ``turned_heap``: a block of sand poured under gravity turned by a multiple
+  of 90° (or 45°) and, turned back, compared with the same block poured down:
+  the same heap in distribution (column heights, slope) when nothing favours
+  "down".
 
 `pixelsand accuracy` reports them; the tests bound them by what chance allows
 for the sample size.
@@ -41,6 +45,10 @@ class Estimate:
 
     def row(self) -> dict:
         return {"mean": round(self.mean, 4), "stderr": round(self.stderr, 4), "samples": self.samples}
+
+
+def _estimate(values) -> Estimate:
+    return Estimate(float(np.mean(values)), float(np.std(values, ddof=1) / math.sqrt(len(values))), len(values))
 
 
 def contested_win_share(seeds: int, backend: str = "gl") -> Estimate:
@@ -76,8 +84,7 @@ def heap_offsets(seeds: int, backend: str = "gl") -> list[float]:
 
 
 def heap_offset(seeds: int, backend: str = "gl") -> Estimate:
-    offsets = heap_offsets(seeds, backend)
-    return Estimate(float(np.mean(offsets)), float(np.std(offsets, ddof=1) / math.sqrt(len(offsets))), seeds)
+    return _estimate(heap_offsets(seeds, backend))
 
 
 def lattice_closeness(noise: np.ndarray, cell: float) -> float:
@@ -96,8 +103,90 @@ def lattice_closeness(noise: np.ndarray, cell: float) -> float:
 
 def dune_lattice_closeness(seeds: int = 8) -> Estimate:
     """lattice_closeness of the dune scene's noise wind (320x240, cell 40) over seeds."""
-    values = [lattice_closeness(NoiseWind(260.0, cell=40, seed=s).noise(320, 240), 40) for s in range(seeds)]
-    return Estimate(float(np.mean(values)), float(np.std(values, ddof=1) / math.sqrt(seeds)), seeds)
+    return _estimate([lattice_closeness(NoiseWind(260.0, cell=40, seed=s).noise(320, 240), 40)
+                      for s in range(seeds)])
+
+
+TURN_SIZE = 128              # px: the square canvas of the turned pours
+TURN_BLOCK = (44, 84, 8, 88)  # x0, x1, y0, y1 of the block poured, px (3200 grains), in the "down" frame
+TURN_GRAVITY = 300.0         # px/s²
+TURN_STEPS = 2400
+
+
+def turned_heap(seed: int, quarter_turns: int = 0, backend: str = "cpu", diagonal: bool = False) -> np.ndarray:
+    """The heap a block makes under gravity turned by ``quarter_turns`` × 90° (counter-clockwise on
+    screen: 1 points to +x), with sliding and the rest rule, turned back so that it lies on the
+    floor: HxW bool. ``diagonal``: gravity at 45° between "down" and the quarter turn's direction
+    (the heap is then left as it lies)."""
+    n = TURN_SIZE
+    x0, x1, y0, y1 = TURN_BLOCK
+    down = np.zeros((n, n, 4), np.uint8)
+    down[y0:y1, x0:x1] = (200, 180, 120, 255)
+    # np.rot90 turns the picture counter-clockwise as stored (row 0 on top): "down" (+y) goes to +x
+    image = np.ascontiguousarray(np.rot90(down, quarter_turns))
+    angle = math.pi / 2 - quarter_turns * math.pi / 2 - (math.pi / 4 if diagonal else 0.0)
+    gravity = (round(TURN_GRAVITY * math.cos(angle), 6), round(TURN_GRAVITY * math.sin(angle), 6))
+    with Simulation(SimConfig(width=n, height=n, seed=seed, backend=backend, sliding=True, resting=True,
+                              gravity=gravity)) as sim:
+        sim.load_image(image)
+        sim.step(TURN_STEPS)
+        filled = sim.read_image()[..., 3] > 0
+    return filled if diagonal else np.rot90(filled, -quarter_turns)
+
+
+@dataclass(frozen=True)
+class TurnedHeaps:
+    """Heaps poured under gravity turned by a quarter turn, against heaps poured down.
+
+    ``height_diff``: per seed, the mean |column height difference| between the turned heap
+    (turned back) and the heap poured down; ``seed_diff``: the same between two heaps poured
+    down with different seeds (what chance alone makes). ``slope_down``, ``slope_turned``: the
+    angle of repose of the seeds' mean heaps, degrees.
+    """
+
+    quarter_turns: int
+    height_diff: Estimate
+    seed_diff: Estimate
+    slope_down: float
+    slope_turned: float
+
+    def row(self) -> dict:
+        return {"turn_deg": 90 * self.quarter_turns, "height_diff_px": self.height_diff.row(),
+                "two_seeds_height_diff_px": self.seed_diff.row(), "slope_down_deg": round(self.slope_down, 2),
+                "slope_turned_deg": round(self.slope_turned, 2)}
+
+
+def turned_heaps(seeds: int = 8, turns=(1, 2, 3), backend: str = "cpu") -> list[TurnedHeaps]:
+    """:class:`TurnedHeaps` for each of ``turns`` (quarter turns) over ``seeds`` seeds; the heaps poured
+    down with seeds ``seeds``..2·``seeds``-1 give the two-seed differences."""
+    down = [column_heights(turned_heap(s, 0, backend)) for s in range(2 * seeds)]
+    mine, others = down[:seeds], down[seeds:]
+    seed_diff = _estimate([np.abs(a - b).mean() for a, b in zip(mine, others)])
+    out = []
+    for q in turns:
+        turned = [column_heights(turned_heap(s, q, backend)) for s in range(seeds)]
+        out.append(TurnedHeaps(q, _estimate([np.abs(a - b).mean() for a, b in zip(turned, mine)]), seed_diff,
+                               slope_degrees(np.mean(mine, axis=0)), slope_degrees(np.mean(turned, axis=0))))
+    return out
+
+
+def column_heights(heap: np.ndarray) -> np.ndarray:
+    """Grains in each column of a heap lying on the floor."""
+    return heap.sum(axis=0).astype(np.float64)
+
+
+def slope_degrees(heights: np.ndarray) -> float:
+    """The heap's angle of repose: the mean of its two flanks' slopes (a straight-line fit to the
+    columns between 20 % and 80 % of its peak), in degrees."""
+    peak = heights.max()
+    x = np.arange(len(heights))
+    top = int(np.argmax(heights))
+    angles = []
+    for side in (x < top, x > top):
+        on_flank = side & (heights >= 0.2 * peak) & (heights <= 0.8 * peak)
+        if on_flank.sum() >= 2:
+            angles.append(math.degrees(math.atan(abs(np.polyfit(x[on_flank], heights[on_flank], 1)[0]))))
+    return float(np.mean(angles)) if angles else 90.0
 
 
 def measure(quick: bool = False, backends=BACKENDS) -> dict:
@@ -107,4 +196,5 @@ def measure(quick: bool = False, backends=BACKENDS) -> dict:
     return {"contested_win_share": {b: contested_win_share(seeds if b != "numpy" else seeds // 4, b).row()
                                     for b in backends},
             "heap_offset_px": {b: heap_offset(heap_seeds if b != "numpy" else 2, b).row() for b in backends},
-            "lattice_closeness": dune_lattice_closeness().row()}
+            "lattice_closeness": dune_lattice_closeness().row(),
+            "turned_heaps": [t.row() for t in turned_heaps(4 if quick else 8, (1,) if quick else (1, 2, 3))]}

@@ -96,7 +96,7 @@ def _isotropy_section(iso: dict) -> list[str]:
         return f"{e['mean']:.{digits}f} ± {e['stderr']:.{digits}f} ({e['samples']} seeds)"
     lines = ["", "## No favoured direction", "",
              "Mirrored initial conditions must give mirrored outcomes in distribution "
-             "(`pixelsand_ros/isotropy.py`; ± is one standard error):", "",
+             "(`pixelsand_ros/tools/isotropy.py`; ± is one standard error):", "",
              "| measure | fair | " + " | ".join(iso["contested_win_share"]) + " |",
              "| --- | --- | " + " | ".join("---" for _ in iso["contested_win_share"]) + " |",
              "| contested pixel: share won by the upper-left contender | 0.5 | "
@@ -108,6 +108,16 @@ def _isotropy_section(iso: dict) -> list[str]:
                  "Before gradient noise the value noise gave 2.3-2.7 (its valleys ran along the cell edges); "
                  "before the scan direction was drawn per step the contested share was 0.77 and the heap sat "
                  "0.91 px right of its axis (16 seeds, sd 0.20 px)."]
+    if "turned_heaps" in iso:
+        lines += ["", "Gravity turned: a block of 3200 grains poured under gravity turned by a quarter turn, the "
+                      "heap turned back, against the same block poured down (`turned_heaps`, CPU backend): "
+                      "column heights differ by what two seeds poured down differ by, and the slopes agree. "
+                      "When only vertical moves slid, a sideways block stood as it fell: 17.2 px against "
+                      "0.51 px, slope 90° against 55.4° (8 seeds).", "",
+                  "| turn | mean column height difference, px | two seeds poured down, px | slope down | "
+                  "slope turned |", "| --- | --- | --- | --- | --- |"]
+        lines += [f"| {t['turn_deg']}° | {est(t['height_diff_px'])} | {est(t['two_seeds_height_diff_px'])} | "
+                  f"{t['slope_down_deg']:.1f}° | {t['slope_turned_deg']:.1f}° |" for t in iso["turned_heaps"]]
     return lines
 
 
@@ -128,23 +138,11 @@ def _guidance(results) -> list[str]:
                   f"saves {100 * (1 - t):.0f} % of the run time")
         verdict = ("`float` is the one to use; choose `rgba8` only to reproduce the original" if e > 1 / t
                    else "`rgba8` buys speed at that price")
-        out.append(f"- **Precision**: `rgba8` has {e:.3g}× the error of `float` (median over the cases) and runs "
+        times = f"{e:,.0f}" if e >= 1000 else f"{e:.3g}"
+        out.append(f"- **Precision**: `rgba8` has {times}× the error of `float` (median over the cases) and runs "
                    f"in {t:.2f}× its time: its 8-bit speeds (max_speed/127 per code) and carried sub-quantum "
                    f"forces cost accuracy and it {saving}. {verdict.capitalize() if verdict[0] != '`' else verdict}.")
-    ms = sorted({r.setting.max_speed for r in results})
-    if len(ms) > 1:
-        ff = [r for r in results if r.case == "free_fall" and r.setting.precision == "float"
-              and r.setting.backend == "gl" and r.setting.steps_per_frame == 8]
-        ff.sort(key=lambda r: r.setting.max_speed)
-        if len(ff) > 1:
-            pairs = ", ".join(f"{r.setting.max_speed:g}: {A._fmt(r.pos_rms)} px in {r.seconds_per_sim_second:.3g} s"
-                              for r in ff)
-            out.append("- **max_speed** sets the step (1/max_speed s): in `float` the error of accelerated motion "
-                       "falls as 1/max_speed (the integrator's g·t·dt/2 term) while the run time grows with it; "
-                       "in `rgba8` the speed quantum max_speed/127 grows with it, so its error rises. Below the "
-                       "fastest speed of the scene the clamp takes over and the error jumps. Free fall, float, "
-                       f"8 steps a frame: {pairs}. Pick the smallest max_speed above the fastest speed the "
-                       "scene needs; double it to halve the error of accelerated motion.")
+    out += _max_speed_guidance(results)
     if numpy_vs_gl and cpu_vs_gl:
         cpu, ref = float(np.median(cpu_vs_gl)), float(np.median(numpy_vs_gl))
         faster = "the CPU backend" if cpu < 1 else "GL"
@@ -155,6 +153,28 @@ def _guidance(results) -> list[str]:
     out.append("- **Steps per frame**: few steps per frame (a high frame rate) costs a readback per frame and "
                "Python overhead per dispatch; it never changes the error.")
     return out
+
+
+def _max_speed_guidance(results) -> list[str]:
+    """What max_speed buys, from free fall on GL at 8 steps a frame in each precision."""
+    def pairs(precision: str) -> str:
+        ff = sorted((r for r in results if r.case == "free_fall" and r.setting.precision == precision
+                     and r.setting.backend == "gl" and r.setting.steps_per_frame == 8),
+                    key=lambda r: r.setting.max_speed)
+        return ", ".join(f"{r.setting.max_speed:g}: {A._fmt(r.pos_at_1s_max)} px in "
+                         f"{r.seconds_per_sim_second:.3g} s" for r in ff) if len(ff) > 1 else ""
+    exact, original = pairs("float"), pairs("rgba8")
+    if not exact:
+        return []
+    return ["- **max_speed** sets the step (1/max_speed s), and the run time grows with it. In `float` the move "
+            "accumulator advances by the mean of the speeds before and after a step's forces, which is exact for "
+            "constant acceleration, so accelerated motion carries only float rounding at any max_speed above the "
+            "fastest speed of the scene; below it the clamp takes over and the error jumps. Free fall, max "
+            f"position error after 1 s and run time per simulated second, 8 steps a frame: {exact}. "
+            + (f"In `rgba8` (the original's update, from the new speed) the speed quantum max_speed/127 grows "
+               f"with it, so its error rises: {original}. " if original else "")
+            + "Pick the smallest max_speed above the fastest speed the scene reaches (explosions included): "
+              "a larger one buys no accuracy in flight, only run time and finer collisions."]
 
 
 def write_stability(outcomes: list[S.Outcome], out: Path) -> dict:

@@ -84,7 +84,7 @@ class CompiledBackend(ArrayCanvas, Backend):
         self.rgba8 = cfg.precision == "rgba8"
         ms = cfg.max_speed
         self.prec = (Rgba8(self.arith.scale, np.float32(2) * np.float32(ms)) if self.rgba8 else
-                     Floats(np.float32(ms) * np.float32(ms), clamp_target(ms), step_dt(ms), rest_speed2(ms)))
+                     Floats(np.float32(ms) * np.float32(ms), clamp_target(ms), self.arith.half_dt, rest_speed2(ms)))
         # a configuration with no force family has no force phase: the sweep adds gravity itself
         self.rules = S.Rules(cfg.sliding, cfg.resting, not self.families,
                              any("hold" in family.compiled_rules for family, _ in self.families))
@@ -93,8 +93,10 @@ class CompiledBackend(ArrayCanvas, Backend):
                                                                                         cfg.height, cfg.seed))
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
         h, w = cfg.height, cfg.width
-        #: the force phase's list of particles (each band its own rows), and those it holds still
+        #: the force phase's list of particles (each band its own rows), their speed after the forces,
+        #: and those it holds still
         self.columns, self.counts = np.zeros((h, w) if self.families else (0, 0), np.int32), np.zeros(h, np.int64)
+        self.forced = np.zeros((h, w, 2) if self.families else (0, 0, 2), self.vel.dtype)
         self.held = np.zeros((h, w) if self.rules.holding else (0, 0), bool)
         # the new state, swapped with the current one after each step
         self.color_out = np.zeros_like(self.color)
@@ -142,7 +144,7 @@ class CompiledBackend(ArrayCanvas, Backend):
     def memory_bytes(self) -> int:
         return super().memory_bytes() + sum(a.nbytes for a in (
             self.color_out, self.vel_out, self.move_out, self.rest_out, self.filled_out, self.prev_filled,
-            self.prev_rest, self.columns, self.counts, self.held, *self._layers.values(),
+            self.prev_rest, self.columns, self.counts, self.forced, self.held, *self._layers.values(),
             *(a for ring in self.rings for a in ring)))
 
     def run(self, steps: list[StepParams]) -> None:
@@ -217,15 +219,17 @@ class CompiledBackend(ArrayCanvas, Backend):
         dst = self._buffers(self.color_out, self.vel_out, self.move_out, self.filled_out, self.rest_out)
         maps = S.Maps(self.intent, self.delete, self.busy_out, self.row_grains)
         inputs = self._steps(steps)
-        forcing = ((0, src, self.held, self.columns, self.counts, inputs, self.prec, self._forces(steps), modes)
-                   if self.families else None)
-        return forcing, lambda b: (0, src, dst, self.held, maps, self.rings[b], inputs, self.prec, self.rules, modes)
+        forcing = ((0, src, self.forced, self.held, self.columns, self.counts, inputs, self.prec, self._forces(steps),
+                    modes) if self.families else None)
+        return forcing, lambda b: (0, src, dst, self.forced, self.held, maps, self.rings[b], inputs, self.prec,
+                                   self.rules, modes)
 
     def entry_points(self) -> list[tuple]:
         """Every compiled function a step of this configuration calls, with the argument types it
         calls it with."""
         forcing, sweep = self._calls([sample_step(self.cfg)], np.zeros(self.cfg.height, np.uint8))
-        calls = [(S.sweep_band, (0, 0, *sweep(0))), (S.explode, self._explosion_args(Explosion(0, 0, 0, 1), 0, 0, 0, 0))]
+        calls = [(S.sweep_band, (0, 0, *sweep(0))),
+                 (S.explode, self._explosion_args(Explosion(0, 0, 0, 1), 0, 0, 0, 0))]
         if forcing is not None:
             calls.append((F.forces_band, (0, 0, *forcing)))
         return [(function, tuple(numba.typeof(a) for a in args)) for function, args in calls]

@@ -2,8 +2,9 @@
 forces a configuration has.
 
 :func:`forces_band` lists a band's particles, row by row, and runs every
-force on them in place on their speed: the set, multiply and add phases of
-each force in turn (the original's order), then the hold phase. The forces
+force on them: the set, multiply and add phases of each force in turn (the
+original's order), then the hold phase, into the speed after the forces
+(the sweep also reads the speed before them: the move's integrator does). The forces
 come as a tuple of packs, the uniform acceleration's (:class:`Uniform`,
 gravity) and one per force family in use (each family's own ``Pack``
 record, :meth:`~pixelsand_ros.forces.Family.pack`). Which family's compiled
@@ -36,8 +37,9 @@ SKIP, COPY, RUN = 0, 1, 2
 
 class Particles(NamedTuple):
     """A band's particles as the force rules see them: rows y0 to y1, each row's particles at
-    ``columns[y, :counts[y]]``, their colours, their speeds (which the rules change in place),
-    and whether a force holds each still (hold rules set ``held``)."""
+    ``columns[y, :counts[y]]``, their colours, their speeds (which the rules change: the speed
+    after the forces, the speed before them to start with), and whether a force holds each still
+    (hold rules set ``held``)."""
 
     y0: int
     y1: int
@@ -97,12 +99,11 @@ def _apply_forces(forces, k, band):
 
 
 @jit
-def forces_band(r0, r1, k, src, held, columns, counts, steps, prec, forces, modes):
+def forces_band(r0, r1, k, src, forced, held, columns, counts, steps, prec, forces, modes):
     """The force phase of step k for rows [r0, r1): their particles listed (``columns``,
-    ``counts``; none in a row that does not run), ``held`` cleared there (where something may
-    hold), then every force applied to ``src.speed`` in place (nothing else reads the speed
-    before the forces)."""
-    color32 = src.color32
+    ``counts``; none in a row that does not run), their speed after every force into ``forced``
+    and whether one holds them into ``held`` (where something may hold)."""
+    color32, speed = src.color32, src.speed
     w = color32.shape[1]
     for y in range(r0, r1):
         n = 0
@@ -110,9 +111,11 @@ def forces_band(r0, r1, k, src, held, columns, counts, steps, prec, forces, mode
             for x in range(w):    # listed without a branch (which pixels hold sand is random)
                 columns[y, n] = x
                 n += color32[y, x] >> ALPHA_SHIFT != 0
-            if held.shape[0]:
-                for j in range(n):
-                    held[y, columns[y, j]] = False
+            for j in range(n):
+                x = columns[y, j]
+                forced[y, x, 0], forced[y, x, 1] = speed[y, x, 0], speed[y, x, 1]
+                if held.shape[0]:
+                    held[y, x] = False
         counts[y] = n
-    apply_forces(forces, k, Particles(r0, r1, columns, counts, src.color, src.speed, held, w, color32.shape[0],
+    apply_forces(forces, k, Particles(r0, r1, columns, counts, src.color, forced, held, w, color32.shape[0],
                                       steps.salt[k], prec))

@@ -8,9 +8,9 @@ pipelined, with three stages per row:
 
 finish
     gravity (without a force phase), walls, the rest rule, the clamp,
-    holding, the move accumulator and the intent (with sliding) of every
-    particle: the rest of the reference's ``_forces``, its ``_support``,
-    ``_intent`` and ``_slide``;
+    holding, the move accumulator (from the speeds before and after the
+    forces) and the intent (with sliding) of every particle: the rest of the
+    reference's ``_forces``, its ``_support``, ``_intent`` and ``_slide``;
 gather
     each particle's speed after the pushes it takes and gives, and each empty
     pixel's source (the scan): ``_move``;
@@ -46,7 +46,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...compiled import ALPHA_SHIFT, F32, accumulate, clamp, jit, pixel_coin, push, reflect, slow, transfer, zero
-from ...model import BORDER_CODES, LEAVE, NONE, RING, scan_ring
+from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .forcing import COPY, RUN, SKIP
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
@@ -159,10 +159,11 @@ def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
 
 
 @jit
-def sweep_band(r0, r1, k, src, dst, held, maps, ring, steps, prec, rules, modes):
-    """Step k of the batch for rows [r0, r1) of the canvas (a band), after its force phase;
-    ``held``: what the force phase held still (read where ``rules.holding``). Returns how many
-    particles left through open sides from the band."""
+def sweep_band(r0, r1, k, src, dst, forced, held, maps, ring, steps, prec, rules, modes):
+    """Step k of the batch for rows [r0, r1) of the canvas (a band), after its force phase:
+    ``forced``, the speed after the forces (read where there was a force phase: not
+    ``rules.gravity``), and ``held``, what they held still (read where ``rules.holding``).
+    Returns how many particles left through open sides from the band."""
     color32, speed, move, filled_in, rest_in = src.color32, src.speed, src.move, src.filled, src.rest
     speed_words, move_words = src.speed_words, src.move_words
     out_color32, out_speed_words, out_move_words = dst.color32, dst.speed_words, dst.move_words
@@ -207,23 +208,28 @@ def sweep_band(r0, r1, k, src, dst, held, maps, ring, steps, prec, rules, modes)
                     intent_map[y] = NONE
             for j in range(n):    # (the rings' speed and move are read at particles only)
                 x = row_grains[j]
-                vx, vy = speed[y, x, 0], speed[y, x, 1]
+                v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
                 if gravity:
-                    vx, vy = vx + gx, vy + gy
+                    vx, vy = v0x + gx, v0y + gy
+                else:
+                    vx, vy = forced[y, x, 0], forced[y, x, 1]
                 mvx, mvy = move[y, x, 0], move[y, x, 1]
                 pushed = False
                 if x == 0 or x == w - 1 or y == 0 or y == h - 1:
                     vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
-                if resting:    # the support: what points into a particle that rested last step is taken
+                if resting:    # the support: what points into a particle that rested last step is taken,
+                    # where sliding would find neither direction 45° off it free either (off the canvas
+                    # counts as full)
                     sup_y = False
                     for dy in (1, -1):
                         if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                            # vertically only where sliding would find no free diagonal either (off
-                            # the canvas counts as full)
                             sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
                                                              and (x - 1 < 0 or filled_in[y + dy, x - 1]))
-                    sup_x = ((vx > 0 and x + 1 < w and rest_in[y, x + 1])
-                             or (vx < 0 and x - 1 >= 0 and rest_in[y, x - 1]))
+                    sup_x = False
+                    for dx in (1, -1):
+                        if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
+                            sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
+                                                             and (y - 1 < 0 or filled_in[y - 1, x + dx]))
                     pushed = pushed or sup_y or sup_x
                     if sup_x:
                         vx = z
@@ -242,8 +248,8 @@ def sweep_band(r0, r1, k, src, dst, held, maps, ring, steps, prec, rules, modes)
                 r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
                 ix, iy = 0, 0
                 if not rest:
-                    ix, mvx = accumulate(prec, mvx, vx)
-                    iy, mvy = accumulate(prec, mvy, vy)
+                    ix, mvx = accumulate(prec, mvx, v0x, vx)
+                    iy, mvy = accumulate(prec, mvy, v0y, vy)
                 r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
                 tx, ty = x + ix, y + iy
                 if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
@@ -252,11 +258,13 @@ def sweep_band(r0, r1, k, src, dst, held, maps, ring, steps, prec, rules, modes)
                     intent[x] = NONE if blocked else LEAVE
                     continue
                 code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
-                if sliding and ix == 0 and iy != 0 and filled_in[ty, x]:
-                    side = 1 if pixel_coin(x, y, salt) == 1 else -1    # a free diagonal, the side first by a coin
-                    for dx in (side, -side):
-                        if 0 <= x + dx < w and not filled_in[ty, x + dx]:
-                            code = MOVE_INDEX[(iy + 1) * 3 + (dx + 1)]
+                if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
+                    turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
+                    for t in (turn, -turn):
+                        c = (code + t) & 7
+                        sx, sy = x + RX[c], y + RY[c]
+                        if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
+                            code = c
                             break
                 intent[x] = code
             if own and modes[y] == RUN:

@@ -267,7 +267,7 @@ class GLBackend(Backend):
         """Uniforms fixed by the configuration, set once per program."""
         cfg = self.cfg
         self._set(name, "u_size", (cfg.width, cfg.height))
-        self._set(name, "u_dt", float(step_dt(cfg.max_speed)))
+        self._set(name, "u_half_dt", float(step_dt(cfg.max_speed) * np.float32(0.5)))
         self._set(name, "u_max2", float(np.float32(cfg.max_speed) ** 2))
         self._set(name, "u_clamp_target", float(clamp_target(cfg.max_speed)))
         self._set(name, "u_rest2", float(rest_speed2(cfg.max_speed)))

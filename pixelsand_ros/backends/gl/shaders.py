@@ -56,6 +56,7 @@ def _model_constants() -> str:
     consts = {"NONE": f"{model.NONE}u", "LEAVE": f"{model.LEAVE}u", "INTENT_BIAS": f"{model.INTENT_BIAS}u",
               "CODE_MASK": f"{model.CODE_MASK}u", "REST_BIT": f"{model.REST_BIT}u",
               "SCAN_BACKWARDS": f"{model.SCAN_BACKWARDS}u", "SPEED_CODE_MAX": model.SPEED_CODE_MAX,
+              "SLIDE_TURN": model.SLIDE_TURN,
               "MOVE_CODES_PER_PX": model.MOVE_CODES_PER_PX, "CODE_OFFSET": model.CODE_OFFSET,
               "COIN_X": f"{model.COIN_X:#x}u", "COIN_Y": f"{model.COIN_Y:#x}u", "COIN_MIX": f"{model.COIN_MIX:#x}u",
               **{f"COIN_SHIFT_{i}": f"{s}u" for i, s in enumerate(model.COIN_SHIFTS)},
