@@ -30,7 +30,7 @@ setup(
     entry_points={
         "console_scripts": [
             "pixelsand = pixelsand_ros.cli:main",
-            "pixelsand_node = pixelsand_ros.ros.node:main",
+            "pixelsand_node = pixelsand_ros.ros.entry:main",
         ],
     },
 )

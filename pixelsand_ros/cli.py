@@ -317,6 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     except (GLUnavailableError, ValueError) as exc:
         print(f"pixelsand: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("pixelsand: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

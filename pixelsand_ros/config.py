@@ -17,7 +17,7 @@ from typing import Any, Callable
 from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
 from .model import BORDER_CODES
 from .validate import (GRAVITY_LIMIT, MAX_PIXELS, MAX_SIDE, MAX_SPEED_RANGE, check_bool, check_choice, check_int,
-                       check_range, check_vector, show_number)
+                       check_range, check_vector, show_number, shown)
 
 PRECISIONS = ("float", "rgba8")
 #: the backends by name: OpenGL compute, the compiled CPU step, the numpy reference
@@ -95,7 +95,7 @@ def check_borders(name: str, value) -> tuple[str, str, str, str]:
         kinds = tuple(value)
     except TypeError:
         raise ValueError(f"{name} must be 1 or 4 kinds (left, right, top, bottom), each one of "
-                         f"{', '.join(BORDER_KINDS)}; got {value!r}") from None
+                         f"{', '.join(BORDER_KINDS)}; got {shown(value)}") from None
     if len(kinds) == 1:
         kinds = kinds * 4
     if len(kinds) != 4:
@@ -216,7 +216,7 @@ def _check_forces(forces) -> None:
     try:
         kinds = [getattr(f, "kind", None) for f in forces]
     except TypeError:
-        raise ValueError(f"forces must be a sequence of pixelsand_ros.forces objects, got {forces!r}") from None
+        raise ValueError(f"forces must be a sequence of pixelsand_ros.forces objects, got {shown(forces)}") from None
     over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
     if sum(k in FIELD_KINDS for k in kinds) > MAX_FIELDS:
         over.append("noise_wind + collect")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validate import check_range
+from .validate import check_range, check_rgba
 
 
 class SpeedLines:
@@ -23,6 +23,7 @@ class SpeedLines:
 
     def apply(self, rgba: np.ndarray) -> np.ndarray:
         """The image to show for this canvas (HxWx4 uint8); keeps it for the next call."""
+        check_rgba("the canvas", rgba)
         if self.fade == 0.0 or self._shown is None or self._shown.shape != rgba.shape:
             self._shown = rgba.copy()
             return self._shown

@@ -6,20 +6,24 @@ Errors name the file, the key path and what is accepted.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import re
-
 import numpy as np
-import yaml
 
 from .config import SimConfig, settings
 from .forces import KINDS, Region
-from .images import resolve_image
+from .images import image_file_size, resolve_image
 from .resources import config_path
-from .validate import MAX_SPEED_RANGE, STRENGTH_LIMIT, check_range, check_vector, is_int, is_number, show_number
+from .user_files import read_user_file
+from .validate import (MAX_SPEED_RANGE, STRENGTH_LIMIT, check_finite, check_path, check_range, check_vector, is_int,
+                       is_number, show_number, shown, shown_path)
+from .yaml12 import YamlError, read_yaml
+
+#: scene files are refused beyond this size (the largest scene the schema allows is a few hundred KiB)
+MAX_SCENE_BYTES = 2**20
 
 
 @dataclass(frozen=True)
@@ -91,40 +95,6 @@ class Scene:
         return replace(self, config=replace(self.config, **changes))
 
 
-# -- YAML 1.2 ---------------------------------------------------------------------
-class _Yaml12Loader(yaml.SafeLoader):
-    """PyYAML's safe loader with YAML 1.2 core-schema scalars: ``1e3`` and
-    ``1.0e30`` are numbers (YAML 1.1 reads them as strings), ``yes``/``on`` are
-    strings, not booleans."""
-
-
-def _yaml12_resolvers() -> None:
-    resolvers = {k: [(tag, rx) for tag, rx in v if tag not in (
-        "tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")]
-        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-    _Yaml12Loader.yaml_implicit_resolvers = resolvers
-    core = (("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
-            ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
-            ("tag:yaml.org,2002:float", r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
-                                        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$", "-+0123456789."))
-    for tag, rx, first in core:
-        _Yaml12Loader.add_implicit_resolver(tag, re.compile(rx), list(first))
-
-
-def _construct_int(loader: yaml.SafeLoader, node: yaml.Node) -> int:
-    text = loader.construct_scalar(node)
-    return int(text, 0) if text.startswith(("0o", "0x")) else int(text)
-
-
-_yaml12_resolvers()
-_Yaml12Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
-
-
-def read_yaml(text: str):
-    """Parse YAML text with YAML 1.2 number and boolean rules."""
-    return yaml.load(text, Loader=_Yaml12Loader)   # noqa: S506 - a SafeLoader subclass
-
-
 # -- the schema -------------------------------------------------------------------
 class SceneError(ValueError):
     """A scene file that does not follow the schema; says where and what is accepted."""
@@ -186,14 +156,14 @@ def _check_kind(where: str, value: Any, kind: str) -> Any:
           "borders": isinstance(value, str) or (isinstance(value, list) and all(isinstance(v, str) for v in value))
           }[kind]
     if not ok:
-        raise SceneError(f"{where}: must be {_KINDS[kind]}, got {value!r}")
+        raise SceneError(f"{where}: must be {_KINDS[kind]}, got {shown(value)}")
     return value
 
 
 def _check_keys(where: str, data: dict, accepted: dict) -> None:
     for key in data:
         if key not in accepted:
-            raise SceneError(f"{where}: unknown key {key!r}; accepted: {', '.join(accepted)}")
+            raise SceneError(f"{where}: unknown key {shown(key)}; accepted: {', '.join(accepted)}")
         kind = accepted[key]
         _check_kind(f"{where}.{key}" if where else key, data[key], "mapping" if isinstance(kind, dict) else kind)
 
@@ -248,7 +218,7 @@ def _force(i: int, f: Any) -> Any:
     _check_kind(where, f, "mapping")
     kind = f.get("kind")
     if kind not in KINDS:
-        raise SceneError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
+        raise SceneError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {shown(kind)}")
     cls = KINDS[kind]
     any_kind = {**_FORCE_COMMON, **{k: t for c in KINDS.values() for k, t in c.SCENE_KEYS.items()}}
     _check_keys(where, f, any_kind)
@@ -261,8 +231,8 @@ def _force(i: int, f: Any) -> Any:
     _check_keys(f"{where}.region", region, _REGION)
     try:
         reg = Region(tuple(region.get("rect", (0.0, 0.0, 1.0, 1.0))), tuple(region.get("rate", (0.0,) * 4)))
-        life = {"region": reg, "start": float(f.get("start", 0.0)),
-                "duration": None if f.get("duration") is None else float(f["duration"])}
+        life = {"region": reg, "start": check_finite(f"{kind} start", f.get("start", 0.0)),
+                "duration": None if f.get("duration") is None else check_finite(f"{kind} duration", f["duration"])}
         return cls.from_scene(f, life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
@@ -286,12 +256,12 @@ def _emitter(i: int, e: Any) -> Emitter:
     if (len(rect) != 4 or not all(is_number(v) and 0 <= v <= 1
                                   for v in rect) or rect[0] >= rect[2] or rect[1] >= rect[3]):
         raise SceneError(f"{where}.rect: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
-                         f"got {rect!r}")
+                         f"got {shown(rect)}")
     rate = _checked(f"{where}.rate", check_range, e["rate"], 0.0, MAX_EMITTER_RATE)
     colors = e.get("colors", [list(c) for c in Emitter.colors])
     if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
             is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
-        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {colors!r}")
+        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {shown(colors)}")
     speed = _checked(f"{where}.speed", check_vector, e.get("speed", (0.0, 0.0)), MAX_SPEED_RANGE[1])
     start = _checked(f"{where}.start", check_range, e.get("start", 0.0), 0.0, MAX_SCENE_TIME)
     stop = e.get("stop")
@@ -315,23 +285,44 @@ def _explosion(i: int, e: Any) -> TimedExplosion:
         if key in e:
             _checked(f"{where}.{key}", check_range, e[key], low, high)
     if e["radius"] <= 0:
-        raise SceneError(f"{where}.radius: must be > 0 (a fraction of the canvas width), got {e['radius']!r}")
+        raise SceneError(f"{where}.radius: must be > 0 (a fraction of the canvas width), got {shown(e['radius'])}")
     return TimedExplosion(**{k: float(v) for k, v in e.items()})
 
 
 def load_scene_file(path: str | Path) -> Scene:
-    """Read a scene file; an image path in it is relative to the file."""
-    path = Path(path)
+    """Read a scene file; an image path in it is relative to the file. SceneError naming the
+    file for anything it cannot take: not a regular file, larger than MAX_SCENE_BYTES, not
+    UTF-8, YAML beyond the bounds of :mod:`.yaml12`, or not the schema."""
     try:
-        data = read_yaml(path.read_text())
-    except OSError as exc:
-        raise SceneError(f"cannot read scene file {str(path)!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{path}: not valid YAML ({exc})") from None
+        raw = read_user_file(path, "scene file", MAX_SCENE_BYTES)
+    except ValueError as exc:
+        raise SceneError(str(exc)) from None
+    try:
+        data = read_yaml(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{shown_path(path)}: not UTF-8 text (byte {exc.start}); a scene file is YAML") from None
+    except YamlError as exc:
+        raise SceneError(f"{shown_path(path)}: {exc}") from None
     scene = parse_scene(data, str(path))
+    folder = os.path.dirname(os.path.abspath(path))    # (abspath: no link is followed, so a loop cannot raise)
     if not scene.image.startswith("builtin:"):
-        scene = replace(scene, image=str((path.parent / scene.image).resolve()))
-    return scene.with_config(forces=tuple(f.relative_to(path.parent) for f in scene.config.forces))
+        scene = replace(scene, image=os.path.join(folder, scene.image))
+    scene = scene.with_config(forces=tuple(f.relative_to(folder) for f in scene.config.forces))
+    _check_files(scene, shown_path(path))
+    return scene
+
+
+def _check_files(scene: Scene, source: str) -> None:
+    """SceneError unless every image file the scene names opens as an image of at most
+    MAX_PIXELS (its header is read, nothing decoded): the file and the key say which."""
+    named = {} if scene.image.startswith("builtin:") else {"image": scene.image}
+    for i, force in enumerate(scene.config.forces):
+        named.update({f"forces[{i}].{key}": file for key, file in force.files().items()})
+    for key, file in named.items():
+        try:
+            image_file_size(file)
+        except ValueError as exc:
+            raise SceneError(f"{source}: {key}: {exc}") from None
 
 
 def builtin_scenes() -> list[str]:
@@ -340,10 +331,12 @@ def builtin_scenes() -> list[str]:
 
 def load_scene(name: str) -> Scene:
     """A built-in scene by name, or a scene file by path."""
+    name = os.fspath(check_path("scene", name))
     if name.endswith((".yaml", ".yml")) or "/" in name:
         return load_scene_file(name)
     if name not in builtin_scenes():
-        raise SceneError(f"unknown scene {name!r}; built-in: {', '.join(builtin_scenes())}, or a path to a .yaml file")
+        raise SceneError(f"unknown scene {shown(name)}; built-in: {', '.join(builtin_scenes())}, "
+                         "or a path to a .yaml file")
     return load_scene_file(config_path("scenes") / f"{name}.yaml")
 
 
@@ -361,6 +354,8 @@ class SceneRunner:
     placed, so a closed scene keeps start + emitted particles."""
 
     def __init__(self, scene: Scene, sim) -> None:
+        if not isinstance(scene, Scene):
+            raise ValueError(f"scene must be a Scene (load_scene, parse_scene), got {shown(scene)}")
         self.scene = scene
         self.sim = sim
         self.emitted = 0

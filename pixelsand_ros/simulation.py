@@ -20,7 +20,7 @@ from .config import SimConfig, settings
 from .forces import StepClock, active_families
 from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
 from .validate import (COORD_LIMIT, MAX_SIDE, STRENGTH_LIMIT, check_finite, check_int, check_range, check_vector,
-                       is_int)
+                       is_int, shown)
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion", "GLUnavailableError"]
 
@@ -66,6 +66,8 @@ class Simulation:
     """
 
     def __init__(self, config: SimConfig | None = None, background_compile: bool = False):
+        if config is not None and not isinstance(config, SimConfig):
+            raise ValueError(f"config must be a SimConfig, got {shown(config)}")
         self._config = config if config is not None else SimConfig()
         self._choice = backends.choose(self._config)
         self._compilation = None    # the CPU backend being compiled, while another one runs
@@ -257,7 +259,7 @@ class Simulation:
         leaves one side re-enters on the other."""
         for name, v in (("dx", dx), ("dy", dy)):
             if not is_int(v):
-                raise ValueError(f"shift {name} must be an integer number of pixels, got {v!r}")
+                raise ValueError(f"shift {name} must be an integer number of pixels, got {shown(v)}")
         self._backend.shift(int(dx), int(dy))
 
     def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0, speed: Sequence[float] = (0.0, 0.0)) -> int:
@@ -273,7 +275,7 @@ class Simulation:
             raise ValueError(f"stamp sides must be at most {MAX_SIDE}, got {rgba.shape[1]}x{rgba.shape[0]}")
         for name, v in (("x", x), ("y", y)):
             if not is_int(v) or abs(v) > COORD_LIMIT:
-                raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {v!r}")
+                raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {shown(v)}")
         vx, vy = check_vector("stamp speed", speed, self._config.max_speed)
         if math.hypot(vx, vy) > self._config.max_speed:
             raise ValueError(f"stamp speed must be at most max_speed={self._config.max_speed:g} px/s, "
@@ -284,7 +286,7 @@ class Simulation:
     def step(self, n: int = 1) -> None:
         """Run ``n`` steps of 1/max_speed seconds each."""
         if not is_int(n) or not 0 <= n <= MAX_STEPS_PER_CALL:
-            raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {n!r}")
+            raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {shown(n)}")
         self._hand_over()
         left = int(n)
         while left:   # in batches, so a long run never holds millions of StepParams
@@ -355,6 +357,8 @@ class Simulation:
             check_int("max_substeps", max_substeps, 0, MAX_STEPS_PER_CALL)
         if deadline is not None:
             check_finite("deadline", deadline)
+        if before_steps is not None and not callable(before_steps):
+            raise ValueError(f"before_steps must be a function (t0, t1), got {shown(before_steps)}")
         wanted = seconds * time_scale * self._config.max_speed + self._carry
         n = math.floor(wanted)
         if max_substeps is None and n > MAX_STEPS_PER_CALL:
@@ -415,10 +419,13 @@ class Simulation:
         ``speed`` (float32 x, y px/s) or ``speed_color`` (RGBA8). On the GL
         backend this is the only copy between the GPU and the buffer, so a
         message's data array can be filled without an intermediate."""
-        if what not in self.READ_INTO_BYTES:
-            raise ValueError(f"what must be one of {', '.join(self.READ_INTO_BYTES)}, got {what!r}")
+        if not isinstance(what, str) or what not in self.READ_INTO_BYTES:
+            raise ValueError(f"what must be one of {', '.join(self.READ_INTO_BYTES)}, got {shown(what)}")
         want = self.height * self.width * self.READ_INTO_BYTES[what]
-        view = memoryview(buffer)
+        try:
+            view = memoryview(buffer)
+        except TypeError:
+            raise ValueError(f"buffer must be a writable bytes-like object, got {shown(buffer)}") from None
         if view.readonly or view.nbytes != want:
             raise ValueError(f"buffer must be writable and hold exactly {want} bytes for {what}, "
                              f"got {view.nbytes}{' read-only' if view.readonly else ''}")

@@ -61,3 +61,10 @@ def closing():
     yield track
     for sim in opened:
         sim.close()
+
+
+@pytest.fixture(scope="session")
+def hostile_files(tmp_path_factory):
+    """Every hostile scene file of :mod:`test.hostile_inputs`, made once: case name → path."""
+    from .hostile_inputs import make_all
+    return make_all(tmp_path_factory.mktemp("hostile"))

@@ -186,7 +186,8 @@ def test_after_the_parameter_fuzz_the_node_still_publishes(params):
 
 # -- scene files (the library: whatever load accepts must run) --------------------------------
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6),
-                    st.floats(-2.0, 2.0))
+                    st.floats(-2.0, 2.0), st.integers(-10**400, 10**400),     # past float range too
+                    st.sampled_from([2**63, -2**63 - 1, 2**64, 1.7976931348623157e308, 5e-324, -0.0]))
 entries = {
     "explosions": st.fixed_dictionaries({"at": numbers, "x": numbers, "y": numbers, "strength": numbers,
                                          "radius": numbers}, optional={"every": numbers}),

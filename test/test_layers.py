@@ -19,7 +19,7 @@ LAYERS = [
     ("backends",),
     ("config",),
     ("forces",),
-    ("compiled", "compile_cache", "images", "model", "validate", "resources"),
+    ("compiled", "compile_cache", "images", "model", "validate", "resources", "user_files", "yaml12"),
 ]
 
 

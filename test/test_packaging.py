@@ -43,17 +43,20 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").glob("*.yaml")}
     assert {p.name for p in (share / "config" / "scenes").iterdir()} == {
         p.name for p in (ROOT / "config" / "scenes").glob("*.yaml")}
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    # every module of the source tree is installed (a folder without __init__.py would not be)
+    assert {str(p.relative_to(site)) for p in (site / "pixelsand_ros").rglob("*.py")} == {
+        str(p.relative_to(ROOT)) for p in (ROOT / "pixelsand_ros").rglob("*.py")}
 
     # the installed package finds its own share/ folder through the ament index
-    site = next(prefix.glob("lib/python3*/site-packages"))
-    probe = ("import pixelsand_ros.resources as r, ament_index_python.packages as a;"
-             "print(r.share_dir()); print(a.get_package_share_directory('pixelsand_ros'))")
+    probe = ("import pixelsand_ros.resources as r, pixelsand_ros.ros.node as n, ament_index_python.packages as a;"
+             "print(r.share_dir()); print(a.get_package_share_directory('pixelsand_ros')); print(n.__file__)")
     run_env = {**os.environ, "PYTHONPATH": str(site), "AMENT_PREFIX_PATH": str(prefix),
                "PIXELSAND_SHARE": ""}
     out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=run_env, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == [str(share), str(share)]
+    assert out.stdout.split() == [str(share), str(share), str(site / "pixelsand_ros" / "ros" / "node.py")]
 
     # what `ros2 run pixelsand_ros pixelsand_node` starts: the installed script publishes frames
     from .ros_harness import ROS_ENV, Client, stop_node

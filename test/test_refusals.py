@@ -128,7 +128,7 @@ def test_image_paths_say_what_they_are(tmp_path):
     os.symlink(tmp_path / "loop_a", tmp_path / "loop_b")
     os.symlink(tmp_path / "loop_b", tmp_path / "loop_a")
     os.symlink(tmp_path / "missing", tmp_path / "broken")
-    cases = {"dir": "is a directory", "fifo": "is not a regular file", "loop_a": "symbolic links",
+    cases = {"dir": "is a directory", "fifo": "is not a regular file", "loop_a": "symbolic link loop",
              "broken": "broken symbolic link", "none": "does not exist"}
     for name, words in cases.items():
         with pytest.raises(ValueError) as err:

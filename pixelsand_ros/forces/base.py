@@ -15,7 +15,7 @@ from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
-from ..validate import check_range
+from ..validate import check_range, shown
 
 #: the phases of the force step a family takes part in, in the original's order (set, multiply,
 #: add; gravity comes between multiply and add), then hold (after walls and the clamp)
@@ -30,8 +30,9 @@ class Region:
     rate: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if len(self.rect) != 4 or len(self.rate) != 4:
-            raise ValueError("region rect and rate must be 4 numbers: x0, y0, x1, y1")
+        if not all(isinstance(v, (tuple, list)) and len(v) == 4 for v in (self.rect, self.rate)):
+            raise ValueError(f"region rect and rate must be 4 numbers each (x0, y0, x1, y1), got "
+                             f"{shown(self.rect)} and {shown(self.rate)}")
         for i, v in enumerate(self.rect):
             check_range(f"region rect[{i}]", v, 0.0, 1.0)
         for i, v in enumerate(self.rate):
@@ -84,6 +85,10 @@ class Timed:
     def relative_to(self, folder) -> "Timed":
         """The force with the file paths it names taken relative to ``folder`` (a scene file's)."""
         return self
+
+    def files(self) -> dict[str, str]:
+        """The image files it reads, by its scene-file key (none but built-in images: {})."""
+        return {}
 
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "Timed":

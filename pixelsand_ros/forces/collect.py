@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 from scipy import ndimage
 
 from ..images import resolve_image
-from ..validate import check_range
+from ..validate import check_finite, check_range
 from .base import Region, Timed
 from .noise_wind import MAX_FIELDS
 
@@ -79,13 +79,17 @@ class Collect(Timed):
     def relative_to(self, folder) -> "Collect":
         if self.target.startswith("builtin:"):
             return self
-        return replace(self, target=str((Path(folder) / self.target).resolve()))
+        return replace(self, target=os.path.join(folder, self.target))    # (no link followed: a loop cannot raise)
+
+    def files(self) -> dict[str, str]:
+        return {} if self.target.startswith("builtin:") else {"target": self.target}
 
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "Collect":
         if "target" not in entry:
             raise ValueError("collect needs a target image (builtin:NAME or a PNG path)")
-        return cls(entry["target"], float(entry["strength"]), float(entry.get("brake", 30.0)), **life)
+        return cls(entry["target"], check_finite("collect strength", entry["strength"]),
+                   check_finite("collect brake", entry.get("brake", 30.0)), **life)
 
     def layer(self, width: int, height: int, seed: int) -> np.ndarray:
         """HxWx4 float32 as the backends read it: pull x, pull y (px/s²), brake mask, 0."""

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..compiled import as_speed, in_region, jit, rect, pixel_coin as coin, zero
 from ..model import pixel_coin
-from ..validate import check_range
+from ..validate import check_finite, check_range
 from .base import Family, Region, StepClock, Timed
 
 F32 = np.float32
@@ -41,7 +41,8 @@ class ColorSort(Timed):
 
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "ColorSort":
-        return cls(float(entry["strength"]), jitter=float(entry.get("jitter", 0.0)), **life)
+        return cls(check_finite("color_sort strength", entry["strength"]),
+                   jitter=check_finite("color_sort jitter", entry.get("jitter", 0.0)), **life)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..validate import check_range
+from ..validate import check_finite, check_int, check_range, check_vector, shown
 from .base import Region, Timed
 
 #: field forces (noise winds and collects) a configuration may hold together
@@ -78,13 +78,13 @@ class NoiseWind(Timed):
     def __post_init__(self) -> None:
         self._check_common()
         check_range("noise_wind cell", self.cell, 2, 4096)
-        check_range("noise_wind window", self.window, 1, 64)
+        check_int("noise_wind window", self.window, 1, 64)
         check_range("noise_wind angle", self.angle, -1e3, 1e3)
+        check_int("noise_wind seed", self.seed, 0, 2**63 - 1)
         if self.point is not None:
-            check_range("noise_wind point x", self.point[0], -10.0, 10.0)
-            check_range("noise_wind point y", self.point[1], -10.0, 10.0)
+            object.__setattr__(self, "point", check_vector("noise_wind point", self.point, 10.0))
         if not isinstance(self.tile, bool):
-            raise ValueError(f"noise_wind tile must be true or false, got {self.tile!r}")
+            raise ValueError(f"noise_wind tile must be true or false, got {shown(self.tile)}")
 
     def noise(self, width: int, height: int) -> np.ndarray:
         """The carved noise n, HxW in [0, 1]."""
@@ -124,8 +124,9 @@ class NoiseWind(Timed):
 
     @classmethod
     def from_scene(cls, entry: dict, life: dict) -> "NoiseWind":
-        return cls(float(entry["strength"]), cell=entry.get("cell", 24), angle=float(entry.get("angle", 0.0)),
-                   point=None if "point" not in entry else tuple(float(v) for v in entry["point"]),
+        return cls(check_finite("noise_wind strength", entry["strength"]), cell=entry.get("cell", 24),
+                   angle=check_finite("noise_wind angle", entry.get("angle", 0.0)),
+                   point=None if "point" not in entry else tuple(entry["point"]),
                    window=entry.get("window", 3), seed=entry.get("seed", 0), tile=entry.get("tile", False), **life)
 
     def layer(self, width: int, height: int, seed: int) -> np.ndarray:

@@ -8,7 +8,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from ..compiled import in_region, jit, rect
-from ..validate import is_int
+from ..validate import is_int, shown
 from .base import Family, Region, StepClock, Timed, array_uniform
 
 
@@ -31,9 +31,9 @@ class Pin(Timed):
     MAX_COUNT: ClassVar[int] = 4
 
     def __post_init__(self) -> None:
-        if self.color is not None and (len(self.color) != 3 or not all(
+        if self.color is not None and (not isinstance(self.color, (tuple, list)) or len(self.color) != 3 or not all(
                 is_int(c) and 0 <= c <= 255 for c in self.color)):
-            raise ValueError(f"pin color must be three integers [r, g, b] in 0-255, got {self.color!r}")
+            raise ValueError(f"pin color must be three integers [r, g, b] in 0-255, got {shown(self.color)}")
         self._check_common()
 
     @classmethod

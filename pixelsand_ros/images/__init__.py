@@ -6,8 +6,8 @@ h)``); :mod:`.codec` and :mod:`.recording` are imported where they are used.
 """
 
 from .builtin import BUILTINS, GLASS_RGB, builtin, sand, scatter
-from .files import (check_image_file, fit_indices, fit_to_canvas, image_file_size, on_background, read_png,
+from .files import (fit_indices, fit_to_canvas, image_file_size, on_background, read_png,
                     resolve_image, write_png)
 
-__all__ = ["BUILTINS", "GLASS_RGB", "builtin", "check_image_file", "fit_indices", "fit_to_canvas",
+__all__ = ["BUILTINS", "GLASS_RGB", "builtin", "fit_indices", "fit_to_canvas",
            "image_file_size", "on_background", "read_png", "resolve_image", "sand", "scatter", "write_png"]

@@ -8,6 +8,8 @@ from typing import Callable
 import numpy as np
 from scipy import ndimage
 
+from ..validate import check_int, check_size, shown
+
 
 #: Sand tones (RGB) the built-in images are layered from.
 SAND_PALETTE = np.array([(237, 201, 150), (214, 170, 110), (196, 146, 88), (229, 186, 128),
@@ -142,6 +144,7 @@ BUILTINS: dict[str, Callable[..., np.ndarray]] = {
 
 def builtin(name: str, w: int, h: int, seed: int = 0) -> np.ndarray:
     """A built-in image by name (see :data:`BUILTINS`)."""
-    if name not in BUILTINS:
-        raise ValueError(f"unknown built-in image {name!r}; known: {', '.join(sorted(BUILTINS))}")
-    return BUILTINS[name](w, h, seed)
+    if not isinstance(name, str) or name not in BUILTINS:
+        raise ValueError(f"unknown built-in image {shown(name)}; known: {', '.join(sorted(BUILTINS))}")
+    w, h = check_size("a built-in image", w, h)
+    return BUILTINS[name](w, h, check_int("seed", seed, 0, 2**63 - 1))

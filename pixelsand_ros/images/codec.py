@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..validate import check_rgba, check_size, is_int, shown
 from .files import fit_indices
 
 #: encodings the node publishes, with channels per pixel
@@ -21,6 +22,7 @@ def encode_frame(rgba: np.ndarray, encoding: str) -> tuple[bytes, int]:
 
     mono8 is the luminance of particles over black (ITU-R BT.601 weights).
     """
+    check_rgba("the canvas", rgba)
     if encoding == "rgba8":
         out = rgba
     elif encoding == "rgb8":
@@ -31,15 +33,17 @@ def encode_frame(rgba: np.ndarray, encoding: str) -> tuple[bytes, int]:
         lum = rgba[..., :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
         out = np.where(rgba[..., 3] > 0, np.rint(lum), 0).astype(np.uint8)
     else:
-        raise ValueError(f"encoding must be one of {', '.join(OUTPUT_ENCODINGS)}, got {encoding!r}")
+        raise ValueError(f"encoding must be one of {', '.join(OUTPUT_ENCODINGS)}, got {shown(encoding)}")
     return np.ascontiguousarray(out).tobytes(), rgba.shape[1] * OUTPUT_ENCODINGS[encoding]
 
 
 def check_image_fields(encoding: str, width: int, height: int, step: int, data_len: int, max_pixels: int) -> None:
     """ValueError unless a received image's fields are consistent and accepted
     (cheap: looks at no pixel)."""
-    if encoding not in INPUT_ENCODINGS:
-        raise ValueError(f"encoding {encoding!r} is not accepted; use one of {', '.join(INPUT_ENCODINGS)}")
+    if not isinstance(encoding, str) or encoding not in INPUT_ENCODINGS:
+        raise ValueError(f"encoding {shown(encoding)} is not accepted; use one of {', '.join(INPUT_ENCODINGS)}")
+    if not all(is_int(v) for v in (width, height, step, data_len, max_pixels)):
+        raise ValueError(f"width, height and step must be integers, got {shown((width, height, step))}")
     if width <= 0 or height <= 0:
         raise ValueError(f"image is {width}x{height}; width and height must be > 0")
     if width * height > max_pixels:
@@ -61,12 +65,16 @@ def decode_image(encoding: str, width: int, height: int, step: int, data: bytes 
     w×h canvas (:func:`pixelsand_ros.images.fit_to_canvas`), and only the
     pixels that fit keeps are decoded: a huge image costs what the canvas does.
     """
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise ValueError(f"data must be bytes, got {shown(data)}")
     check_image_fields(encoding, width, height, step, len(data), max_pixels)
     channels = INPUT_ENCODINGS[encoding]
     rows = np.frombuffer(data, np.uint8).reshape(height, step)
     if fit is None:
         return _to_rgba(rows[:, :width * channels].reshape(height, width, channels), encoding)
-    ys, xs, (x0, y0) = fit_indices(width, height, *fit)
+    if not (isinstance(fit, (tuple, list)) and len(fit) == 2):
+        raise ValueError(f"fit must be a canvas size (width, height), got {shown(fit)}")
+    ys, xs, (x0, y0) = fit_indices(width, height, *check_size("fit", *fit))
     picked = rows[ys][:, :width * channels].reshape(len(ys), width, channels)[:, xs]
     out = np.zeros((fit[1], fit[0], 4), np.uint8)
     out[y0:y0 + len(ys), x0:x0 + len(xs)] = _to_rgba(picked, encoding)
@@ -107,7 +115,7 @@ def encode_png(rgba: np.ndarray, encoding: str, level: int = PNG_LEVEL) -> tuple
 
     from PIL import Image
     if encoding not in PNG_FORMATS:
-        raise ValueError(f"encoding must be one of {', '.join(PNG_FORMATS)}, got {encoding!r}")
+        raise ValueError(f"encoding must be one of {', '.join(PNG_FORMATS)}, got {shown(encoding)}")
     if encoding == "mono8":
         data, _ = encode_frame(rgba, "mono8")
         picture = Image.frombuffer("L", (rgba.shape[1], rgba.shape[0]), data, "raw", "L", 0, 1)

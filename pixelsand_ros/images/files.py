@@ -9,7 +9,8 @@ from typing import Iterator
 
 import numpy as np
 
-from ..validate import MAX_PIXELS
+from ..user_files import open_user_file
+from ..validate import MAX_PIXELS, check_path, check_rgba, check_size, shown_path
 from .builtin import builtin
 
 
@@ -17,6 +18,8 @@ def fit_to_canvas(rgba: np.ndarray, w: int, h: int) -> np.ndarray:
     """Fit an image to a w×h canvas: scaled to fit inside it (keeping its aspect,
     nearest neighbour, so colours stay exact), centred, the rest empty.
     An image of the canvas size is returned unchanged."""
+    check_rgba("the image", rgba)
+    w, h = check_size("the canvas", w, h)
     ih, iw = rgba.shape[:2]
     if (iw, ih) == (w, h):
         return rgba
@@ -46,45 +49,29 @@ def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
         try:
             return np.asarray(im.convert("RGBA"), np.uint8).copy()
         except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
-            raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
+            raise ValueError(f"{shown_path(path)} is not a readable image ({exc})") from None
+
+
+#: image files are refused beyond this size (an 8192x8192 RGBA image is 256 MiB raw)
+MAX_IMAGE_BYTES = 512 * 2**20
 
 
 @contextmanager
 def _open_checked(path: str | Path, max_pixels: int) -> Iterator:
     """The image file opened (header read, nothing decoded), or ValueError: not
-    a regular readable file, not an image, or more than ``max_pixels``."""
+    a regular readable file (:func:`~pixelsand_ros.user_files.open_user_file`),
+    not an image, or more than ``max_pixels``."""
     from PIL import Image
-    check_image_file(path)
-    try:
-        im = Image.open(path)
-    except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
-        raise ValueError(f"{str(path)!r} is not a readable image ({exc})") from None
-    with im:
-        w, h = im.size
-        if w * h > max_pixels:
-            raise ValueError(f"image {str(path)!r} is {w}x{h}; at most {max_pixels} pixels are accepted")
-        yield im
-
-
-def check_image_file(path: str | Path) -> None:
-    """ValueError unless ``path`` is a regular file this process can read,
-    saying what it is instead (missing, a directory, a FIFO, a link loop…)."""
-    import os
-    import stat
-    where = repr(str(path))
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        what = "is a broken symbolic link" if os.path.islink(path) else "does not exist"
-        raise ValueError(f"image file {where} {what}") from None
-    except OSError as exc:   # ELOOP, EACCES on a parent, ENAMETOOLONG...
-        raise ValueError(f"image file {where} cannot be opened: {exc.strerror}") from None
-    if stat.S_ISDIR(mode):
-        raise ValueError(f"image file {where} is a directory; give a PNG file")
-    if not stat.S_ISREG(mode):
-        raise ValueError(f"image file {where} is not a regular file (a FIFO, socket or device); give a PNG file")
-    if not os.access(path, os.R_OK):
-        raise ValueError(f"image file {where} is not readable by this process (permissions)")
+    with open_user_file(path, "image file", MAX_IMAGE_BYTES) as f:
+        try:
+            im = Image.open(f)
+        except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
+            raise ValueError(f"{shown_path(path)} is not a readable image ({exc})") from None
+        with im:
+            w, h = im.size
+            if w * h > max_pixels:
+                raise ValueError(f"image {shown_path(path)} is {w}x{h}; at most {max_pixels} pixels are accepted")
+            yield im
 
 
 def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int, int]:
@@ -96,7 +83,8 @@ def image_file_size(path: str | Path, max_pixels: int = MAX_PIXELS) -> tuple[int
 
 def resolve_image(spec: str, w: int, h: int, seed: int = 0, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     """``builtin:NAME`` or a file path (at most ``max_pixels``) → an HxWx4 image fitted to the canvas."""
-    if spec.startswith("builtin:"):
+    check_path("image", spec)
+    if isinstance(spec, str) and spec.startswith("builtin:"):
         return builtin(spec[len("builtin:"):], w, h, seed)
     return fit_to_canvas(read_png(spec, max_pixels), w, h)
 
@@ -106,10 +94,12 @@ BACKGROUND = (24, 26, 32)
 
 def on_background(rgba: np.ndarray, bg: tuple[int, int, int] = BACKGROUND) -> np.ndarray:
     """RGB for display: the image alpha-blended over a dark background."""
+    check_rgba("the image", rgba)
     a = rgba[..., 3:4].astype(np.float32) / 255.0
     return np.rint(rgba[..., :3] * a + np.array(bg, np.float32) * (1 - a)).astype(np.uint8)
 
 
 def write_png(path: str | Path, rgba: np.ndarray) -> None:
+    """Write an HxWx4 uint8 image as a PNG file."""
     from PIL import Image
-    Image.fromarray(rgba, "RGBA").save(path)
+    Image.fromarray(check_rgba("the image", rgba), "RGBA").save(check_path("path", path))

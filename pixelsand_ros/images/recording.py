@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..validate import shown
 from .codec import OUTPUT_ENCODINGS, encode_frame
 
 #: sensor_msgs/msg/Image and what it depends on, in the concatenated form a
@@ -41,7 +42,7 @@ class Recorder:
                  frame_id: str = "pixelsand", speed: bool = True) -> None:
         from mcap_ros2.writer import Writer
         if encoding not in OUTPUT_ENCODINGS:
-            raise ValueError(f"encoding must be one of {', '.join(OUTPUT_ENCODINGS)}, got {encoding!r}")
+            raise ValueError(f"encoding must be one of {', '.join(OUTPUT_ENCODINGS)}, got {shown(encoding)}")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from ..validate import shown
+
 #: the axes of the IMU's frame, each possibly flipped
 AXES = ("x", "-x", "y", "-y", "z", "-z")
 #: a REP 103 body (x forward, y left, z up) seen from behind: image right is the body's right (-y),
@@ -24,9 +26,9 @@ def check_axes(name: str, value: Sequence[str]) -> tuple[str, str]:
     items = tuple(value) if isinstance(value, (list, tuple)) else (value,)
     if len(items) != 2 or not all(isinstance(a, str) and a in AXES for a in items):
         raise ValueError(f"{name} must be two IMU axes, for image x (right) and image y (down), each one of "
-                         f"{', '.join(AXES)}; got {list(items)!r}")
+                         f"{', '.join(AXES)}; got {shown(list(items))}")
     if items[0][-1] == items[1][-1]:
-        raise ValueError(f"{name} must name two different IMU axes; got {list(items)!r}")
+        raise ValueError(f"{name} must name two different IMU axes; got {shown(list(items))}")
     return items  # type: ignore[return-value]
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import tempfile
 import threading
 from dataclasses import replace
 from typing import Any
@@ -28,7 +29,7 @@ import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterNotDeclaredException)
+                              ParameterNotDeclaredException, ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -40,6 +41,7 @@ from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
+from ..validate import shown
 from .frames import FrameLoop
 from .inputs import IMAGE_MAX_PIXELS, Inputs, check_gravity
 from .parameters import CONFIG_PARAMS, PARAMS, Param, coerce, defaults, same_value
@@ -133,12 +135,18 @@ class PixelSandNode(Node):
     """Steps the simulation on a timer and publishes what is subscribed."""
 
     def __init__(self) -> None:
-        super().__init__("pixelsand")
+        try:
+            super().__init__("pixelsand")
+        except (InvalidParameterTypeException, InvalidParameterValueException) as exc:   # use_sim_time:=7
+            raise StartupError(str(exc)) from None
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.refusals = Refusals(self.get_logger(), self.counters)
         self._declare_parameters()
         self.sim = self._make_simulation()
-        initial = self._decode_image_param(self.p("image"))
+        try:
+            initial = self._decode_image_param(self.p("image"))
+        except ValueError as exc:
+            raise StartupError(f"parameter image: {exc}") from None
         self.sim.load_image(initial)
         self.sim.prepare()    # what the first steps would compile (or load) now, before the first frame
         reliability = (ReliabilityPolicy.BEST_EFFORT if self.p("reliability") == "best_effort"
@@ -218,6 +226,11 @@ class PixelSandNode(Node):
                 self.declare_parameter(name, value, descriptor(PARAMS[name]))
             except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
+            try:
+                self.get_parameter(name)
+            except ParameterUninitializedException:     # `gravity:=[]`: a value of no type
+                raise StartupError(f"parameter {name}: an empty value is not accepted; "
+                                   f"{PARAMS[name].constraints()}") from None
         for name in PARAMS:   # values given at start-up pass the same checks as live ones
             try:
                 self._check(name, self.p(name), force=(0.0, 0.0))
@@ -235,7 +248,7 @@ class PixelSandNode(Node):
         elif name == "image" and not value.startswith("builtin:"):
             image_file_size(value, IMAGE_MAX_PIXELS)     # the header only: decoding comes later
         elif name == "image" and value[len("builtin:"):] not in BUILTINS:
-            raise ValueError(f"unknown built-in image {value!r}; known: builtin:{', builtin:'.join(BUILTINS)}")
+            raise ValueError(f"unknown built-in image {shown(value)}; known: builtin:{', builtin:'.join(BUILTINS)}")
 
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         """Every parameter request comes through here (the parameter services
@@ -339,9 +352,36 @@ def _serve(stop: threading.Event, outcome: dict) -> None:
     except StartupError as exc:
         print(f"pixelsand_node: error: {exc}", file=sys.stderr)
         outcome["status"] = 1
+    except Exception as exc:  # noqa: BLE001 - whatever stops the start: one line, and a failed status
+        where = "cannot start" if node is None else "stopped"
+        print(f"pixelsand_node: error: {where}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        outcome["status"] = 1
     finally:
         if node is not None:
             node.destroy_node()
+
+
+class _stderr_kept:
+    """Holds what is written to file descriptor 2 (C code included) until the block ends, then
+    writes it out, unless :meth:`drop` was called."""
+
+    def __enter__(self) -> "_stderr_kept":
+        sys.stderr.flush()
+        self._held, self._saved, self._write = tempfile.TemporaryFile(), os.dup(2), True
+        os.dup2(self._held.fileno(), 2)
+        return self
+
+    def drop(self) -> None:
+        self._write = False
+
+    def __exit__(self, *exc) -> None:
+        sys.stderr.flush()
+        os.dup2(self._saved, 2)
+        os.close(self._saved)
+        if self._write:
+            self._held.seek(0)
+            os.write(2, self._held.read())
+        self._held.close()
 
 
 def main(args: list[str] | None = None) -> int:
@@ -355,7 +395,16 @@ def main(args: list[str] | None = None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    refused = None
+    with _stderr_kept() as kept:    # rcl logs a line of its own before it raises; ours says it all
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # noqa: BLE001 - RCLError and its kinds: the arguments rcl could not parse
+            refused = str(exc).split(", at /")[0].removeprefix("failed to initialize rcl: ")
+            kept.drop()
+    if refused is not None:
+        print(f"pixelsand_node: error: the ROS arguments: {refused}", file=sys.stderr)
+        return 2
     outcome = {"status": 0}
     spinner = threading.Thread(target=_serve, args=(stop, outcome), name="pixelsand-spin", daemon=True)
     spinner.start()
@@ -363,7 +412,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     spinner.join(timeout=SHUTDOWN_GRACE_S)
     if spinner.is_alive():
-        print("pixelsand_node: a step was still running at shutdown; exiting without waiting for it",
+        print("pixelsand_node: still starting or stepping at shutdown; exiting without waiting for it",
               file=sys.stderr)
         sys.stdout.flush()
         sys.stderr.flush()

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import subprocess
 import sys
 import threading
@@ -30,6 +31,8 @@ from .backend import CompiledBackend
 TINY = 8
 #: how often (s) a thread holding the GIL hands it over while compiled code loads (Python's default: 0.005)
 LOADING_SWITCH_INTERVAL_S = 0.0005
+#: the child learns its parent's pid from this (to tell that the parent is gone before it starts)
+PARENT_ENV = "PIXELSAND_COMPILE_PARENT"
 
 
 def _tiny(cfg: SimConfig) -> SimConfig:
@@ -118,7 +121,8 @@ class Compilation:
 
     def _compile_in_child(self) -> None:
         self._child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
-                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                       env={**os.environ, PARENT_ENV: str(os.getpid())})
         _, err = self._child.communicate(pickle.dumps(self.cfg))
         if self._child.returncode != 0 and not self._cancelled:
             lines = err.decode(errors="replace").strip().splitlines()
@@ -135,8 +139,22 @@ class Compilation:
             self.backend = None
 
 
+def _end_with_parent(parent: int) -> None:
+    """Be ended when the parent is (a node that exits at once on SIGINT, before its compile is
+    cancelled, leaves no compiler behind): Linux's parent-death signal."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)    # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):     # not Linux: the compile ends by itself a few seconds later
+        return
+    if os.getppid() != parent:    # it died before the signal was set
+        os._exit(0)
+
+
 def main() -> int:
     """The child: warm the configuration pickled on stdin, at a low priority."""
+    parent = int(os.environ.get(PARENT_ENV, os.getppid()))
+    _end_with_parent(parent)
     os.nice(10)
     warm(pickle.loads(sys.stdin.buffer.read()))
     return 0
