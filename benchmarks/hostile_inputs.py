@@ -29,7 +29,8 @@ ROS_ENV = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(10
 #: runs argv[2:] as its child and writes the child's peak memory (KiB) to the file argv[1]: a child's
 #: ru_maxrss starts from its parent's at the fork, so the fork is made from this small process
 MEASURE = ("import os, signal, sys\npid = os.fork()\nif pid == 0:\n    os.execvp(sys.argv[2], sys.argv[2:])\n"
-           "signal.signal(signal.SIGINT, signal.SIG_IGN)\n_, status, usage = os.wait4(pid, 0)\nopen(sys.argv[1], 'w').write(str(usage.ru_maxrss))\n"
+           "signal.signal(signal.SIGINT, signal.SIG_IGN)\n_, status, usage = os.wait4(pid, 0)\n"
+           "open(sys.argv[1], 'w').write(str(usage.ru_maxrss))\n"
            "sys.exit(os.waitstatus_to_exitcode(status) % 256)")
 
 
@@ -122,8 +123,8 @@ def main() -> int:
         cli = run(cmd["cli"] + render + [str(path)], args.timeout)
         node = run(cmd["node"] + ["--ros-args", "-p", f"scene:={path}"], args.timeout)
         worst_s = max(worst_s, cli["seconds"], node["seconds"])
-        worst_mb = max(worst_mb, *(r["peak_mb"] - base[k]["peak_mb"] for k, r in (("cli", cli), ("node", node))
-                                   if not r["killed"]))
+        worst_mb = max([worst_mb, *(r["peak_mb"] - base[k]["peak_mb"] for k, r in (("cli", cli), ("node", node))
+                                    if not r["killed"])])
         print(f"| {case.name} | {case.group} | {describe(cli, base['cli']['peak_mb'])} | "
               f"{describe(node, base['node']['peak_mb'])} |", flush=True)
     print(f"\nworst answer {worst_s:.2f} s; worst peak {worst_mb:+.0f} MB above a normal start "

@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -120,6 +121,8 @@ def _bench(args: argparse.Namespace) -> dict:
         result["cpu_share_of_bound"] = {k: round(v / bound, 3) for k, v in result["cpu_msteps"].items()}
         say(f"triad {triad['gb_per_s']} GB/s on {triad['threads']} threads: {BYTES_PER_CELL_STEP} B a cell-step "
             f"bound the CPU backend at {bound:.0f} M cell-steps/s")
+        if args.sparse:
+            result.update(_sparse_tables(args, say))
     for r in rows:
         say(f"{r['size']:>10} {r['precision']:>5}  " + "  ".join(
             f"{b} {r[b + '_msteps']:8.2f}" for b in backends) + " M cell-steps/s  " + "  ".join(
@@ -150,6 +153,23 @@ def _bench(args: argparse.Namespace) -> dict:
         if args.plot:
             bench.plot_scaling(result["scaling"], args.plot)
     return result
+
+
+def _sparse_tables(args: argparse.Namespace, say: Callable[..., None]) -> dict:
+    """The CPU backend's cost on sparse workloads at 1920x1080 and its fixed cost a step, each in
+    its own process."""
+    from .tools import bench
+    fixed = bench.in_own_process("fixed_cost", threads=args.threads)
+    say(f"fixed cost: a 32x32 step {fixed['small_us']} us, {fixed['share']:.2%} of a dense 512x512 step "
+        f"({fixed['dense_512_us']} us; target <= 1 %)")
+    sparse = []
+    for workload in bench.SPARSE_WORKLOADS:
+        sparse.append(bench.in_own_process("sparse_cost", workload=workload, threads=args.threads))
+        r = sparse[-1]
+        say(f"sparse {r['size']} {workload}: a step costs {r['cost_share']:.3f} of a dense one ({r['sparse_ms']} vs "
+            f"{r['dense_ms']} ms); pixels within 2 px of unsettled sand {r['pixel_share']:.3f}; "
+            f"target <= {r['target']:.3f} {'met' if r['met'] else 'NOT met'}")
+    return {"fixed_cost": fixed, "sparse_cpu": sparse}
 
 
 # -- warm -------------------------------------------------------------------------
@@ -265,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also M cell-steps/s at these square sides, e.g. 256,512,1024")
     bench.add_argument("--plot", metavar="PNG", help="with --scaling: write the scaling plot here")
     bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
+    bench.add_argument("--no-sparse", dest="sparse", action="store_false",
+                       help="leave out the CPU backend's sparse table (1920x1080) and its fixed cost a step")
 
     acc = sub.add_parser("accuracy", help="error against run time on cases with exact answers")
     acc.add_argument("--out", default="docs", help="writes OUT/ACCURACY.md and OUT/accuracy/ (default: %(default)s)")

@@ -42,17 +42,26 @@ CODE_MAX2 = F32(SPEED_CODE_MAX * SPEED_CODE_MAX)
 ALPHA_SHIFT = 24 if sys.byteorder == "little" else 0
 
 
-def jit(fn: Callable | None = None, *, inner: bool = False) -> Callable:
+def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False,
+        parallel: bool = False, counted: bool = True) -> Callable:
     """``fn`` compiled by numba on first call (cached on disk: compile_cache.py), or ``fn`` itself
     without numba.
 
     ``inner``: called from compiled code only, so no Python wrapper is made for it (for a
-    function of large records, boxing and unboxing them is most of what it costs to compile)."""
+    function of large records, boxing and unboxing them is most of what it costs to compile).
+    ``inline``: inner, and inlined where it is called (a call that passes arrays counts their
+    references; a small function called per row would pay more for that than for its work).
+    ``parallel``: its ``prange`` loops run on numba's threads.
+    ``counted=False``: views it makes of the arrays it is given count no references (numba's
+    runtime is off in it: it cannot allocate). A view counts its parent's references atomically,
+    which in a loop over rows costs more than a short row's work."""
     if fn is None:
-        return lambda f: jit(f, inner=inner)
+        return lambda f: jit(f, inner=inner, inline=inline, parallel=parallel, counted=counted)
     if numba is None:
         return fn
-    return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner)(fn))
+    inner = inner or inline
+    return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
+                             inline="always" if inline else "never", parallel=parallel, _nrt=counted)(fn))
 
 
 # -- rules every precision shares --------------------------------------------------------------------

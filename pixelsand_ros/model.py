@@ -48,32 +48,34 @@ def opposite(index: int) -> int:
     return (index + 4) % 8
 
 
-def _step_hash(seed: int, step: int) -> int:
-    """A splitmix64-style mix of seed and step: consecutive steps get unrelated
-    values, and the same (seed, step) always the same one."""
-    z = (seed * 0x9E3779B97F4A7C15 + step * 0xBF58476D1CE4E5B9 + 0x94D049BB133111EB)
-    z &= 0xFFFFFFFFFFFFFFFF
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
-    return z ^ (z >> 31)
+def _step_hashes(seed: int, steps: np.ndarray) -> np.ndarray:
+    """A splitmix64-style mix of seed and each step (uint64 arithmetic, which wraps): consecutive
+    steps get unrelated values, and the same (seed, step) always the same one."""
+    u = np.uint64
+    with np.errstate(over="ignore"):
+        z = (np.full(len(steps), seed, u) * u(0x9E3779B97F4A7C15) + np.asarray(steps, u) * u(0xBF58476D1CE4E5B9)
+             + u(0x94D049BB133111EB))
+        z = (z ^ (z >> u(30))) * u(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> u(27))) * u(0x94D049BB133111EB)
+    return z ^ (z >> u(31))
 
 
-def scan_rotation(seed: int, step: int) -> int:
-    """Start position (ring index) of the gather scan for a step."""
-    return int(_step_hash(seed, step) % 8)
+def scan_rotations(seed: int, steps: np.ndarray) -> np.ndarray:
+    """Start position (ring index) of the gather scan of each step."""
+    return (_step_hashes(seed, steps) % np.uint64(8)).astype(np.int64)
 
 
 #: bit of a scan order that makes the gather scan run counter-clockwise
 SCAN_BACKWARDS = 8
 
 
-def scan_order(seed: int, step: int) -> int:
-    """The gather scan of a step: its start (bits 0-2, :func:`scan_rotation`)
+def scan_orders(seed: int, steps: np.ndarray) -> np.ndarray:
+    """The gather scan of each step: its start (bits 0-2, :func:`scan_rotations`)
     and its direction (bit 3: counter-clockwise). A scan that always runs one
     way favours one of two contenders 3:1 for most starts; with the direction
     drawn too, a contender ring distance d after the other wins (8 − d)/8 of
     the clockwise scans and d/8 of the others: one half in all."""
-    return int(_step_hash(seed, step) % 16)
+    return (_step_hashes(seed, steps) % np.uint64(16)).astype(np.int64)
 
 
 def scan_ring(j: int, order: int) -> int:
@@ -81,9 +83,13 @@ def scan_ring(j: int, order: int) -> int:
     return ((order - j) if order & SCAN_BACKWARDS else (order + j)) & 7
 
 
-def step_salt(seed: int, step: int) -> int:
-    """32-bit per-step salt of the per-pixel hash (granular sliding's coin)."""
-    return (scan_rotation(seed, step) * 0x01000193 + (step * 0x9E3779B1) + seed * 0x85EBCA77) & 0xFFFFFFFF
+def step_salts(seed: int, steps: np.ndarray) -> np.ndarray:
+    """32-bit per-step salt of the per-pixel hash (granular sliding's coin), for each step."""
+    u = np.uint64
+    with np.errstate(over="ignore"):
+        salt = (scan_rotations(seed, steps).astype(u) * u(0x01000193) + np.asarray(steps, u) * u(0x9E3779B1)
+                + u(seed) * u(0x85EBCA77))
+    return (salt & u(0xFFFFFFFF)).astype(np.int64)
 
 
 #: the per-pixel coin's hash: multipliers of x, y and the mix, and its three shifts

@@ -14,11 +14,11 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import backends
-from .backends import Explosion, StepParams
+from .backends import Explosion, StepBatch
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
 from .forces import StepClock, active_families
-from .model import BORDER_CODES, SPEED_CODE_MAX, scan_order, speed_color, step_dt, step_salt
+from .model import BORDER_CODES, SPEED_CODE_MAX, scan_orders, speed_color, step_dt, step_salts
 from .validate import (COORD_LIMIT, MAX_SIDE, STRENGTH_LIMIT, check_finite, check_int, check_range, check_vector,
                        is_int, shown)
 
@@ -289,32 +289,33 @@ class Simulation:
             raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {shown(n)}")
         self._hand_over()
         left = int(n)
-        while left:   # in batches, so a long run never holds millions of StepParams
-            batch = []
-            for _ in range(min(left, STEP_BATCH)):
-                batch.append(self._next_params())
-                self._steps += 1
+        while left:   # in batches, so a long run never holds the inputs of millions of steps
+            batch = self._next_batch(min(left, STEP_BATCH))
             self._backend.run(batch)
             left -= len(batch)
 
-    def _next_params(self) -> StepParams:
+    def _next_batch(self, n: int) -> StepBatch:
+        """The inputs of the next ``n`` steps (and the step count past them)."""
         cfg = self._config
+        steps = np.arange(self._steps, self._steps + n)
         explosions, self._pending = tuple(self._pending), []
-        return StepParams(scan_order=scan_order(cfg.seed, self._steps),
-                          gravity=self._gravity_increment(),
-                          salt=step_salt(cfg.seed, self._steps),
-                          explosions=explosions,
-                          forces=self._force_records(),
-                          borders=tuple(BORDER_CODES[b] for b in cfg.borders),
-                          bounce=cfg.bounce,
-                          transfer_ratio=cfg.transfer_ratio)
+        if cfg.precision == "float":    # the same increment every step
+            gravity = np.tile(self._gravity_increment(), (n, 1))
+        else:
+            gravity = np.array([self._gravity_increment() for _ in range(n)])
+        forces = {family.name: [] for family, _ in self._families}
+        for step in steps if self._families else ():
+            for (family, members), records in zip(self._families, forces.values()):
+                records.append(family.records(members, self._clock(int(step))))
+        self._steps += n
+        return StepBatch(gravity, scan_orders(cfg.seed, steps), step_salts(cfg.seed, steps), forces, explosions,
+                         tuple(BORDER_CODES[b] for b in cfg.borders), cfg.bounce, cfg.transfer_ratio)
 
-    def _force_records(self) -> dict[str, tuple]:
-        """This step's records of every force family in use."""
+    def _clock(self, step: int) -> StepClock:
+        """What the force families' records of a step are made from."""
         cfg = self._config
-        clock = StepClock(t=self.sim_time, dt=self.dt, steps=self._steps, width=cfg.width, height=cfg.height,
-                          max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8", increment=self._carried)
-        return {family.name: family.records(members, clock) for family, members in self._families}
+        return StepClock(t=step / cfg.max_speed, dt=self.dt, steps=step, width=cfg.width, height=cfg.height,
+                         max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8", increment=self._carried)
 
     def _carried(self, accel: Sequence[float], key) -> np.ndarray:
         """This step's increment of an acceleration whose rgba8 carry is kept under ``key``."""

@@ -82,8 +82,8 @@ def test_skipping_never_changes_the_result(case, precision, backend, closing):
         assert on.particles_gone() == off.particles_gone()
 
 
-#: scenes whose sand covers every tile (every row), so the skipping path runs but skips nothing
-EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort", "fountain", "logo", "dune"}}
+#: scenes whose sand covers every tile (GL) or cell (CPU), so the skipping path runs but skips nothing
+EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort"}}
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
@@ -106,7 +106,7 @@ def test_shipped_scene_identical_with_and_without_skipping(name, backend):
     assert images[0] == images[1]
 
 
-@pytest.mark.parametrize("backend,share", [("gl", 0.05), ("cpu", 0.1)])
+@pytest.mark.parametrize("backend,share", [("gl", 0.05), ("cpu", 0.02)])
 def test_sparse_canvas_runs_little_of_it(backend, share):
     mask = np.zeros((128, 256), bool)
     mask[10:14, 100:104] = True

@@ -2,10 +2,12 @@
 its threads, its compiled variants and their disk cache, and how ``auto``
 picks a backend."""
 
+import inspect
 import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,13 +15,13 @@ import pytest
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
 
 from pixelsand_ros import backends  # noqa: E402
-from pixelsand_ros.backends.cpu import forcing, sweep  # noqa: E402
+from pixelsand_ros.backends.cpu import batch, forcing  # noqa: E402
 from pixelsand_ros.forces.pin import PinPack
 from pixelsand_ros.config import PRECISIONS, SimConfig
-from pixelsand_ros.forces import Pin, Region
+from pixelsand_ros.forces import Accelerate, Pin, Region
 from pixelsand_ros.simulation import GLUnavailableError
 from pixelsand_ros.simulation import Simulation
-from .scenes_for_tests import dense_pile, exploded_box, run_case
+from .scenes_for_tests import INVARIANT_CASES, dense_pile, exploded_box, run_case
 
 
 def _state(sim: Simulation) -> tuple:
@@ -51,27 +53,27 @@ def test_threads_are_the_cores_it_may_use_unless_given():
         SimConfig(threads=-1)
 
 
-def _compiled(dispatcher) -> set:
-    """The argument types a compiled function has been compiled for."""
-    return set(dispatcher.overloads)
+#: where the forces are among run_batch's arguments
+FORCES_ARGUMENT = list(inspect.signature(batch.run_batch.py_func).parameters).index("forces")
 
 
 def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
-    """The force phase is compiled for the forces a configuration has (the uniform acceleration's
-    pack and one per family it uses, nothing else); the sweep does not depend on the forces, so
-    configurations of one precision share it."""
+    """The batch is compiled for the forces a configuration has (the uniform acceleration's pack and
+    one per family it uses, nothing else); nothing else in its arguments depends on the forces, so
+    the sweep it calls is the same for configurations of one precision."""
     plain = closing(Simulation(SimConfig(width=32, height=24, backend="cpu")))
     pinned = closing(Simulation(SimConfig(width=32, height=24, backend="cpu", sliding=True, resting=True,
                                   forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),))))
-    sweeps_before = _compiled(sweep.sweep_band)
+    signatures = []
     for sim in (plain, pinned):
         sim.step(2)
+        (signature,) = [sig for _, sig in sim._backend.entry_points() if sig in batch.run_batch.overloads]
+        signatures.append(signature)
     assert plain._backend.pack_types == [forcing.Uniform]
     assert pinned._backend.pack_types == [forcing.Uniform, PinPack]
-    new_sweeps = _compiled(sweep.sweep_band) - sweeps_before
-    assert len(new_sweeps) <= 1     # one sweep for both (none new where another test compiled it)
-    forces_types = {sig[-2] for sig in _compiled(forcing.forces_band)}
-    assert any("PinPack" in str(t) and "AccelPack" not in str(t) for t in forces_types)
+    forces = FORCES_ARGUMENT
+    assert "PinPack" in str(signatures[1][forces]) and "AccelPack" not in str(signatures[1][forces])
+    assert signatures[0][:forces] + signatures[0][forces + 1:] == signatures[1][:forces] + signatures[1][forces + 1:]
 
 
 @pytest.mark.slow
@@ -80,15 +82,15 @@ def test_a_second_start_loads_the_compiled_step_from_disk(tmp_path):
             "from pixelsand_ros.forces import Accelerate\n"
             "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3, "
             "forces=(Accelerate(vector=(5.0, 0.0)),)))\nsim.step(2)\n"
-            "from pixelsand_ros.backends.cpu import forcing, sweep\n"
-            "stats = [f.stats for f in (forcing.forces_band, sweep.sweep_band)]\n"
+            "from pixelsand_ros.backends.cpu import batch\n"
+            "stats = [batch.run_batch.stats]\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
             "sum(sum(s.cache_misses.values()) for s in stats)]))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                       check=True).stdout) for _ in range(2)]
-    assert runs[0] == [0, 2]      # both passes compiled, and written to the cache
-    assert runs[1] == [2, 0]      # loaded
+    assert runs[0] == [0, 1]      # the batch (with the passes it calls) compiled, and written to the cache
+    assert runs[1] == [1, 0]      # loaded
 
 
 class _Context:
@@ -178,3 +180,55 @@ def test_background_compile_hands_over_bit_for_bit(monkeypatch, running, precisi
     assert on_running >= 1 and handed.steps == alone.steps
     assert handed.backend_name == "cpu" and "on cpu after" in handed.backend_reason
     assert _state(handed) == _state(alone)
+
+
+def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
+    """run_case's steps and explosions, the steps between two explosions in batches of random sizes."""
+    i = 0
+    while i < steps:
+        for e in case.explosions.get(i, []):
+            sim.explode(*e)
+        upto = min([steps] + [k for k in case.explosions if k > i])
+        n = int(rng.integers(1, upto - i + 1))
+        sim.step(n)
+        i += n
+
+
+#: forces whose records change within a batch: a moving region, a start and an end mid-batch
+TIMED_FORCES = (Accelerate(vector=(180.0, -60.0), start=0.05, duration=0.15,
+                           region=Region((0.0, 0.0, 0.4, 1.0), (0.9, 0.0, 0.0, 0.0))),
+                Pin(region=Region((0.0, 0.7, 0.3, 1.0), (0.0, 0.0, 0.5, 0.0)), start=0.1))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("case", INVARIANT_CASES + [replace(dense_pile(), name="timed forces",
+                                                              config={"forces": TIMED_FORCES})], ids=lambda c: c.name)
+def test_a_batch_of_steps_is_those_steps_one_by_one(case, precision, closing):
+    """sim.step(n) runs n steps in one compiled call; the state is byte for byte that of n calls of
+    one step (explosions, timed forces and regions that move within the batch, the rest rule)."""
+    one, batched = (closing(case.build("cpu", precision, sliding=True, resting=True)) for _ in range(2))
+    rng = np.random.default_rng(4)
+    for chunk in range(3):
+        run_case(case.shifted(chunk * 70), one, 70)
+        _steps_in_batches(case.shifted(chunk * 70), batched, 70, rng)
+        assert _state(one) == _state(batched)
+        assert one.steps == batched.steps and one.idle == batched.idle
+
+
+def test_a_falling_column_runs_the_cells_near_it_not_its_rows():
+    """Skipping is finer than rows: a column 5 % of the width falling through most rows onto a
+    settled floor runs about the pixels within reach of unsettled sand (and a cell either side),
+    not the rows it crosses, and leaves the floor far from it alone."""
+    from pixelsand_ros.backends.cpu.cells import CHUNK
+    from pixelsand_ros.tools.bench import falling_stream, unsettled_share
+    w, h = 320, 160
+    with Simulation(SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True)) as sim:
+        sim.load_image(falling_stream(w, h, share=0.05, ground=0.2))
+        sim.step(int(h * 0.2) + 40)      # the floor settles a row a step
+        floor_far = sim.read_image()[-20:, :80].copy()
+        for _ in range(10):
+            sim.step(4)
+            rows = sim._backend.cells.run.any(axis=1).mean()
+            assert rows > 0.6                                                  # it crosses most rows ...
+            assert sim.active_fraction() <= 1.5 * unsettled_share(sim) + 2 * CHUNK / w    # ... runs its pixels
+        assert np.array_equal(sim.read_image()[-20:, :80], floor_far)

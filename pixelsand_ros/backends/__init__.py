@@ -6,7 +6,7 @@ and build one. A backend's module is imported only when it is made, so the
 library runs without moderngl's EGL or numba where those are missing."""
 
 from .choice import Choice, automatic, choose, compile_in_background, compiled_ready, fallback, make
-from .interface import Backend, Explosion, State, StepParams
+from .interface import Backend, Explosion, State, StepBatch, StepParams
 
-__all__ = ["Backend", "Choice", "Explosion", "State", "StepParams", "automatic", "choose", "compile_in_background",
-           "compiled_ready", "fallback", "make"]
+__all__ = ["Backend", "Choice", "Explosion", "State", "StepBatch", "StepParams", "automatic", "choose",
+           "compile_in_background", "compiled_ready", "fallback", "make"]

@@ -1,9 +1,11 @@
 """What every backend is to the simulation: the :class:`Backend` protocol, and
 what one step needs besides the state (:class:`StepParams`), built by the
-simulation and read by every backend, so all of them see the same numbers."""
+simulation, a batch of consecutive steps at a time (:class:`StepBatch`), and
+read by every backend, so all of them see the same numbers."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Mapping, Protocol, runtime_checkable
 
@@ -39,6 +41,46 @@ class StepParams:
     borders: tuple[int, int, int, int] = (0, 0, 0, 0)
     bounce: float = 0.5
     transfer_ratio: float = 0.4
+
+
+@dataclass(frozen=True)
+class StepBatch(Sequence):
+    """The inputs of consecutive steps, as arrays with a row a step (what the compiled CPU step
+    reads as they are), and a sequence of their :class:`StepParams` (what the other backends
+    read). A batch lies between two changes of the configuration, so the borders, bounce and
+    transfer ratio are the same for all of its steps, and explosions come before its first."""
+
+    gravity: np.ndarray        # Nx2: each step's increment (StepParams.gravity)
+    scan_order: np.ndarray     # N int64
+    salt: np.ndarray           # N int64
+    #: each force family's records (StepParams.forces), one tuple a step
+    forces: Mapping[str, Sequence[tuple]] = field(default_factory=dict)
+    explosions: tuple[Explosion, ...] = field(default=())
+    borders: tuple[int, int, int, int] = (0, 0, 0, 0)
+    bounce: float = 0.5
+    transfer_ratio: float = 0.4
+
+    def __len__(self) -> int:
+        return len(self.scan_order)
+
+    def __getitem__(self, k: int) -> StepParams:
+        if not -len(self) <= k < len(self):
+            raise IndexError(k)
+        k %= len(self)
+        return StepParams(scan_order=int(self.scan_order[k]), gravity=self.gravity[k], salt=int(self.salt[k]),
+                          forces={name: records[k] for name, records in self.forces.items()},
+                          explosions=self.explosions if k == 0 else (), borders=self.borders,
+                          bounce=self.bounce, transfer_ratio=self.transfer_ratio)
+
+    @classmethod
+    def of(cls, steps: Sequence[StepParams]) -> "StepBatch":
+        """The batch of these steps (explosions only on the first; the rest as the first's)."""
+        first = steps[0]
+        return cls(np.array([p.gravity for p in steps]).reshape(-1, 2), np.array([p.scan_order for p in steps],
+                                                                                  np.int64),
+                   np.array([p.salt for p in steps], np.int64),
+                   {name: [p.forces[name] for p in steps] for name in first.forces}, first.explosions,
+                   first.borders, first.bounce, first.transfer_ratio)
 
 
 @dataclass(frozen=True)
@@ -84,8 +126,8 @@ class Backend(Protocol):
         """Compile now what the steps and edits would compile on first use (GL programs, the
         compiled CPU step), so that none of them waits for a compiler later."""
 
-    def run(self, steps: list[StepParams]) -> None:
-        """Run consecutive steps."""
+    def run(self, steps: StepBatch) -> None:
+        """Run a batch of consecutive steps."""
 
     def sync(self) -> None:
         """Wait until every step asked for has run (so that timing a step measures it)."""

@@ -1,15 +1,27 @@
-"""When a settled region stays settled: what its fixed point depends on in a
-step's forces. The backends that leave settled regions out (GL's tiles, the
-compiled CPU backend's rows) decide by these."""
+"""What a step may leave out, for the backends that skip settled regions (GL's
+tiles, the compiled CPU backend's cells).
+
+The rule: nothing changes where no particle that is not resting lies within
+:data:`REACH` pixels (rows and columns), as long as the forces a settled
+region's fixed point depends on (:func:`forces_key`) stay as they were; a
+region stops running only once both buffers of the ping-pong pair hold its
+settled content. A particle moves at most a pixel a step, and only one that
+is not resting moves, pushes, or takes a support away (read a pixel off);
+the second pixel is the support of a support. Each backend applies the rule
+at its own grain (GL: tiles of a workgroup, whose two passes read a pixel's
+ring; the CPU backend: cells of a row, cpu/cells.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..forces import FAMILIES
-from .interface import StepParams
+from .interface import StepBatch, StepParams
 
 FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
+#: pixels around a particle that is not resting that a step may change (its pushes reach one, the
+#: supports it reads another)
+REACH = 2
 
 
 def forces_key(p: StepParams) -> tuple[tuple, tuple]:
@@ -24,6 +36,17 @@ def forces_key(p: StepParams) -> tuple[tuple, tuple]:
     uniform = (tuple(p.gravity.tolist()), adding) if adding else tuple(np.sign(p.gravity).tolist())
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
+
+
+def forces_keys(batch: StepBatch) -> list[tuple[tuple, tuple]]:
+    """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
+    if batch.forces:
+        return [forces_key(p) for p in batch]
+    others = ((), tuple(batch.borders), batch.bounce)
+    signs = np.sign(batch.gravity)
+    if (signs == signs[0]).all():
+        return [(tuple(signs[0].tolist()), others)] * len(batch)
+    return [(tuple(row), others) for row in signs.tolist()]
 
 
 def neutral(uniform: tuple) -> bool:

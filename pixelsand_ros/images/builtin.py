@@ -49,6 +49,17 @@ def heap(w: int, h: int, seed: int = 0) -> np.ndarray:
     return sand(h, w, rng, y >= top)
 
 
+def dunes(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """A low landscape of rolling dunes along the floor (10 to 22 % of the height): ground to pour
+    onto that settles within a few hundred steps."""
+    rng = np.random.default_rng(seed)
+    x = np.arange(w)[None, :] / max(w, 1)
+    y = np.arange(h)[:, None]
+    phase = rng.uniform(0, 2 * np.pi, 2)
+    depth = 0.16 + 0.04 * np.sin(2 * np.pi * 1.5 * x + phase[0]) + 0.02 * np.sin(2 * np.pi * 4.0 * x + phase[1])
+    return sand(h, w, rng, y >= h * (1 - depth))
+
+
 def sparks(w: int, h: int, seed: int = 0) -> np.ndarray:
     """Three bright clusters up in the air (for fireworks) over a thin floor layer."""
     rng = np.random.default_rng(seed)
@@ -136,7 +147,7 @@ def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
 
 
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
-    "hourglass": hourglass,
+    "hourglass": hourglass, "dunes": dunes,
     "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "logo": logo, "scatter": scatter,
     "full": full, "empty": empty, "dense": dense,
 }

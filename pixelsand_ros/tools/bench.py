@@ -290,6 +290,103 @@ def sparse_skipping(side: int, steps: int, repeats: int, backend: str = "gl") ->
     return rows
 
 
+#: the sparse workloads of :func:`sparse_cost`, over a settled floor this share of the canvas deep
+SPARSE_WORKLOADS = ("falling column", "scattered blasts")
+#: what the compiled CPU backend should reach: a step's cost share of a dense step at most this
+#: times the share of pixels within 2 px of an unsettled particle, plus the constant (issue #20)
+SPARSE_TARGET = (1.5, 0.05)
+#: steps between the samples of the pixel share (and between the blasts)
+SPARSE_CHUNK = 8
+
+
+def unsettled_share(sim: Simulation, reach: int = 2) -> float:
+    """The share of the canvas within ``reach`` px of an unsettled particle: one whose speed is not
+    zero (the rest rule zeroes a resting particle's speed)."""
+    from scipy import ndimage
+    moving = (sim.read_image()[..., 3] > 0) & np.any(sim.read_speed() != 0, axis=-1)
+    return float(ndimage.binary_dilation(moving, np.ones((2 * reach + 1,) * 2, bool)).mean())
+
+
+def _timed_chunks(sim: Simulation, chunks: int, between: Callable[[int], None]) -> float:
+    """Seconds the steps of ``chunks`` chunks of SPARSE_CHUNK steps take, ``between(i)`` (untimed)
+    before chunk i and after the last."""
+    spent = 0.0
+    for i in range(chunks):
+        between(i)
+        sim.particle_count()
+        t = time.perf_counter()
+        sim.step(SPARSE_CHUNK)
+        sim.particle_count()
+        spent += time.perf_counter() - t
+    between(chunks)
+    return spent
+
+
+def sparse_cost(workload: str, width: int = 1920, height: int = 1080, steps: int = 48, repeats: int = 3,
+                backend: str = "cpu", threads: int = 0) -> dict:
+    """A step's cost on a sparse workload against a dense step of the same size and rules (sliding,
+    the rest rule), timed in turns, and the share of pixels within 2 px of an unsettled particle
+    over the same steps (sampled every SPARSE_CHUNK steps, untimed). The workloads lie on a floor
+    SETTLED_GROUND of the canvas deep that has settled before the timing starts: "falling column",
+    a column 5 % of the width falling onto it; "scattered blasts", a blast (radius 24 px) into it
+    at a random place every SPARSE_CHUNK steps."""
+    if workload not in SPARSE_WORKLOADS:
+        raise ValueError(f"unknown sparse workload {workload!r}; known: {', '.join(SPARSE_WORKLOADS)}")
+    cfg = SimConfig(width=width, height=height, seed=1, backend=backend, sliding=True, resting=True,
+                    threads=threads)
+    floor = np.arange(height)[:, None] >= height * (1 - SETTLED_GROUND)
+    image = falling_stream(width, height, ground=SETTLED_GROUND) if workload == "falling column" else \
+        sand(height, width, np.random.default_rng(1), np.broadcast_to(floor, (height, width)))
+    rng = np.random.default_rng(2)
+    shares: list[float] = []
+
+    def sample(i: int) -> None:
+        shares.append(unsettled_share(sparse))
+        if workload == "scattered blasts" and i < chunks:
+            sparse.explode(float(rng.uniform(0, width)), float(height * (1 - rng.uniform(0, SETTLED_GROUND))),
+                           600.0, 24.0)
+
+    chunks = max(1, steps // SPARSE_CHUNK)
+    dense_image, dense_speed = dense_moving(width, height, 240.0)
+    with Simulation(cfg) as sparse, Simulation(cfg) as dense:
+        sparse.load_image(image)
+        sparse.step(int(height * SETTLED_GROUND) + 40)    # the rest rule settles the floor a row a step
+        dense.load_image(dense_image, dense_speed)
+        dense.step(3)
+        times = {"sparse": [], "dense": []}
+        for _ in range(repeats):
+            times["dense"].append(_timed_chunks(dense, chunks, lambda i: None))
+            times["sparse"].append(_timed_chunks(sparse, chunks, sample))
+    cost = float(np.median(np.array(times["sparse"]) / np.array(times["dense"])))
+    share = float(np.mean(shares))
+    target = SPARSE_TARGET[0] * share + SPARSE_TARGET[1]
+    return {"workload": workload, "size": f"{width}x{height}", "backend": backend, "steps": chunks * SPARSE_CHUNK,
+            "dense_ms": round(1e3 * float(np.median(times["dense"])) / (chunks * SPARSE_CHUNK), 3),
+            "sparse_ms": round(1e3 * float(np.median(times["sparse"])) / (chunks * SPARSE_CHUNK), 3),
+            "cost_share": round(cost, 4), "pixel_share": round(share, 4), "target": round(target, 4),
+            "met": cost <= target}
+
+
+def fixed_cost(steps: int = 2000, dense_steps: int = 20, repeats: int = 5, backend: str = "cpu",
+               threads: int = 0) -> dict:
+    """A step of a 32x32 canvas (its cost is what every step pays, whatever the canvas) against a
+    step of the dense 512² scene, timed in turns in this process; target (issue #20): at most 1 %."""
+    small = SimConfig(width=32, height=32, seed=1, backend=backend, threads=threads)
+    big = SimConfig(width=512, height=512, seed=1, backend=backend, threads=threads)
+    image, speed = dense_moving(32, 32, 240.0)
+    big_image, big_speed = dense_moving(512, 512, 240.0)
+    with Simulation(small) as a, Simulation(big) as b:
+        a.load_image(image, speed)
+        b.load_image(big_image, big_speed)
+        a.step(10)
+        b.step(3)
+        pairs = [(1 / _median_rate(a, steps, 1), 1 / _median_rate(b, dense_steps, 1)) for _ in range(repeats)]
+    small_s, big_s = (float(np.median(col)) for col in zip(*pairs))
+    share = float(np.median([x / y for x, y in pairs]))
+    return {"backend": backend, "small_us": round(1e6 * small_s, 2), "dense_512_us": round(1e6 * big_s, 1),
+            "share": round(share, 4), "target": 0.01, "met": share <= 0.01}
+
+
 def idle_vs_full(side: int, steps: int, repeats: int, backend: str = "gl") -> dict:
     """Per-step cost of an empty canvas, and of one 60 % full of sand settled
     under the rest rule, relative to the dense scene (tile skipping on)."""

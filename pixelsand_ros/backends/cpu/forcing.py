@@ -22,17 +22,15 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 import numpy as np
+from numba import prange
 from numba.extending import overload
 
 from ...compiled import ALPHA_SHIFT, jit
 from ...forces import FAMILIES
+from .cells import row_spans
 
 #: the phases that change a particle's speed, in the order they run, then the one that holds it
 PHASES = ("set", "multiply", "add", "hold")
-#: what a step does with a row (CompiledBackend._row_modes): nothing (it and its neighbours are
-#: settled or empty, and were last step too), copy it to the other buffer (as nothing but the first
-#: such step), or run it
-SKIP, COPY, RUN = 0, 1, 2
 
 
 class Particles(NamedTuple):
@@ -98,24 +96,35 @@ def _apply_forces(forces, k, band):
     return env["impl"]
 
 
-@jit
-def forces_band(r0, r1, k, src, forced, held, columns, counts, steps, prec, forces, modes):
-    """The force phase of step k for rows [r0, r1): their particles listed (``columns``,
-    ``counts``; none in a row that does not run), their speed after every force into ``forced``
-    and whether one holds them into ``held`` (where something may hold)."""
+@jit(inner=True, counted=False)
+def list_band(r0, r1, src, forced, held, columns, counts, run, spans):
+    """Rows [r0, r1): the particles of the cells that run (``run``, cells.py) listed (``columns``,
+    ``counts``), their speed before the forces copied into ``forced``, none held. ``spans``:
+    scratch."""
     color32, speed = src.color32, src.speed
     w = color32.shape[1]
     for y in range(r0, r1):
         n = 0
-        if modes[y] == RUN:
-            for x in range(w):    # listed without a branch (which pixels hold sand is random)
-                columns[y, n] = x
-                n += color32[y, x] >> ALPHA_SHIFT != 0
-            for j in range(n):
-                x = columns[y, j]
-                forced[y, x, 0], forced[y, x, 1] = speed[y, x, 0], speed[y, x, 1]
-                if held.shape[0]:
-                    held[y, x] = False
+        row, here = columns[y], color32[y]
+        for j in range(row_spans(run[y], w, spans)):
+            for x in range(spans[j, 0], spans[j, 1]):    # listed without a branch (sand lies at random)
+                row[n] = x
+                n += here[x] >> ALPHA_SHIFT != 0
+        for j in range(n):
+            x = row[j]
+            forced[y, x, 0], forced[y, x, 1] = speed[y, x, 0], speed[y, x, 1]
+            if held.shape[0]:
+                held[y, x] = False
         counts[y] = n
-    apply_forces(forces, k, Particles(r0, r1, columns, counts, src.color, forced, held, w, color32.shape[0],
-                                      steps.salt[k], prec))
+
+
+@jit(parallel=True)
+def force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):
+    """The force phase of step k: each band's particles listed (on numba's threads), then every
+    force on them, their speed after the forces into ``forced`` and whether one holds them into
+    ``held`` (where something may hold). ``spans``: a scratch a band."""
+    for b in prange(band_rows.shape[0] - 1):
+        list_band(band_rows[b], band_rows[b + 1], src, forced, held, columns, counts, run, spans[b, 0, 0])
+    # (the packs are a tuple of records, which numba's parallel loops cannot take: the rules run here)
+    h, w = src.color32.shape
+    apply_forces(forces, k, Particles(0, h, columns, counts, src.color, forced, held, w, h, steps.salt[k], prec))

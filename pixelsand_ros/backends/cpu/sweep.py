@@ -1,7 +1,7 @@
 """The step compiled for the CPU (numba): the reference's rules, per pixel.
 
 A step is :func:`sweep_band` over each band of rows (bands run in
-parallel), after the force phase (``forcing.forces_band``, the only part
+parallel: batch.py), after the force phase (``forcing.forces_band``, the only part
 that depends on which forces a configuration has) where it has force
 families; with gravity alone the sweep adds gravity itself. The sweep is
 pipelined, with three stages per row:
@@ -47,9 +47,11 @@ import numpy as np
 
 from ...compiled import ALPHA_SHIFT, F32, accumulate, clamp, jit, pixel_coin, push, reflect, slow, transfer, zero
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
-from .forcing import COPY, RUN, SKIP
+from .cells import CHUNK, row_spans
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
+#: a particle's cost in a step against an empty pixel's (the rows' cost, for balancing the bands)
+PARTICLE_COST = 5
 RX = np.array([d[0] for d in RING], np.int64)
 RY = np.array([d[1] for d in RING], np.int64)
 #: ring index of the unit move (ix, iy), looked up at (iy + 1) * 3 + (ix + 1)
@@ -86,12 +88,11 @@ class Maps(NamedTuple):
 
     intent: np.ndarray        # HxW uint8: each particle's intent (model.RING index, NONE, LEAVE)
     source: np.ndarray        # HxW uint8: each arrival's source (the delete signals)
-    busy: np.ndarray          # H uint8: whether a row holds a particle that is not resting, for the next step
-    grains: np.ndarray        # H int64: particles a row holds, for balancing the bands
+    cost: np.ndarray          # H int64: what a row cost (pixels run, PARTICLE_COST a particle), for balancing
 
 
 class Rings(NamedTuple):
-    """One band's rows in flight, four of each (row y at y & 3)."""
+    """Each band's rows in flight, four of each (row y at y & 3): every array has the band first."""
 
     speed: np.ndarray         # 4xWx2: speed after the force phase
     speed_words: np.ndarray
@@ -107,6 +108,10 @@ class Rings(NamedTuple):
     counts: np.ndarray        # 2x4 int64: how many grains, how many arrivals
     movers: np.ndarray        # W uint8: bit i, the neighbour at RING[i] moves onto the pixel
     picked: np.ndarray        # W int64: columns of the particles the gather visits
+    spans: np.ndarray         # 4x2xKx2 int64: each ring row's spans of cells that run, and that copy (cells.row_spans)
+    nspans: np.ndarray        # 4x2 int64: how many of each
+    dirty: np.ndarray         # 4xN uint64: the cells whose intents each ring row holds (the rest: none)
+    either: np.ndarray        # N uint64: scratch
 
 
 class Steps(NamedTuple):
@@ -158,21 +163,28 @@ def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
     return vx, vy, pushed
 
 
-@jit
-def sweep_band(r0, r1, k, src, dst, forced, held, maps, ring, steps, prec, rules, modes):
-    """Step k of the batch for rows [r0, r1) of the canvas (a band), after its force phase:
+@jit(inner=True, counted=False)
+def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
+    """Step k of the batch for rows [r0, r1) of the canvas (band b, with its rings), after its
+    force phase:
     ``forced``, the speed after the forces (read where there was a force phase: not
-    ``rules.gravity``), and ``held``, what they held still (read where ``rules.holding``).
-    Returns how many particles left through open sides from the band."""
+    ``rules.gravity``), and ``held``, what they held still (read where ``rules.holding``). Runs
+    the cells ``cells.run`` holds, copies those ``cells.copy`` holds (cells.py), and writes which
+    cells hold an unsettled particle after it into ``busy``. Returns how many particles left
+    through open sides from the band."""
     color32, speed, move, filled_in, rest_in = src.color32, src.speed, src.move, src.filled, src.rest
     speed_words, move_words = src.speed_words, src.move_words
     out_color32, out_speed_words, out_move_words = dst.color32, dst.speed_words, dst.move_words
     filled_out, rest_out = dst.filled, dst.rest
-    intent_map, source_map, busy, grains_out = maps.intent, maps.source, maps.busy, maps.grains
-    r_speed, r_speed_words, r_move, r_move_words = ring.speed, ring.speed_words, ring.move, ring.move_words
-    r_intent, r_pushed, r_pushed_words, r_source = ring.intent, ring.pushed, ring.pushed_words, ring.source
-    r_moved, grains, arrivals, counts = ring.moved, ring.grains, ring.arrivals, ring.counts
-    line, picked = ring.movers, ring.picked
+    intent_map, source_map, cost = maps.intent, maps.source, maps.cost
+    r_speed, r_speed_words, r_move, r_move_words = rings.speed[b], rings.speed_words[b], rings.move[b], \
+        rings.move_words[b]
+    r_intent, r_pushed, r_pushed_words, r_source = rings.intent[b], rings.pushed[b], rings.pushed_words[b], \
+        rings.source[b]
+    r_moved, grains, arrivals, counts = rings.moved[b], rings.grains[b], rings.arrivals[b], rings.counts[b]
+    line, picked, spans, nspans, dirty, either = rings.movers[b], rings.picked[b], rings.spans[b], \
+        rings.nspans[b], rings.dirty[b], rings.either[b]
+    run_cells, copy_cells = cells.run, cells.copy
     h, w = color32.shape
     sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity, rules.holding
     gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
@@ -180,138 +192,168 @@ def sweep_band(r0, r1, k, src, dst, forced, held, maps, ring, steps, prec, rules
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
     salt, bounce, ratio, table = steps.salt[k], steps.bounce[k], steps.ratio[k], SOURCE[steps.scan[k]]
     gone = 0
-    # Loops over a whole row run on row views (contiguous: they vectorize); loops over particles
+    # Loops over spans of a row run on row views (contiguous: they vectorize); loops over particles
     # index the canvas arrays.
     for f in range(r0 - 2, r1 + 2):
-        r_moved[f & 3] = 0    # row f's flags: set by the gathers of rows f - 1 to f + 1, read by its move
-
         # -- finish of row f: walls, the rest rule, the clamp, holding, the intent ----------------
         y = f
         if 0 <= y < h:
             s, own = y & 3, r0 <= y < r1
-            intent, here, row_grains = r_intent[s], color32[y], grains[s]
-            intent[:] = NONE
-            n = 0
-            if modes[y] == RUN:    # the row's particles, listed without a branch (sand lies at random)
-                for x in range(w):
-                    row_grains[n] = x
-                    n += here[x] >> ALPHA_SHIFT != 0
-            counts[0, s] = n
-            if own and modes[y] != SKIP:    # a first settled step (COPY) copies the row's flags
-                filled, rest_row = filled_out[y], rest_out[y]
-                for x in range(w):
-                    filled[x] = here[x] >> ALPHA_SHIFT != 0
-                if modes[y] == RUN:
-                    rest_row[:] = False
-                else:
-                    copy(rest_row, rest_in[y])
-                    intent_map[y] = NONE
-            for j in range(n):    # (the rings' speed and move are read at particles only)
-                x = row_grains[j]
-                v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
-                if gravity:
-                    vx, vy = v0x + gx, v0y + gy
-                else:
-                    vx, vy = forced[y, x, 0], forced[y, x, 1]
-                mvx, mvy = move[y, x, 0], move[y, x, 1]
-                pushed = False
-                if x == 0 or x == w - 1 or y == 0 or y == h - 1:
-                    vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
-                if resting:    # the support: what points into a particle that rested last step is taken,
-                    # where sliding would find neither direction 45° off it free either (off the canvas
-                    # counts as full)
-                    sup_y = False
-                    for dy in (1, -1):
-                        if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                            sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
-                                                             and (x - 1 < 0 or filled_in[y + dy, x - 1]))
-                    sup_x = False
-                    for dx in (1, -1):
-                        if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                            sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
-                                                             and (y - 1 < 0 or filled_in[y - 1, x + dx]))
-                    pushed = pushed or sup_y or sup_x
-                    if sup_x:
-                        vx = z
-                    if sup_y:
-                        vy = z
-                vx, vy = clamp(prec, vx, vy)
-                rest = holding and held[y, x]
-                if rest:    # after every other force: it never moves, and still blocks
-                    vx, vy, mvx, mvy = z, z, z, z
-                if resting:
-                    if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
-                        rest = True
-                        vx, vy = z, z
+            # the ring's row was row y - 4's: what it set is reset, with what row y sets now; the row's
+            # spans are found once, for its three stages
+            anything = False
+            for i in range(either.shape[0]):
+                either[i] = dirty[s, i] | run_cells[y, i]
+                dirty[s, i] = run_cells[y, i]
+                anything = anything or either[i] != 0 or (own and copy_cells[y, i] != 0)
+            nspans[s, 0], nspans[s, 1], counts[0, s] = 0, 0, 0
+            if anything:
+                run_spans, copy_spans = spans[s, 0], spans[s, 1]
+                intent, here, row_grains, moved = r_intent[s], color32[y], grains[s], r_moved[s]
+                for j in range(row_spans(either, w, run_spans)):
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        intent[x] = NONE
+                runs = nspans[s, 0] = row_spans(run_cells[y], w, run_spans)
+                nspans[s, 1] = row_spans(copy_cells[y], w, copy_spans) if own else 0
+                n = 0
+                for j in range(runs):    # the row's particles, listed without a branch (sand lies at random)
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        row_grains[n] = x
+                        n += here[x] >> ALPHA_SHIFT != 0
+                        moved[x] = 0    # set by the gathers of rows y - 1 to y + 1, read by its move
+                counts[0, s] = n
+                if own:    # a cell's first settled step (copy) copies its flags
+                    filled, rest_row = filled_out[y], rest_out[y]
+                    for j in range(runs):
+                        for x in range(run_spans[j, 0], run_spans[j, 1]):
+                            filled[x] = here[x] >> ALPHA_SHIFT != 0
+                            rest_row[x] = False
+                    for j in range(nspans[s, 1]):
+                        for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+                            filled[x] = here[x] >> ALPHA_SHIFT != 0
+                            rest_row[x] = rest_in[y, x]
+                            intent_map[y, x] = NONE
+                for j in range(n):    # (the rings' speed and move are read at particles only)
+                    x = row_grains[j]
+                    v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
+                    if gravity:
+                        vx, vy = v0x + gx, v0y + gy
+                    else:
+                        vx, vy = forced[y, x, 0], forced[y, x, 1]
+                    mvx, mvy = move[y, x, 0], move[y, x, 1]
+                    pushed = False
+                    if x == 0 or x == w - 1 or y == 0 or y == h - 1:
+                        vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
+                    if resting:    # the support: what points into a particle that rested last step is taken,
+                        # where sliding would find neither direction 45° off it free either (off the canvas
+                        # counts as full)
+                        sup_y = False
+                        for dy in (1, -1):
+                            if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
+                                sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
+                                                                 and (x - 1 < 0 or filled_in[y + dy, x - 1]))
+                        sup_x = False
+                        for dx in (1, -1):
+                            if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
+                                sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
+                                                                 and (y - 1 < 0 or filled_in[y - 1, x + dx]))
+                        pushed = pushed or sup_y or sup_x
+                        if sup_x:
+                            vx = z
+                        if sup_y:
+                            vy = z
+                    vx, vy = clamp(prec, vx, vy)
+                    rest = holding and held[y, x]
+                    if rest:    # after every other force: it never moves, and still blocks
+                        vx, vy, mvx, mvy = z, z, z, z
+                    if resting:
+                        if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
+                            rest = True
+                            vx, vy = z, z
+                    if own:
+                        rest_out[y, x] = rest
+                    r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
+                    ix, iy = 0, 0
+                    if not rest:
+                        ix, mvx = accumulate(prec, mvx, v0x, vx)
+                        iy, mvy = accumulate(prec, mvy, v0y, vy)
+                    r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
+                    tx, ty = x + ix, y + iy
+                    if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
+                        blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
+                                   or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
+                        intent[x] = NONE if blocked else LEAVE
+                        continue
+                    code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
+                    if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
+                        turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
+                        for t in (turn, -turn):
+                            c = (code + t) & 7
+                            sx, sy = x + RX[c], y + RY[c]
+                            if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
+                                code = c
+                                break
+                    intent[x] = code
                 if own:
-                    rest_out[y, x] = rest
-                r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
-                ix, iy = 0, 0
-                if not rest:
-                    ix, mvx = accumulate(prec, mvx, v0x, vx)
-                    iy, mvy = accumulate(prec, mvy, v0y, vy)
-                r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
-                tx, ty = x + ix, y + iy
-                if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
-                    blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
-                               or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
-                    intent[x] = NONE if blocked else LEAVE
-                    continue
-                code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
-                if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
-                    turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
-                    for t in (turn, -turn):
-                        c = (code + t) & 7
-                        sx, sy = x + RX[c], y + RY[c]
-                        if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
-                            code = c
-                            break
-                intent[x] = code
-            if own and modes[y] == RUN:
-                copy(intent_map[y], intent)
+                    row_map = intent_map[y]
+                    for j in range(runs):
+                        for x in range(run_spans[j, 0], run_spans[j, 1]):
+                            row_map[x] = intent[x]
 
         # -- gather of row f - 1: each empty pixel's source, each particle's pushes -----------------
-        # Which pixels hold sand is random, so a branch on it is often mispredicted: the row is swept
-        # without one, and what only some pixels need runs over a list of them.
+        # Which pixels hold sand is random, so a branch on it is often mispredicted: the spans are
+        # swept without one, and what only some pixels need runs over a list of them.
         y = f - 1
         if max(r0 - 1, 0) <= y < min(r1 + 1, h):
             s, own = y & 3, r0 <= y < r1
-            source, here_arrivals = r_source[s], arrivals[s]
-            if modes[y] != RUN:
-                source[:] = NONE
-                counts[1, s] = 0
-                if modes[y] == COPY and own:
-                    source_map[y] = NONE
-            else:
-                # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of the row per
-                # neighbour, indices from 0 up, so that it runs on vectors.
-                line[:] = 0
+            run_spans, copy_spans, runs = spans[s, 0], spans[s, 1], nspans[s, 0]
+            counts[1, s] = 0
+            if own:
+                for j in range(nspans[s, 1]):
+                    for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+                        source_map[y, x] = NONE
+            if runs:
+                source, here_arrivals = r_source[s], arrivals[s]
+                # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of each span per
+                # neighbour, indices from 0 up, so that it runs on vectors. (A neighbour outside the cells
+                # that run holds no intent: settled, or reset in the ring.)
+                for j in range(runs):
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        line[x] = 0
                 for i in range(8):
                     ny = y + RY[i]
                     if 0 <= ny < h:
                         dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
-                        lo, hi = max(0, -dx), min(w, w - dx)
-                        here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
-                        for x in range(hi - lo):
-                            here[x] |= bit * (there[x] == opposite)
+                        for j in range(runs):
+                            lo, hi = max(run_spans[j, 0], -dx), min(run_spans[j, 1], w - dx)
+                            here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
+                            for x in range(hi - lo):
+                                here[x] |= bit * (there[x] == opposite)
                 # an empty pixel's source: the first mover in scan order; its particle has moved
                 alpha = color32[y]
                 n = 0
-                for x in range(w):
-                    code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
-                    source[x] = code
-                    here_arrivals[n] = x
-                    n += code < 8
+                for j in range(runs):
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
+                        source[x] = code
+                        here_arrivals[n] = x
+                        n += code < 8
                 counts[1, s] = n
                 for j in range(n):
                     x = here_arrivals[j]
                     code = source[x]
                     r_moved[(y + RY[code]) & 3, x + RX[code]] = 1
                 if own:
-                    copy(source_map[y], source)
+                    row_map = source_map[y]
+                    for j in range(runs):
+                        for x in range(run_spans[j, 0], run_spans[j, 1]):
+                            row_map[x] = source[x]
                 # a particle's speed after the pushes it takes (in ring order) and the one it gives
                 # when it is blocked: only particles with a mover next to them or moving themselves
-                copy(r_pushed_words[s], r_speed_words[s])
+                pushed_row, speed_row = r_pushed_words[s], r_speed_words[s]
+                for j in range(runs):
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        pushed_row[x] = speed_row[x]
                 intent = r_intent[s]
                 n, row_grains = 0, grains[s]
                 for j in range(counts[0, s]):
@@ -341,38 +383,50 @@ def sweep_band(r0, r1, k, src, dst, forced, held, maps, ring, steps, prec, rules
         y = f - 2
         if r0 <= y < r1:
             s = y & 3
-            here, out_color, out_v, out_m = color32[y], out_color32[y], out_speed_words[y], out_move_words[y]
-            if modes[y] != RUN:
-                busy[y] = 0    # (nothing unsettled within two rows)
-                grains_out[y] = 0
-                if modes[y] == COPY:
-                    copy(out_color, here)
-                    copy(out_v, speed_words[y])
-                    copy(out_m, move_words[y])
-                continue
-            here_v, here_m, codes_here, moved_here = r_pushed_words[s], r_move_words[s], r_intent[s], r_moved[s]
-            for x in range(w):
-                filled = here[x] >> ALPHA_SHIFT != 0
-                gone += filled & (codes_here[x] == LEAVE)
-                keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
-                out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
-                out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
-                out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
-            for j in range(counts[1, s]):
-                x = arrivals[s, j]
-                code = r_source[s, x]
-                fx, fy = x + RX[code], y + RY[code]
-                out_color[x] = color32[fy, fx]
-                out_v[x] = r_pushed_words[fy & 3, fx]
-                out_m[x] = r_move_words[fy & 3, fx]
-            rest_row = rest_out[y]
-            n, particles = 0, 0    # the next step's unsettled particles: filled and not resting
-            for x in range(w):
-                filled = out_color[x] >> ALPHA_SHIFT != 0
-                n += filled & (rest_row[x] == 0)
-                particles += filled
-            busy[y] = n > 0
-            grains_out[y] = particles
+            run_spans, copy_spans, runs = spans[s, 0], spans[s, 1], nspans[s, 0]
+            rest_row, busy_row = rest_out[y], busy[y]
+            for i in range(busy_row.shape[0]):
+                busy_row[i] = 0
+            cost[y] = 0
+            if runs or nspans[s, 1]:
+                here, out_color, out_v, out_m = color32[y], out_color32[y], out_speed_words[y], out_move_words[y]
+                for j in range(nspans[s, 1]):
+                    for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+                        out_color[x] = here[x]
+                        out_v[x] = speed_words[y, x]
+                        out_m[x] = move_words[y, x]
+                here_v, here_m, codes_here, moved_here = r_pushed_words[s], r_move_words[s], r_intent[s], r_moved[s]
+                for j in range(runs):
+                    for x in range(run_spans[j, 0], run_spans[j, 1]):
+                        filled = here[x] >> ALPHA_SHIFT != 0
+                        gone += filled & (codes_here[x] == LEAVE)
+                        keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
+                        out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
+                        out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
+                        out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
+                for j in range(counts[1, s]):
+                    x = arrivals[s, j]
+                    code = r_source[s, x]
+                    fx, fy = x + RX[code], y + RY[code]
+                    out_color[x] = color32[fy, fx]
+                    out_v[x] = r_pushed_words[fy & 3, fx]
+                    out_m[x] = r_move_words[fy & 3, fx]
+                # the cells with an unsettled particle (filled and not resting) for the next step, and the
+                # row's cost for balancing the bands
+                pixels, particles = 0, 0
+                for j in range(runs):
+                    x0, x1 = run_spans[j, 0], run_spans[j, 1]
+                    pixels += x1 - x0
+                    for c0 in range(x0, x1, CHUNK):
+                        n = 0
+                        for x in range(c0, min(c0 + CHUNK, x1)):
+                            filled = out_color[x] >> ALPHA_SHIFT != 0
+                            n += filled & (rest_row[x] == 0)
+                            particles += filled
+                        if n:
+                            c = c0 // CHUNK
+                            busy_row[c >> 6] |= np.uint64(1) << np.uint64(c & 63)
+                cost[y] = pixels + PARTICLE_COST * particles
     return gone
 
 

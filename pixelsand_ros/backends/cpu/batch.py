@@ -1,0 +1,89 @@
+"""A batch of steps in one compiled call: what makes a step's fixed cost small.
+
+For each step of the batch :func:`run_batch` applies its explosions, makes the cell masks
+(cells.py), runs the force phase (forcing.py) and then the sweep (sweep.py) of every band of
+rows on numba's threads (:func:`sweep_bands`: the end of a parallel loop is the barrier between
+the phases), and balances the bands for the next step. A call unpacks its records once, so the
+hand-off to compiled code, which costs as much as a small canvas's step, is paid once a batch;
+and the threads are handed work once a phase, a few microseconds. (numba's parallel loops take
+no tuple, not even one made by swapping two records: the loop over steps is a plain function,
+and each parallel phase one of its own.)
+
+The state is a ping-pong pair (``buffers``): a step reads ``buffers[side]`` and writes the
+other; a step that can change nothing (every cell settled, in both buffers) is left out and
+does not turn the pair over. The call returns the side the state ends on.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import prange
+
+from ...compiled import jit
+from .cells import mark, next_masks
+from .forcing import force_phase
+from .sweep import explode, sweep_band
+
+
+class Batch(NamedTuple):
+    """What a batch's steps take besides their inputs (sweep.Steps) and forces."""
+
+    explosions: np.ndarray    # Mx9 float64: step k, then x, y, strength, radius and the box x0, y0, x1, y1
+    steady: np.ndarray        # N bool: the step's forces leave a settled region as it is (settling.py)
+    uniform: np.ndarray       # N bool: the step's uniform force is nonzero
+    skipping: bool            # leave out what cannot change (SimConfig.skip_idle)
+
+
+@jit(inner=True)
+def balance(band_rows, cost):
+    """Band edges for the next step, so that each band has about the same work (``cost`` a row,
+    and a little for every row)."""
+    bands, h = band_rows.shape[0] - 1, cost.shape[0]
+    if bands == 1:
+        return
+    total = np.float64(0)
+    for y in range(h):
+        total += cost[y] + 1
+    done, b = np.float64(0), 1
+    for y in range(h):
+        done += cost[y] + 1
+        while b < bands and done >= total * b / bands:
+            band_rows[b] = min(max(y + 1, b), h - (bands - b))
+            b += 1
+
+
+@jit(parallel=True)
+def sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
+    """Step k's sweep of every band on numba's threads; the particles that left."""
+    gone = 0
+    for b in prange(band_rows.shape[0] - 1):
+        gone += sweep_band(band_rows[b], band_rows[b + 1], b, k, src, dst, forced, held, maps, rings, steps, prec,
+                           rules, cells, busy)
+    return gone
+
+
+@jit
+def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, steps, prec, rules, forces, cells,
+              batch):
+    """Run the batch's steps from ``src`` (the other buffer of the pair: ``dst``); returns (the side
+    it ends on: 1 if on ``dst``, the steps that ran, the particles that left through open sides)."""
+    ran, gone, e, side = 0, 0, 0, 0
+    for k in range(steps.scan.shape[0]):
+        while e < batch.explosions.shape[0] and batch.explosions[e, 0] == k:
+            ex = batch.explosions[e]
+            explode(src.color, src.speed, src.rest, ex[1:], prec)
+            mark(cells.busy[side], int(ex[5]), int(ex[6]), int(ex[7]), int(ex[8]))    # it wakes what it pushes
+            e += 1
+        if not next_masks(cells, side, batch.steady[k], batch.uniform[k], batch.skipping):
+            continue
+        if not rules.gravity:    # a force phase: every band's, before any band's sweep reads it
+            force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
+        gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells,
+                            cells.busy[1 - side])
+        ran += 1
+        side = 1 - side
+        src, dst = dst, src
+        balance(band_rows, maps.cost)
+    return side, ran, gone
