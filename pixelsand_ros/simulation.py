@@ -449,7 +449,8 @@ class Simulation:
         return self._backend.particle_count()
 
     def active_fraction(self) -> float:
-        """Share of the canvas the last step ran on (GL: tiles, CPU backend: rows; the reference: 1.0)."""
+        """Share of the canvas the last step ran on (GL: tiles, CPU backend: cells of 4 px of a row; the
+        reference: 1.0)."""
         return self._backend.active_fraction()
 
     @property

@@ -123,7 +123,7 @@ class CompiledBackend(ArrayCanvas, Backend):
                        np.zeros((bands, 4, w), np.int64), np.zeros((bands, 4, w), np.int64),
                        np.zeros((bands, 2, 4), np.int64), np.zeros((bands, w), np.uint8),
                        np.zeros((bands, w), np.int64),
-                       np.zeros((bands, 4, 2, C.max_spans(w), 2), np.int64), np.zeros((bands, 4, 2), np.int64),
+                       np.zeros((bands, 4, 2, C.max_spans(w), 2), np.uint64), np.zeros((bands, 4, 2), np.int64),
                        np.tile(self.cells.valid, (bands, 4, 1)), np.zeros((bands, words), np.uint64))
 
     @property

@@ -1,16 +1,17 @@
 """The force phase of the compiled step, the one part that depends on which
 forces a configuration has.
 
-:func:`forces_band` lists a band's particles, row by row, and runs every
-force on them: the set, multiply and add phases of each force in turn (the
-original's order), then the hold phase, into the speed after the forces
-(the sweep also reads the speed before them: the move's integrator does). The forces
-come as a tuple of packs, the uniform acceleration's (:class:`Uniform`,
-gravity) and one per force family in use (each family's own ``Pack``
-record, :meth:`~pixelsand_ros.forces.Family.pack`). Which family's compiled
-rules run (``Family.compiled_rules``) is decided by each pack's type when
-numba compiles, so this module names no family, and a configuration with
-other forces compiles only this pass.
+:func:`force_phase` lists each band's particles, row by row, and runs every
+force on them (a band a thread): the set, multiply and add phases of each
+force in turn (the original's order), then the hold phase, into the speed
+after the forces (the sweep also reads the speed before them: the move's
+integrator does). The forces come as a tuple of packs, the uniform
+acceleration's (:class:`Uniform`, gravity) and one per force family in use
+(each family's own ``Pack`` record, :meth:`~pixelsand_ros.forces.Family.pack`).
+Which family's compiled rules run (``Family.compiled_rules``) is decided by
+each pack's type when numba compiles, so this module names no family, and a
+configuration with other forces compiles only this phase and the batch
+around it (batch.py).
 
 A rule runs over the whole band (:class:`Particles`) in one call: a call
 that passes arrays counts their references, so a rule called per particle
@@ -22,6 +23,7 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 import numpy as np
+import numba
 from numba import prange
 from numba.extending import overload
 
@@ -75,27 +77,6 @@ for _family in FAMILIES:
         RULES[(_phase, _family.Pack)] = _rule
 
 
-def apply_forces(forces, k, band):
-    """Every phase of every force in ``forces`` on the band's particles. Compiled code only."""
-    raise TypeError("apply_forces runs only in compiled code")
-
-
-@overload(apply_forces)
-def _apply_forces(forces, k, band):
-    """The calls for these pack types, written out: each pack's rule for each phase, in order."""
-    lines, rules = [], {}
-    for phase in PHASES:
-        for i, pack_type in enumerate(forces.types):
-            rule = RULES.get((phase, pack_type.instance_class))
-            if rule is not None:
-                rules[f"{phase}_{i}"] = rule
-                lines.append(f"    {phase}_{i}(forces[{i}], k, band)\n")
-    source = "def impl(forces, k, band):\n" + "".join(lines or ["    pass\n"])
-    env = dict(rules)
-    exec(source, env)   # noqa: S102 - made above from the registry, no input in it
-    return env["impl"]
-
-
 @jit(inner=True, counted=False)
 def list_band(r0, r1, src, forced, held, columns, counts, run, spans):
     """Rows [r0, r1): the particles of the cells that run (``run``, cells.py) listed (``columns``,
@@ -118,13 +99,39 @@ def list_band(r0, r1, src, forced, held, columns, counts, run, spans):
         counts[y] = n
 
 
-@jit(parallel=True)
 def force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):
-    """The force phase of step k: each band's particles listed (on numba's threads), then every
-    force on them, their speed after the forces into ``forced`` and whether one holds them into
-    ``held`` (where something may hold). ``spans``: a scratch a band."""
-    for b in prange(band_rows.shape[0] - 1):
-        list_band(band_rows[b], band_rows[b + 1], src, forced, held, columns, counts, run, spans[b, 0, 0])
-    # (the packs are a tuple of records, which numba's parallel loops cannot take: the rules run here)
-    h, w = src.color32.shape
-    apply_forces(forces, k, Particles(0, h, columns, counts, src.color, forced, held, w, h, steps.salt[k], prec))
+    """The force phase of step k, each band on one of numba's threads: its particles listed, then
+    every force on them, their speed after the forces into ``forced`` and whether one holds them
+    into ``held`` (where something may hold). ``spans``: a scratch a band. Compiled code only."""
+    raise TypeError("force_phase runs only in compiled code")
+
+
+@overload(force_phase)
+def _force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):
+    """The phase for these pack types, written out: each pack's rule for each phase, in order, in a
+    parallel function that takes each pack as an argument of its own (numba's parallel loops take
+    records that are arguments, but neither a tuple of them nor one taken out of it)."""
+    packs = ", ".join(f"pack_{i}" for i in range(len(forces.types)))
+    calls, env = [], {"prange": prange, "list_band": list_band, "Particles": Particles}
+    for phase in PHASES:
+        for i, pack_type in enumerate(forces.types):
+            rule = RULES.get((phase, pack_type.instance_class))
+            if rule is not None:
+                env[f"{phase}_{i}"] = rule
+                calls.append(f"        {phase}_{i}(pack_{i}, k, band)\n")
+    source = (f"def bands(band_rows, k, src, forced, held, columns, counts, steps, prec, run, spans, {packs}):\n"
+              "    h, w = src.color32.shape\n"
+              "    for b in prange(band_rows.shape[0] - 1):\n"
+              "        r0, r1 = band_rows[b], band_rows[b + 1]\n"
+              "        list_band(r0, r1, src, forced, held, columns, counts, run, spans[b, 0, 0])\n"
+              "        band = Particles(r0, r1, columns, counts, src.color, forced, held, w, h, steps.salt[k], prec)\n"
+              + "".join(calls))
+    exec(source, env)   # noqa: S102 - made above from the registry, no input in it
+    # (not cached on its own: the batch that calls it is)
+    bands = numba.njit(nogil=True, error_model="numpy", parallel=True, no_cpython_wrapper=True)(env["bands"])
+    unpacked = ", ".join(f"forces[{i}]" for i in range(len(forces.types)))
+    call = {"bands": bands}
+    exec("def impl(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):\n"
+         f"    bands(band_rows, k, src, forced, held, columns, counts, steps, prec, run, spans, {unpacked})\n",
+         call)   # noqa: S102 - as above
+    return call["impl"]

@@ -50,6 +50,7 @@ from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
+U_CHUNK, U6, U63 = np.uint64(CHUNK), np.uint64(6), np.uint64(63)
 #: a particle's cost in a step against an empty pixel's (the rows' cost, for balancing the bands)
 PARTICLE_COST = 5
 RX = np.array([d[0] for d in RING], np.int64)
@@ -108,7 +109,7 @@ class Rings(NamedTuple):
     counts: np.ndarray        # 2x4 int64: how many grains, how many arrivals
     movers: np.ndarray        # W uint8: bit i, the neighbour at RING[i] moves onto the pixel
     picked: np.ndarray        # W int64: columns of the particles the gather visits
-    spans: np.ndarray         # 4x2xKx2 int64: each ring row's spans of cells that run, and that copy (cells.row_spans)
+    spans: np.ndarray         # 4x2xKx2 uint64: each ring row's spans of cells that run, and that copy (cells.row_spans)
     nspans: np.ndarray        # 4x2 int64: how many of each
     dirty: np.ndarray         # 4xN uint64: the cells whose intents each ring row holds (the rest: none)
     either: np.ndarray        # N uint64: scratch
@@ -192,8 +193,8 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
     salt, bounce, ratio, table = steps.salt[k], steps.bounce[k], steps.ratio[k], SOURCE[steps.scan[k]]
     gone = 0
-    # Loops over spans of a row run on row views (contiguous: they vectorize); loops over particles
-    # index the canvas arrays.
+    # Spans are unsigned, so that indexing with them needs no check for a negative index (numba
+    # wraps those around: a branch per access that also keeps the loop off vectors).
     for f in range(r0 - 2, r1 + 2):
         # -- finish of row f: walls, the rest rule, the clamp, holding, the intent ----------------
         y = f
@@ -325,7 +326,7 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
                     if 0 <= ny < h:
                         dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
                         for j in range(runs):
-                            lo, hi = max(run_spans[j, 0], -dx), min(run_spans[j, 1], w - dx)
+                            lo, hi = max(np.int64(run_spans[j, 0]), -dx), min(np.int64(run_spans[j, 1]), w - dx)
                             here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
                             for x in range(hi - lo):
                                 here[x] |= bit * (there[x] == opposite)
@@ -411,22 +412,19 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
                     out_color[x] = color32[fy, fx]
                     out_v[x] = r_pushed_words[fy & 3, fx]
                     out_m[x] = r_move_words[fy & 3, fx]
-                # the cells with an unsettled particle (filled and not resting) for the next step, and the
-                # row's cost for balancing the bands
-                pixels, particles = 0, 0
+                # the cells with an unsettled particle (filled and not resting) for the next step, without
+                # a branch (sand lies at random), and the row's cost for balancing the bands (its
+                # particles as the step found them)
+                pixels = 0
                 for j in range(runs):
-                    x0, x1 = run_spans[j, 0], run_spans[j, 1]
-                    pixels += x1 - x0
-                    for c0 in range(x0, x1, CHUNK):
-                        n = 0
-                        for x in range(c0, min(c0 + CHUNK, x1)):
-                            filled = out_color[x] >> ALPHA_SHIFT != 0
-                            n += filled & (rest_row[x] == 0)
-                            particles += filled
-                        if n:
-                            c = c0 // CHUNK
-                            busy_row[c >> 6] |= np.uint64(1) << np.uint64(c & 63)
-                cost[y] = pixels + PARTICLE_COST * particles
+                    x0, x1 = run_spans[j, 0], run_spans[j, 1]    # (x0 starts a cell)
+                    pixels += np.int64(x1 - x0)
+                    for c in range(x0 // U_CHUNK, (x1 + U_CHUNK - 1) // U_CHUNK):
+                        unsettled = False
+                        for x in range(c * U_CHUNK, min(c * U_CHUNK + U_CHUNK, x1)):
+                            unsettled |= (out_color[x] >> ALPHA_SHIFT != 0) & (rest_row[x] == 0)
+                        busy_row[c >> U6] |= np.uint64(unsettled) << (c & U63)
+                cost[y] = pixels + PARTICLE_COST * counts[0, s]
     return gone
 
 
