@@ -13,8 +13,10 @@ the README and docs/PERFORMANCE.md) and writes the figures as JSON.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
+from collections import deque
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -38,6 +40,7 @@ def run(scene: str, seconds: float, size: tuple[int, int] | None = None, extra: 
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=500)
         client.wait_for(lambda: client.received["image"], 60, f"the first frame of {scene}")
         frame = client.received["image"][-1][1]
+        client.received["image"] = deque(maxlen=1)    # the subscriber stays; a minute of full-HD frames would not fit
         client.spin_for(2.0)       # past the first-step compile
         backend = client.received["stats"][-1][1].hardware_id if client.received["stats"] else ""
         return {"scene": scene, "canvas": f"{frame.width}x{frame.height}", "backend": backend,
@@ -45,6 +48,7 @@ def run(scene: str, seconds: float, size: tuple[int, int] | None = None, extra: 
     finally:
         client.close()
         stop_node(proc)
+        gc.collect()
 
 
 def table(rows: list[dict]) -> str:
