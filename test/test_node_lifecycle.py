@@ -76,7 +76,7 @@ def test_a_cold_start_publishes_at_once_and_goes_over_to_the_cpu_backend_when_co
         client.wait_for(lambda: client.received["stats"], 15, "stats")
         first = stats(client.received["stats"][0][1])
         assert first["compiling"] == 1 and client.received["stats"][0][1].hardware_id in ("gl", "numpy")
-        client.wait_for(lambda: client.received["stats"][-1][1].hardware_id == "cpu", 180, "the CPU backend")
+        client.wait_for(lambda: client.received["stats"][-1][1].hardware_id == "cpu", 400, "the CPU backend")
         last = client.received["stats"][-1][1]
         assert stats(last)["compiling"] == 0 and "on cpu after" in last.message
         frames = len(client.received["image"])

@@ -52,6 +52,16 @@ def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
     assert loop.sim.steps > 0 and _stepped(loop) == 30
 
 
+def test_a_frame_asked_for_by_hand_runs_every_step_of_it(loop, monkeypatch):
+    """~/step's frame is not held to a tick's wall-time budget: with none left at all (a busy
+    machine) a tick drops time, the frame asked for by hand still runs all of its steps."""
+    import pixelsand_ros.ros.frames as frames
+    monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 0.0)
+    assert loop.advance(0.125) < 30 and loop.dropped_s > 0
+    before = loop.sim.steps
+    assert loop.advance(0.125, budgeted=False) == 30 and loop.sim.steps - before == 30
+
+
 def test_an_explosion_flood_keeps_the_newest_and_counts_the_rest(loop):
     for k in range(MAX_QUEUED_EXPLOSIONS + 10):
         loop.queue_explosion(24.0, 16.0, float(k + 1), 5.0)

@@ -100,15 +100,16 @@ class FrameLoop:
             self.counters["explosions_dropped"] += 1
         self._explosions.append((x, y, strength, radius))
 
-    def advance(self, seconds: float) -> int:
+    def advance(self, seconds: float, budgeted: bool = True) -> int:
         """One frame of ``seconds``: the queued explosions, then the steps that fit the tick's
-        budget (the rest of the frame's time is dropped and counted). Returns the steps run."""
+        budget (the rest of the frame's time is dropped and counted), or with ``budgeted=False``
+        all of them (a frame asked for by hand: ~/step). Returns the steps run."""
         while self._explosions:
             self.sim.explode(*self._explosions.popleft())
             self.counters["explosions_applied"] += 1
         budget = min(TICK_BUDGET_SHARE / self.param("rate"), TICK_BUDGET_MAX_S)
         result = self.runner.advance(seconds, self.param("time_scale"), self.param("max_substeps_per_frame"),
-                                     deadline=time.perf_counter() + budget)
+                                     deadline=time.perf_counter() + budget if budgeted else None)
         self.dropped_s += result.dropped_s
         self.counters["ticks_cut"] += int(result.cut)
         return result.steps

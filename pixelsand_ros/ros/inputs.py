@@ -196,7 +196,7 @@ class Inputs:
         if not self.loop.paused:
             resp.success, resp.message = False, "not paused: call ~/pause with true first"
             return resp
-        steps = self.loop.advance(1.0 / self.param("rate"))
+        steps = self.loop.advance(1.0 / self.param("rate"), budgeted=False)    # every step of the frame
         self.publish()
         resp.success, resp.message = True, f"advanced one frame ({steps} steps)"
         return resp
