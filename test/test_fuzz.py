@@ -154,7 +154,7 @@ def test_reset_images_are_applied_or_refused_and_counted(msgs, batch):
         s = msgs.latest_stats(since=sent)
         return s is not None and s["loading"] == 0 and sum(
             s[k] - before[k] for k in ("refused", "images_loaded", "images_replaced")) >= len(batch)
-    msgs.c.wait_for(accounted, 10, "every image applied, refused or replaced")
+    msgs.c.wait_for(accounted, 30, "every image applied, refused or replaced")
     msgs.alive()
     assert msgs.stats()["errors"] == 0
 

@@ -135,7 +135,7 @@ def side_by_side(sizes, steps: int, repeats: int, precision: str = "float", roun
 
 def triad(threads: int = 0, mib: int = 256, repeats: int = 5) -> dict:
     """STREAM-like triad a = b + s·c over three float64 arrays of ``mib`` MiB each, compiled and
-    run on ``threads`` threads (as the CPU backend runs its bands): GB/s, counting 24 B an
+    run on ``threads`` threads (the CPU backend's bands run on as many): GB/s, counting 24 B an
     element as STREAM does (reads of b and c, the write of a)."""
     from concurrent.futures import ThreadPoolExecutor
 

@@ -1,7 +1,7 @@
 """The step compiled for the CPU (numba): the reference's rules, per pixel.
 
 A step is :func:`sweep_band` over each band of rows (bands run in
-parallel: batch.py), after the force phase (``forcing.forces_band``, the only part
+parallel: batch.py), after the force phase (``forcing.force_phase``, the only part
 that depends on which forces a configuration has) where it has force
 families; with gravity alone the sweep adds gravity itself. The sweep is
 pipelined, with three stages per row:
