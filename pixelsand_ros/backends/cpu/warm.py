@@ -155,7 +155,9 @@ def main() -> int:
     """The child: warm the configuration pickled on stdin, at a low priority."""
     parent = int(os.environ.get(PARENT_ENV, os.getppid()))
     _end_with_parent(parent)
-    os.nice(10)
+    # below the node, but not so far that a busy machine starves it: a cold compile takes ~20 s of CPU, and
+    # at nice 10 beside two CPU-bound processes it got ~5 % of a core
+    os.nice(5)
     warm(pickle.loads(sys.stdin.buffer.read()))
     return 0
 
