@@ -72,16 +72,6 @@ class StepBatch(Sequence):
                           explosions=self.explosions if k == 0 else (), borders=self.borders,
                           bounce=self.bounce, transfer_ratio=self.transfer_ratio)
 
-    @classmethod
-    def of(cls, steps: Sequence[StepParams]) -> "StepBatch":
-        """The batch of these steps (explosions only on the first; the rest as the first's)."""
-        first = steps[0]
-        return cls(np.array([p.gravity for p in steps]).reshape(-1, 2), np.array([p.scan_order for p in steps],
-                                                                                  np.int64),
-                   np.array([p.salt for p in steps], np.int64),
-                   {name: [p.forces[name] for p in steps] for name in first.forces}, first.explosions,
-                   first.borders, first.bounce, first.transfer_ratio)
-
 
 @dataclass(frozen=True)
 class State:

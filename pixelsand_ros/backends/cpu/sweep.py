@@ -136,14 +136,6 @@ class Rules(NamedTuple):
 
 
 @jit(inner=True)
-def copy(dst, src):
-    """dst[:] = src for one row: a loop, since a slice assignment compiles the message of its
-    shape check (seconds of a cold start)."""
-    for x in range(dst.shape[0]):
-        dst[x] = src[x]
-
-
-@jit(inner=True)
 def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
     """The speed after the walls the particle touches (their kinds: left, right, top, bottom), and
     whether a closed one took some of it."""
