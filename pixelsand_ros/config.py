@@ -14,8 +14,8 @@ import functools
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable
 
-from .forces import FIELD_KINDS, MAX_FIELDS, MAX_PER_KIND
-from .model import BORDER_CODES
+from .forces import check_forces
+from .model import BORDER_CODES, StepConstants, step_constants
 from .validate import (GRAVITY_LIMIT, MAX_PIXELS, MAX_SIDE, MAX_SPEED_RANGE, check_bool, check_choice, check_int,
                        check_range, check_vector, show_number, shown)
 
@@ -166,9 +166,9 @@ class SimConfig:
         changes the result; off is for measuring what it saves.
     forces
         Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
-        only the kinds listed are compiled in. At most one colour sort;
-        accelerate and pin up to four each; noise winds and collects up to
-        eight together (each a field of its own, applied in the order given).
+        only the kinds listed are compiled in, each kind up to its own limit
+        (``pixelsand_ros.forces.limits()`` says them), applied in the order
+        given within a kind.
     """
 
     width: int = setting(320, "int", "canvas width", "px", False, (1, MAX_SIDE), scene="canvas.width")
@@ -209,21 +209,12 @@ class SimConfig:
             object.__setattr__(self, name, spec.validate(getattr(self, name)))
         if self.width * self.height > MAX_PIXELS:
             raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {self.width * self.height}")
-        _check_forces(self.forces)
+        check_forces(self.forces)
 
-
-def _check_forces(forces) -> None:
-    try:
-        kinds = [getattr(f, "kind", None) for f in forces]
-    except TypeError:
-        raise ValueError(f"forces must be a sequence of pixelsand_ros.forces objects, got {shown(forces)}") from None
-    over = [k for k in set(kinds) if kinds.count(k) > MAX_PER_KIND.get(k, 1)]
-    if sum(k in FIELD_KINDS for k in kinds) > MAX_FIELDS:
-        over.append("noise_wind + collect")
-    if None in kinds or over:
-        limits = ", ".join(f"{k} up to {n}" for k, n in MAX_PER_KIND.items())
-        raise ValueError(f"forces must be pixelsand_ros.forces objects, at most one of each kind ({limits}, "
-                         f"noise_wind and collect up to {MAX_FIELDS} together); got {kinds}")
+    @property
+    def step_constants(self) -> StepConstants:
+        """The numbers every backend's step derives from ``max_speed``."""
+        return step_constants(self.max_speed)
 
 
 @functools.lru_cache(maxsize=None)

@@ -8,6 +8,9 @@ speed/move encoding.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import lru_cache
+
 import numpy as np
 
 #: The 8 neighbour offsets (dx, dy), y down, in ring order. The gather scan
@@ -128,6 +131,32 @@ def clamp_target(max_speed: float) -> np.float32:
     """Speed a clamped particle is scaled to: a hair under max_speed, so the
     float32 rounding of the scaling can never leave |v| above the bound."""
     return np.float32(max_speed * (1.0 - 1e-6))
+
+
+@dataclass(frozen=True)
+class StepConstants:
+    """Every number a step derives from ``max_speed``, as the float32 each backend uses (the
+    reference's arithmetic, the compiled step's precision records, GL's uniforms): worked out
+    here once (:func:`step_constants`), so that no backend derives one of its own."""
+
+    max_speed: np.float32
+    dt: np.float32             # the step's length, 1/max_speed s
+    half_dt: np.float32        # half of it (the move's integrator)
+    max2: np.float32           # max_speed²: a speed² above it is clamped
+    clamp_target: np.float32   # what a clamped speed is scaled to (clamp_target)
+    rest2: np.float32          # the rest rule's speed² (rest_speed2)
+    code_scale: np.float32     # px/s → 8-bit speed codes
+    push_cap: np.float32       # rgba8: an explosion's push is capped at 2·max_speed px/s
+
+
+@lru_cache(maxsize=64)
+def step_constants(max_speed: float) -> StepConstants:
+    """The step's constants for ``max_speed`` (px/s)."""
+    ms = np.float32(max_speed)
+    dt = step_dt(max_speed)
+    return StepConstants(max_speed=ms, dt=dt, half_dt=np.float32(dt * np.float32(0.5)), max2=np.float32(ms * ms),
+                         clamp_target=clamp_target(max_speed), rest2=rest_speed2(max_speed),
+                         code_scale=np.float32(SPEED_CODE_MAX / max_speed), push_cap=np.float32(2) * ms)
 
 
 def speed_to_codes(v: np.ndarray, max_speed: float) -> np.ndarray:

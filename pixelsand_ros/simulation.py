@@ -61,7 +61,7 @@ class Simulation:
     ValueError
         If the configuration does not fit the backend (e.g. larger than the GL
         context allows).
-    pixelsand_ros.gl_context.GLUnavailableError
+    pixelsand_ros.backends.gl.context.GLUnavailableError
         If the GL backend is chosen and no GL context can be made.
     """
 
@@ -314,7 +314,7 @@ class Simulation:
     def _clock(self, step: int) -> StepClock:
         """What the force families' records of a step are made from."""
         cfg = self._config
-        return StepClock(t=step / cfg.max_speed, dt=self.dt, steps=step, width=cfg.width, height=cfg.height,
+        return StepClock(t=step / cfg.max_speed, dt=self.dt, step=step, width=cfg.width, height=cfg.height,
                          max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8", increment=self._carried)
 
     def _carried(self, accel: Sequence[float], key) -> np.ndarray:

@@ -30,7 +30,7 @@ SVEC2 as_speed(vec2 v) { precise vec2 codes = v * u_code_scale; return ivec2(rou
 SVEC2 as_speed(vec2 v) { return v; }
 #endif
 
-#if defined(SLIDING) || defined(SORT_JITTER)
+#ifdef PIXEL_COIN    // sliding, or a force family that reads it (Family.uses_coin)
 uniform uint u_salt;
 
 // one pseudo-random bit per pixel and step (model.pixel_coin)

@@ -138,7 +138,7 @@ def test_bad_force_in_scene_file(tmp_path, text, word):
 def test_bad_force_in_config():
     with pytest.raises(ValueError, match="forces"):
         SimConfig(forces=("wind",))
-    with pytest.raises(ValueError, match="one of each kind"):
+    with pytest.raises(ValueError, match="color_sort up to 1"):
         SimConfig(forces=(ColorSort(1.0), ColorSort(2.0)))
     with pytest.raises(ValueError, match="accelerate up to 4"):
         SimConfig(forces=tuple(Accelerate(vector=(0.0, 1.0)) for _ in range(5)))

@@ -1,15 +1,18 @@
 """The package's structure holds: imports point down the layers README.md
-names, rclpy stays in the ROS layer, and every backend declares the Backend
-protocol and implements all of it itself."""
+names, rclpy stays in the ROS layer, and every backend implements the Backend
+protocol, structurally, with its signatures."""
 
 from __future__ import annotations
 
 import ast
+import inspect
 from pathlib import Path
+from typing import Generic, Protocol
 
 import pytest
 
-from pixelsand_ros.backends import Backend
+from pixelsand_ros.backends import Backend, StepBatch
+from pixelsand_ros.backends.interface import Resumable
 
 PACKAGE = Path(__file__).resolve().parents[1] / "pixelsand_ros"
 #: top to bottom; a module may import from its own layer and the ones below it
@@ -81,27 +84,54 @@ def _backend_classes():
     return classes + [pytest.param(GLBackend, id="gl")]
 
 
-#: what the Backend protocol asks of a backend
-MEMBERS = sorted(name for name in set(Backend.__dict__) | set(Backend.__annotations__)
-                 if not name.startswith("_"))
+def _protocol_members(protocol) -> tuple[set[str], dict[str, inspect.Signature]]:
+    """A protocol's data members and its methods' signatures (its own and those it extends)."""
+    data, methods = set(), {}
+    for k in reversed(protocol.__mro__):
+        if k in (object, Protocol, Generic) or not getattr(k, "_is_protocol", False):
+            continue
+        data |= set(k.__dict__.get("__annotations__", {}))
+        methods.update({name: inspect.signature(v) for name, v in k.__dict__.items()
+                        if callable(v) and not name.startswith("_")})
+    return data, methods
+
+
+def _parameters(signature: inspect.Signature) -> list[str]:
+    return [p.name for p in signature.parameters.values()]
 
 
 @pytest.mark.parametrize("cls", _backend_classes())
-def test_every_backend_declares_the_protocol_and_implements_all_of_it(cls):
-    assert Backend in cls.__mro__     # declared (a protocol with data members does not take issubclass)
-    assert {"load", "run", "read_color", "stamp", "close", "gone", "idle"} <= set(MEMBERS)
-    for name in MEMBERS:
-        if name in Backend.__annotations__:     # a data member: set by the backend (or its class)
-            continue
-        owner = next(k for k in cls.__mro__ if name in k.__dict__)
-        assert owner is not Backend, f"{cls.__name__} takes {name} from the protocol instead of defining it"
+def test_every_backend_implements_the_protocol_with_its_signatures(cls):
+    """Structurally: no backend inherits the protocol (whose empty bodies would stand in for a
+    missing method), and each defines every method with the protocol's parameters."""
+    assert Backend not in cls.__mro__ and Resumable not in cls.__mro__
+    protocols = [Backend] + ([Resumable] if hasattr(cls, "import_state") else [])
+    for protocol in protocols:
+        _, methods = _protocol_members(protocol)
+        assert {"load", "run", "read_color", "stamp", "close", "export_state"} <= set(methods)
+        for name, want in methods.items():
+            got = getattr(cls, name, None)
+            assert callable(got), f"{cls.__name__} lacks {protocol.__name__}.{name}"
+            assert _parameters(inspect.signature(got)) == _parameters(want), \
+                f"{cls.__name__}.{name}{inspect.signature(got)} is not {protocol.__name__}.{name}{want}"
+    run = inspect.signature(cls.run).parameters["steps"].annotation
+    assert run in ("StepBatch", StepBatch), f"{cls.__name__}.run takes {run}, not a StepBatch"
+
+
+def test_the_array_backends_take_another_backends_state():
+    from pixelsand_ros.backends.reference import NumpyBackend
+    assert hasattr(NumpyBackend, "import_state")
+    from pixelsand_ros.backends.gl import GLBackend
+    assert not hasattr(GLBackend, "import_state"), "GL would then be a hand-over target: say so in Resumable"
 
 
 @pytest.mark.parametrize("backend", ["gl", "cpu", "numpy"])
-def test_a_running_backend_is_a_backend(backend, closing):
+def test_a_running_backend_has_every_data_member(backend, closing):
     from pixelsand_ros.simulation import SimConfig, Simulation
     sim = closing(Simulation(SimConfig(width=8, height=6, backend=backend)))
     sim.step(1)
-    assert isinstance(sim._backend, Backend)
-    for name in Backend.__annotations__:
+    assert isinstance(sim._backend, Backend)     # (runtime_checkable: the members are there)
+    data, _ = _protocol_members(Backend)
+    assert {"name", "threads", "idle", "gone"} <= data
+    for name in data:
         assert hasattr(sim._backend, name), name

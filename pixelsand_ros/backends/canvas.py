@@ -9,8 +9,8 @@ import numpy as np
 
 from ..config import SimConfig
 from ..forces import active_families
-from ..model import (MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, clamp_target, codes_to_speed, rest_speed2,
-                     speed_color, speed_to_codes, step_dt)
+from ..model import (MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, StepConstants, codes_to_speed, speed_color,
+                     speed_to_codes)
 from .interface import Explosion, State
 
 F32 = np.float32
@@ -32,13 +32,13 @@ def round_half_away(x: np.ndarray) -> np.ndarray:
 class FloatArith:
     """Speed in px/s and move in px, both float32."""
 
-    def __init__(self, cfg: SimConfig):
-        self.max_speed = F32(cfg.max_speed)
-        self.max2 = self.max_speed * self.max_speed
-        self.target = clamp_target(cfg.max_speed)
-        self.half_dt = F32(step_dt(cfg.max_speed) * F32(0.5))
+    def __init__(self, c: StepConstants):
+        self.max_speed = c.max_speed
+        self.max2 = c.max2
+        self.target = c.clamp_target
+        self.half_dt = c.half_dt
         self.zero = F32(0)
-        self.rest2 = rest_speed2(cfg.max_speed)
+        self.rest2 = c.rest2
 
     def empty_state(self, h: int, w: int) -> np.ndarray:
         return np.zeros((h, w, 2), np.float32)
@@ -91,9 +91,10 @@ class FloatArith:
 class Rgba8Arith:
     """The 8-bit mode: integer speed and move codes (see model.py)."""
 
-    def __init__(self, cfg: SimConfig):
-        self.max_speed = F32(cfg.max_speed)
-        self.scale = F32(SPEED_CODE_MAX / cfg.max_speed)   # px/s → codes
+    def __init__(self, c: StepConstants):
+        self.max_speed = c.max_speed
+        self.scale = c.code_scale      # px/s → codes
+        self.push_cap = c.push_cap
         self.zero = 0
 
     def slow(self, vx, vy) -> np.ndarray:
@@ -109,8 +110,7 @@ class Rgba8Arith:
     def explosion_push(self, f, ux, uy):
         # Cap the push at 2·max_speed: anything beyond clamps the same way,
         # and it keeps the integer codes small.
-        cap = F32(2) * self.max_speed
-        f = np.minimum(np.maximum(f, -cap), cap)
+        f = np.minimum(np.maximum(f, -self.push_cap), self.push_cap)
         return (round_half_away(f * ux * self.scale).astype(np.int32),
                 round_half_away(f * uy * self.scale).astype(np.int32))
 
@@ -162,7 +162,8 @@ class ArrayCanvas:
 
     def __init__(self, cfg: SimConfig, intent_dtype=np.int32):
         self.cfg = cfg
-        self.arith = FloatArith(cfg) if cfg.precision == "float" else Rgba8Arith(cfg)
+        self.constants = cfg.step_constants
+        self.arith = (FloatArith if cfg.precision == "float" else Rgba8Arith)(self.constants)
         h, w = cfg.height, cfg.width
         self.color = np.zeros((h, w, 4), np.uint8)
         self.prev_filled = np.zeros((h, w), bool)
@@ -173,9 +174,9 @@ class ArrayCanvas:
         self.delete = np.full((h, w), NONE, intent_dtype)
         self.gone = 0
         self.families = active_families(cfg.forces)
-        #: the static HxWx4 fields the families read, in their order (FieldFamily: one per field force)
-        self.fields = [layer for family, members in self.families
-                       for layer in family.field_layers(members, w, h, cfg.seed)]
+        #: each layered family's static HxWx4 fields, by its name (Family.layered)
+        self.layers = {family.name: family.field_layers(members, w, h, cfg.seed)
+                       for family, members in self.families if family.layered}
 
     # -- state in and out ------------------------------------------------
     def load(self, rgba: np.ndarray, speed: np.ndarray) -> None:

@@ -95,7 +95,9 @@ class Backend(Protocol):
 
     The GL backend (``backends.gl``), the compiled CPU backend
     (``backends.cpu``) and the numpy reference (``backends.reference``)
-    declare it. Every method takes checked input (the simulation checks it),
+    implement it; none inherits it (a protocol's empty bodies would stand in
+    for a missing method), and a test holds each class's methods to these
+    signatures. Every method takes checked input (the simulation checks it),
     and the backends agree on what each returns: the tests hold them to the
     reference bit for bit.
     """
@@ -158,3 +160,12 @@ class Backend(Protocol):
 
     def close(self) -> None:
         """Release what it holds (GL objects, threads)."""
+
+
+@runtime_checkable
+class Resumable(Backend, Protocol):
+    """A backend that can go on from another's state: the array backends, the targets of the
+    hand-over from a backend that ran while the CPU step compiled."""
+
+    def import_state(self, state: State) -> None:
+        """Go on from ``state`` (another backend's :meth:`Backend.export_state`) as if it had run here."""

@@ -12,7 +12,7 @@ import numpy as np
 from ..config import SimConfig
 from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, scan_ring
 from .canvas import ArrayCanvas, explosion_box
-from .interface import Backend, Explosion, StepParams
+from .interface import Explosion, StepBatch, StepParams
 
 F32 = np.float32
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
@@ -32,7 +32,7 @@ def neighbour(a: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
     return out
 
 
-class NumpyBackend(ArrayCanvas, Backend):
+class NumpyBackend(ArrayCanvas):
     """The reference: one vectorised :meth:`step` per simulation step."""
 
     name = "numpy"
@@ -46,7 +46,7 @@ class NumpyBackend(ArrayCanvas, Backend):
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
 
     # -- the step ----------------------------------------------------------
-    def run(self, steps: list[StepParams]) -> None:
+    def run(self, steps: StepBatch) -> None:
         for p in steps:
             self.step(p)
 

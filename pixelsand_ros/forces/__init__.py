@@ -2,32 +2,47 @@
 
 The registry: :data:`FAMILIES` lists how each kind of force runs (its
 module's :class:`~pixelsand_ros.forces.base.Family`: per-step records, GLSL
-snippet and defines, numpy update, compiled rule), and :data:`KINDS` the
-force dataclasses by their scene-file name. The simulation, every backend
-and the scene parser loop over these; a kind a configuration does not use is
-not compiled in. A new force is one module here (its dataclass, its family
-and its compiled rule), its GLSL file in ``shaders/forces/``, an entry
-below, and its tests.
+function per phase, numpy update, compiled rule), found in the modules of
+this package and put in the order they run (``Family.order``); :data:`KINDS`
+the force dataclasses by their scene-file name. The simulation, every
+backend and the scene parser loop over these; a kind a configuration does not
+use is not compiled in. A new force is one module here (its dataclass, its
+family and its compiled rule), its GLSL file ``shaders/forces/<name>.glsl``
+and its tests: nothing else names it.
 """
 
 from __future__ import annotations
 
-from .accelerate import Accelerate, AccelerateFamily
-from .base import NO_REGION, PHASES, Family, Region, StepClock, Timed
-from .collect import Collect, nearest_target
-from .color_sort import ColorSort, ColorSortFamily
-from .field import FieldFamily, field_ticks
-from .noise_wind import MAX_FIELDS, NoiseWind, gradient_noise
-from .pin import Pin, PinFamily
+import importlib
+import pkgutil
 
-#: in the order their phases run within a step (within "add": accelerations, then fields)
-FAMILIES: tuple[Family, ...] = (ColorSortFamily(), AccelerateFamily(), FieldFamily(), PinFamily())
+from ..validate import shown
+from .base import NO_REGION, PHASES, Family, Region, StepClock, Timed
+from .collect import nearest_target
+from .field import field_ticks
+from .noise_wind import gradient_noise
+
+
+def _registry() -> tuple[Family, ...]:
+    """One instance of every family defined in this package's modules, in ascending order."""
+    found: list[Family] = []
+    for module_info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{__name__}.{module_info.name}")
+        found += [cls() for cls in vars(module).values()
+                  if isinstance(cls, type) and issubclass(cls, Family) and cls.__module__ == module.__name__
+                  and cls.name]
+    found.sort(key=lambda family: family.order)
+    for a, b in zip(found, found[1:]):
+        if a.order == b.order:    # their relative order would be an accident of file names
+            raise RuntimeError(f"force families {a.name} and {b.name} share order {a.order}")
+    return tuple(found)
+
+
+#: every force family, in the order their phases run within a step (Family.order)
+FAMILIES: tuple[Family, ...] = _registry()
 #: force dataclasses by their scene-file kind
 KINDS: dict[str, type] = {cls.kind: cls for family in FAMILIES for cls in family.kinds}
-#: how many of each kind a configuration may hold
-MAX_PER_KIND = {kind: cls.MAX_COUNT for kind, cls in KINDS.items()}
-#: kinds that act through a static field (one layer of the field texture each)
-FIELD_KINDS = tuple(cls.kind for cls in FieldFamily.kinds)
+globals().update({cls.__name__: cls for cls in KINDS.values()})    # pixelsand_ros.forces.<Kind>
 
 
 def active_families(forces) -> list[tuple[Family, list]]:
@@ -35,6 +50,27 @@ def active_families(forces) -> list[tuple[Family, list]]:
     return [(family, members) for family in FAMILIES if (members := family.members(forces))]
 
 
-__all__ = ["Accelerate", "Collect", "ColorSort", "Family", "FAMILIES", "FIELD_KINDS", "KINDS", "MAX_FIELDS",
-           "MAX_PER_KIND", "NO_REGION", "NoiseWind", "PHASES", "Pin", "Region", "StepClock", "Timed",
-           "active_families", "field_ticks", "gradient_noise", "nearest_target"]
+def limits() -> str:
+    """How many forces of each kind (and family) a configuration may hold, in words."""
+    parts = [f"{kind} up to {cls.MAX_COUNT}" for kind, cls in KINDS.items()]
+    parts += [f"{' and '.join(cls.kind for cls in family.kinds)} up to {family.max_members} together"
+              for family in FAMILIES if family.max_members is not None]
+    return ", ".join(parts)
+
+
+def check_forces(forces) -> None:
+    """ValueError unless ``forces`` is a sequence of force objects within :func:`limits`."""
+    try:
+        kinds = [getattr(f, "kind", None) for f in forces]
+    except TypeError:
+        raise ValueError(f"forces must be a sequence of pixelsand_ros.forces objects, got {shown(forces)}") from None
+    over = [k for k in set(kinds) if k in KINDS and kinds.count(k) > KINDS[k].MAX_COUNT]
+    over += [" + ".join(cls.kind for cls in family.kinds) for family in FAMILIES
+             if family.max_members is not None and len(family.members(forces)) > family.max_members]
+    if None in kinds or any(k not in KINDS for k in kinds) or over:
+        raise ValueError(f"forces must be pixelsand_ros.forces objects, {limits()}; got {kinds}")
+
+
+__all__ = ["Family", "FAMILIES", "KINDS", "NO_REGION", "PHASES", "Region", "StepClock", "Timed",
+           "active_families", "check_forces", "field_ticks", "gradient_noise", "limits", "nearest_target",
+           *(cls.__name__ for cls in KINDS.values())]

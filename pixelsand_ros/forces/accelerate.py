@@ -17,8 +17,7 @@ class Accelerate(Timed):
     """Uniform acceleration (gravity, wind) inside its region: ``vector``
     (ax, ay) px/s², or ``magnitude`` px/s² along ``angle`` (radians, 0 = +x,
     π/2 = down). An *add* force, applied after gravity; in 8-bit precision
-    its sub-code increments are carried between steps as gravity's are.
-    A configuration may hold up to ``MAX_COUNT`` of them."""
+    its sub-code increments are carried between steps as gravity's are."""
 
     vector: tuple[float, float] | None = None
     angle: float | None = None
@@ -75,7 +74,7 @@ class AccelPack(NamedTuple):
 @jit(inner=True)
 def accelerate(pack, k, band):
     """The accelerations' compiled rule over a band's particles, in configuration order (mirrors
-    ACCEL's GLSL and reference_add)."""
+    accelerate_add in accelerate.glsl and reference_add)."""
     columns, counts, speed = band.columns, band.counts, band.speed
     for i in range(pack.region.shape[1]):
         region, ax, ay = rect(pack.region[k, i]), pack.increment[k, i, 0], pack.increment[k, i, 1]
@@ -88,10 +87,9 @@ def accelerate(pack, k, band):
 
 class AccelerateFamily(Family):
     name = "accelerate"
+    order = 20     # in "add", right after gravity, before the fields
     kinds = (Accelerate,)
     adds_to_gravity = True
-    calls = {"add": "for (int i = 0; i < ACCEL_COUNT; ++i) { if (in_region(p, u_accel_region[i])) "
-                    "v = v + u_accel[i]; }"}
     Pack = AccelPack
     compiled_rules = {"add": accelerate}
 

@@ -17,8 +17,8 @@ import numpy as np
 
 from ..validate import check_range, shown
 
-#: the phases of the force step a family takes part in, in the original's order (set, multiply,
-#: add; gravity comes between multiply and add), then hold (after walls and the clamp)
+#: the phases of the force step, in the order they run: the original's (set, multiply, add; gravity
+#: comes between multiply and add), then hold (after walls and the clamp). Declared here only.
 PHASES = ("set", "multiply", "add", "hold")
 
 
@@ -100,13 +100,13 @@ class Timed:
 @dataclass(frozen=True)
 class StepClock:
     """What a family needs to make a step's records: the step's start time
-    and length, its index, the canvas, the precision, and the simulation's
+    and length, its index (``step``, from 0 at construction), the canvas, the precision, and the simulation's
     rgba8 carry of sub-code accelerations (``increment(accel, key)``: this
     step's speed increment of an acceleration, its carry kept under ``key``)."""
 
     t: float
     dt: float
-    steps: int
+    step: int
     width: int
     height: int
     max_speed: float
@@ -119,11 +119,18 @@ class StepClock:
 
 class Family:
     """One kind of force (or several sharing one mechanism) as every backend
-    runs it:
+    runs it. A family is one module of this package and one GLSL file,
+    ``shaders/forces/<name>.glsl``, linked by :attr:`name`; the registry
+    (:data:`pixelsand_ros.forces.FAMILIES`) finds it, so nothing outside
+    those two files names it.
 
     - its per-step inputs (:meth:`records`), made once by the simulation;
-    - GL: ``shaders/forces/<name>.glsl``, its ``defines`` and one statement
-      per phase in ``calls``;
+    - the phases it takes part in: the keys of :attr:`compiled_rules`, a
+      subset of :data:`PHASES`. For each one its GLSL file defines
+      ``SVEC2 <name>_<phase>(ivec2 p, uvec4 c, SVEC2 v)`` (the speed after
+      it; hold: ``bool <name>_hold(ivec2 p, uvec4 c)``, whether it holds the
+      particle still), with the uniforms :meth:`set_uniforms` sets and the
+      #defines :meth:`defines` gives;
     - the numpy reference: ``reference_<phase>``;
     - the compiled CPU step: its records packed for a batch of steps
       (:meth:`pack`, into its own ``Pack`` record type) and one compiled rule
@@ -140,22 +147,45 @@ class Family:
       and tests them with scalars only (``compiled.in_region``): a compiled
       call that passes an array counts its references, per call.
 
-    All three use the same float32 operations in the same order. The
-    backends and the simulation loop over :data:`pixelsand_ros.forces.FAMILIES`;
-    a family with no force in a configuration is left out entirely."""
+    What else it needs it declares here, and each backend provides it:
+    static field layers (:attr:`layered`, :meth:`field_layers`: the
+    reference's ``b.layers[name]``, GL's image unit ``<name>_layers``, the
+    CPU pack's ``layers``), the per-pixel coin (:meth:`uses_coin`: GLSL's
+    ``pixel_coin(p)``; the CPU band's and the reference's ``salt``), how many
+    of its kinds a configuration may hold together (:attr:`max_members`).
 
-    #: its key in StepParams.forces and the name of its GLSL file
+    All three backends use the same float32 operations in the same order.
+    Within each phase the families run in ascending :attr:`order`: float sums
+    do not commute, so that order is part of the model (changing it changes
+    the bytes of every scene with both families), and the registry refuses
+    two families of one order. A family with no force in a configuration is
+    left out entirely."""
+
+    #: its key in StepParams.forces, its GLSL file's name and the prefix of its GLSL functions
     name: ClassVar[str] = ""
+    #: where it runs among the families within a phase (ascending; see the class docstring)
+    order: ClassVar[int] = 0
     #: the force dataclasses it runs
     kinds: ClassVar[tuple[type, ...]] = ()
-    #: phase -> GLSL statement(s) run in intent_rule.glsl's next_intent (p, c, v, held in scope)
-    calls: ClassVar[dict[str, str]] = {}
     #: its records for the compiled step (a NamedTuple of arrays, :meth:`pack`)
     Pack: ClassVar[type] = tuple
-    #: phase -> its compiled per-particle rule (pixelsand_ros.compiled.jit)
+    #: phase -> its compiled per-particle rule (pixelsand_ros.compiled.jit); its keys are its phases
     compiled_rules: ClassVar[dict[str, Callable]] = {}
+    #: it reads static HxWx4 float32 field layers (:meth:`field_layers`)
+    layered: ClassVar[bool] = False
+    #: at most this many of its kinds together in a configuration (None: only each kind's MAX_COUNT)
+    max_members: ClassVar[int | None] = None
     #: its speed increments add to gravity's, so a settled tile depends on their values, not their signs
     adds_to_gravity: ClassVar[bool] = False
+
+    @property
+    def phases(self) -> tuple[str, ...]:
+        """The phases it takes part in, in the order they run."""
+        return tuple(phase for phase in PHASES if phase in self.compiled_rules)
+
+    def uses_coin(self, forces: list) -> bool:
+        """Whether its rules read the per-pixel coin (model.pixel_coin) with these forces."""
+        return False
 
     def members(self, forces) -> list:
         """The forces of a configuration it runs, in configuration order."""
@@ -178,7 +208,7 @@ class Family:
         return records
 
     def field_layers(self, forces: list, width: int, height: int, seed: int) -> list[np.ndarray]:
-        """Static HxWx4 float32 fields this family reads (one texture layer each)."""
+        """Static HxWx4 float32 fields a :attr:`layered` family reads (one texture layer each)."""
         return []
 
     def pack(self, steps: Sequence[tuple], rgba8: bool, layers: np.ndarray) -> tuple:
@@ -187,7 +217,8 @@ class Family:
         ``Pack`` record; ``layers`` are its static fields stacked (:meth:`field_layers`)."""
         raise NotImplementedError
 
-    # numpy: vx, vy in, vx, vy out (hold: the mask of particles held still, or None)
+    # the numpy reference, one per phase: vx, vy in, vx, vy out (hold: the mask of particles held
+    # still, or None); ``b`` is the reference backend (its ``layers[name]``, ``arith``, ``in_region``)
     def reference_set(self, b, records: tuple, vx, vy, salt: int):
         return vx, vy
 

@@ -62,8 +62,8 @@ class SortPack(NamedTuple):
 
 @jit(inner=True)
 def sort_speed(pack, k, band):
-    """The colour sort's compiled rule, over a band's particles (mirrors color_sort.glsl and
-    reference_set): each speed inside the region set toward its colour's place."""
+    """The colour sort's compiled rule, over a band's particles (mirrors color_sort_set in color_sort.glsl
+    and reference_set): each speed inside the region set toward its colour's place."""
     columns, counts, color, speed, prec = band.columns, band.counts, band.color, band.speed, band.prec
     fw, fh = F32(band.width), F32(band.height)
     for i in range(pack.region.shape[1]):
@@ -90,16 +90,19 @@ def sort_speed(pack, k, band):
 
 class ColorSortFamily(Family):
     name = "color_sort"
+    order = 10
     kinds = (ColorSort,)
-    calls = {"set": "v = color_sort(p, c, v);"}
     Pack = SortPack
     compiled_rules = {"set": sort_speed}
 
     def records(self, forces: list, clock: StepClock) -> tuple:
         return tuple(SortRecord(f.strength, clock.region(f), float(F32(f.jitter))) for f in forces)
 
+    def uses_coin(self, forces: list) -> bool:
+        return any(f.jitter > 0 for f in forces)    # to pick the side of the jitter
+
     def defines(self, forces: list) -> dict[str, object]:
-        return {"COLOR_SORT": True, "SORT_JITTER": any(f.jitter > 0 for f in forces)}
+        return {"SORT_JITTER": self.uses_coin(forces)}
 
     def set_uniforms(self, set_uniform, records: tuple, rgba8: bool) -> None:
         (r,) = records

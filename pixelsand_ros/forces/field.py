@@ -14,7 +14,7 @@ from ..compiled import as_speed, in_region, jit, rect, times, zero
 from ..model import SPEED_CODE_MAX
 from .base import NO_REGION, Family, StepClock, array_uniform
 from .collect import Collect
-from .noise_wind import NoiseWind
+from .noise_wind import MAX_FIELDS, NoiseWind
 
 F32 = np.float32
 
@@ -48,7 +48,7 @@ class FieldPack(NamedTuple):
 @jit(inner=True)
 def brake(pack, k, band):
     """Inside a collect target: speed times its brake factor, over a band's particles (mirrors
-    field_brake and reference_multiply)."""
+    field_multiply and reference_multiply)."""
     columns, counts, speed, prec = band.columns, band.counts, band.speed, band.prec
     for i in range(pack.region.shape[1]):
         region, factor, layer = rect(pack.region[k, i]), pack.factors[k, i, 1], pack.layers[i]
@@ -62,7 +62,7 @@ def brake(pack, k, band):
 
 @jit(inner=True)
 def pull(pack, k, band):
-    """Speed change from each static field over a band's particles (mirrors field_push in
+    """Speed change from each static field over a band's particles (mirrors field_add in
     field.glsl and reference_add)."""
     columns, counts, speed, prec = band.columns, band.counts, band.speed, band.prec
     z = zero(prec)
@@ -79,10 +79,10 @@ def pull(pack, k, band):
 
 class FieldFamily(Family):
     name = "field"
+    order = 30     # in "add", after gravity and the accelerations
     kinds = (NoiseWind, Collect)
-    calls = {"multiply": "for (int i = 0; i < FIELD_COUNT; ++i) v = field_brake(p, v, i);",
-             "add": "for (int i = 0; i < FIELD_COUNT; ++i) { precise SVEC2 with_field = v + field_push(p, i); "
-                    "v = with_field; }"}
+    layered = True
+    max_members = MAX_FIELDS
     Pack = FieldPack
     compiled_rules = {"multiply": brake, "add": pull}
 
@@ -90,7 +90,7 @@ class FieldFamily(Family):
         out = []
         for force in forces:
             k = field_ticks(force.strength, clock.max_speed, clock.dt, clock.rgba8)
-            if not force.active(clock.t, clock.dt) or clock.steps % k:
+            if not force.active(clock.t, clock.dt) or clock.step % k:
                 out.append(FieldRecord(0.0, NO_REGION, 1.0))
                 continue
             dt = float(F32(clock.dt) * F32(k))
@@ -117,15 +117,15 @@ class FieldFamily(Family):
 
     def reference_multiply(self, b, records: tuple, vx, vy, salt: int):
         """Inside a collect target: speed times the brake factor."""
-        for layer, r in zip(b.fields, records):
+        for layer, r in zip(b.layers[self.name], records):
             braked = b.in_region(r.region) & (layer[..., 2] > F32(0.5))
             bx, by = b.arith.times(r.brake, vx), b.arith.times(r.brake, vy)
             vx, vy = np.where(braked, bx, vx), np.where(braked, by, vy)
         return vx, vy
 
     def reference_add(self, b, records: tuple, vx, vy, salt: int):
-        """Speed change from each static field (mirrors field_push in field.glsl)."""
-        for layer, r in zip(b.fields, records):
+        """Speed change from each static field (mirrors field_add in field.glsl)."""
+        for layer, r in zip(b.layers[self.name], records):
             inside = b.in_region(r.region)
             dvx, dvy = b.arith.as_speed(layer[..., 0] * F32(r.dt)), b.arith.as_speed(layer[..., 1] * F32(r.dt))
             vx = vx + np.where(inside, dvx, b.arith.zero)

@@ -18,8 +18,7 @@ class Pin(Timed):
     to 0 after every other force, so they never move but still block and
     take pushes (which they then drop). ``color`` (r, g, b) pins only
     particles of exactly that colour, None every particle. Obstacles (the
-    glass of the hourglass scene) are pinned particles. Up to
-    ``MAX_COUNT`` per configuration."""
+    glass of the hourglass scene) are pinned particles."""
 
     color: tuple[int, int, int] | None = None
     region: Region = field(default_factory=Region)
@@ -57,7 +56,7 @@ class PinPack(NamedTuple):
 
 @jit(inner=True)
 def pinned(pack, k, band):
-    """Marks the particles a pin force holds, over a band (mirrors pinned in pin.glsl and reference_hold)."""
+    """Marks the particles a pin force holds, over a band (mirrors pin_hold in pin.glsl and reference_hold)."""
     columns, counts, color, held = band.columns, band.counts, band.color, band.held
     for i in range(pack.region.shape[1]):
         region, c = rect(pack.region[k, i]), pack.color[k, i]
@@ -72,8 +71,8 @@ def pinned(pack, k, band):
 
 class PinFamily(Family):
     name = "pin"
+    order = 40
     kinds = (Pin,)
-    calls = {"hold": "held = held || pinned(p, c);"}
     Pack = PinPack
     compiled_rules = {"hold": pinned}
 
@@ -94,7 +93,7 @@ class PinFamily(Family):
                        np.array([[r.region for r in records] for records in steps], np.int64).reshape(n, count, 4))
 
     def reference_hold(self, b, records: tuple):
-        """Pixels a pin force holds this step (mirrors pinned in pin.glsl)."""
+        """Pixels a pin force holds this step (mirrors pin_hold in pin.glsl)."""
         held = np.zeros(b.color.shape[:2], bool)
         for r in records:
             match = b.in_region(r.region)

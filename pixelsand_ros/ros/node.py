@@ -37,6 +37,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from ..compile_cache import CACHE
+from ..config import Setting
 from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
@@ -44,7 +45,7 @@ from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
 from .frames import FrameLoop
 from .inputs import IMAGE_MAX_PIXELS, Inputs, check_gravity
-from .parameters import CONFIG_PARAMS, PARAMS, Param, coerce, defaults, same_value
+from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
@@ -62,7 +63,7 @@ _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PAR
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY}
 
 
-def descriptor(param: Param) -> ParameterDescriptor:
+def descriptor(param: Setting) -> ParameterDescriptor:
     """The ROS descriptor of a parameter-table row (ranges, accepted values, read-only)."""
     unit = f" ({param.unit})" if param.unit else ""
     d = ParameterDescriptor(name=param.name, type=_ROS_TYPES[param.type], description=param.description + unit,

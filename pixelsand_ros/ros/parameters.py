@@ -22,9 +22,6 @@ from ..scenes import Scene, builtin_scenes
 from ..validate import STRENGTH_LIMIT, is_int
 from . import imu
 
-#: a row of the table (the same kind of row as a SimConfig field's setting)
-Param = Setting
-
 #: ``type`` of a row → the Python type of its value (arrays: of each item)
 TYPES = {"double": float, "int": int, "string": str, "bool": bool, "double[]": float, "string[]": str}
 
@@ -36,41 +33,41 @@ def _image(name: str, value: str) -> str:
 
 
 #: the node's own parameters (beyond SimConfig's), with their defaults
-NODE_PARAMS: dict[str, tuple[Param, Any]] = {p.name: (p, default) for p, default in (
-    (Param("string", "scene that gives the defaults of the other parameters", live=False, name="scene",
-           constraint="a built-in scene (" + ", ".join(builtin_scenes()) + ") or a path to a .yaml file"), "default"),
-    (Param("double", "frames per second", "Hz", bounds=(0.1, 240.0), name="rate"), 30.0),
-    (Param("string", "initial image; setting it to a new value loads it and resets the canvas", name="image",
-           constraint="a PNG path or builtin:NAME (" + ", ".join(BUILTINS) + "); at most 8192x8192 pixels",
-           check=_image), None),
-    (Param("string", "header.frame_id of the published frames", constraint="any string", name="frame_id"),
+NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, default in (
+    (Setting("string", "scene that gives the defaults of the other parameters", live=False, name="scene",
+             constraint="a built-in scene (" + ", ".join(builtin_scenes()) + ") or a path to a .yaml file"), "default"),
+    (Setting("double", "frames per second", "Hz", bounds=(0.1, 240.0), name="rate"), 30.0),
+    (Setting("string", "initial image; setting it to a new value loads it and resets the canvas", name="image",
+             constraint="a PNG path or builtin:NAME (" + ", ".join(BUILTINS) + "); at most 8192x8192 pixels",
+             check=_image), None),
+    (Setting("string", "header.frame_id of the published frames", constraint="any string", name="frame_id"),
      "pixelsand"),
-    (Param("string", "QoS reliability of the image topics", live=False, choices=("reliable", "best_effort"),
-           name="reliability"), "reliable"),
-    (Param("int", "QoS history depth of the image topics", live=False, bounds=(1, 100), name="depth"), 1),
-    (Param("double", "simulated seconds per real second", bounds=(0.0, 100.0), name="time_scale"), 1.0),
-    (Param("int", "cap on steps per frame; time beyond it is dropped and counted", bounds=(1, 1_000_000),
-           name="max_substeps_per_frame"), 16),
-    (Param("double", "strength of ~/explosion and clicks when z <= 0", "px/s", bounds=(0.0, STRENGTH_LIMIT),
-           name="explosion_strength"), 600.0),
-    (Param("double", "radius of ~/explosion and clicks", "px", bounds=(0.1, 1e6), name="explosion_radius"), 40.0),
-    (Param("string", "encoding of ~/image (and ~/image/compressed)", choices=tuple(OUTPUT_ENCODINGS),
-           name="encoding"), "rgba8"),
-    (Param("double", "fading trails on ~/image only, never in the state: the fade per frame; 0 = off",
-           bounds=(0.0, 0.99), name="speed_lines"), 0.0),
-    (Param("double", "gravity from ~/imu (sensor_msgs/Imu): px/s² of gravity per m/s² of measured linear "
-           "acceleration; 0 = off (gravity from the gravity parameter)", "px/s² per m/s²", bounds=(0.0, 1e6),
-           name="imu_scale"), 0.0),
-    (Param("string[]", "the ~/imu axes that point along image x (right) and image y (down); a leading - flips "
-           "one", choices=imu.AXES, constraint="2 values on different axes", check=imu.check_axes,
-           name="imu_axes"), list(imu.DEFAULT_AXES)),
-    (Param("double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0),
-           name="status_period"), 0.0),
+    (Setting("string", "QoS reliability of the image topics", live=False, choices=("reliable", "best_effort"),
+             name="reliability"), "reliable"),
+    (Setting("int", "QoS history depth of the image topics", live=False, bounds=(1, 100), name="depth"), 1),
+    (Setting("double", "simulated seconds per real second", bounds=(0.0, 100.0), name="time_scale"), 1.0),
+    (Setting("int", "cap on steps per frame; time beyond it is dropped and counted", bounds=(1, 1_000_000),
+             name="max_substeps_per_frame"), 16),
+    (Setting("double", "strength of ~/explosion and clicks when z <= 0", "px/s", bounds=(0.0, STRENGTH_LIMIT),
+             name="explosion_strength"), 600.0),
+    (Setting("double", "radius of ~/explosion and clicks", "px", bounds=(0.1, 1e6), name="explosion_radius"), 40.0),
+    (Setting("string", "encoding of ~/image (and ~/image/compressed)", choices=tuple(OUTPUT_ENCODINGS),
+             name="encoding"), "rgba8"),
+    (Setting("double", "fading trails on ~/image only, never in the state: the fade per frame; 0 = off",
+             bounds=(0.0, 0.99), name="speed_lines"), 0.0),
+    (Setting("double", "gravity from ~/imu (sensor_msgs/Imu): px/s² of gravity per m/s² of measured linear "
+             "acceleration; 0 = off (gravity from the gravity parameter)", "px/s² per m/s²", bounds=(0.0, 1e6),
+             name="imu_scale"), 0.0),
+    (Setting("string[]", "the ~/imu axes that point along image x (right) and image y (down); a leading - flips "
+             "one", choices=imu.AXES, constraint="2 values on different axes", check=imu.check_axes,
+             name="imu_axes"), list(imu.DEFAULT_AXES)),
+    (Setting("double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0),
+             name="status_period"), 0.0),
 )}
 #: the simulation's settings that are node parameters
-CONFIG_PARAMS: dict[str, Param] = {name: spec for name, spec in settings().items() if spec.param}
+CONFIG_PARAMS: dict[str, Setting] = {name: spec for name, spec in settings().items() if spec.param}
 #: every parameter of the node: its own first (scene), then the simulation's, then the rest of its own
-PARAMS: dict[str, Param] = {"scene": NODE_PARAMS["scene"][0], **CONFIG_PARAMS,
+PARAMS: dict[str, Setting] = {"scene": NODE_PARAMS["scene"][0], **CONFIG_PARAMS,
                             **{name: p for name, (p, _) in NODE_PARAMS.items() if name != "scene"}}
 
 

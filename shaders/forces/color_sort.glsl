@@ -4,7 +4,7 @@ uniform float u_sort_strength;   // px/s
 uniform ivec4 u_sort_region;     // x0, y0, x1, y1 in px, end exclusive; empty when it does not act
 uniform float u_sort_jitter;     // sideways share of the pull
 
-SVEC2 color_sort(ivec2 p, uvec4 c, SVEC2 v) {
+SVEC2 color_sort_set(ivec2 p, uvec4 c, SVEC2 v) {
     if (!in_region(p, u_sort_region)) return v;
     precise vec2 target = (vec2(1.0) - vec2(c.rg) / 255.0) * vec2(u_size);
     precise vec2 d = target - (vec2(p) + 0.5);

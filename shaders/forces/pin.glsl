@@ -1,8 +1,8 @@
-// Pin forces (forces/pin.py): particles held still after every other force.
+// Pin forces (forces/pin.py), the hold phase: particles held still after every other force.
 uniform ivec4 u_pin_color[PIN_COUNT];    // (r, g, b, 1): that colour only; (0, 0, 0, 0): any
 uniform ivec4 u_pin_region[PIN_COUNT];
 
-bool pinned(ivec2 p, uvec4 c) {
+bool pin_hold(ivec2 p, uvec4 c) {
     bool held = false;
     for (int i = 0; i < PIN_COUNT; ++i) {
         ivec4 key = u_pin_color[i];

@@ -21,9 +21,8 @@ import numpy as np
 from ...compiled import Floats, Rgba8
 from ...config import SimConfig
 from ...forces import StepClock, active_families
-from ...model import clamp_target, rest_speed2, step_dt
 from ..canvas import ArrayCanvas, explosion_box
-from ..interface import Backend, Explosion, StepBatch
+from ..interface import State, StepBatch
 from ..settling import forces_keys, leaves_settled, neutral, settled_under
 from . import batch as B
 from . import cells as C
@@ -40,7 +39,7 @@ MIN_BAND_PIXELS = 16384
 def sample_batch(cfg: SimConfig) -> StepBatch:
     """A step's inputs for ``cfg``, of the types a real step's have (their values do not matter)."""
     dtype = np.int32 if cfg.precision == "rgba8" else np.float32
-    clock = StepClock(t=0.0, dt=float(step_dt(cfg.max_speed)), steps=0, width=cfg.width, height=cfg.height,
+    clock = StepClock(t=0.0, dt=float(cfg.step_constants.dt), step=0, width=cfg.width, height=cfg.height,
                       max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8",
                       increment=lambda accel, key: np.zeros(2, dtype))
     return StepBatch(np.zeros((1, 2), dtype), np.zeros(1, np.int64), np.zeros(1, np.int64),
@@ -61,7 +60,7 @@ def as_words(a: np.ndarray) -> np.ndarray:
     return a.view(np.uint32 if a.dtype == np.uint8 else np.uint64)[..., 0]
 
 
-class CompiledBackend(ArrayCanvas, Backend):
+class CompiledBackend(ArrayCanvas):
     """State as numpy arrays; each step one compiled sweep over them, in bands of rows on threads.
 
     Parameters
@@ -78,15 +77,14 @@ class CompiledBackend(ArrayCanvas, Backend):
     def __init__(self, cfg: SimConfig, threads: int = 0):
         super().__init__(cfg, intent_dtype=np.uint8)
         self.rgba8 = cfg.precision == "rgba8"
-        ms = cfg.max_speed
-        self.prec = (Rgba8(self.arith.scale, np.float32(2) * np.float32(ms)) if self.rgba8 else
-                     Floats(np.float32(ms) * np.float32(ms), clamp_target(ms), self.arith.half_dt, rest_speed2(ms)))
+        c = self.constants
+        self.prec = (Rgba8(scale=c.code_scale, push_cap=c.push_cap) if self.rgba8 else
+                     Floats(max2=c.max2, target=c.clamp_target, half_dt=c.half_dt, rest2=c.rest2))
         # a configuration with no force family has no force phase: the sweep adds gravity itself
-        self.rules = S.Rules(cfg.sliding, cfg.resting, not self.families,
-                             any("hold" in family.compiled_rules for family, _ in self.families))
-        #: each family's static fields stacked (its pack's layers)
-        self._layers = {family.name: np.stack(layers) if (layers := family.field_layers(members, cfg.width,
-                                                                                        cfg.height, cfg.seed))
+        self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
+                             holding=any("hold" in family.phases for family, _ in self.families))
+        #: each family's static fields stacked (its pack's layers; none but a layered family's)
+        self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
         h, w = cfg.height, cfg.width
         #: the force phase's list of particles (each band its own rows), their speed after the forces,
@@ -117,14 +115,16 @@ class CompiledBackend(ArrayCanvas, Backend):
         """Each band's rows in flight (sweep.Rings), the band first in every array."""
         speed, move = np.zeros((bands, 4, w, 2), self.vel.dtype), np.zeros((bands, 4, w, 2), self.move.dtype)
         pushed = np.zeros_like(speed)
-        words = C.words_per_row(w)
-        return S.Rings(speed, as_words(speed), move, as_words(move), np.zeros((bands, 4, w), np.uint8), pushed,
-                       as_words(pushed), np.zeros((bands, 4, w), np.uint8), np.zeros((bands, 4, w), np.uint8),
-                       np.zeros((bands, 4, w), np.int64), np.zeros((bands, 4, w), np.int64),
-                       np.zeros((bands, 2, 4), np.int64), np.zeros((bands, w), np.uint8),
-                       np.zeros((bands, w), np.int64),
-                       np.zeros((bands, 4, 2, C.max_spans(w), 2), np.uint64), np.zeros((bands, 4, 2), np.int64),
-                       np.tile(self.cells.valid, (bands, 4, 1)), np.zeros((bands, words), np.uint64))
+        rows = (bands, 4, w)
+        return S.Rings(speed=speed, speed_words=as_words(speed), move=move, move_words=as_words(move),
+                       intent=np.zeros(rows, np.uint8), pushed=pushed, pushed_words=as_words(pushed),
+                       source=np.zeros(rows, np.uint8), moved=np.zeros(rows, np.uint8),
+                       grains=np.zeros(rows, np.int64), arrivals=np.zeros(rows, np.int64),
+                       counts=np.zeros((bands, 2, 4), np.int64), movers=np.zeros((bands, w), np.uint8),
+                       picked=np.zeros((bands, w), np.int64),
+                       spans=np.zeros((bands, 4, 2, C.max_spans(w), 2), np.uint64),
+                       nspans=np.zeros((bands, 4, 2), np.int64), dirty=np.tile(self.cells.valid, (bands, 4, 1)),
+                       either=np.zeros((bands, C.words_per_row(w)), np.uint64))
 
     @property
     def bands(self) -> int:
@@ -162,7 +162,7 @@ class CompiledBackend(ArrayCanvas, Backend):
         super().shift(dx, dy)
         C.touch_all(self.cells)
 
-    def import_state(self, state) -> None:
+    def import_state(self, state: State) -> None:
         super().import_state(state)
         C.touch_all(self.cells)    # (it knows nothing of which cells have settled)
 
@@ -183,15 +183,14 @@ class CompiledBackend(ArrayCanvas, Backend):
         """The arguments of batch.run_batch after the side, for these steps."""
         src = self._buffers(self.color, self.vel, self.move, self.prev_filled, self.prev_rest)
         dst = self._buffers(self.color_out, self.vel_out, self.move_out, self.filled_out, self.rest_out)
-        maps = S.Maps(self.intent, self.delete, self.cost)
+        maps = S.Maps(intent=self.intent, source=self.delete, cost=self.cost)
         return (src, dst, self.forced, self.held, self.columns, self.counts, maps, self.rings, self.band_rows,
                 self._steps(steps), self.prec, self.rules, self._forces(steps), self.cells, self._batch(steps))
 
     def entry_points(self) -> list[tuple]:
         """Every compiled function a step of this configuration calls from Python, with the argument
         types it calls it with."""
-        calls = [(B.run_batch, self._calls(sample_batch(self.cfg))),
-                 (S.explode, self._explosion_args(Explosion(0, 0, 0, 1), 0, 0, 0, 0))]
+        calls = [(B.run_batch, self._calls(sample_batch(self.cfg)))]    # (it calls the rest)
         return [(function, tuple(numba.typeof(a) for a in args)) for function, args in calls]
 
     @staticmethod
@@ -210,21 +209,28 @@ class CompiledBackend(ArrayCanvas, Backend):
 
     @staticmethod
     def _buffers(color, vel, move, filled, rest) -> S.Buffers:
-        return S.Buffers(color, as_words(color), vel, as_words(vel), move, as_words(move), filled, rest)
+        return S.Buffers(color=color, color32=as_words(color), speed=vel, speed_words=as_words(vel), move=move,
+                         move_words=as_words(move), filled=filled, rest=rest)
 
     def _steps(self, steps: StepBatch) -> S.Steps:
         """The inputs of the batch's steps besides the force families (sweep.Steps)."""
         n = len(steps)
-        return S.Steps(np.ascontiguousarray(steps.gravity, self.vel.dtype), steps.scan_order, steps.salt,
-                       np.tile(np.array(steps.borders, np.int64), (n, 1)),
-                       np.full(n, steps.transfer_ratio, np.float32), np.full(n, steps.bounce, np.float32))
+        return S.Steps(gravity=np.ascontiguousarray(steps.gravity, self.vel.dtype), scan=steps.scan_order,
+                       salt=steps.salt, borders=np.tile(np.array(steps.borders, np.int64), (n, 1)),
+                       ratio=np.full(n, steps.transfer_ratio, np.float32),
+                       bounce=np.full(n, steps.bounce, np.float32))
 
     def _batch(self, steps: StepBatch) -> B.Batch:
         """The batch's explosions (on its first step, each with the box it reaches) and, for each
         step, whether its forces leave settled cells as they are (settling.py)."""
-        explosions = np.zeros((len(steps.explosions), 9), np.float64)
-        for row, e in zip(explosions, steps.explosions):
-            row[:] = (0, e.x, e.y, e.strength, e.radius, *explosion_box(e, *self.color.shape[:2]))
+        h, w = self.color.shape[:2]
+        explosions = steps.explosions
+        blasts = S.Blasts(step=np.zeros(len(explosions), np.int64),
+                          x=np.array([e.x for e in explosions], np.float64),
+                          y=np.array([e.y for e in explosions], np.float64),
+                          strength=np.array([e.strength for e in explosions], np.float64),
+                          radius=np.array([e.radius for e in explosions], np.float64),
+                          box=np.array([explosion_box(e, h, w) for e in explosions], np.int64).reshape(-1, 4))
         n = len(steps)
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
         if self.cfg.skip_idle:
@@ -232,7 +238,7 @@ class CompiledBackend(ArrayCanvas, Backend):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)
-        return B.Batch(explosions, steady, uniform, self.cfg.skip_idle)
+        return B.Batch(explosions=blasts, steady=steady, uniform=uniform, skipping=self.cfg.skip_idle)
 
     @property
     def pack_types(self) -> list[type]:
@@ -245,10 +251,6 @@ class CompiledBackend(ArrayCanvas, Backend):
         uniform = F.Uniform(np.ascontiguousarray(steps.gravity, self.vel.dtype))
         return (uniform, *(family.pack(steps.forces[family.name], self.rgba8, self._layers[family.name])
                            for family, _ in self.families))
-
-    def _explosion_args(self, e: Explosion, x0: int, y0: int, x1: int, y1: int) -> tuple:
-        return (self.color, self.vel, self.prev_rest, np.array((e.x, e.y, e.strength, e.radius, x0, y0, x1, y1),
-                                                                np.float64), self.prec)
 
 
 __all__ = ["CompiledBackend", "available_threads"]

@@ -24,13 +24,13 @@ from numba import prange
 from ...compiled import jit
 from .cells import mark, next_masks
 from .forcing import force_phase
-from .sweep import explode, sweep_band
+from .sweep import Blasts, explode, sweep_band
 
 
 class Batch(NamedTuple):
     """What a batch's steps take besides their inputs (sweep.Steps) and forces."""
 
-    explosions: np.ndarray    # Mx9 float64: step k, then x, y, strength, radius and the box x0, y0, x1, y1
+    explosions: Blasts        # before the step each names
     steady: np.ndarray        # N bool: the step's forces leave a settled region as it is (settling.py)
     uniform: np.ndarray       # N bool: the step's uniform force is nonzero
     skipping: bool            # leave out what cannot change (SimConfig.skip_idle)
@@ -71,14 +71,15 @@ def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, s
     it ends on: 1 if on ``dst``, the steps that ran, the particles that left through open sides)."""
     ran, gone, e, side = 0, 0, 0, 0
     for k in range(steps.scan.shape[0]):
-        while e < batch.explosions.shape[0] and batch.explosions[e, 0] == k:
-            ex = batch.explosions[e]
-            explode(src.color, src.speed, src.rest, ex[1:], prec)
-            mark(cells.busy[side], int(ex[5]), int(ex[6]), int(ex[7]), int(ex[8]))    # it wakes what it pushes
+        blasts = batch.explosions
+        while e < blasts.step.shape[0] and blasts.step[e] == k:
+            explode(src.color, src.speed, src.rest, blasts, e, prec)
+            box = blasts.box[e]
+            mark(cells.busy[side], box[0], box[1], box[2], box[3])    # it wakes what it pushes
             e += 1
         if not next_masks(cells, side, batch.steady[k], batch.uniform[k], batch.skipping):
             continue
-        if not rules.gravity:    # a force phase: every band's, before any band's sweep reads it
+        if not rules.gravity_in_sweep:    # a force phase: every band's, before any band's sweep reads it
             force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
         gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells,
                             cells.busy[1 - side])

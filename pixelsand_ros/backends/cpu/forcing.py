@@ -28,11 +28,8 @@ from numba import prange
 from numba.extending import overload
 
 from ...compiled import ALPHA_SHIFT, jit
-from ...forces import FAMILIES
+from ...forces import FAMILIES, PHASES
 from .cells import row_spans
-
-#: the phases that change a particle's speed, in the order they run, then the one that holds it
-PHASES = ("set", "multiply", "add", "hold")
 
 
 class Particles(NamedTuple):

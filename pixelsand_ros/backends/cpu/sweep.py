@@ -118,7 +118,7 @@ class Rings(NamedTuple):
 class Steps(NamedTuple):
     """The inputs of a batch of steps besides the forces, one entry per step."""
 
-    gravity: np.ndarray       # Nx2: gravity's speed increment (float32 px/s or speed codes; Rules.gravity)
+    gravity: np.ndarray       # Nx2: gravity's speed increment (float32 px/s or speed codes; Rules.gravity_in_sweep)
     scan: np.ndarray          # int64: the gather scan's order (model.scan_order)
     salt: np.ndarray          # int64: the per-pixel coin's salt (model.step_salt)
     borders: np.ndarray       # Nx4 int64: border codes, left, right, top, bottom
@@ -131,7 +131,7 @@ class Rules(NamedTuple):
 
     sliding: bool
     resting: bool
-    gravity: bool             # there is no force phase: the sweep adds gravity (Steps.gravity) itself
+    gravity_in_sweep: bool    # there is no force phase: the sweep adds gravity (Steps.gravity) itself
     holding: bool             # a force may hold particles: the force phase marked them in ``held``
 
 
@@ -161,7 +161,7 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     """Step k of the batch for rows [r0, r1) of the canvas (band b, with its rings), after its
     force phase:
     ``forced``, the speed after the forces (read where there was a force phase: not
-    ``rules.gravity``), and ``held``, what they held still (read where ``rules.holding``). Runs
+    ``rules.gravity_in_sweep``), and ``held``, what they held still (read where ``rules.holding``). Runs
     the cells ``cells.run`` holds, copies those ``cells.copy`` holds (cells.py), and writes which
     cells hold an unsettled particle after it into ``busy``. Returns how many particles left
     through open sides from the band."""
@@ -179,7 +179,7 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         rings.nspans[b], rings.dirty[b], rings.either[b]
     run_cells, copy_cells = cells.run, cells.copy
     h, w = color32.shape
-    sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity, rules.holding
+    sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity_in_sweep, rules.holding
     gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
     z = zero(prec)
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
@@ -420,13 +420,25 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     return gone
 
 
+class Blasts(NamedTuple):
+    """A batch's explosions, one entry each (``backends.interface.Explosion``), with the step they
+    act before and the box each can reach."""
+
+    step: np.ndarray          # M int64: the step of the batch it acts before
+    x: np.ndarray             # M float64: centre, px
+    y: np.ndarray
+    strength: np.ndarray      # M float64: px/s at the centre
+    radius: np.ndarray        # M float64: px
+    box: np.ndarray           # Mx4 int64: x0, y0, x1, y1, end exclusive (canvas.explosion_box)
+
+
 @jit
-def explode(color, speed, rest, e, prec):
-    """The reference's ``_explode``: one explosion (x, y, strength, radius) into ``speed`` in place,
-    inside the box (x0, y0, x1, y1) = e[4:8]; what it pushes no longer rests."""
-    ex, ey, r, strength = F32(e[0]), F32(e[1]), F32(e[3]), F32(e[2])
-    for y in range(int(e[5]), int(e[7])):
-        for x in range(int(e[4]), int(e[6])):
+def explode(color, speed, rest, blasts, i, prec):
+    """The reference's ``_explode``: explosion i of ``blasts`` into ``speed`` in place, inside its
+    box; what it pushes no longer rests."""
+    ex, ey, r, strength = F32(blasts.x[i]), F32(blasts.y[i]), F32(blasts.radius[i]), F32(blasts.strength[i])
+    for y in range(blasts.box[i, 1], blasts.box[i, 3]):
+        for x in range(blasts.box[i, 0], blasts.box[i, 2]):
             if color[y, x, 3] == 0:
                 continue
             dx, dy = (F32(x) + F32(0.5)) - ex, (F32(y) + F32(0.5)) - ey

@@ -22,10 +22,9 @@ import numpy as np
 
 from ...config import SimConfig
 from ...forces import active_families
-from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, SPEED_CODE_MAX,
-                     clamp_target, codes_to_speed, rest_speed2, speed_to_codes, step_dt)
-from ..interface import Backend, Explosion, State, StepParams
-from ..settling import forces_key, leaves_settled, settled_under
+from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
+from ..interface import Explosion, State, StepBatch, StepParams
+from ..settling import forces_keys, leaves_settled, settled_under
 from .context import create_context
 from .passes import Pass
 
@@ -98,8 +97,8 @@ class TileState:
     generation: int = 1           # stamp of busy tiles; see resolve.glsl
 
 
-class GLBackend(Backend):
-    """State in GL textures; :meth:`step` dispatches the passes of one step."""
+class GLBackend:
+    """State in GL textures; :meth:`run` dispatches the passes of a batch of steps."""
 
     name = "gl"
     threads = 0      # (the GL driver's own)
@@ -117,7 +116,7 @@ class GLBackend(Backend):
             "intent0": ctx.texture((w, h), 1, dtype="u1"),
             "intent1": ctx.texture((w, h), 1, dtype="u1"),
         }
-        self.at = StepState()        # which texture is current, what the next step must redo
+        self.pingpong = StepState()  # which textures are current, what the next step must redo
         self.idle = False            # the last run() was left out: nothing could change
         self._gone = ctx.buffer(reserve=4)
         self._gone.write(np.zeros(1, np.uint32).tobytes())
@@ -126,11 +125,11 @@ class GLBackend(Backend):
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
         self._families = active_families(cfg.forces)
-        fields = [layer for family, members in self._families
-                  for layer in family.field_layers(members, w, h, cfg.seed)]
-        #: the static fields the families read, one layer each (FieldFamily: one per field force)
-        self._field = None if not fields else ctx.texture_array(
-            (w, h, len(fields)), 4, data=np.stack(fields).tobytes(), dtype="f4")
+        #: each layered family's static fields, a texture array by its image unit (passes.image_units)
+        self._layers = {f"{family.name}_layers": ctx.texture_array(
+            (w, h, len(layers)), 4, data=np.stack(layers).tobytes(), dtype="f4")
+            for family, members in self._families if family.layered
+            and (layers := family.field_layers(members, w, h, cfg.seed))}
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
                           "resolve_fused": self._program("resolve", fused=True)}   # the rest on first use
         if self.tiled:
@@ -147,7 +146,8 @@ class GLBackend(Backend):
     def _program(self, name: str, fused: bool = False) -> Pass:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.rgba8, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
-                   "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused}
+                   "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
+                   "PIXEL_COIN": self.cfg.sliding or any(family.uses_coin(members) for family, members in self._families)}
         for family, members in self._families:
             defines.update(family.defines(members))
         return Pass(self.ctx, f"{name}_fused" if fused else name, defines, name, self._families)
@@ -221,9 +221,9 @@ class GLBackend(Backend):
 
     def memory_bytes(self) -> int:
         """GL memory this backend holds: textures and buffers."""
-        textures = list(self._textures.values()) + [t for _, t in self._exports.values()] + self._field_list()
+        textures = [*self._textures.values(), *self._exports.values(), *self._layers.values()]
         if self._delete_map:
-            textures.append(self._delete_map[1])
+            textures.append(self._delete_map)
         size = sum(t.width * t.height * getattr(t, "layers", 1) * t.components * (4 if t.dtype == "f4" else 1)
                    for t in textures)
         buffers = [self._gone] + ([self._busy, self._recent, self._tile_args] if self.tiled else [])
@@ -242,12 +242,12 @@ class GLBackend(Backend):
     def _listed(self) -> int:
         return int(np.frombuffer(self._tile_args.read(4), np.uint32)[0])
 
-    def _quiet(self, steps: list[StepParams], forces: list[tuple]) -> bool:
+    def _quiet(self, steps: StepBatch, forces: list[tuple]) -> bool:
         """Whether these steps (``forces``: their settling.forces_key) can change
         nothing: the last step ran no tile, nothing was marked since, and they
         bring no explosion and no other forces than the last pass applied."""
         return (self.tiled and not self.tiles.marked and self.tiles.last_forces is not None
-                and not any(p.explosions for p in steps)
+                and not steps.explosions
                 and all(leaves_settled(key, self.tiles.last_forces) for key in forces)
                 and self._listed() == 0)
 
@@ -265,21 +265,18 @@ class GLBackend(Backend):
 
     def _set_static_uniforms(self, name: str) -> None:
         """Uniforms fixed by the configuration, set once per program."""
-        cfg = self.cfg
+        cfg, c = self.cfg, self.cfg.step_constants
         self._set(name, "u_size", (cfg.width, cfg.height))
-        self._set(name, "u_half_dt", float(step_dt(cfg.max_speed) * np.float32(0.5)))
-        self._set(name, "u_max2", float(np.float32(cfg.max_speed) ** 2))
-        self._set(name, "u_clamp_target", float(clamp_target(cfg.max_speed)))
-        self._set(name, "u_rest2", float(rest_speed2(cfg.max_speed)))
-        self._set(name, "u_code_scale", float(np.float32(SPEED_CODE_MAX / cfg.max_speed)))
-        self._set(name, "u_push_cap", float(np.float32(2.0) * np.float32(cfg.max_speed)))
+        for uniform, value in (("u_half_dt", c.half_dt), ("u_max2", c.max2), ("u_clamp_target", c.clamp_target),
+                               ("u_rest2", c.rest2), ("u_code_scale", c.code_scale), ("u_push_cap", c.push_cap)):
+            self._set(name, uniform, float(value))
         self._set(name, "u_tiles_x", self._groups[0])
 
     def _state(self, which: int = 0) -> moderngl.Texture:
-        return self._textures[f"state{self.at.state ^ which}"]
+        return self._textures[f"state{self.pingpong.state ^ which}"]
 
     def _intent(self, which: int = 0) -> moderngl.Texture:
-        return self._textures[f"intent{self.at.intent ^ which}"]
+        return self._textures[f"intent{self.pingpong.intent ^ which}"]
 
     def _color(self) -> moderngl.Texture:
         return self._textures["color"]
@@ -301,7 +298,7 @@ class GLBackend(Backend):
         self._intent().write(occupancy.tobytes())
         self._intent(1).write(np.zeros_like(occupancy).tobytes())   # no last step to show
         self._state().write(state.tobytes())
-        self.at.restart()
+        self.pingpong.restart()
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()
@@ -332,8 +329,8 @@ class GLBackend(Backend):
         after a load or an edit that is the current occupancy, with nothing resting."""
         state = self._read_state()    # (float px/s and px, or int32 codes)
         speed, move = state[..., :2].copy(), state[..., 2:].copy()
-        before = self._read(self._intent(0 if self.at.fresh else 1), np.uint8, 1)[..., 0]
-        rest = np.zeros(before.shape, bool) if self.at.fresh else (before & REST_BIT) != 0
+        before = self._read(self._intent(0 if self.pingpong.fresh else 1), np.uint8, 1)[..., 0]
+        rest = np.zeros(before.shape, bool) if self.pingpong.fresh else (before & REST_BIT) != 0
         return State(self.read_color(), speed, move, (before & CODE_MASK) != 0, rest, self.read_intent(),
                      self.read_delete(), self.gone)
 
@@ -346,7 +343,7 @@ class GLBackend(Backend):
         if self._delete_map is None:
             self._delete_map = self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1")
         pass_ = self._lazy("delete_map")
-        self._set("delete_map", "u_scan_order", self.at.last_scan)
+        self._set("delete_map", "u_scan_order", self.pingpong.last_scan)
         pass_.bind(intent=self._intent(1), src=self._delete_map)
         self._run(pass_)
         return self._read(self._delete_map, np.uint8, 1)[..., 0].copy()
@@ -388,7 +385,7 @@ class GLBackend(Backend):
                 item.release()
         for prog in self._programs.values():
             prog.release()
-        extra = self._field_list() + list(self._stamp_textures.values()) + list(self._exports.values())
+        extra = [*self._layers.values(), *self._stamp_textures.values(), *self._exports.values()]
         for tex in extra + ([self._delete_map] if self._delete_map else []):
             tex.release()
         self._stamp_counter.release()
@@ -396,11 +393,11 @@ class GLBackend(Backend):
         self._programs.clear()
 
     # -- the step --------------------------------------------------------------
-    def run(self, steps: list[StepParams]) -> None:
+    def run(self, steps: StepBatch) -> None:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = [forces_key(p) for p in steps] if self.tiled else []
+        forces = forces_keys(steps) if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
@@ -408,18 +405,18 @@ class GLBackend(Backend):
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
             if self.tiled:
-                applied = ([forces[k]] if self.at.needs_intent else []) + ([forces[k + 1]] if fused else [])
+                applied = ([forces[k]] if self.pingpong.needs_intent else []) + ([forces[k + 1]] if fused else [])
                 self._list_tiles(applied, p.explosions)
-            if self.at.needs_intent:
+            if self.pingpong.needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
                 self._set_intent_uniforms("intent", p)
-                self._set("intent", "u_fresh", self.at.fresh)
-                previous = self._intent(0 if self.at.fresh else 1)
+                self._set("intent", "u_fresh", self.pingpong.fresh)
+                previous = self._intent(0 if self.pingpong.fresh else 1)
                 self._programs["intent"].bind(color=self._color(), state=self._state(), intent=self._intent(),
-                                              codes_prev=previous, **self._fields())
+                                              codes_prev=previous, **self._layers)
                 self._dispatch(self._programs["intent"])
-                self.at.intent_ran()
+                self.pingpong.intent_ran()
             name = "resolve_fused" if fused else "resolve"
             self._set(name, "u_scan_order", p.scan_order)
             self._set(name, "u_ratio", float(np.float32(p.transfer_ratio)))
@@ -427,18 +424,11 @@ class GLBackend(Backend):
                 self._set_intent_uniforms(name, nxt)
             self._programs[name].bind(gone=self._gone, color=self._color(), state=self._state(), intent=self._intent(),
                                       state_out=self._state(1), intent_out=self._intent(1),
-                                      **(self._fields() if fused else {}))
+                                      **(self._layers if fused else {}))
             if self.tiled:
                 self._programs[name].bind(busy=self._busy)
             self._dispatch(self._programs[name])
-            self.at.resolved(fused, p.scan_order)
-
-    def _field_list(self) -> list[moderngl.Texture]:
-        return [] if self._field is None else [self._field]
-
-    def _fields(self) -> dict[str, moderngl.Texture]:
-        """The field texture by its unit name, where the families have one."""
-        return {} if self._field is None else {"field": self._field}
+            self.pingpong.resolved(fused, p.scan_order)
 
     def _set_intent_uniforms(self, name: str, p: StepParams) -> None:
         gravity = tuple(int(g) for g in p.gravity) if self.rgba8 else tuple(float(g) for g in p.gravity)
@@ -473,7 +463,7 @@ class GLBackend(Backend):
         self._run(prog)
         old.release()
         self._textures["color"] = new
-        self.at.swap()
+        self.pingpong.swap()
         self._after_edit()
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
@@ -495,7 +485,7 @@ class GLBackend(Backend):
         self.ctx.memory_barrier()
         placed = int(np.frombuffer(self._stamp_counter.read(), np.uint32)[0])
         # only the stamped rectangle changed: the rest keeps its codes, rest flags and skipped tiles
-        self.at.stamped()
+        self.pingpong.stamped()
         self.idle = False
         if self.tiled:
             self._mark_rect_tiles(x, y, x + w - 1, y + h - 1)
@@ -506,7 +496,7 @@ class GLBackend(Backend):
         """The whole canvas moved outside a step (a shift): as after a load, the
         next step starts afresh, and sliding's "previous step" is the shifted
         canvas, with no rest flags."""
-        self.at.restart()
+        self.pingpong.restart()
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()

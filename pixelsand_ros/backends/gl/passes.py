@@ -15,8 +15,8 @@ from .shaders import assemble
 
 #: image units of each pass's shader, in binding order
 IMAGES: dict[str, tuple[str, ...]] = {
-    "intent": ("color", "state", "intent", "codes_prev", "field"),
-    "resolve": ("color", "state", "intent", "state_out", "intent_out", "field"),
+    "intent": ("color", "state", "intent", "codes_prev"),
+    "resolve": ("color", "state", "intent", "state_out", "intent_out"),
     "explode": ("occupancy", "state", "codes_prev"),
     "export_speed": ("state", "out"),
     "shift": ("color", "state", "occupancy", "color_out", "state_out", "occupancy_out"),
@@ -24,6 +24,9 @@ IMAGES: dict[str, tuple[str, ...]] = {
     "tiles": ("codes", "codes_last"),
     "delete_map": ("intent", "src"),
 }
+#: the passes that run the intent rule (and with it the force families): after their own units, one
+#: for each layered family in use, ``<name>_layers`` (Family.layered)
+RULE_PASSES = ("intent", "resolve")
 #: the tile list (tiles.glsl's output), which common.glsl declares in every pass built with TILED
 TILE_LIST = 3
 #: shader storage buffers of each pass, by binding point
@@ -38,9 +41,15 @@ BUFFERS: dict[str, dict[str, int]] = {
 }
 
 
-def unit_defines(shader: str) -> dict[str, int]:
+def image_units(shader: str, families: Sequence = ()) -> tuple[str, ...]:
+    """A shader's image units in binding order, with the force ``families`` ((family, forces) pairs) in use."""
+    layers = tuple(f"{family.name}_layers" for family, _ in families if family.layered)
+    return IMAGES.get(shader, ()) + (layers if shader in RULE_PASSES else ())
+
+
+def unit_defines(shader: str, families: Sequence = ()) -> dict[str, int]:
     """``B_<NAME>`` for each image unit and buffer of a shader."""
-    units = {f"B_{name.upper()}": unit for unit, name in enumerate(IMAGES.get(shader, ()))}
+    units = {f"B_{name.upper()}": unit for unit, name in enumerate(image_units(shader, families))}
     units.update({f"B_{name.upper()}": point for name, point in BUFFERS.get(shader, {}).items()})
     return units
 
@@ -52,8 +61,9 @@ class Pass:
                  families: Sequence = ()) -> None:
         self.name = name
         self.shader = shader or name
-        self.program = ctx.compute_shader(assemble(self.shader, {**defines, **unit_defines(self.shader)}, families))
-        self._images = {unit_name: unit for unit, unit_name in enumerate(IMAGES.get(self.shader, ()))}
+        units = unit_defines(self.shader, families)
+        self.program = ctx.compute_shader(assemble(self.shader, {**defines, **units}, families))
+        self._images = {unit_name: unit for unit, unit_name in enumerate(image_units(self.shader, families))}
         self._buffers = BUFFERS.get(self.shader, {})
 
     def bind(self, **resources) -> None:

@@ -4,9 +4,10 @@ A program is its pass file behind common.glsl, with #defines for exactly the
 features it is built with, so nothing unused is compiled. A pass file that
 says ``#include_rule`` gets intent_rule.glsl there, and intent_rule.glsl's
 ``#include_forces`` the GLSL of each force family in use
-(``shaders/forces/<name>.glsl``), with each family's statements for a phase
-of the force step in the macros ``FORCES_SET``, ``FORCES_MULTIPLY``,
-``FORCES_ADD`` and ``FORCES_HOLD``.
+(``shaders/forces/<name>.glsl``), with a call of each family's function for
+a phase of the force step (``<name>_<phase>``, forces.base.Family says what
+it takes) in the macros ``FORCES_SET``, ``FORCES_MULTIPLY``, ``FORCES_ADD``
+and ``FORCES_HOLD``, in the families' order.
 """
 
 from __future__ import annotations
@@ -71,10 +72,16 @@ def _model_constants() -> str:
 MODEL_CONSTANTS = _model_constants()
 
 
+def _call(family, phase: str) -> str:
+    """The statement in next_intent (p, c, v, held in scope) that runs a family's phase."""
+    function = f"{family.name}_{phase}"
+    return f"held = held || {function}(p, c);" if phase == "hold" else f"v = {function}(p, c, v);"
+
+
 def _rule(families: Sequence) -> str:
-    """intent_rule.glsl with the force families' GLSL and phase statements in it."""
+    """intent_rule.glsl with the force families' GLSL and phase calls in it."""
     hooks = "".join(f"#define FORCES_{phase.upper()} "
-                    + " ".join(family.calls[phase] for family, _ in families if phase in family.calls) + "\n"
+                    + " ".join(_call(family, phase) for family, _ in families if phase in family.phases) + "\n"
                     for phase in PHASES)
     snippets = "".join(f"#line 1 {3 + i}\n{_read(f'forces/{family.name}.glsl')}\n"
                        for i, (family, _) in enumerate(families))   # source string 3 + i: the i-th family
