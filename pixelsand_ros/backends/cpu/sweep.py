@@ -33,8 +33,10 @@ steps' inputs (:class:`Steps`), the precision with its constants
 does not depend on the forces, so numba compiles it once per precision and
 caches it on disk.
 
-The sweep is one function, and reads its arrays out of the records once: a
-compiled call or a record field read that takes an array counts the array's
+The three stages are functions of their own (:func:`finish_row`,
+:func:`gather_row`, :func:`move_row`), inlined into :func:`sweep_band` when
+numba compiles it, which runs without numba's reference counting: a compiled
+call or a view that takes an array would otherwise count the array's
 references (atomically, on memory the other band shares), which per row or
 per particle would cost more than the work.
 """
@@ -164,259 +166,286 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     ``rules.gravity_in_sweep``), and ``held``, what they held still (read where ``rules.holding``). Runs
     the cells ``cells.run`` holds, copies those ``cells.copy`` holds (cells.py), and writes which
     cells hold an unsettled particle after it into ``busy``. Returns how many particles left
-    through open sides from the band."""
+    through open sides from the band.
+
+    The pipeline: row f's finish, row f − 1's gather and row f − 2's move, for f from two rows
+    above the band to two below it (its halo, which the neighbouring band computes too)."""
+    h = src.color32.shape[0]
+    gone = 0
+    for f in range(r0 - 2, r1 + 2):
+        if 0 <= f < h:
+            finish_row(f, r0 <= f < r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells)
+        if max(r0 - 1, 0) <= f - 1 < min(r1 + 1, h):
+            gather_row(f - 1, r0 <= f - 1 < r1, b, k, src, maps, rings, steps, prec)
+        if r0 <= f - 2 < r1:
+            gone += move_row(f - 2, b, src, dst, maps, rings, busy)
+    return gone
+
+
+# Spans are unsigned, so that indexing with them needs no check for a negative index (numba wraps
+# those around: a branch per access that also keeps the loop off vectors). The stages are inlined
+# into sweep_band: a call per row that passes arrays would count their references.
+@jit(inline=True, counted=False)
+def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells):
+    """The finish of row y (``own``: one of the band's rows, not its halo): walls, the rest rule,
+    the clamp, holding, the move accumulator and the intent (with sliding) of every particle that
+    runs; the row's spans of cells found once for its three stages."""
     color32, speed, move, filled_in, rest_in = src.color32, src.speed, src.move, src.filled, src.rest
-    speed_words, move_words = src.speed_words, src.move_words
-    out_color32, out_speed_words, out_move_words = dst.color32, dst.speed_words, dst.move_words
-    filled_out, rest_out = dst.filled, dst.rest
-    intent_map, source_map, cost = maps.intent, maps.source, maps.cost
-    r_speed, r_speed_words, r_move, r_move_words = rings.speed[b], rings.speed_words[b], rings.move[b], \
-        rings.move_words[b]
-    r_intent, r_pushed, r_pushed_words, r_source = rings.intent[b], rings.pushed[b], rings.pushed_words[b], \
-        rings.source[b]
-    r_moved, grains, arrivals, counts = rings.moved[b], rings.grains[b], rings.arrivals[b], rings.counts[b]
-    line, picked, spans, nspans, dirty, either = rings.movers[b], rings.picked[b], rings.spans[b], \
-        rings.nspans[b], rings.dirty[b], rings.either[b]
-    run_cells, copy_cells = cells.run, cells.copy
     h, w = color32.shape
+    run_cells, copy_cells = cells.run, cells.copy
+    dirty, either, spans, nspans, counts = rings.dirty[b], rings.either[b], rings.spans[b], rings.nspans[b], \
+        rings.counts[b]
+    s = y & 3
+    # the ring's row was row y - 4's: what it set is reset, with what row y sets now
+    anything = False
+    for i in range(either.shape[0]):
+        either[i] = dirty[s, i] | run_cells[y, i]
+        dirty[s, i] = run_cells[y, i]
+        anything = anything or either[i] != 0 or (own and copy_cells[y, i] != 0)
+    nspans[s, 0], nspans[s, 1], counts[0, s] = 0, 0, 0
+    if not anything:
+        return
+    run_spans, copy_spans = spans[s, 0], spans[s, 1]
+    intent, here, row_grains, moved = rings.intent[b, s], color32[y], rings.grains[b, s], rings.moved[b, s]
+    r_speed, r_move = rings.speed[b], rings.move[b]
+    for j in range(row_spans(either, w, run_spans)):
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            intent[x] = NONE
+    runs = nspans[s, 0] = row_spans(run_cells[y], w, run_spans)
+    nspans[s, 1] = row_spans(copy_cells[y], w, copy_spans) if own else 0
+    n = 0
+    for j in range(runs):    # the row's particles, listed without a branch (sand lies at random)
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            row_grains[n] = x
+            n += here[x] >> ALPHA_SHIFT != 0
+            moved[x] = 0    # set by the gathers of rows y - 1 to y + 1, read by its move
+    counts[0, s] = n
+    rest_out = dst.rest
+    if own:    # a cell's first settled step (copy) copies its flags
+        filled, rest_row, intent_row = dst.filled[y], rest_out[y], maps.intent[y]
+        for j in range(runs):
+            for x in range(run_spans[j, 0], run_spans[j, 1]):
+                filled[x] = here[x] >> ALPHA_SHIFT != 0
+                rest_row[x] = False
+        for j in range(nspans[s, 1]):
+            for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+                filled[x] = here[x] >> ALPHA_SHIFT != 0
+                rest_row[x] = rest_in[y, x]
+                intent_row[x] = NONE
     sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity_in_sweep, rules.holding
     gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
-    z = zero(prec)
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
-    salt, bounce, ratio, table = steps.salt[k], steps.bounce[k], steps.ratio[k], SOURCE[steps.scan[k]]
+    salt, bounce = steps.salt[k], steps.bounce[k]
+    z = zero(prec)
+    for j in range(n):    # (the rings' speed and move are read at particles only)
+        x = row_grains[j]
+        v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
+        if gravity:
+            vx, vy = v0x + gx, v0y + gy
+        else:
+            vx, vy = forced[y, x, 0], forced[y, x, 1]
+        mvx, mvy = move[y, x, 0], move[y, x, 1]
+        pushed = False
+        if x == 0 or x == w - 1 or y == 0 or y == h - 1:
+            vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
+        if resting:    # the support: what points into a particle that rested last step is taken,
+            # where sliding would find neither direction 45° off it free either (off the canvas
+            # counts as full)
+            sup_y = False
+            for dy in (1, -1):
+                if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
+                    sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
+                                                     and (x - 1 < 0 or filled_in[y + dy, x - 1]))
+            sup_x = False
+            for dx in (1, -1):
+                if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
+                    sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
+                                                     and (y - 1 < 0 or filled_in[y - 1, x + dx]))
+            pushed = pushed or sup_y or sup_x
+            if sup_x:
+                vx = z
+            if sup_y:
+                vy = z
+        vx, vy = clamp(prec, vx, vy)
+        rest = holding and held[y, x]
+        if rest:    # after every other force: it never moves, and still blocks
+            vx, vy, mvx, mvy = z, z, z, z
+        if resting:
+            if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
+                rest = True
+                vx, vy = z, z
+        if own:
+            rest_out[y, x] = rest
+        r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
+        ix, iy = 0, 0
+        if not rest:
+            ix, mvx = accumulate(prec, mvx, v0x, vx)
+            iy, mvy = accumulate(prec, mvy, v0y, vy)
+        r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
+        tx, ty = x + ix, y + iy
+        if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
+            blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
+                       or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
+            intent[x] = NONE if blocked else LEAVE
+            continue
+        code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
+        if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
+            turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
+            for t in (turn, -turn):
+                c = (code + t) & 7
+                sx, sy = x + RX[c], y + RY[c]
+                if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
+                    code = c
+                    break
+        intent[x] = code
+    if own:
+        row_map = maps.intent[y]
+        for j in range(runs):
+            for x in range(run_spans[j, 0], run_spans[j, 1]):
+                row_map[x] = intent[x]
+
+
+@jit(inline=True, counted=False)
+def gather_row(y, own, b, k, src, maps, rings, steps, prec):
+    """The gather of row y: each empty pixel's source (the scan) and each particle's speed after
+    the pushes it takes and gives. Which pixels hold sand is random, so a branch on it is often
+    mispredicted: the spans are swept without one, and what only some pixels need runs over a list
+    of them."""
+    color32 = src.color32
+    h, w = color32.shape
+    s = y & 3
+    run_spans, copy_spans = rings.spans[b, s, 0], rings.spans[b, s, 1]
+    runs, counts = rings.nspans[b, s, 0], rings.counts[b]
+    counts[1, s] = 0
+    if own:
+        source_row = maps.source[y]
+        for j in range(rings.nspans[b, s, 1]):
+            for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+                source_row[x] = NONE
+    if not runs:
+        return
+    r_intent, r_speed, r_moved = rings.intent[b], rings.speed[b], rings.moved[b]
+    source, here_arrivals, line = rings.source[b, s], rings.arrivals[b, s], rings.movers[b]
+    # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of each span per
+    # neighbour, indices from 0 up, so that it runs on vectors. (A neighbour outside the cells
+    # that run holds no intent: settled, or reset in the ring.)
+    for j in range(runs):
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            line[x] = 0
+    for i in range(8):
+        ny = y + RY[i]
+        if 0 <= ny < h:
+            dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
+            for j in range(runs):
+                lo, hi = max(np.int64(run_spans[j, 0]), -dx), min(np.int64(run_spans[j, 1]), w - dx)
+                here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
+                for x in range(hi - lo):
+                    here[x] |= bit * (there[x] == opposite)
+    # an empty pixel's source: the first mover in scan order; its particle has moved
+    alpha, table = color32[y], SOURCE[steps.scan[k]]
+    n = 0
+    for j in range(runs):
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
+            source[x] = code
+            here_arrivals[n] = x
+            n += code < 8
+    counts[1, s] = n
+    for j in range(n):
+        x = here_arrivals[j]
+        code = source[x]
+        r_moved[(y + RY[code]) & 3, x + RX[code]] = 1
+    if own:
+        row_map = maps.source[y]
+        for j in range(runs):
+            for x in range(run_spans[j, 0], run_spans[j, 1]):
+                row_map[x] = source[x]
+    # a particle's speed after the pushes it takes (in ring order) and the one it gives when it is
+    # blocked: only particles with a mover next to them or moving themselves
+    pushed_row, speed_row = rings.pushed_words[b, s], rings.speed_words[b, s]
+    for j in range(runs):
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            pushed_row[x] = speed_row[x]
+    intent, picked, r_pushed, ratio = r_intent[s], rings.picked[b], rings.pushed[b], steps.ratio[k]
+    n, row_grains = 0, rings.grains[b, s]
+    for j in range(counts[0, s]):
+        x = row_grains[j]
+        picked[n] = x
+        n += (line[x] != 0) | (intent[x] < 8)
+    for j in range(n):
+        x = picked[j]
+        vx, vy = r_speed[s, x, 0], r_speed[s, x, 1]
+        movers = line[x]
+        i = 0
+        while movers:
+            if movers & 1:
+                nx, ns = x + RX[i], (y + RY[i]) & 3
+                vx = vx + transfer(prec, ratio, r_speed[ns, nx, 0])
+                vy = vy + transfer(prec, ratio, r_speed[ns, nx, 1])
+            movers >>= 1
+            i += 1
+        code = intent[x]
+        # (an intent < 8 stays on the canvas)
+        if code < 8 and color32[y + RY[code], x + RX[code]] >> ALPHA_SHIFT != 0:
+            vx = vx - transfer(prec, ratio, r_speed[s, x, 0])
+            vy = vy - transfer(prec, ratio, r_speed[s, x, 1])
+        r_pushed[s, x, 0], r_pushed[s, x, 1] = clamp(prec, vx, vy)
+
+
+@jit(inline=True, counted=False)
+def move_row(y, b, src, dst, maps, rings, busy):
+    """The move of row y: what stays (one masked copy), then the arrivals, into the new state; the
+    cells with an unsettled particle for the next step into ``busy``, and the row's cost. Returns
+    the particles that left through an open side."""
+    s = y & 3
+    run_spans, copy_spans = rings.spans[b, s, 0], rings.spans[b, s, 1]
+    runs, copies = rings.nspans[b, s, 0], rings.nspans[b, s, 1]
+    rest_row, busy_row, cost = dst.rest[y], busy[y], maps.cost
+    for i in range(busy_row.shape[0]):
+        busy_row[i] = 0
+    cost[y] = 0
+    if not (runs or copies):
+        return 0
     gone = 0
-    # Spans are unsigned, so that indexing with them needs no check for a negative index (numba
-    # wraps those around: a branch per access that also keeps the loop off vectors).
-    for f in range(r0 - 2, r1 + 2):
-        # -- finish of row f: walls, the rest rule, the clamp, holding, the intent ----------------
-        y = f
-        if 0 <= y < h:
-            s, own = y & 3, r0 <= y < r1
-            # the ring's row was row y - 4's: what it set is reset, with what row y sets now; the row's
-            # spans are found once, for its three stages
-            anything = False
-            for i in range(either.shape[0]):
-                either[i] = dirty[s, i] | run_cells[y, i]
-                dirty[s, i] = run_cells[y, i]
-                anything = anything or either[i] != 0 or (own and copy_cells[y, i] != 0)
-            nspans[s, 0], nspans[s, 1], counts[0, s] = 0, 0, 0
-            if anything:
-                run_spans, copy_spans = spans[s, 0], spans[s, 1]
-                intent, here, row_grains, moved = r_intent[s], color32[y], grains[s], r_moved[s]
-                for j in range(row_spans(either, w, run_spans)):
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        intent[x] = NONE
-                runs = nspans[s, 0] = row_spans(run_cells[y], w, run_spans)
-                nspans[s, 1] = row_spans(copy_cells[y], w, copy_spans) if own else 0
-                n = 0
-                for j in range(runs):    # the row's particles, listed without a branch (sand lies at random)
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        row_grains[n] = x
-                        n += here[x] >> ALPHA_SHIFT != 0
-                        moved[x] = 0    # set by the gathers of rows y - 1 to y + 1, read by its move
-                counts[0, s] = n
-                if own:    # a cell's first settled step (copy) copies its flags
-                    filled, rest_row = filled_out[y], rest_out[y]
-                    for j in range(runs):
-                        for x in range(run_spans[j, 0], run_spans[j, 1]):
-                            filled[x] = here[x] >> ALPHA_SHIFT != 0
-                            rest_row[x] = False
-                    for j in range(nspans[s, 1]):
-                        for x in range(copy_spans[j, 0], copy_spans[j, 1]):
-                            filled[x] = here[x] >> ALPHA_SHIFT != 0
-                            rest_row[x] = rest_in[y, x]
-                            intent_map[y, x] = NONE
-                for j in range(n):    # (the rings' speed and move are read at particles only)
-                    x = row_grains[j]
-                    v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
-                    if gravity:
-                        vx, vy = v0x + gx, v0y + gy
-                    else:
-                        vx, vy = forced[y, x, 0], forced[y, x, 1]
-                    mvx, mvy = move[y, x, 0], move[y, x, 1]
-                    pushed = False
-                    if x == 0 or x == w - 1 or y == 0 or y == h - 1:
-                        vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
-                    if resting:    # the support: what points into a particle that rested last step is taken,
-                        # where sliding would find neither direction 45° off it free either (off the canvas
-                        # counts as full)
-                        sup_y = False
-                        for dy in (1, -1):
-                            if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                                sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
-                                                                 and (x - 1 < 0 or filled_in[y + dy, x - 1]))
-                        sup_x = False
-                        for dx in (1, -1):
-                            if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                                sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
-                                                                 and (y - 1 < 0 or filled_in[y - 1, x + dx]))
-                        pushed = pushed or sup_y or sup_x
-                        if sup_x:
-                            vx = z
-                        if sup_y:
-                            vy = z
-                    vx, vy = clamp(prec, vx, vy)
-                    rest = holding and held[y, x]
-                    if rest:    # after every other force: it never moves, and still blocks
-                        vx, vy, mvx, mvy = z, z, z, z
-                    if resting:
-                        if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
-                            rest = True
-                            vx, vy = z, z
-                    if own:
-                        rest_out[y, x] = rest
-                    r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
-                    ix, iy = 0, 0
-                    if not rest:
-                        ix, mvx = accumulate(prec, mvx, v0x, vx)
-                        iy, mvy = accumulate(prec, mvy, v0y, vy)
-                    r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
-                    tx, ty = x + ix, y + iy
-                    if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
-                        blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
-                                   or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
-                        intent[x] = NONE if blocked else LEAVE
-                        continue
-                    code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
-                    if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
-                        turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
-                        for t in (turn, -turn):
-                            c = (code + t) & 7
-                            sx, sy = x + RX[c], y + RY[c]
-                            if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
-                                code = c
-                                break
-                    intent[x] = code
-                if own:
-                    row_map = intent_map[y]
-                    for j in range(runs):
-                        for x in range(run_spans[j, 0], run_spans[j, 1]):
-                            row_map[x] = intent[x]
-
-        # -- gather of row f - 1: each empty pixel's source, each particle's pushes -----------------
-        # Which pixels hold sand is random, so a branch on it is often mispredicted: the spans are
-        # swept without one, and what only some pixels need runs over a list of them.
-        y = f - 1
-        if max(r0 - 1, 0) <= y < min(r1 + 1, h):
-            s, own = y & 3, r0 <= y < r1
-            run_spans, copy_spans, runs = spans[s, 0], spans[s, 1], nspans[s, 0]
-            counts[1, s] = 0
-            if own:
-                for j in range(nspans[s, 1]):
-                    for x in range(copy_spans[j, 0], copy_spans[j, 1]):
-                        source_map[y, x] = NONE
-            if runs:
-                source, here_arrivals = r_source[s], arrivals[s]
-                # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of each span per
-                # neighbour, indices from 0 up, so that it runs on vectors. (A neighbour outside the cells
-                # that run holds no intent: settled, or reset in the ring.)
-                for j in range(runs):
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        line[x] = 0
-                for i in range(8):
-                    ny = y + RY[i]
-                    if 0 <= ny < h:
-                        dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
-                        for j in range(runs):
-                            lo, hi = max(np.int64(run_spans[j, 0]), -dx), min(np.int64(run_spans[j, 1]), w - dx)
-                            here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
-                            for x in range(hi - lo):
-                                here[x] |= bit * (there[x] == opposite)
-                # an empty pixel's source: the first mover in scan order; its particle has moved
-                alpha = color32[y]
-                n = 0
-                for j in range(runs):
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
-                        source[x] = code
-                        here_arrivals[n] = x
-                        n += code < 8
-                counts[1, s] = n
-                for j in range(n):
-                    x = here_arrivals[j]
-                    code = source[x]
-                    r_moved[(y + RY[code]) & 3, x + RX[code]] = 1
-                if own:
-                    row_map = source_map[y]
-                    for j in range(runs):
-                        for x in range(run_spans[j, 0], run_spans[j, 1]):
-                            row_map[x] = source[x]
-                # a particle's speed after the pushes it takes (in ring order) and the one it gives
-                # when it is blocked: only particles with a mover next to them or moving themselves
-                pushed_row, speed_row = r_pushed_words[s], r_speed_words[s]
-                for j in range(runs):
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        pushed_row[x] = speed_row[x]
-                intent = r_intent[s]
-                n, row_grains = 0, grains[s]
-                for j in range(counts[0, s]):
-                    x = row_grains[j]
-                    picked[n] = x
-                    n += (line[x] != 0) | (intent[x] < 8)
-                for j in range(n):
-                    x = picked[j]
-                    vx, vy = r_speed[s, x, 0], r_speed[s, x, 1]
-                    movers = line[x]
-                    i = 0
-                    while movers:
-                        if movers & 1:
-                            nx, ns = x + RX[i], (y + RY[i]) & 3
-                            vx = vx + transfer(prec, ratio, r_speed[ns, nx, 0])
-                            vy = vy + transfer(prec, ratio, r_speed[ns, nx, 1])
-                        movers >>= 1
-                        i += 1
-                    code = intent[x]
-                    # (an intent < 8 stays on the canvas)
-                    if code < 8 and color32[y + RY[code], x + RX[code]] >> ALPHA_SHIFT != 0:
-                        vx = vx - transfer(prec, ratio, r_speed[s, x, 0])
-                        vy = vy - transfer(prec, ratio, r_speed[s, x, 1])
-                    r_pushed[s, x, 0], r_pushed[s, x, 1] = clamp(prec, vx, vy)
-
-        # -- move of row f - 2: what stays (one masked copy), then the arrivals ---------------------
-        y = f - 2
-        if r0 <= y < r1:
-            s = y & 3
-            run_spans, copy_spans, runs = spans[s, 0], spans[s, 1], nspans[s, 0]
-            rest_row, busy_row = rest_out[y], busy[y]
-            for i in range(busy_row.shape[0]):
-                busy_row[i] = 0
-            cost[y] = 0
-            if runs or nspans[s, 1]:
-                here, out_color, out_v, out_m = color32[y], out_color32[y], out_speed_words[y], out_move_words[y]
-                for j in range(nspans[s, 1]):
-                    for x in range(copy_spans[j, 0], copy_spans[j, 1]):
-                        out_color[x] = here[x]
-                        out_v[x] = speed_words[y, x]
-                        out_m[x] = move_words[y, x]
-                here_v, here_m, codes_here, moved_here = r_pushed_words[s], r_move_words[s], r_intent[s], r_moved[s]
-                for j in range(runs):
-                    for x in range(run_spans[j, 0], run_spans[j, 1]):
-                        filled = here[x] >> ALPHA_SHIFT != 0
-                        gone += filled & (codes_here[x] == LEAVE)
-                        keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
-                        out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
-                        out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
-                        out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
-                for j in range(counts[1, s]):
-                    x = arrivals[s, j]
-                    code = r_source[s, x]
-                    fx, fy = x + RX[code], y + RY[code]
-                    out_color[x] = color32[fy, fx]
-                    out_v[x] = r_pushed_words[fy & 3, fx]
-                    out_m[x] = r_move_words[fy & 3, fx]
-                # the cells with an unsettled particle (filled and not resting) for the next step, without
-                # a branch (sand lies at random), and the row's cost for balancing the bands (its
-                # particles as the step found them)
-                pixels = 0
-                for j in range(runs):
-                    x0, x1 = run_spans[j, 0], run_spans[j, 1]    # (x0 starts a cell)
-                    pixels += np.int64(x1 - x0)
-                    for c in range(x0 // U_CHUNK, (x1 + U_CHUNK - 1) // U_CHUNK):
-                        unsettled = False
-                        for x in range(c * U_CHUNK, min(c * U_CHUNK + U_CHUNK, x1)):
-                            unsettled |= (out_color[x] >> ALPHA_SHIFT != 0) & (rest_row[x] == 0)
-                        busy_row[c >> U6] |= np.uint64(unsettled) << (c & U63)
-                cost[y] = pixels + PARTICLE_COST * counts[0, s]
+    here, out_color, out_v, out_m = src.color32[y], dst.color32[y], dst.speed_words[y], dst.move_words[y]
+    speed_words, move_words = src.speed_words[y], src.move_words[y]
+    for j in range(copies):
+        for x in range(copy_spans[j, 0], copy_spans[j, 1]):
+            out_color[x] = here[x]
+            out_v[x] = speed_words[x]
+            out_m[x] = move_words[x]
+    r_pushed_words, r_move_words = rings.pushed_words[b], rings.move_words[b]
+    here_v, here_m, codes_here, moved_here = r_pushed_words[s], r_move_words[s], rings.intent[b, s], \
+        rings.moved[b, s]
+    for j in range(runs):
+        for x in range(run_spans[j, 0], run_spans[j, 1]):
+            filled = here[x] >> ALPHA_SHIFT != 0
+            gone += filled & (codes_here[x] == LEAVE)
+            keep = filled & (moved_here[x] == 0) & (codes_here[x] != LEAVE)
+            out_color[x] = here[x] & (np.uint32(0) - np.uint32(keep))
+            out_v[x] = here_v[x] & (np.uint64(0) - np.uint64(keep))
+            out_m[x] = here_m[x] & (np.uint64(0) - np.uint64(keep))
+    color32, arrivals, sources = src.color32, rings.arrivals[b, s], rings.source[b, s]
+    for j in range(rings.counts[b, 1, s]):
+        x = arrivals[j]
+        code = sources[x]
+        fx, fy = x + RX[code], y + RY[code]
+        out_color[x] = color32[fy, fx]
+        out_v[x] = r_pushed_words[fy & 3, fx]
+        out_m[x] = r_move_words[fy & 3, fx]
+    # the cells with an unsettled particle (filled and not resting) for the next step, without a
+    # branch (sand lies at random), and the row's cost for balancing the bands (its particles as
+    # the step found them)
+    pixels = 0
+    for j in range(runs):
+        x0, x1 = run_spans[j, 0], run_spans[j, 1]    # (x0 starts a cell)
+        pixels += np.int64(x1 - x0)
+        for c in range(x0 // U_CHUNK, (x1 + U_CHUNK - 1) // U_CHUNK):
+            unsettled = False
+            for x in range(c * U_CHUNK, min(c * U_CHUNK + U_CHUNK, x1)):
+                unsettled |= (out_color[x] >> ALPHA_SHIFT != 0) & (rest_row[x] == 0)
+            busy_row[c >> U6] |= np.uint64(unsettled) << (c & U63)
+    cost[y] = pixels + PARTICLE_COST * rings.counts[b, 0, s]
     return gone
 
 
