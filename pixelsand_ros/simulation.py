@@ -1,33 +1,32 @@
 """The public API: :class:`Simulation` over one of the backends.
 
-It owns what is the same for every backend: validation, the per-step inputs
-(tie-break rotation, gravity increment, queued explosions) and frame timing.
+It owns what is the same for every backend, each part handed to an object of its own: the checks
+of its arguments (``arguments.py``), the choice of backend and the hand-over from a background
+compile (``handover.py``), and simulated time with the per-step inputs it makes (``timeline.py``);
+here the frame timing ties them together.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, replace
 from typing import Callable, Sequence
 
 import numpy as np
 
-from . import backends
-from .backends import Explosion, StepBatch
+from . import arguments
+from .backends import Explosion
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
-from .forces import StepClock, active_families
-from .model import BORDER_CODES, SPEED_CODE_MAX, scan_orders, speed_color, step_dt, step_salts
-from .validate import (COORD_LIMIT, MAX_SIDE, STRENGTH_LIMIT, check_finite, check_int, check_range, check_vector,
-                       is_int, shown)
+from .handover import Handover
+from .model import speed_color
+from .timeline import Timeline
+from .validate import check_finite, check_int, check_range, is_int, shown
 
 __all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion", "GLUnavailableError"]
 
 MAX_STEPS_PER_CALL = 10_000_000
 STEP_BATCH = 1024       # steps handed to the backend at once
-#: rgba8: at most this many speed codes of gravity in one step (2·max_speed)
-GRAVITY_CODES_CAP = 2 * SPEED_CODE_MAX
 
 
 @dataclass(frozen=True)
@@ -69,23 +68,14 @@ class Simulation:
         if config is not None and not isinstance(config, SimConfig):
             raise ValueError(f"config must be a SimConfig, got {shown(config)}")
         self._config = config if config is not None else SimConfig()
-        self._choice = backends.choose(self._config)
-        self._compilation = None    # the CPU backend being compiled, while another one runs
-        if background_compile and self._choice.name == "cpu" and not backends.compiled_ready(self._config):
-            self._running = backends.fallback(self._config)
-            self._backend = backends.make(self._config, self._running)
-            self._compilation = backends.compile_in_background(self._config)
-        else:
-            self._running = self._choice
-            self._backend = backends.make(self._config, self._choice)
-        self._compiled_after: float | None = None
-        self._steps = 0
-        self._carry = 0.0                      # fraction of a step carried between frames
-        self._gravity_carry = np.zeros(2)      # rgba8: sub-quantum gravity not yet applied
-        self._accel_carry: dict[object, np.ndarray] = {}   # the same, per accelerate force
-        self._families = active_families(self._config.forces)
-        self._pending: list[Explosion] = []
+        self._handover = Handover(self._config, background_compile)
+        self._timeline = Timeline(self._config)
         self._step_cost: float | None = None   # wall seconds per step, last measured (advance with a deadline)
+
+    @property
+    def _backend(self):
+        """The backend that runs now (a hand-over replaces it between two steps)."""
+        return self._handover.backend
 
     # -- configuration ---------------------------------------------------------
     @property
@@ -104,17 +94,17 @@ class Simulation:
     @property
     def steps(self) -> int:
         """Steps run since construction."""
-        return self._steps
+        return self._timeline.steps
 
     @property
     def dt(self) -> float:
         """Length of one step in seconds (1/max_speed)."""
-        return float(step_dt(self._config.max_speed))
+        return float(self._config.step_constants.dt)
 
     @property
     def sim_time(self) -> float:
         """Simulated seconds since construction."""
-        return self._steps / self._config.max_speed
+        return self._timeline.steps / self._config.max_speed
 
     @property
     def backend_name(self) -> str:
@@ -125,32 +115,12 @@ class Simulation:
     def backend_reason(self) -> str:
         """Why this backend runs (for ``auto``: the GL renderer, or why there is no GL), and, with
         ``background_compile``, that the CPU step is compiling or how long it took."""
-        if self._compilation is not None:
-            return (f"{self._choice.reason}; compiling the CPU step for this feature set (first start): on "
-                    f"{self._running.name} until it is ready")
-        if self._compiled_after is not None:
-            return f"{self._choice.reason}; on cpu after {self._compiled_after:.1f} s on {self._running.name}"
-        return self._choice.reason
+        return self._handover.reason
 
     @property
     def compiling(self) -> bool:
         """Whether the CPU step compiles in the background while another backend runs."""
-        return self._compilation is not None
-
-    def _hand_over(self) -> None:
-        """Between two steps: once the background compile is done, go on on the CPU backend from
-        the state the running backend reached (bit for bit what it would have been)."""
-        if self._compilation is None or not self._compilation.done():
-            return
-        compilation, self._compilation = self._compilation, None
-        if compilation.backend is None:    # it failed: the running backend goes on, and says why
-            self._running = backends.Choice(self._running.name, f"the CPU step did not compile ({compilation.error})")
-            self._choice = self._running
-            return
-        compilation.backend.import_state(self._backend.export_state())
-        self._backend.close()
-        self._backend = compilation.backend
-        self._compiled_after = compilation.seconds
+        return self._handover.compiling
 
     @property
     def threads(self) -> int:
@@ -202,37 +172,10 @@ class Simulation:
             zero where not given or where the pixel is empty. Moves are zeroed
             and queued explosions dropped.
         """
-        self._check_image(rgba)
-        speed = self._check_speed(speed, rgba)
+        arguments.check_image(rgba, self.height, self.width)
+        speed = arguments.check_speed(speed, rgba, self._config.max_speed)
         self._backend.load(rgba, speed)
-        self._pending.clear()
-        self._gravity_carry[:] = 0.0
-        self._accel_carry.clear()
-
-    def _check_speed(self, speed, rgba: np.ndarray) -> np.ndarray:
-        h, w = self.height, self.width
-        if speed is None:
-            return np.zeros((h, w, 2), np.float32)
-        if not isinstance(speed, np.ndarray) or speed.shape != (h, w, 2) or speed.dtype.kind != "f":
-            raise ValueError(f"speed must be a float numpy array of shape {(h, w, 2)}, got "
-                             f"{getattr(speed, 'shape', type(speed).__name__)} {getattr(speed, 'dtype', '')}")
-        speed = speed.astype(np.float32)
-        if not np.isfinite(speed).all():
-            raise ValueError("speed must be finite everywhere")
-        top = float(np.sqrt((speed.astype(np.float64) ** 2).sum(-1)).max(initial=0.0))
-        if top > self._config.max_speed:
-            raise ValueError(f"speed magnitudes must be at most max_speed={self._config.max_speed:g}, got {top:g}")
-        return np.where(rgba[..., 3:4] > 0, speed, np.float32(0)).astype(np.float32)
-
-    def _check_image(self, rgba) -> None:
-        want = (self.height, self.width, 4)
-        if not isinstance(rgba, np.ndarray):
-            raise ValueError(f"image must be a numpy array of shape {want} and dtype uint8, "
-                             f"got {type(rgba).__name__}")
-        if rgba.dtype != np.uint8:
-            raise ValueError(f"image must have dtype uint8, got {rgba.dtype}")
-        if rgba.shape != want:
-            raise ValueError(f"image must have shape {want} (height, width, RGBA), got {rgba.shape}")
+        self._timeline.restart()
 
     def explode(self, x: float, y: float, strength: float, radius: float) -> None:
         """Queue an explosion for the next step.
@@ -246,96 +189,32 @@ class Simulation:
         radius
             Radius in pixels, > 0.
         """
-        x = check_range("explosion x", x, -COORD_LIMIT, COORD_LIMIT)
-        y = check_range("explosion y", y, -COORD_LIMIT, COORD_LIMIT)
-        strength = check_range("explosion strength", strength, -STRENGTH_LIMIT, STRENGTH_LIMIT)
-        radius = check_range("explosion radius", radius, 0.0, COORD_LIMIT)
-        if radius <= 0:
-            raise ValueError(f"explosion radius must be > 0, got {radius:g}")
-        self._pending.append(Explosion(x, y, strength, radius))
+        self._timeline.pending.append(arguments.check_explosion(x, y, strength, radius))
 
     def shift(self, dx: int, dy: int) -> None:
         """Scroll the whole state by (dx, dy) pixels (x right, y down); what
         leaves one side re-enters on the other."""
-        for name, v in (("dx", dx), ("dy", dy)):
-            if not is_int(v):
-                raise ValueError(f"shift {name} must be an integer number of pixels, got {shown(v)}")
-        self._backend.shift(int(dx), int(dy))
+        self._backend.shift(*arguments.check_shift(dx, dy))
 
     def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0, speed: Sequence[float] = (0.0, 0.0)) -> int:
         """Stamp an image into the canvas with its top-left pixel at (x, y):
         its opaque pixels become particles moving at ``speed`` (px/s, at rest
         by default) where the canvas is empty (filled pixels keep theirs; what
         falls outside the canvas is dropped). Returns how many were placed."""
-        if not isinstance(rgba, np.ndarray) or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 \
-                or min(rgba.shape[:2]) < 1:
-            raise ValueError("stamp must be a numpy array of shape (height, width, 4) and dtype uint8, got "
-                             f"{getattr(rgba, 'shape', type(rgba).__name__)} {getattr(rgba, 'dtype', '')}")
-        if max(rgba.shape[:2]) > MAX_SIDE:
-            raise ValueError(f"stamp sides must be at most {MAX_SIDE}, got {rgba.shape[1]}x{rgba.shape[0]}")
-        for name, v in (("x", x), ("y", y)):
-            if not is_int(v) or abs(v) > COORD_LIMIT:
-                raise ValueError(f"stamp {name} must be an integer within ±{COORD_LIMIT:g}, got {shown(v)}")
-        vx, vy = check_vector("stamp speed", speed, self._config.max_speed)
-        if math.hypot(vx, vy) > self._config.max_speed:
-            raise ValueError(f"stamp speed must be at most max_speed={self._config.max_speed:g} px/s, "
-                             f"got {math.hypot(vx, vy):g}")
-        return self._backend.stamp(rgba, int(x), int(y), np.array((vx, vy), np.float32))
+        x, y, velocity = arguments.check_stamp(rgba, x, y, speed, self._config.max_speed)
+        return self._backend.stamp(rgba, x, y, velocity)
 
     # -- stepping --------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Run ``n`` steps of 1/max_speed seconds each."""
         if not is_int(n) or not 0 <= n <= MAX_STEPS_PER_CALL:
             raise ValueError(f"n must be an integer in [0, {MAX_STEPS_PER_CALL}], got {shown(n)}")
-        self._hand_over()
+        self._handover.poll()
         left = int(n)
         while left:   # in batches, so a long run never holds the inputs of millions of steps
-            batch = self._next_batch(min(left, STEP_BATCH))
+            batch = self._timeline.next_batch(self._config, min(left, STEP_BATCH))
             self._backend.run(batch)
             left -= len(batch)
-
-    def _next_batch(self, n: int) -> StepBatch:
-        """The inputs of the next ``n`` steps (and the step count past them)."""
-        cfg = self._config
-        steps = np.arange(self._steps, self._steps + n)
-        explosions, self._pending = tuple(self._pending), []
-        if cfg.precision == "float":    # the same increment every step
-            gravity = np.tile(self._gravity_increment(), (n, 1))
-        else:
-            gravity = np.array([self._gravity_increment() for _ in range(n)])
-        forces = {family.name: [] for family, _ in self._families}
-        for step in steps if self._families else ():
-            for (family, members), records in zip(self._families, forces.values()):
-                records.append(family.records(members, self._clock(int(step))))
-        self._steps += n
-        return StepBatch(gravity, scan_orders(cfg.seed, steps), step_salts(cfg.seed, steps), forces, explosions,
-                         tuple(BORDER_CODES[b] for b in cfg.borders), cfg.bounce, cfg.transfer_ratio)
-
-    def _clock(self, step: int) -> StepClock:
-        """What the force families' records of a step are made from."""
-        cfg = self._config
-        return StepClock(t=step / cfg.max_speed, dt=self.dt, step=step, width=cfg.width, height=cfg.height,
-                         max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8", increment=self._carried)
-
-    def _carried(self, accel: Sequence[float], key) -> np.ndarray:
-        """This step's increment of an acceleration whose rgba8 carry is kept under ``key``."""
-        return self._increment(accel, self._accel_carry.setdefault(key, np.zeros(2)))
-
-    def _gravity_increment(self) -> np.ndarray:
-        return self._increment(self._config.gravity, self._gravity_carry)
-
-    def _increment(self, accel: Sequence[float], carry: np.ndarray) -> np.ndarray:
-        """One step's speed increment of a uniform acceleration (px/s²)."""
-        cfg = self._config
-        dt = step_dt(cfg.max_speed)
-        if cfg.precision == "float":
-            return np.array(accel, np.float32) * dt
-        # 8-bit speeds: carry what is below one code until it adds up to one,
-        # so small accelerations still act (DESIGN.md §1).
-        carry += np.array(accel) * (float(dt) * SPEED_CODE_MAX / cfg.max_speed)
-        whole = np.clip(np.trunc(carry), -GRAVITY_CODES_CAP, GRAVITY_CODES_CAP)
-        carry -= np.trunc(carry)
-        return whole.astype(np.int32)
 
     def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
                 deadline: float | None = None,
@@ -360,12 +239,11 @@ class Simulation:
             check_finite("deadline", deadline)
         if before_steps is not None and not callable(before_steps):
             raise ValueError(f"before_steps must be a function (t0, t1), got {shown(before_steps)}")
-        wanted = seconds * time_scale * self._config.max_speed + self._carry
-        n = math.floor(wanted)
+        n, carry = self._timeline.frame_steps(seconds, time_scale, self._config.max_speed)
         if max_substeps is None and n > MAX_STEPS_PER_CALL:
             raise ValueError(f"advance would run {n} steps, more than {MAX_STEPS_PER_CALL}; "
                              "give max_substeps to cap it")
-        self._carry = wanted - n
+        self._timeline.carry = carry
         capped = n if max_substeps is None else min(n, max_substeps)
         ran = self._step_until(capped, deadline, before_steps)
         return FrameResult(steps=ran, dropped_s=(n - ran) / self._config.max_speed, cut=ran < capped)
@@ -395,7 +273,7 @@ class Simulation:
 
     def _chunk(self, n: int, before_steps) -> None:
         if before_steps is not None and n:
-            before_steps(self.sim_time, (self._steps + n) / self._config.max_speed)
+            before_steps(self.sim_time, (self._timeline.steps + n) / self._config.max_speed)
         self.step(n)
 
     # -- state out -------------------------------------------------------------
@@ -420,16 +298,7 @@ class Simulation:
         ``speed`` (float32 x, y px/s) or ``speed_color`` (RGBA8). On the GL
         backend this is the only copy between the GPU and the buffer, so a
         message's data array can be filled without an intermediate."""
-        if not isinstance(what, str) or what not in self.READ_INTO_BYTES:
-            raise ValueError(f"what must be one of {', '.join(self.READ_INTO_BYTES)}, got {shown(what)}")
-        want = self.height * self.width * self.READ_INTO_BYTES[what]
-        try:
-            view = memoryview(buffer)
-        except TypeError:
-            raise ValueError(f"buffer must be a writable bytes-like object, got {shown(buffer)}") from None
-        if view.readonly or view.nbytes != want:
-            raise ValueError(f"buffer must be writable and hold exactly {want} bytes for {what}, "
-                             f"got {view.nbytes}{' read-only' if view.readonly else ''}")
+        arguments.check_buffer(what, buffer, self.READ_INTO_BYTES, self.height * self.width)
         self._backend.read_into(what, buffer)
 
     def read_move(self) -> np.ndarray:
@@ -470,10 +339,7 @@ class Simulation:
 
     def close(self) -> None:
         """Release the backend's resources (GL textures and programs, threads, a compile under way)."""
-        if self._compilation is not None:
-            self._compilation.cancel()
-            self._compilation = None
-        self._backend.close()
+        self._handover.close()
 
     def __enter__(self) -> "Simulation":
         return self

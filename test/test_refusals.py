@@ -20,7 +20,7 @@ W, H = 48, 32
 
 def _state(sim: Simulation) -> tuple:
     return (sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(), sim.steps,
-            sim._carry, sim.config, len(sim._pending), sim._gravity_carry.tobytes())
+            sim._timeline.carry, sim.config, len(sim._timeline.pending), sim._timeline.gravity_carry.tobytes())
 
 
 @pytest.fixture(params=["gl", "cpu", "numpy"])

@@ -6,7 +6,7 @@ read by every backend, so all of them see the same numbers."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Mapping, Protocol, runtime_checkable
 
 import numpy as np
@@ -24,7 +24,8 @@ class Explosion:
 
 @dataclass(frozen=True)
 class StepParams:
-    """Per-step inputs.
+    """One step's inputs (a :class:`StepBatch`'s item; no field has a default: each comes from
+    the configuration, which has them).
 
     ``gravity`` is the speed increment of this step: float32 px/s in float
     precision, integer speed codes in rgba8 precision (already accumulated
@@ -33,14 +34,14 @@ class StepParams:
 
     scan_order: int            # the gather scan: start and direction (model.scan_order)
     gravity: np.ndarray
-    salt: int = 0
+    salt: int                  # the per-pixel coin's salt (model.step_salt)
     #: this step's records of each force family the configuration uses (pixelsand_ros.forces),
     #: by family name, one record per force in configuration order
-    forces: Mapping[str, tuple] = field(default_factory=dict)
-    explosions: tuple[Explosion, ...] = field(default=())
-    borders: tuple[int, int, int, int] = (0, 0, 0, 0)
-    bounce: float = 0.5
-    transfer_ratio: float = 0.4
+    forces: Mapping[str, tuple]
+    explosions: tuple[Explosion, ...]
+    borders: tuple[int, int, int, int]    # border codes (model.BORDER_CODES): left, right, top, bottom
+    bounce: float
+    transfer_ratio: float
 
 
 @dataclass(frozen=True)
@@ -54,11 +55,11 @@ class StepBatch(Sequence):
     scan_order: np.ndarray     # N int64
     salt: np.ndarray           # N int64
     #: each force family's records (StepParams.forces), one tuple a step
-    forces: Mapping[str, Sequence[tuple]] = field(default_factory=dict)
-    explosions: tuple[Explosion, ...] = field(default=())
-    borders: tuple[int, int, int, int] = (0, 0, 0, 0)
-    bounce: float = 0.5
-    transfer_ratio: float = 0.4
+    forces: Mapping[str, Sequence[tuple]]
+    explosions: tuple[Explosion, ...]
+    borders: tuple[int, int, int, int]
+    bounce: float
+    transfer_ratio: float
 
     def __len__(self) -> int:
         return len(self.scan_order)

@@ -42,8 +42,10 @@ def sample_batch(cfg: SimConfig) -> StepBatch:
     clock = StepClock(t=0.0, dt=float(cfg.step_constants.dt), step=0, width=cfg.width, height=cfg.height,
                       max_speed=cfg.max_speed, rgba8=cfg.precision == "rgba8",
                       increment=lambda accel, key: np.zeros(2, dtype))
-    return StepBatch(np.zeros((1, 2), dtype), np.zeros(1, np.int64), np.zeros(1, np.int64),
-                     {family.name: [family.records(members, clock)] for family, members in active_families(cfg.forces)})
+    return StepBatch(gravity=np.zeros((1, 2), dtype), scan_order=np.zeros(1, np.int64), salt=np.zeros(1, np.int64),
+                     forces={family.name: [family.records(members, clock)]
+                             for family, members in active_families(cfg.forces)},
+                     explosions=(), borders=(0, 0, 0, 0), bounce=cfg.bounce, transfer_ratio=cfg.transfer_ratio)
 
 
 def available_threads() -> int:

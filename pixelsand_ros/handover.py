@@ -1,0 +1,67 @@
+"""Which backend runs a :class:`~pixelsand_ros.simulation.Simulation`, and the hand-over to the
+compiled CPU backend once its step, compiled in the background, is ready."""
+
+from __future__ import annotations
+
+from . import backends
+from .backends import Backend
+from .config import SimConfig
+
+
+class Handover:
+    """The backend a simulation runs on (:attr:`backend`).
+
+    With ``background_compile``, where the compiled CPU backend is chosen but its step for this
+    configuration is not cached yet, it starts on a backend that is ready at once (GL where a
+    context can be made, else the numpy reference) while a child process compiles, and
+    :meth:`poll` hands the state over to the CPU backend once that is done: bit for bit what it
+    would have been (the backends agree).
+    """
+
+    def __init__(self, config: SimConfig, background_compile: bool):
+        self.choice = backends.choose(config)
+        self.compilation = None    # the CPU backend being compiled, while another one runs
+        if background_compile and self.choice.name == "cpu" and not backends.compiled_ready(config):
+            self.running = backends.fallback(config)
+            self.compilation = backends.compile_in_background(config)
+        else:
+            self.running = self.choice
+        self.backend: Backend = backends.make(config, self.running)
+        self.compiled_after: float | None = None
+
+    @property
+    def compiling(self) -> bool:
+        """Whether the CPU step compiles in the background while another backend runs."""
+        return self.compilation is not None
+
+    @property
+    def reason(self) -> str:
+        """Why this backend runs, and whether the CPU step is compiling or how long it took."""
+        if self.compilation is not None:
+            return (f"{self.choice.reason}; compiling the CPU step for this feature set (first start): on "
+                    f"{self.running.name} until it is ready")
+        if self.compiled_after is not None:
+            return f"{self.choice.reason}; on cpu after {self.compiled_after:.1f} s on {self.running.name}"
+        return self.choice.reason
+
+    def poll(self) -> None:
+        """Between two steps: once the background compile is done, go on on the CPU backend from the
+        state the running backend reached; if it failed, the running backend goes on and says why."""
+        if self.compilation is None or not self.compilation.done():
+            return
+        compilation, self.compilation = self.compilation, None
+        if compilation.backend is None:
+            self.running = backends.Choice(self.running.name, f"the CPU step did not compile ({compilation.error})")
+            self.choice = self.running
+            return
+        compilation.backend.import_state(self.backend.export_state())
+        self.backend.close()
+        self.backend = compilation.backend
+        self.compiled_after = compilation.seconds
+
+    def close(self) -> None:
+        """Cancel a compile under way and release the backend."""
+        if self.compilation is not None:
+            self.compilation.cancel()
+            self.compilation = None
+        self.backend.close()
