@@ -261,9 +261,13 @@ def build_parser() -> argparse.ArgumentParser:
                                                            "(default: the scene's own)")
     warm.add_argument("--json", action="store_true", help="no progress bar; print one JSON object")
 
-    params = sub.add_parser("params", help="the node's parameters: the params file or the README table")
+    params = sub.add_parser("params", help="the node's parameters: the params file or the docs' table")
     params.add_argument("--format", choices=("yaml", "markdown"), default="yaml",
-                        help="yaml: config/pixelsand.params.yaml; markdown: the README's table (default: yaml)")
+                        help="yaml: config/pixelsand.params.yaml; markdown: docs/ROS.md's table (default: yaml)")
+
+    docs = sub.add_parser("docs", help="rewrite the generated parts of docs/ (parameter table, force reference)")
+    docs.add_argument("--root", default=".", help="the repository (default: the current folder)")
+    docs.add_argument("--check", action="store_true", help="write nothing; exit 2 if a part is out of date")
 
     bench = sub.add_parser("bench", help="the backends side by side, each in its own process; bandwidth bound; "
                                          "first step")
@@ -320,6 +324,11 @@ def main(argv: list[str] | None = None) -> int:
             from .scenes import default_scene
             text = parameters.params_file_text if args.format == "yaml" else parameters.markdown_table
             print(text(default_scene()), end="")
+        elif args.command == "docs":
+            from .tools.reference_docs import update
+            stale = update(Path(args.root), check=args.check)
+            print(("out of date: " if args.check else "rewrote: ") + ", ".join(stale) if stale else "up to date")
+            return 2 if args.check and stale else 0
         elif args.command == "warm":
             result = _warm(args)
             print(json.dumps(result) if args.json else

@@ -137,7 +137,7 @@ MAX_ENTRIES = 64
 #: firings of one timed explosion in one stretch of steps at most; more (a long frame) are dropped
 MAX_FIRINGS_PER_FRAME = 8
 #: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
-_FORCE_COMMON = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
+FORCE_COMMON_KEYS = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
 _EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
             "stop": "number"}
@@ -220,9 +220,9 @@ def _force(i: int, f: Any) -> Any:
     if kind not in KINDS:
         raise SceneError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {shown(kind)}")
     cls = KINDS[kind]
-    any_kind = {**_FORCE_COMMON, **{k: t for c in KINDS.values() for k, t in c.SCENE_KEYS.items()}}
+    any_kind = {**FORCE_COMMON_KEYS, **{k: t for c in KINDS.values() for k, t in c.SCENE_KEYS.items()}}
     _check_keys(where, f, any_kind)
-    extra = set(f) - set(_FORCE_COMMON) - set(cls.SCENE_KEYS)
+    extra = set(f) - set(FORCE_COMMON_KEYS) - set(cls.SCENE_KEYS)
     if extra:
         raise SceneError(f"{where}: {', '.join(sorted(extra))} does not apply to {kind}")
     if "strength" in cls.SCENE_KEYS and "strength" not in f:

@@ -1,5 +1,5 @@
-"""The parameter table is the one source: the shipped params file, the README
-table and the node's descriptors are made from it and agree with it."""
+"""The parameter table is the one source: the shipped params file, the table
+in docs/ROS.md and the node's descriptors are made from it and agree with it."""
 
 from __future__ import annotations
 
@@ -29,10 +29,10 @@ def test_params_file_lists_every_parameter_at_its_default_for_any_node():
     assert values == defaults(load_scene("default"))
 
 
-def test_readme_table_is_the_generated_one():
-    text = (ROOT / "README.md").read_text()
+def test_the_docs_table_is_the_generated_one():
+    text = (ROOT / "docs" / "ROS.md").read_text()
     table = text[text.index(README_BEGIN) + len(README_BEGIN):text.index(README_END)].strip() + "\n"
-    assert table == markdown_table(load_scene("default")), "run: pixelsand params --format markdown"
+    assert table == markdown_table(load_scene("default")), "run: pixelsand docs"
 
 
 @pytest.mark.parametrize("name", sorted(PARAMS))
