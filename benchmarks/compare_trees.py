@@ -7,7 +7,8 @@ ratio (this tree / the other) printed per workload.
 
 Workloads: the dense scene at 512² and 1920×1080 (``bench.measure``), the falling column and the
 scattered blasts over a settled full-HD floor (``bench.sparse_cost``'s cost share), and a 32×32
-step's fixed cost (``bench.fixed_cost``). Both trees compile their own step first (their caches
+step's fixed cost (``bench.fixed_cost``), and process start to the first CPU step with an empty
+compile cache (``bench.first_steps``: the compile). Both trees compile their own step first (their caches
 are their own), so a compile never lands in a timing.
 """
 
@@ -31,6 +32,7 @@ WORKLOADS = {
     "falling column (cost share)": ("sparse_cost", {"workload": "falling column"}, "cost_share"),
     "scattered blasts (cost share)": ("sparse_cost", {"workload": "scattered blasts"}, "cost_share"),
     "32x32 step (share of dense 512²)": ("fixed_cost", {}, "share"),
+    "first CPU step, cold cache (s)": ("first_steps", {"runs": 1}, "cpu_cold_cache_s"),
 }
 
 

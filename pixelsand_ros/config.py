@@ -11,6 +11,7 @@ settings, so a new field is one declaration.
 from __future__ import annotations
 
 import functools
+import textwrap
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable
 
@@ -41,7 +42,8 @@ class Setting:
     paths); ``check`` (name, value) → normalised value adds a test of its own.
     ``live``: may change while running. ``scene``: its key path in a scene
     file ("canvas.width"), None if scene files do not set it. ``param``: a
-    node parameter.
+    node parameter. ``details``: what the SimConfig docstring says beyond
+    the description.
     """
 
     type: str
@@ -55,6 +57,8 @@ class Setting:
     scene: str | None = None
     param: bool = True
     name: str = ""
+    #: more than the one-line description, for the SimConfig docstring only
+    details: str = ""
 
     def validate(self, value: Any, name: str | None = None) -> Any:
         """``value`` normalised (numbers as float, pairs as tuples), or ValueError saying what is
@@ -116,60 +120,8 @@ def setting(default: Any, *args, **kwargs) -> Any:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Everything that defines a simulation. Validated on construction.
-
-    Parameters
-    ----------
-    width, height
-        Canvas size in pixels.
-    max_speed
-        Bound on |v| in px/s; one step lasts 1/max_speed s.
-    precision
-        ``"float"`` (32-bit speed and move) or ``"rgba8"`` (the original's
-        8-bit encoding).
-    gravity
-        Uniform acceleration (x right, y down) in px/s².
-    transfer_ratio
-        Share of a blocked mover's speed passed to the particle it hits.
-    seed
-        Seeds the tie-break rotation; same seed, same inputs, same state.
-    borders
-        Kind of each side (left, right, top, bottom): closed, open or bounce.
-    bounce
-        Factor applied to the reflected speed component at bounce sides.
-    backend
-        ``"auto"`` (GL where the GL renderer is a hardware one, the compiled
-        CPU backend where it is software or missing), ``"gl"`` (OpenGL
-        compute), ``"cpu"`` (the step compiled for the CPU with numba) or
-        ``"numpy"`` (the reference).
-    threads
-        Worker threads of the CPU backend; 0: every core the process may use.
-    sliding
-        Granular sliding: a particle whose unit move is blocked by a
-        particle may take a free move 45° off it instead (the side first by
-        a per-pixel coin), so sand forms piles whichever way gravity points.
-    resting
-        The rest rule: a particle pushed into a closed wall or into a
-        resting particle loses the speed component into it (only where
-        sliding would find neither move 45° off it free either). One so pressed
-        and left with at most one 8-bit speed code (max_speed/127) rests:
-        its speed is zeroed and it does not move. It stays resting while the
-        supports take every speed it is given. Resting particles are solid
-        for the next step, so a settled pile is a fixed point: nothing in it
-        changes until something pushes it. Explosions wake what they push;
-        pinned particles rest.
-    skip_idle
-        GL and CPU backends: run the step only where a particle that is not
-        resting is near (GL: tiles with one in or next to them; CPU: rows
-        with one within two rows), so with ``resting`` a settled pile costs
-        nothing, and a step with nothing to do is left out whole. Never
-        changes the result; off is for measuring what it saves.
-    forces
-        Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`);
-        only the kinds listed are compiled in, each kind up to its own limit
-        (``pixelsand_ros.forces.limits()`` says them), applied in the order
-        given within a kind.
-    """
+    """Everything that defines a simulation, validated on construction. The parameters below
+    are generated from each field's :class:`Setting` (:func:`_document`)."""
 
     width: int = setting(320, "int", "canvas width", "px", False, (1, MAX_SIDE), scene="canvas.width")
     height: int = setting(240, "int", "canvas height", "px", False, (1, MAX_SIDE), scene="canvas.height")
@@ -197,11 +149,26 @@ class SimConfig:
                            live=False, bounds=(0, MAX_THREADS))
     sliding: bool = setting(False, "bool",
                             "granular sliding: blocked sand takes a free move 45° off its own, so it piles",
-                            live=False, scene="sliding")
+                            live=False, scene="sliding",
+                            details="A particle whose unit move is blocked by a particle may take a free move 45° "
+                                    "off it instead (the side first by a per-pixel coin), so sand forms piles "
+                                    "whichever way gravity points.")
     resting: bool = setting(False, "bool", "the rest rule: settled sand rests until pushed and costs nothing",
-                            live=False, scene="resting")
+                            live=False, scene="resting",
+                            details="A particle pushed into a closed wall or into a resting particle loses the "
+                                    "speed component into it (only where sliding would find neither move 45° off "
+                                    "it free either). One so pressed and left with at most one 8-bit speed code "
+                                    "(max_speed/127) rests: its speed is zeroed and it does not move, while its "
+                                    "supports take every speed it is given. Resting particles are solid, so a "
+                                    "settled pile is a fixed point until something pushes it; explosions wake what "
+                                    "they push; particles a force holds (the hold phase) rest.")
     skip_idle: bool = setting(True, "bool", "leave out what cannot change (never changes the result)", live=False,
-                              param=False)
+                              param=False,
+                              details="GL and CPU backends: run the step only where a particle that is not resting "
+                                      "is near (GL: tiles of 16x8 px; CPU: cells of 4 px of a row, within two "
+                                      "pixels), so with resting a settled pile costs nothing, and a step with "
+                                      "nothing to do is left out whole. Off is for measuring what it saves.")
+    #: forces beyond gravity and explosions (pixelsand_ros.forces): only the kinds listed are compiled in
     forces: tuple = ()
 
     def __post_init__(self) -> None:
@@ -217,7 +184,32 @@ class SimConfig:
         return step_constants(self.max_speed)
 
 
+#: what the SimConfig docstring says of its fields that are no settings
+_OTHER_FIELDS = {"forces": ("tuple", "Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`); only the "
+                            "kinds listed are compiled in, each kind up to its own limit "
+                            "(``pixelsand_ros.forces.limits()``), applied in the order given within a kind.")}
+
+
+def _document(cls: type) -> None:
+    """Append a numpy-style Parameters section, made from the settings, to ``cls``'s docstring."""
+    lines = ["", "    Parameters", "    ----------"]
+    for name, spec in settings().items():
+        text = spec.description[0].upper() + spec.description[1:]
+        text = f"{text}. {spec.details}" if spec.details else f"{text}."
+        accepted = spec.constraints().replace("read-only: fixed at start", "").strip("; ")
+        text += (f" Accepts {accepted}." if accepted else "") + (" Live: Simulation.configure changes it."
+                                                                 if spec.live else "")
+        lines += [f"    {name} : {spec.type}",
+                  *textwrap.wrap(text, 96, initial_indent=" " * 8, subsequent_indent=" " * 8)]
+    for name, (kind, text) in _OTHER_FIELDS.items():
+        lines += [f"    {name} : {kind}", *textwrap.wrap(text, 96, initial_indent=" " * 8, subsequent_indent=" " * 8)]
+    cls.__doc__ = cls.__doc__.rstrip() + "\n" + "\n".join(lines) + "\n    "
+
+
 @functools.lru_cache(maxsize=None)
 def settings() -> dict[str, Setting]:
     """Each SimConfig field's Setting, named after the field, in field order."""
     return {f.name: replace(f.metadata["setting"], name=f.name) for f in fields(SimConfig) if "setting" in f.metadata}
+
+
+_document(SimConfig)

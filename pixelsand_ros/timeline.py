@@ -25,7 +25,7 @@ class Timeline:
         self.steps = 0                          # steps run since construction
         self.carry = 0.0                        # fraction of a step carried between frames
         self.gravity_carry = np.zeros(2)        # rgba8: sub-quantum gravity not yet applied
-        self.accel_carry: dict[object, np.ndarray] = {}   # the same, per accelerate force
+        self.accel_carry: dict[object, np.ndarray] = {}   # the same, per key a force family names (StepClock)
         self.pending: list[Explosion] = []      # explosions for the next step
         self._families = active_families(config.forces)
 

@@ -13,6 +13,7 @@ import importlib.util
 
 import pytest
 
+from pixelsand_ros.config import BACKENDS
 from pixelsand_ros.simulation import GLUnavailableError, Simulation
 
 
@@ -68,3 +69,13 @@ def hostile_files(tmp_path_factory):
     """Every hostile scene file of :mod:`test.hostile_inputs`, made once: case name → path."""
     from .hostile_inputs import make_all
     return make_all(tmp_path_factory.mktemp("hostile"))
+
+
+@pytest.fixture(params=BACKENDS)
+def sim(request):
+    """A small dense pile five steps in, on each backend (a module may define its own ``sim``)."""
+    from .scenes_for_tests import dense_pile
+    s = dense_pile(24, 20).build(request.param, "float")
+    s.step(5)
+    yield s
+    s.close()

@@ -100,7 +100,7 @@ class NumpyBackend(ArrayCanvas):
             mask = family.reference_hold(self, p.forces[family.name])
             if mask is not None:
                 held = mask if held is None else held | mask
-        if held is not None:    # after every force, and the move too: a pinned particle never steps
+        if held is not None:    # after every force, and the move too: a held particle never steps
             vx, vy = np.where(held, a.zero, vx), np.where(held, a.zero, vy)
             self.move = np.where(held[..., None], a.zero, self.move).astype(self.move.dtype)
         rest = np.zeros(filled.shape, bool) if held is None else held
@@ -157,7 +157,7 @@ class NumpyBackend(ArrayCanvas):
         a = self.arith
         ix, mx = a.accumulate(self.move[..., 0], v0x, vx)
         iy, my = a.accumulate(self.move[..., 1], v0y, vy)
-        # a resting (or pinned) particle keeps its move and does not step
+        # a resting (or held) particle keeps its move and does not step
         mx, my = np.where(rest, self.move[..., 0], mx), np.where(rest, self.move[..., 1], my)
         ix, iy = np.where(rest, 0, ix), np.where(rest, 0, iy)
         mx, my = np.where(filled, mx, a.zero), np.where(filled, my, a.zero)

@@ -1,81 +1,21 @@
-"""Library and scene-file refusals: every call that raises leaves the
-simulation exactly as it was, every scene-file number is checked at load, and
-messages say what happened."""
+"""Numbers and image paths in scene files: refused at load with the key path, YAML 1.2 numbers,
+periods bounded per frame."""
 
 from __future__ import annotations
 
-import math
 import os
-import time
 
-import numpy as np
 import pytest
 
 from pixelsand_ros.images import builtin, read_png, write_png
 from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene, read_yaml
-from pixelsand_ros.simulation import SimConfig, Simulation
-
-W, H = 48, 32
-
-
-def _state(sim: Simulation) -> tuple:
-    return (sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(), sim.steps,
-            sim._timeline.carry, sim.config, len(sim._timeline.pending), sim._timeline.gravity_carry.tobytes())
-
-
-@pytest.fixture(params=["gl", "cpu", "numpy"])
-def sim(request):
-    s = Simulation(SimConfig(width=W, height=H, backend=request.param, precision="rgba8", gravity=(0.0, 7.0)))
-    s.load_image(builtin("pour", W, H, 1))
-    s.advance(0.0123)            # a fraction of a step carried, a gravity carry
-    yield s
-    s.close()
-
-
-BAD_CALLS = {
-    "load_image shape": lambda s: s.load_image(np.zeros((2, 2, 4), np.uint8)),
-    "load_image speed": lambda s: s.load_image(builtin("pour", W, H), np.full((H, W, 2), np.nan, np.float32)),
-    "explode nan": lambda s: s.explode(math.nan, 1.0, 10.0, 5.0),
-    "explode radius": lambda s: s.explode(1.0, 1.0, 10.0, 0.0),
-    "shift float": lambda s: s.shift(1.5, 0),
-    "stamp dtype": lambda s: s.stamp(np.zeros((2, 2, 4), np.float32)),
-    "stamp speed": lambda s: s.stamp(np.zeros((2, 2, 4), np.uint8), 0, 0, (1e9, 0.0)),
-    "step negative": lambda s: s.step(-1),
-    "advance nan": lambda s: s.advance(math.nan),
-    "advance time_scale": lambda s: s.advance(0.1, 1e9),
-    "advance too many steps": lambda s: s.advance(1e6, 1e3),
-    "advance substeps": lambda s: s.advance(0.1, 1.0, -3),
-    "advance deadline": lambda s: s.advance(0.1, 1.0, 10, math.inf),
-    "set_gravity": lambda s: s.set_gravity((0.0, math.inf)),
-    "set_transfer_ratio": lambda s: s.set_transfer_ratio(2.0),
-    "set_borders": lambda s: s.set_borders(("lava",)),
-    "set_bounce": lambda s: s.set_bounce(-0.1),
-    "read_into": lambda s: s.read_into("image", bytearray(3)),
-}
-
-
-@pytest.mark.parametrize("call", sorted(BAD_CALLS))
-def test_a_refused_call_changes_nothing(sim, call):
-    before = _state(sim)
-    with pytest.raises(ValueError):
-        BAD_CALLS[call](sim)
-    assert _state(sim) == before
-    sim.advance(0.05)      # and it still runs
-    assert sim.particle_count() == np.count_nonzero(builtin("pour", W, H, 1)[..., 3])
-
-
-def test_a_deadline_cuts_the_frame_and_counts_the_rest_as_dropped():
-    with Simulation(SimConfig(width=W, height=H, backend="numpy")) as s:
-        s.load_image(builtin("pour", W, H, 1))
-        result = s.advance(0.5, deadline=time.perf_counter())        # already passed: nothing runs
-        assert (result.steps, result.cut) == (0, True) and result.dropped_s == pytest.approx(0.5)
-        result = s.advance(0.05, deadline=time.perf_counter() + 3600)
-        assert (result.steps, result.cut, result.dropped_s) == (12, False, 0.0)
-        assert s.steps == 12
+from pixelsand_ros.simulation import Simulation
 
 
 # -- scene files -----------------------------------------------------------------------
 BASE = "canvas: {width: 32, height: 24}\n"
+
+
 BAD_SCENES = [
     ("explosions: [{at: 1.0, x: 0.5, y: 0.5, strength: 100.0, radius: .nan}]", "explosions[0].radius"),
     ("explosions: [{at: 1.0, x: .inf, y: 0.5, strength: 100.0, radius: 0.1}]", "explosions[0].x"),

@@ -21,7 +21,7 @@ from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
-from .ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node  # noqa: E402
+from ..ros_harness import Client, image_array, parameter_value, start_node, stats, stop_node  # noqa: E402
 from pixelsand_ros.ros.parameters import PARAMS  # noqa: E402
 from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene  # noqa: E402
 from pixelsand_ros.simulation import Simulation  # noqa: E402

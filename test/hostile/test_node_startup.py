@@ -14,8 +14,8 @@ import pytest
 
 pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
 
-from .hostile_inputs import BY_NAME, CASES, named_file, sampled  # noqa: E402
-from .ros_harness import NODE_EXE, ROS_ENV, start_node, stop_node, wait_exit  # noqa: E402
+from ..hostile_inputs import BY_NAME, CASES, named_file, sampled  # noqa: E402
+from ..ros_harness import NODE_EXE, ROS_ENV, start_node, stop_node, wait_exit  # noqa: E402
 
 
 def _one_line(out: str) -> str:

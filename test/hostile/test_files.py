@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from .hostile_inputs import BY_NAME, CASES, alias_bomb, named_file, sampled
+from ..hostile_inputs import BY_NAME, CASES, alias_bomb, named_file, sampled
 from pixelsand_ros import forces, images
 from pixelsand_ros.display import SpeedLines
 from pixelsand_ros.forces import Region

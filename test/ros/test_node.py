@@ -17,7 +17,7 @@ from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
 from sensor_msgs.msg import Image, Imu  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from .ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node  # noqa: E402
+from ..ros_harness import Client, image_array, set_parameter, start_node, stats, stop_node  # noqa: E402
 from pixelsand_ros.images.codec import decode_image  # noqa: E402
 from pixelsand_ros.images import builtin, fit_to_canvas, read_png, write_png  # noqa: E402
 

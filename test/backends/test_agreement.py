@@ -8,15 +8,13 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.config import PRECISIONS
-from .scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, resting_pile, run_case,
+from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, resting_pile, run_case,
                               streams, wall_at_max_speed)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
 
-#: every test here compares GL or the compiled CPU backend with the reference
-pytestmark = [pytest.mark.needs_gl, pytest.mark.needs_numba]
-
+# (a test parametrized over backends needs what its backend needs, conftest.py; the others say so)
 CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open")]
 
@@ -49,6 +47,8 @@ def test_backend_matches_reference(case, precision, backend, closing):
     assert moved, "nothing happened: the comparison would be empty"
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 def test_explosion_flood_chunks_agree(closing):
     """More explosions in one step than one GL dispatch takes (16): same result."""
     case = exploded_box(48, 40)
@@ -115,6 +115,8 @@ def test_sparse_canvas_runs_little_of_it(backend, share):
         assert sim.active_fraction() < share
 
 
+@pytest.mark.needs_gl
+@pytest.mark.needs_numba
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_shift_and_stamp_agree_and_keep_going(precision, closing):
     case = dense_pile(64, 48)
@@ -133,6 +135,7 @@ def test_shift_and_stamp_agree_and_keep_going(precision, closing):
     assert_same_state(cpu, ref)
 
 
+@pytest.mark.needs_gl
 @pytest.mark.parametrize("first_read", ["read_into", "read_image"])
 def test_pixels_a_particle_left_read_as_empty(first_read, closing):
     """GL keeps one colour texture, updated in place (the gatherer zeroes the

@@ -20,13 +20,13 @@ from rcl_interfaces.srv import DescribeParameters  # noqa: E402
 from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from .ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,  # noqa: E402
+from ..ros_harness import (ROOT_PARAMS, Client, first_frame, get_parameter, image_array, set_parameter, start_node,  # noqa: E402
                          stats, stop_node)
 from pixelsand_ros.ros.parameters import PARAMS  # noqa: E402
 
 W, H, RATE = 96, 64, 15.0
 NODE = "/pixelsand"
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

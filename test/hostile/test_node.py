@@ -18,7 +18,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from .ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit  # noqa: E402
+from ..ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit  # noqa: E402
 from pixelsand_ros.images import write_png  # noqa: E402
 
 W, H = 64, 48

@@ -12,7 +12,7 @@ import yaml
 from pixelsand_ros.ros.parameters import PARAMS, coerce, defaults, markdown_table, params_file_text, same_value
 from pixelsand_ros.scenes import load_scene
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 README_BEGIN, README_END = "<!-- parameters: begin -->", "<!-- parameters: end -->"
 
 

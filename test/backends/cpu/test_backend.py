@@ -1,0 +1,108 @@
+"""The compiled CPU backend (backends/cpu/backend.py) beyond agreeing with the reference: its
+threads, its compiled variants and their disk cache, batches of steps."""
+
+from dataclasses import replace
+import inspect
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
+
+from pixelsand_ros.backends.cpu import batch, forcing  # noqa: E402
+from pixelsand_ros.config import PRECISIONS, SimConfig  # noqa: E402
+from pixelsand_ros.forces import Accelerate, Pin, Region  # noqa: E402
+from pixelsand_ros.forces.pin import PinPack  # noqa: E402
+from pixelsand_ros.simulation import Simulation  # noqa: E402
+from ...scenes_for_tests import INVARIANT_CASES, dense_pile, run_case  # noqa: E402
+
+
+def _state(sim: Simulation) -> tuple:
+    return (sim.read_image().tobytes(), sim.read_speed().tobytes(), sim.read_move().tobytes(),
+            sim.read_intent().tobytes(), sim.read_delete().tobytes(), sim.particles_gone())
+
+
+def test_threads_are_the_cores_it_may_use_unless_given():
+    with Simulation(SimConfig(width=256, height=128, backend="cpu")) as sim:
+        assert sim.threads == len(os.sched_getaffinity(0))
+    with Simulation(SimConfig(width=256, height=128, backend="cpu", threads=1)) as sim:
+        assert sim.threads == 1
+    with pytest.raises(ValueError, match="threads must be in \\[0, 256\\]"):
+        SimConfig(threads=-1)
+
+
+#: where the forces are among run_batch's arguments
+FORCES_ARGUMENT = list(inspect.signature(batch.run_batch.py_func).parameters).index("forces")
+
+
+def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
+    """The batch is compiled for the forces a configuration has (the uniform acceleration's pack and
+    one per family it uses, nothing else); nothing else in its arguments depends on the forces, so
+    the sweep it calls is the same for configurations of one precision."""
+    plain = closing(Simulation(SimConfig(width=32, height=24, backend="cpu")))
+    pinned = closing(Simulation(SimConfig(width=32, height=24, backend="cpu", sliding=True, resting=True,
+                                  forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),))))
+    signatures = []
+    for sim in (plain, pinned):
+        sim.step(2)
+        (signature,) = [sig for _, sig in sim._backend.entry_points() if sig in batch.run_batch.overloads]
+        signatures.append(signature)
+    assert plain._backend.pack_types == [forcing.Uniform]
+    assert pinned._backend.pack_types == [forcing.Uniform, PinPack]
+    forces = FORCES_ARGUMENT
+    assert "PinPack" in str(signatures[1][forces]) and "AccelPack" not in str(signatures[1][forces])
+    assert signatures[0][:forces] + signatures[0][forces + 1:] == signatures[1][:forces] + signatures[1][forces + 1:]
+
+
+@pytest.mark.slow
+def test_a_second_start_loads_the_compiled_step_from_disk(tmp_path):
+    code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
+            "from pixelsand_ros.forces import Accelerate\n"
+            "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3, "
+            "forces=(Accelerate(vector=(5.0, 0.0)),)))\nsim.step(2)\n"
+            "from pixelsand_ros.backends.cpu import batch\n"
+            "stats = [batch.run_batch.stats]\n"
+            "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
+            "sum(sum(s.cache_misses.values()) for s in stats)]))\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                      check=True).stdout) for _ in range(2)]
+    assert runs[0] == [0, 1]      # the batch (with the passes it calls) compiled, and written to the cache
+    assert runs[1] == [1, 0]      # loaded
+
+
+def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
+    """run_case's steps and explosions, the steps between two explosions in batches of random sizes."""
+    i = 0
+    while i < steps:
+        for e in case.explosions.get(i, []):
+            sim.explode(*e)
+        upto = min([steps] + [k for k in case.explosions if k > i])
+        n = int(rng.integers(1, upto - i + 1))
+        sim.step(n)
+        i += n
+
+
+#: forces whose records change within a batch: a moving region, a start and an end mid-batch
+TIMED_FORCES = (Accelerate(vector=(180.0, -60.0), start=0.05, duration=0.15,
+                           region=Region((0.0, 0.0, 0.4, 1.0), (0.9, 0.0, 0.0, 0.0))),
+                Pin(region=Region((0.0, 0.7, 0.3, 1.0), (0.0, 0.0, 0.5, 0.0)), start=0.1))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("case", INVARIANT_CASES + [replace(dense_pile(), name="timed forces",
+                                                              config={"forces": TIMED_FORCES})], ids=lambda c: c.name)
+def test_a_batch_of_steps_is_those_steps_one_by_one(case, precision, closing):
+    """sim.step(n) runs n steps in one compiled call; the state is byte for byte that of n calls of
+    one step (explosions, timed forces and regions that move within the batch, the rest rule)."""
+    one, batched = (closing(case.build("cpu", precision, sliding=True, resting=True)) for _ in range(2))
+    rng = np.random.default_rng(4)
+    for chunk in range(3):
+        run_case(case.shifted(chunk * 70), one, 70)
+        _steps_in_batches(case.shifted(chunk * 70), batched, 70, rng)
+        assert _state(one) == _state(batched)
+        assert one.steps == batched.steps and one.idle == batched.idle

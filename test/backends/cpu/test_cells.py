@@ -1,0 +1,45 @@
+"""What the CPU step leaves out (backends/cpu/cells.py): the cells of a settled pile, woken by a
+blast; a falling column runs the cells near it, not its rows."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
+
+from pixelsand_ros.config import SimConfig  # noqa: E402
+from pixelsand_ros.simulation import Simulation  # noqa: E402
+from ...scenes_for_tests import dense_pile  # noqa: E402
+
+
+def test_rows_of_a_settled_pile_are_left_out_and_woken_by_a_blast():
+    case = dense_pile(96, 64)
+    with case.build("cpu", "float", sliding=True, resting=True) as sim:
+        for _ in range(40):
+            sim.step(60)
+            if sim.idle:
+                break
+        assert sim.idle and sim.active_fraction() == 0.0
+        settled = sim.read_image()
+        sim.explode(48.0, 60.0, 400.0, 6.0)
+        sim.step(1)
+        assert not sim.idle and 0.0 < sim.active_fraction() < 0.5
+        assert np.array_equal(sim.read_image()[:40], settled[:40])    # far from the blast: untouched
+
+
+def test_a_falling_column_runs_the_cells_near_it_not_its_rows():
+    """Skipping is finer than rows: a column 5 % of the width falling through most rows onto a
+    settled floor runs about the pixels within reach of unsettled sand (and a cell either side),
+    not the rows it crosses, and leaves the floor far from it alone."""
+    from pixelsand_ros.backends.cpu.cells import CHUNK
+    from pixelsand_ros.tools.bench import falling_stream, unsettled_share
+    w, h = 320, 160
+    with Simulation(SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True)) as sim:
+        sim.load_image(falling_stream(w, h, share=0.05, ground=0.2))
+        sim.step(int(h * 0.2) + 40)      # the floor settles a row a step
+        floor_far = sim.read_image()[-20:, :80].copy()
+        for _ in range(10):
+            sim.step(4)
+            rows = sim._backend.cells.run.any(axis=1).mean()
+            assert rows > 0.6                                                  # it crosses most rows ...
+            assert sim.active_fraction() <= 1.5 * unsettled_share(sim) + 2 * CHUNK / w    # ... runs its pixels
+        assert np.array_equal(sim.read_image()[-20:, :80], floor_far)

@@ -1,0 +1,93 @@
+"""The node's reporter (ros/reporting.py), with a stand-in node and source: OK running, WARN paused,
+its figures, the status line."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+
+from pixelsand_ros.ros.reporting import Reporter  # noqa: E402
+
+
+class _Publisher:
+    def __init__(self, subscribers: int) -> None:
+        self.sent, self.subscribers = [], subscribers
+
+    def publish(self, msg) -> None:
+        self.sent.append(msg)
+
+    def get_subscription_count(self) -> int:
+        return self.subscribers
+
+
+class _Node:
+    """The few things of a node the reporter uses."""
+
+    def __init__(self) -> None:
+        self.publishers: dict[str, _Publisher] = {}
+        self.lines: list[str] = []
+
+    def create_publisher(self, _type, topic: str, _qos):
+        self.publishers[topic] = _Publisher(1)
+        return self.publishers[topic]
+
+    def get_fully_qualified_name(self) -> str:
+        return "/robot1/sand"
+
+    def get_logger(self):
+        node = self
+
+        class Logger:
+            def info(self, line: str) -> None:
+                node.lines.append(line)
+        return Logger()
+
+    def get_clock(self):
+        from rclpy.clock import Clock
+        return Clock()
+
+
+class _Source:
+    backend, backend_reason, label, canvas = "cpu", "auto: software GL", "cpu (2 threads)", "48x32"
+    paused, sim_time, dropped_s, ticks = False, 0.0, 0.0, 0
+
+    def figures(self) -> dict:
+        return {"frames": self.ticks, "refused": 3}
+
+    def particles(self) -> int:
+        return 1234
+
+    def subscribers(self) -> dict:
+        return {"image": 1, "speed": 0, "speed_color": 0}
+
+
+def test_the_reporter_says_ok_running_warn_paused_and_carries_the_figures():
+    node, source = _Node(), _Source()
+    params = {"rate": 30.0, "time_scale": 1.0, "status_period": 0.0}
+    reporter = Reporter(node, source, params.__getitem__)
+    reporter.report()
+    stats = node.publishers["~/stats"].sent[-1]
+    values = {kv.key: kv.value for kv in stats.values}
+    assert stats.name == "/robot1/sand" and stats.hardware_id == "cpu" and "auto: software GL" in stats.message
+    assert values["refused"] == "3" and "real_time_factor" in values and "fps" in values
+    (status,) = node.publishers["/diagnostics"].sent[-1].status
+    assert status.level == DiagnosticStatus.WARN and "real-time factor" in status.message   # no window yet: 0
+    source.paused = True
+    reporter._last_diagnostics = 0.0
+    reporter.report()
+    (status,) = node.publishers["/diagnostics"].sent[-1].status
+    assert status.level == DiagnosticStatus.WARN and status.message == "paused"
+    assert {kv.key: kv.value for kv in status.values}["particles"] == "1234"
+
+
+def test_the_status_line_names_the_backend_and_the_subscribers():
+    node, source = _Node(), _Source()
+    params = {"rate": 30.0, "time_scale": 1.0, "status_period": 1e-9}
+    reporter = Reporter(node, source, params.__getitem__)
+    reporter._last_status = 0.0
+    reporter.report()
+    (line,) = node.lines
+    assert "cpu (2 threads)" in line and "1234 particles" in line and "image=1 speed=0 speed_color=0" in line
