@@ -9,6 +9,7 @@ from pixelsand_ros import backends  # noqa: E402
 from pixelsand_ros.config import PRECISIONS, SimConfig  # noqa: E402
 from pixelsand_ros.simulation import Simulation  # noqa: E402
 from .scenes_for_tests import exploded_box, run_case  # noqa: E402
+from .marks import fast_only
 
 
 def _state(sim: Simulation) -> tuple:
@@ -16,8 +17,8 @@ def _state(sim: Simulation) -> tuple:
             sim.read_intent().tobytes(), sim.read_delete().tobytes(), sim.particles_gone())
 
 
-@pytest.mark.parametrize("running", ["numpy", "gl"])
-@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("running", fast_only(["numpy", "gl"], {"numpy"}))
+@pytest.mark.parametrize("precision", fast_only(PRECISIONS, {"rgba8"}))
 def test_background_compile_hands_over_bit_for_bit(monkeypatch, running, precision, closing):
     """With background_compile, a configuration whose CPU step is not cached starts on a ready
     backend while a child process compiles, and goes over to the CPU backend between two calls: the

@@ -6,6 +6,7 @@ import pytest
 from pixelsand_ros.config import BACKENDS, PRECISIONS
 from .scenes_for_tests import INVARIANT_CASES, InvariantChecker, borders_case, exploded_box, run_case, unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
+from .marks import fast_only
 
 STEPS = 200
 
@@ -119,7 +120,7 @@ def test_free_fall_matches_kinematics(precision):
 
 
 @pytest.mark.parametrize("resting", [False, True])
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_sliding_column_settles_no_steeper_than_45_degrees(backend, resting):
     w, h = 120, 70
     mask = np.zeros((h, w), bool)

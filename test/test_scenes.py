@@ -7,6 +7,7 @@ import pytest
 from pixelsand_ros.scenes import SceneError, SceneRunner, builtin_scenes, load_scene, load_scene_file
 from pixelsand_ros.config import BACKENDS
 from pixelsand_ros.simulation import Simulation
+from .marks import fast_only
 
 
 def test_builtin_scenes_are_shipped():
@@ -136,7 +137,7 @@ def test_emitter_rate_and_window(tmp_path):
         assert 280 <= runner.emitted <= 300 and sim.particle_count() == runner.emitted
 
 
-@pytest.mark.parametrize("name", ["fountain", "default"])
+@pytest.mark.parametrize("name", fast_only(["fountain", "default"], {"fountain"}))
 def test_emitters_and_timed_explosions_keep_to_the_simulated_time_stepped(name):
     """A frame capped so that half its time is dropped emits and explodes for the half it steps:
     at the same simulated time, a run that drops half of every frame has emitted as much and

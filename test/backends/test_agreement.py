@@ -13,6 +13,7 @@ from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile,
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
+from ..marks import fast_only
 
 # (a test parametrized over backends needs what its backend needs, conftest.py; the others say so)
 CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
@@ -86,7 +87,7 @@ def test_skipping_never_changes_the_result(case, precision, backend, closing):
 EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort"}}
 
 
-@pytest.mark.parametrize("name", builtin_scenes())
+@pytest.mark.parametrize("name", fast_only(builtin_scenes(), {"default", "hourglass"}))
 @pytest.mark.parametrize("backend", SKIPPING)
 def test_shipped_scene_identical_with_and_without_skipping(name, backend):
     scene = load_scene(name).with_config(width=160, height=120, backend=backend)

@@ -7,6 +7,7 @@ import pytest
 from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.tools.invariants import unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
+from ..marks import fast_only
 
 
 def _state(sim):
@@ -32,7 +33,7 @@ def _settle(sim, limit=40):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_a_settled_pile_is_a_fixed_point(backend, precision):
     cfg = SimConfig(width=96, height=64, sliding=True, resting=True, backend=backend, precision=precision)
     with Simulation(cfg) as sim:
@@ -58,7 +59,7 @@ def test_without_the_rest_rule_a_pile_never_stops():
         assert _state(sim) != before and not sim.idle and sim.active_fraction() > 0
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_what_pushes_a_settled_pile_wakes_it(backend):
     cfg = SimConfig(width=96, height=64, sliding=True, resting=True, backend=backend)
     with Simulation(cfg) as sim:
@@ -84,7 +85,7 @@ def test_what_pushes_a_settled_pile_wakes_it(backend):
         assert ys.min() > 20 and not np.array_equal(sim.read_image(), top)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_a_still_particle_in_mid_air_is_not_a_support(backend):
     """With no gravity nothing rests on nothing: a grain thrown at a still one
     passes on part of its speed, exactly as without the rest rule. (The canvas is wide enough
@@ -126,7 +127,7 @@ def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(
 
 @pytest.mark.needs_gl
 @pytest.mark.needs_numba
-@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("precision", fast_only(PRECISIONS, {"float"}))
 def test_stamping_beside_a_settled_pile_leaves_it_settled(precision, closing):
     """An emitter's stamps touch only their rectangle: the pile elsewhere keeps
     resting (its tiles stay skipped), and both backends still agree."""

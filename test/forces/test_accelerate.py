@@ -8,6 +8,7 @@ from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.forces import Accelerate, Pin, Region
 from pixelsand_ros.simulation import SimConfig, Simulation
 from .common import agree_with_invariants, one_grain
+from ..marks import fast_only
 
 
 @pytest.mark.needs_gl
@@ -23,7 +24,7 @@ def test_accelerate_and_pin_backends_agree_and_invariants_hold(precision, closin
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_accelerate_is_uniform_acceleration_inside_its_region(backend, precision):
     """A grain inside the region falls as ½·a·t², one outside stays; the polar
     form gives the same state as the vector form."""

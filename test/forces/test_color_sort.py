@@ -8,6 +8,7 @@ from pixelsand_ros.config import BACKENDS, PRECISIONS
 from pixelsand_ros.forces import ColorSort, Region
 from pixelsand_ros.simulation import SimConfig, Simulation
 from .common import agree_with_invariants, one_grain
+from ..marks import fast_only
 
 
 def _position(sim):
@@ -16,7 +17,7 @@ def _position(sim):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_color_sort_brings_a_grain_to_its_colours_place(backend, precision):
     w, h = 100, 80
     rgb = (51, 204, 0)                       # target ((1 - 0.2)·W, (1 - 0.8)·H) = (80, 16)

@@ -6,9 +6,10 @@ import pytest
 from pixelsand_ros.config import BACKENDS
 from pixelsand_ros.forces import Pin
 from pixelsand_ros.simulation import SimConfig, Simulation
+from ..marks import fast_only
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 def test_pin_holds_its_colour_and_sand_piles_on_it(backend):
     """A pinned shelf in mid-air never moves; sand dropped on it stays above it;
     a pin that expires lets its particles fall."""

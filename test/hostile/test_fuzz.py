@@ -141,6 +141,7 @@ def images(draw):
     return Image(height=h, width=w, encoding=draw(encodings), step=step, data=data)
 
 
+@pytest.mark.slow
 @settings(FUZZ, max_examples=15)
 @given(st.lists(images(), min_size=1, max_size=3))
 def test_reset_images_are_applied_or_refused_and_counted(msgs, batch):
@@ -166,6 +167,7 @@ def _values():
                      st.lists(doubles, max_size=3), st.lists(st.sampled_from(["closed", "open", "lava"]), max_size=5))
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.lists(st.tuples(st.sampled_from(sorted(PARAMS) + ["use_sim_time", "undeclared"]), _values()),
                 min_size=1, max_size=3))

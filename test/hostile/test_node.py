@@ -95,6 +95,7 @@ def test_bursts_are_received_in_full_and_counters_add_up():
         assert all(f.result().success for f in futures)
 
 
+@pytest.mark.slow
 def test_big_images_load_while_frames_keep_coming(tmp_path):
     big = np.zeros((3000, 4000, 4), np.uint8)
     big[1000:2000, 500:3500] = (90, 200, 120, 255)

@@ -16,6 +16,7 @@ pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the R
 
 from ..hostile_inputs import BY_NAME, CASES, named_file, sampled  # noqa: E402
 from ..ros_harness import NODE_EXE, ROS_ENV, start_node, stop_node, wait_exit  # noqa: E402
+from ..marks import fast_only  # noqa: E402
 
 
 def _one_line(out: str) -> str:
@@ -90,7 +91,7 @@ def _cpu_seconds(pid: int) -> float:
 INTERPRETER_STARTED_CPU_S = 0.1
 
 
-@pytest.mark.parametrize("delay", [0.0, 0.2, 0.5, 0.9, 1.5, 2.4, 4.0])
+@pytest.mark.parametrize("delay", fast_only([0.0, 0.2, 0.5, 0.9, 1.5, 2.4, 4.0], {0.0, 0.9}))
 def test_sigint_at_any_moment_of_a_cold_start_exits_zero_and_leaves_nothing_behind(delay, tmp_path):
     """Importing, reading the scene, making GL, compiling the CPU step in a child (an empty
     compile cache), stepping: SIGINT ends the node with status 0 and no traceback, and the

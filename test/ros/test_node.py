@@ -123,6 +123,7 @@ def test_debug_maps_only_while_subscribed(client, name, encoding):
     before = latest_stats(client)["readback_debug"]
     client.spin_for(0.6)
     assert latest_stats(client)["readback_debug"] == before     # nobody listens: nothing read
+    client.call(Trigger, f"{NODE}/reset", Trigger.Request())   # the pour again: sand falls for a while
     client.subscribe(Image, f"{NODE}/debug/{name}", name)
     msg = next_frame(client, name)
     client.unsubscribe(name)

@@ -56,8 +56,8 @@ def test_tiled_noise_wraps_around_the_canvas():
     assert np.abs(raw[0] - raw[-1]).max() <= np.abs(np.diff(raw, axis=0)).max() * 1.01
 
 
-@pytest.mark.parametrize("quarter_turns", [1, pytest.param(2, marks=pytest.mark.slow),
-                                           pytest.param(3, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("quarter_turns", [1, 2, 3])
 def test_a_heap_under_turned_gravity_is_the_turned_heap(quarter_turns):
     """Over 8 seeds the heap poured sideways (turned back) differs from the heap poured down by
     what two seeds poured down differ by, within chance; the slopes agree within 2°. (Sliding

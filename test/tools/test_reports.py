@@ -93,6 +93,7 @@ def test_stability_command_writes_its_report(tmp_path):
     assert "All cases pass" in (tmp_path / "STABILITY.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.needs_gl
 def test_accuracy_command_writes_table_json_and_plot(tmp_path):
     res = _pixelsand("accuracy", "--quick", "--cases", "free_fall", "collision", "--backends", "gl",
