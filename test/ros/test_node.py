@@ -123,9 +123,12 @@ def test_debug_maps_only_while_subscribed(client, name, encoding):
     before = latest_stats(client)["readback_debug"]
     client.spin_for(0.6)
     assert latest_stats(client)["readback_debug"] == before     # nobody listens: nothing read
+    pause(client, False)
     client.call(Trigger, f"{NODE}/reset", Trigger.Request())   # the pour again: sand falls for a while
     client.subscribe(Image, f"{NODE}/debug/{name}", name)
-    msg = next_frame(client, name)
+    # (the frame the reset publishes at once shows no step: the third one after it shows steps)
+    client.wait_for(lambda: len(client.received[name]) >= 3, 15, f"three frames on {name}")
+    msg = client.received[name][-1][1]
     client.unsubscribe(name)
     data = image_array(msg)
     assert msg.encoding == encoding and data.shape[:2] == (H, W)
