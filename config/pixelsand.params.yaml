@@ -61,3 +61,9 @@
     imu_axes: [-y, -z]
     # seconds between status log lines; 0 = none; [0, 3600] s
     status_period: 0.0
+    # TF frame the canvas lies in: ~/cloud and ~/map in it, inputs whose frame_id is it in metres; empty = off; a frame name, or empty; read-only: fixed at start
+    world_frame: ""
+    # size of a pixel in world_frame; [1e-06, 1000000] m/px
+    resolution: 0.01
+    # pose in world_frame of the canvas's bottom-left corner [x, y, yaw], as nav_msgs/MapMetaData places a map; m, m, rad; three finite numbers
+    origin: [0.0, 0.0, 0.0]

@@ -40,7 +40,8 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     assert sorted(str(p.relative_to(share)) for p in (share / "shaders").rglob("*.glsl")) == sorted(
         str(p.relative_to(ROOT)) for p in (ROOT / "shaders").rglob("*.glsl"))
     assert {p.name for p in (share / "launch").iterdir()} == {p.name for p in (ROOT / "launch").iterdir()}
-    assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").glob("*.yaml")}
+    assert {p.name for p in (share / "config").iterdir()} >= {p.name for p in (ROOT / "config").iterdir()
+                                                               if p.is_file()}
     assert {p.name for p in (share / "config" / "scenes").iterdir()} == {
         p.name for p in (ROOT / "config" / "scenes").glob("*.yaml")}
     site = next(prefix.glob("lib/python3*/site-packages"))
@@ -108,3 +109,13 @@ def test_pip_install_finds_shaders_and_scenes(tmp_path):
     assert out.returncode == 0, out.stderr
     notes = [line for line in out.stderr.splitlines() if "cannot cache the compiled CPU step" in line]
     assert len(notes) == 1 and "NUMBA_CACHE_DIR" in notes[0], out.stderr
+
+
+def test_the_rviz_config_shows_cloud_and_map_in_the_world_frame_the_world_launch_file_sets():
+    import yaml
+    rviz = yaml.safe_load((ROOT / "config" / "pixelsand.rviz").read_text())["Visualization Manager"]
+    topics = {d["Class"]: d.get("Topic", {}).get("Value") for d in rviz["Displays"]}
+    assert topics["rviz_default_plugins/PointCloud2"] == "/pixelsand/cloud"
+    assert topics["rviz_default_plugins/Map"] == "/pixelsand/map"
+    launch = (ROOT / "launch" / "pixelsand_world.launch.py").read_text()
+    assert rviz["Global Options"]["Fixed Frame"] == "map" and '"world_frame": ("map"' in launch

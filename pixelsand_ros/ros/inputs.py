@@ -18,9 +18,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..images.codec import check_image_fields, decode_image, parse_image_cdr
 from ..validate import GRAVITY_LIMIT, STRENGTH_LIMIT, check_vector, show_number
+from ..world import World
 from .frames import FrameLoop
 from .imu import image_gravity
 from .refusals import Refusals, guarded
+from .world_topics import input_frame
 
 #: images decoded from files or messages: at most this many pixels (checked
 #: before decoding, so decompression bombs are refused cheaply)
@@ -62,16 +64,19 @@ class Inputs:
         imu_axes, rate).
     publish
         Publishes the canvas now (after a reset or a ~/step).
+    world
+        Where the canvas lies in ``world_frame`` (None: not placed), for inputs in metres.
     """
 
     def __init__(self, node, loop: FrameLoop, refusals: Refusals, param: Callable[[str], Any],
-                 publish: Callable[[], None]) -> None:
+                 publish: Callable[[], None], world: Callable[[], World | None] = lambda: None) -> None:
         self.loop = loop
         self.sim = loop.sim
         self.refusals = refusals
         self.counters = loop.counters
         self.param = param
         self.publish = publish
+        self.world = world
         self.force = (0.0, 0.0)   # ~/force, added to gravity
         self.imu_accel: tuple[float, float, float] | None = None    # the latest ~/imu reading, m/s²
         self._imu_pending = False  # a reading arrived since gravity was last set: set once per tick
@@ -130,9 +135,17 @@ class Inputs:
 
     @guarded
     def _on_explosion(self, msg: PointStamped) -> None:
+        """x, y (and z > 0, the strength) in pixels with an empty frame_id, in metres (m/s) in the
+        world frame."""
+        frame = msg.header.frame_id
+        if (reason := input_frame(self.world(), frame)) is not None:
+            return self.refusals.refuse("explosion", reason)
         x, y, z = msg.point.x, msg.point.y, msg.point.z
-        if not math.isfinite(z):
-            return self.refusals.refuse("explosion", f"non-finite strength z = {z}")
+        if not all(math.isfinite(v) for v in (x, y, z)):
+            return self.refusals.refuse("explosion", f"non-finite point ({x}, {y}, {z})")
+        if frame:
+            world = self.world()
+            (x, y), z = world.to_pixels(x, y), world.length_to_pixels(z)
         self.queue_explosion("explosion", x, y, z if z > 0 else self.param("explosion_strength"))
 
     @guarded
@@ -143,8 +156,16 @@ class Inputs:
 
     @guarded
     def _on_force(self, msg: AccelStamped) -> None:
+        """accel.linear.x, .y in px/s² with an empty frame_id, in m/s² of the world frame (turned
+        with the canvas) in it."""
+        frame = msg.header.frame_id
+        if (reason := input_frame(self.world(), frame)) is not None:
+            return self.refusals.refuse("force", reason)
+        linear = (msg.accel.linear.x, msg.accel.linear.y)
+        if frame and all(math.isfinite(v) for v in linear):
+            linear = self.world().vector_to_pixels(*linear)
         try:
-            force = check_vector("force", (msg.accel.linear.x, msg.accel.linear.y), GRAVITY_LIMIT)
+            force = check_vector("force", linear, GRAVITY_LIMIT)
             gravity, source = self.gravity()
             check_gravity(gravity, force, source)
         except ValueError as exc:

@@ -43,19 +43,21 @@ from ..resources import share_dir
 from ..scenes import load_scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
+from ..world import World
 from .frames import FrameLoop
 from .inputs import IMAGE_MAX_PIXELS, Inputs, check_gravity
 from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
+from .world_topics import WorldPublisher
 
 #: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
 SHUTDOWN_GRACE_S = 0.8
 #: while nothing can change, the last frames are published again this often (for late subscribers)
 IDLE_REPUBLISH_S = 1.0
 COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
-            "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
+            "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received")
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
@@ -154,9 +156,10 @@ class PixelSandNode(Node):
                        else ReliabilityPolicy.RELIABLE)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p("depth"), reliability=reliability)
         self.frames = FramePublisher(self, self.sim, qos, self.counters, self.p)
+        self.world_topics = WorldPublisher(self, self.sim, qos, self.counters, self.world) if self.world() else None
         self.loop = FrameLoop(self.sim, self.scene, initial, self.p("image"), self.counters, self.p, self._now(),
                               on_load=self._loaded)
-        self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish)
+        self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish, self.world)
         self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
         self._backend_seen = self.sim.backend_name
         self.timer = None
@@ -189,12 +192,28 @@ class PixelSandNode(Node):
         if self.sim.idle and self.frames.since_last() < IDLE_REPUBLISH_S:
             self.counters["idle_frames"] += 1   # nothing could change: no step ran, nothing to read
         else:
-            self.frames.publish(now.to_msg())
+            self._publish_at(now.to_msg())
         self.reporter.report()
 
     def publish(self) -> None:
         """Publish the canvas now."""
-        self.frames.publish(self.get_clock().now().to_msg())
+        self._publish_at(self.get_clock().now().to_msg())
+
+    def _publish_at(self, stamp) -> None:
+        self.frames.publish(stamp)
+        if self.world_topics is not None:
+            self.world_topics.publish(stamp)
+
+    def world(self) -> World | None:
+        """Where the canvas lies in ``world_frame`` (None: it is not placed)."""
+        frame = self.p("world_frame")
+        if not frame:
+            return None
+        key = (frame, self.p("resolution"), tuple(self.p("origin")))
+        if getattr(self, "_world_key", None) != key:    # (made again only when a parameter changed)
+            self._world_key = key
+            self._world = World(frame, key[1], key[2], self.sim.width, self.sim.height)
+        return self._world
 
     def _loaded(self) -> None:
         self.frames.reset()

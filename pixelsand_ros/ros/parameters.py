@@ -19,11 +19,18 @@ from ..config import Setting, settings
 from ..images import BUILTINS
 from ..images.codec import OUTPUT_ENCODINGS
 from ..scenes import Scene, builtin_scenes
-from ..validate import STRENGTH_LIMIT, is_int
+from ..validate import STRENGTH_LIMIT, is_int, shown
+from ..world import RESOLUTION_RANGE, check_origin
 from . import imu
 
 #: ``type`` of a row → the Python type of its value (arrays: of each item)
 TYPES = {"double": float, "int": int, "string": str, "bool": bool, "double[]": float, "string[]": str}
+
+
+def _frame(name: str, value: str) -> str:
+    if not isinstance(value, str) or "\0" in value:
+        raise ValueError(f"{name} must be a frame name without NUL (or empty: off), got {shown(value)}")
+    return value
 
 
 def _image(name: str, value: str) -> str:
@@ -63,6 +70,13 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
              name="imu_axes"), list(imu.DEFAULT_AXES)),
     (Setting("double", "seconds between status log lines; 0 = none", "s", bounds=(0.0, 3600.0),
              name="status_period"), 0.0),
+    (Setting("string", "TF frame the canvas lies in: ~/cloud and ~/map in it, inputs whose frame_id is it in "
+             "metres; empty = off", live=False, constraint="a frame name, or empty", check=_frame,
+             name="world_frame"), ""),
+    (Setting("double", "size of a pixel in world_frame", "m/px", bounds=RESOLUTION_RANGE, name="resolution"), 0.01),
+    (Setting("double[]", "pose in world_frame of the canvas's bottom-left corner [x, y, yaw], as "
+             "nav_msgs/MapMetaData places a map", "m, m, rad", constraint="three finite numbers",
+             check=check_origin, name="origin"), [0.0, 0.0, 0.0]),
 )}
 #: the simulation's settings that are node parameters
 CONFIG_PARAMS: dict[str, Setting] = {name: spec for name, spec in settings().items() if spec.param}
@@ -102,8 +116,8 @@ def _yaml_value(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, list):
         return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
-    if isinstance(value, str):
-        return f'"{value}"' if ":" in value else value
+    if isinstance(value, str):    # (quoted where YAML would read it as something else: empty is null)
+        return f'"{value}"' if ":" in value or not value else value
     if isinstance(value, float):
         return repr(value)
     return str(value)
@@ -129,7 +143,8 @@ def markdown_table(scene: Scene) -> str:
     for name, value in defaults(scene).items():
         param = PARAMS[name]
         accepted = param.constraints().replace("; read-only: fixed at start", "").replace("|", "\\|")
-        shown = _yaml_value(value).strip('"')
+        shown = _yaml_value(value)
+        shown = shown if shown == '""' else shown.strip('"')
         rows.append(f"| `{name}` | {param.type} | `{shown}` | {accepted} | {'yes' if param.live else 'no'} | "
                     f"{param.description.replace('|', chr(92) + '|')} |")
     return "\n".join(rows) + "\n"
