@@ -46,7 +46,8 @@ class World:
 
     def to_world(self, px, py):
         """Pixel coordinates (scalars or arrays) as points of the frame (m)."""
-        u, v = np.asarray(px, np.float64) * self.resolution, (self.height - np.asarray(py, np.float64)) * self.resolution
+        u = np.asarray(px, np.float64) * self.resolution
+        v = (self.height - np.asarray(py, np.float64)) * self.resolution
         c, s = math.cos(self.origin[2]), math.sin(self.origin[2])
         return self.origin[0] + c * u - s * v, self.origin[1] + s * u + c * v
 
@@ -104,7 +105,8 @@ def cloud_points(world: World, rgba: np.ndarray) -> np.ndarray:
     points = np.empty(len(found), CLOUD_DTYPE)
     points["x"], points["y"], points["z"] = x, y, 0.0
     c = colour[found]
-    packed = ((c & np.uint32(0xFF)) << np.uint32(16)) | (c & np.uint32(0xFF00)) | ((c >> np.uint32(16)) & np.uint32(0xFF))
+    red, green, blue = c & np.uint32(0xFF), c & np.uint32(0xFF00), (c >> np.uint32(16)) & np.uint32(0xFF)
+    packed = (red << np.uint32(16)) | green | blue
     points["rgb"] = packed.view(np.float32)
     return points
 
