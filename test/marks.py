@@ -8,7 +8,10 @@ from typing import Any, Callable, Iterable
 import pytest
 
 
-def fast_only(values: Iterable[Any], fast: Iterable[Any], key: Callable[[Any], Any] = lambda v: v) -> list:
-    """``values`` for ``parametrize``, each whose ``key`` is not in ``fast`` marked slow."""
+def fast_only(values: Iterable[Any], fast: Iterable[Any], key: Callable[[Any], Any] = lambda v: v,
+              several: bool = False) -> list:
+    """``values`` for ``parametrize``, each whose ``key`` is not in ``fast`` marked slow;
+    ``several``: each value is a tuple of several arguments."""
     fast = set(fast)
-    return [v if key(v) in fast else pytest.param(v, marks=pytest.mark.slow) for v in values]
+    return [v if key(v) in fast else pytest.param(*(v if several else (v,)), marks=pytest.mark.slow)
+            for v in values]

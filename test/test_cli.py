@@ -36,6 +36,7 @@ def test_render_png_frames_numpy_backend(tmp_path):
     assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [f"frame_000{i}.png" for i in range(3)]
 
 
+@pytest.mark.slow
 def test_render_sheet_puts_frames_side_by_side(tmp_path):
     out = tmp_path / "sheet.png"
     res = pixelsand("render", "--scene", "hourglass", "--frames", "6", "--sheet", "3", "--out", str(out))

@@ -12,7 +12,7 @@ STEPS = 200
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", fast_only(BACKENDS, {"gl", "cpu"}))
 @pytest.mark.parametrize("case", INVARIANT_CASES, ids=lambda c: c.name)
 def test_invariants_hold_every_step(case, backend, precision):
     with case.build(backend, precision) as sim:

@@ -14,6 +14,7 @@ def test_builtin_scenes_are_shipped():
     assert {"default", "fireworks", "fountain", "colorsort", "dune", "logo", "hourglass"} <= set(builtin_scenes())
 
 
+@pytest.mark.slow
 def test_hourglass_runs_through_the_neck_and_back_when_turned():
     """The pinned glass never moves; sand runs from the upper bulb to the lower
     one, and back while the accelerate force turns the glass over (16-32 s)."""
@@ -105,7 +106,7 @@ def test_unknown_scene_name():
 
 @pytest.mark.needs_gl
 @pytest.mark.needs_numba
-@pytest.mark.parametrize("precision", ["float", "rgba8"])
+@pytest.mark.parametrize("precision", fast_only(["float", "rgba8"], {"float"}))
 def test_emitters_agree_between_backends_and_count_exactly(precision):
     scene = load_scene("fountain").with_config(width=80, height=60, precision=precision)
     results = []

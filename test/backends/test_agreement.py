@@ -36,7 +36,8 @@ def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> N
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+@pytest.mark.parametrize("case", fast_only(CASES, {"dense_pile", "exploded_box", "borders_bounce"}, key=lambda c: c.name),
+                         ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", ["gl", "cpu"])
 def test_backend_matches_reference(case, precision, backend, closing):
     sims = [closing(case.build(b, precision)) for b in (backend, "numpy")]
@@ -69,7 +70,8 @@ SKIPPING = ["gl", "cpu"]
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("case", INVARIANT_CASES, ids=lambda c: c.name)
+@pytest.mark.parametrize("case", fast_only(INVARIANT_CASES, {"resting_pile", "exploded_box"}, key=lambda c: c.name),
+                         ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", SKIPPING)
 def test_skipping_never_changes_the_result(case, precision, backend, closing):
     sims = [closing(case.build(backend, precision, skip_idle=skip)) for skip in (True, False)]
@@ -87,7 +89,7 @@ def test_skipping_never_changes_the_result(case, precision, backend, closing):
 EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort"}}
 
 
-@pytest.mark.parametrize("name", fast_only(builtin_scenes(), {"default", "hourglass"}))
+@pytest.mark.parametrize("name", fast_only(builtin_scenes(), {"default"}))
 @pytest.mark.parametrize("backend", SKIPPING)
 def test_shipped_scene_identical_with_and_without_skipping(name, backend):
     scene = load_scene(name).with_config(width=160, height=120, backend=backend)

@@ -127,7 +127,8 @@ def test_a_blast_on_settled_sand_gives_the_same_state_with_and_without_skipping(
 
 @pytest.mark.needs_gl
 @pytest.mark.needs_numba
-@pytest.mark.parametrize("precision", fast_only(PRECISIONS, {"float"}))
+@pytest.mark.slow
+@pytest.mark.parametrize("precision", PRECISIONS)
 def test_stamping_beside_a_settled_pile_leaves_it_settled(precision, closing):
     """An emitter's stamps touch only their rectangle: the pile elsewhere keeps
     resting (its tiles stay skipped), and both backends still agree."""

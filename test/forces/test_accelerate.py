@@ -13,7 +13,7 @@ from ..marks import fast_only
 
 @pytest.mark.needs_gl
 @pytest.mark.needs_numba
-@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("precision", fast_only(PRECISIONS, {"rgba8"}))
 def test_accelerate_and_pin_backends_agree_and_invariants_hold(precision, closing):
     mask = np.random.default_rng(8).random((48, 64)) < 0.25
     forces = (Accelerate(vector=(150.0, -40.0), region=Region((0.0, 0.0, 0.5, 1.0), (0.0, 0.0, 0.3, 0.0))),

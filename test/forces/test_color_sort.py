@@ -58,7 +58,7 @@ def test_color_sort_acts_only_in_its_region_and_lifetime(backend):
 
 @pytest.mark.needs_gl
 @pytest.mark.needs_numba
-@pytest.mark.parametrize("jitter", [0.0, 2.0])
+@pytest.mark.parametrize("jitter", fast_only([0.0, 2.0], {2.0}))
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_color_sort_backends_agree_and_invariants_hold(precision, jitter, closing):
     mask = np.random.default_rng(4).random((48, 64)) < 0.2
@@ -66,6 +66,7 @@ def test_color_sort_backends_agree_and_invariants_hold(precision, jitter, closin
                            ColorSort(90.0, Region((0.1, 0.0, 0.9, 1.0), (0.0, 0.02, 0.0, -0.02)), jitter=jitter))
 
 
+@pytest.mark.slow
 def test_color_sort_jitter_lets_head_on_grains_slip_past():
     """Without jitter most of the confetti jams where grains bound for opposite
     places meet; with a random sideways component twice the pull, nearly all of it arrives."""

@@ -181,6 +181,7 @@ def test_parameter_values_are_applied_or_refused_never_hang(params, batch):
     params.alive()
 
 
+@pytest.mark.slow
 def test_after_the_parameter_fuzz_the_node_still_publishes(params):
     params.fresh_frame()
     assert params.stats()["errors"] == 0

@@ -59,6 +59,7 @@ def test_force_and_gravity_are_checked_together():
         assert proc.poll() is None and _fresh_stats(c)["errors"] == 0
 
 
+@pytest.mark.slow
 def test_a_tick_is_bounded_in_wall_time_and_sigint_still_ends_it_at_once():
     with first_frame("width:=320", "height:=240", "time_scale:=100.0", "max_substeps_per_frame:=1000000",
                      "image:=builtin:dense", "resting:=false", name="busy") as (proc, c, _):
@@ -114,6 +115,7 @@ def test_big_images_load_while_frames_keep_coming(tmp_path):
         assert frame[..., 3].any() and _stats(c)["errors"] == 0
 
 
+@pytest.mark.slow
 def test_different_refusals_are_each_logged():
     proc = start_node(f"width:={W}", f"height:={H}", name="warner")
     c = Client("warner_client")
@@ -151,6 +153,7 @@ def test_a_bad_scene_entry_fails_at_start_with_one_line(tmp_path, entry, word):
     assert "Traceback" not in out
 
 
+@pytest.mark.slow
 def test_reset_bursts_are_all_answered():
     with first_frame(f"width:={W}", f"height:={H}", name="resets") as (_, c, _):
         client = c.node.create_client(Trigger, "/resets/reset", qos_profile=QoSProfile(depth=200))

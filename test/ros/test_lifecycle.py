@@ -17,9 +17,10 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
 from ..ros_harness import ROOT_PARAMS, Client, first_frame, image_array, start_node, stats, stop_node, wait_exit  # noqa: E402
+from ..marks import fast_only  # noqa: E402
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", fast_only([signal.SIGINT, signal.SIGTERM], {signal.SIGINT}), ids=["SIGINT", "SIGTERM"])
 def test_signal_exits_zero_within_two_seconds(sig):
     with first_frame("width:=64", "height:=48") as (proc, _, _):
         status, seconds, out = stop_node(proc, sig)
@@ -28,14 +29,14 @@ def test_signal_exits_zero_within_two_seconds(sig):
     assert "Traceback" not in out
 
 
-@pytest.mark.parametrize("params,env,word", [
+@pytest.mark.parametrize("params,env,word", fast_only([
     (("scene:=nowhere",), {}, "unknown scene"),
     (("width:=0",), {}, "width"),
     (("precision:=half",), {}, "precision"),
     (("image:=/nonexistent.png",), {}, "does not exist"),
     (("gravity:=[0.0, .nan]",), {}, "gravity"),
     (("backend:=gl",), {"LIBGL_DRIVERS_PATH": "/nonexistent"}, "libegl1 libgl1-mesa-dri"),
-])
+], {"unknown scene", "libegl1 libgl1-mesa-dri"}, key=lambda case: case[2], several=True))
 def test_startup_error_is_one_clear_line(params, env, word, monkeypatch):
     for k, v in env.items():
         monkeypatch.setenv(k, v)
@@ -115,6 +116,7 @@ def test_use_sim_time_stamps_frames_from_clock():
         assert stop_node(proc)[0] == 0
 
 
+@pytest.mark.slow
 def test_scene_parameter_takes_a_name_or_a_file(tmp_path):
     path = tmp_path / "tiny.yaml"
     path.write_text("canvas: {width: 40, height: 24}\nimage: builtin:heap\nborders: open\n")

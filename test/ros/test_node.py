@@ -126,16 +126,19 @@ def test_debug_maps_only_while_subscribed(client, name, encoding):
     pause(client, False)
     client.call(Trigger, f"{NODE}/reset", Trigger.Request())   # the pour again: sand falls for a while
     client.subscribe(Image, f"{NODE}/debug/{name}", name)
-    # (the frame the reset publishes at once shows no step: the third one after it shows steps)
-    client.wait_for(lambda: len(client.received[name]) >= 3, 15, f"three frames on {name}")
-    msg = client.received[name][-1][1]
+    frames = client.received[name]
+    # each frame's map is of its last step: the frame the reset publishes at once shows none, and a
+    # starved tick may run none either, so a moving particle shows within a few frames, not at once
+    moving = (lambda m: True) if encoding == "32FC2" else (lambda m: (image_array(m) != 8).any())
+    client.wait_for(lambda: any(moving(m) for _, m in frames), 15, f"a frame on {name} with a step in it")
     client.unsubscribe(name)
-    data = image_array(msg)
-    assert msg.encoding == encoding and data.shape[:2] == (H, W)
-    if encoding == "32FC2":
-        assert np.isfinite(data).all() and np.abs(data).max() <= 0.5 + 1e-6
-    else:
-        assert data.max() <= 9 and (data != 8).any()            # some particle is moving
+    for _, msg in frames:
+        data = image_array(msg)
+        assert msg.encoding == encoding and data.shape[:2] == (H, W)
+        if encoding == "32FC2":
+            assert np.isfinite(data).all() and np.abs(data).max() <= 0.5 + 1e-6
+        else:
+            assert data.max() <= 9                              # a neighbour's index, 8 none, 9 leaving
     client.spin_for(0.6)
 
 
@@ -233,6 +236,7 @@ def _wait_gravity(c: Client, x: float, y: float) -> dict:
     raise AssertionError(f"gravity never became ({x}, {y}): {s['gravity_x']}, {s['gravity_y']}")
 
 
+@pytest.mark.slow
 def test_imu_tilts_the_sand(client):
     """~/imu, once imu_scale is set: gravity is minus the measured acceleration along the axes
     imu_axes names; the robot rolled right (REP 103: +roll) makes the sand slide right."""

@@ -164,6 +164,7 @@ def test_compressed_frames_are_lossless_png_only_while_subscribed(client, encodi
     pause(client, False)
 
 
+@pytest.mark.slow
 def test_params_file_applies_to_a_renamed_namespaced_node(tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text(ROOT_PARAMS.read_text().replace("rate: 30.0", "rate: 7.0"))
@@ -176,6 +177,7 @@ def test_params_file_applies_to_a_renamed_namespaced_node(tmp_path):
                    "the status of /robot1/sand2")
 
 
+@pytest.mark.slow
 def test_an_integer_for_a_double_at_start_is_taken():
     with first_frame("width:=32", "height:=24", "rate:=20", "gravity:=[0, 100]", name="ints") as (_, c, _):
         assert get_parameter(c, "/ints", "rate") == 20.0

@@ -40,12 +40,20 @@ def client():
 
 
 def _stepped(c: Client) -> tuple:
-    """One frame by hand (paused): its image, cloud and map, all of that tick."""
+    """One frame by hand (paused): its image, cloud and map, all of that tick (matched by stamp: a
+    paused node also publishes its last frame again once a second)."""
     for key in ("image", "cloud", "map"):
         c.received[key].clear()
     assert c.call(Trigger, f"{NODE}/step", Trigger.Request()).success
-    c.wait_for(lambda: all(c.received[k] for k in ("image", "cloud", "map")), 15, "the stepped frame")
-    return tuple(c.received[k][-1][1] for k in ("image", "cloud", "map"))
+
+    def of_one_tick():
+        stamps = [{(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in c.received[k]}
+                  for k in ("image", "cloud", "map")]
+        common = set(stamps[0]) & set(stamps[1]) & set(stamps[2])
+        return tuple(s[max(common)] for s in stamps) if common else None
+
+    c.wait_for(lambda: of_one_tick() is not None, 15, "the stepped frame on every topic")
+    return of_one_tick()
 
 
 def _latest_stats(c: Client) -> dict:

@@ -23,6 +23,7 @@ def test_a_contested_pixel_goes_to_either_side_half_the_time(backend, seeds):
     assert abs(share.mean - 0.5) <= Z * share.stderr, share
 
 
+@pytest.mark.slow
 def test_a_poured_heap_is_centred_on_its_column():
     offsets = heap_offsets(8)
     mean, sd = float(np.mean(offsets)), float(np.std(offsets, ddof=1))
