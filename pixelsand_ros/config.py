@@ -64,6 +64,8 @@ class Setting:
         """``value`` normalised (numbers as float, pairs as tuples), or ValueError saying what is
         wrong with it and what is accepted."""
         name = name or self.name
+        if self.type.startswith("string") and _has_nul(value):
+            raise ValueError(f"{name} must not contain a NUL character, got {shown(value)}")
         if self.type == "int":
             value = check_int(name, value, *self.bounds)
         elif self.type == "double":
@@ -89,6 +91,13 @@ class Setting:
         if not self.live:
             parts.append("read-only: fixed at start")
         return "; ".join(parts)
+
+
+def _has_nul(value) -> bool:
+    """Whether a string, or a string in a list, holds a NUL (a ROS string ends there: what was sent
+    would not be what is used)."""
+    items = [value] if isinstance(value, str) else value if isinstance(value, (list, tuple)) else []
+    return any(isinstance(v, str) and "\0" in v for v in items)
 
 
 def check_borders(name: str, value) -> tuple[str, str, str, str]:

@@ -70,6 +70,7 @@ class _Open:
         self.anchor = event.anchor
         self.mapping = isinstance(event, events.MappingStartEvent)
         self.size, self.items, self.key = 1, 0, "?"
+        self.seen: dict[str, int] = {}      # a mapping's keys so far → the line each is on
 
     def where(self) -> str:
         return f".{self.key}" if self.mapping else f"[{self.items}]"
@@ -105,12 +106,21 @@ class _Bounds:
             top = self.open[-1] if self.open else None
             if top is not None and top.mapping and top.items % 2 == 0:    # a key: it names what follows
                 top.key = event.value if len(event.value) <= 60 else event.value[:60] + "…"
+                self._check_unique(top, event)
             self._count(1, event.start_mark)
             self._finish(1)
         elif isinstance(event, events.AliasEvent):
             size = self.sizes.get(event.anchor, 1)
             self._count(size, event.start_mark)
             self._finish(size)
+
+    def _check_unique(self, mapping: _Open, key) -> None:
+        """A key a mapping already has would silently replace the first value: refused, with both
+        lines (a quoted and a plain key of the same text are the same key)."""
+        if key.value in mapping.seen:
+            raise YamlError(f"{self.where(key.start_mark)}: duplicate key {key.value!r} (first on line "
+                            f"{mapping.seen[key.value]}); each key may appear once")
+        mapping.seen[key.value] = key.start_mark.line + 1
 
     def _count(self, values: int, mark) -> None:
         self.total += values

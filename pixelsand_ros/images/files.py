@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import struct
+import zlib
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
@@ -47,9 +49,62 @@ def read_png(path: str | Path, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     """
     with _open_checked(path, max_pixels) as im:
         try:
-            return np.asarray(im.convert("RGBA"), np.uint8).copy()
+            source = im.fp            # (the open file: Pillow lets go of it once decoded)
+            rgba = _as_rgba8(im)      # (what Pillow finds wrong, it says first)
+            if im.format == "PNG" and (missing := png_shortfall(source)) is not None:
+                raise ValueError(missing)
+            return rgba
         except Exception as exc:  # noqa: BLE001 - Pillow raises many kinds
             raise ValueError(f"{shown_path(path)} is not a readable image ({exc})") from None
+
+
+def _as_rgba8(im) -> np.ndarray:
+    """HxWx4 uint8. A 16-bit grey image is scaled to 8 bits (Pillow's convert would clip it:
+    60000 would become 255, not 233)."""
+    if im.mode.startswith("I"):     # I;16, I;16B, I (32-bit grey: taken as 16-bit, as PNG stores it)
+        grey = np.asarray(im).astype(np.int64)
+        eight = ((np.clip(grey, 0, 65535) * 255 + 32767) // 65535).astype(np.uint8)
+        return np.dstack([eight, eight, eight, np.full_like(eight, 255)])
+    return np.asarray(im.convert("RGBA"), np.uint8).copy()
+
+
+#: Adam7's passes: first column and row, and their steps
+_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2))
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+
+
+def png_shortfall(fp) -> str | None:
+    """What a PNG file's pixel data lacks against what its header says, or None when it is whole:
+    Pillow decodes a file whose data ends early as if the missing rows were zero (black, opaque
+    where there is no alpha)."""
+    fp.seek(0)
+    data = fp.read()
+    pos, ihdr, idat = 8, None, []
+    while pos + 8 <= len(data):
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        if kind == b"IHDR":
+            ihdr = data[pos + 8:pos + 8 + length]
+        elif kind == b"IDAT":
+            idat.append(data[pos + 8:pos + 8 + length])
+        elif kind == b"IEND":
+            break
+        pos += 12 + length
+    if ihdr is None or len(ihdr) < 13:
+        return "no PNG header"
+    w, h, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", ihdr[:13])
+    bits = _PNG_CHANNELS.get(colour, 4) * depth
+    passes = _ADAM7 if interlace else ((0, 0, 1, 1),)
+    sizes = [(-(-(w - x0) // dx), -(-(h - y0) // dy)) for x0, y0, dx, dy in passes if w > x0 and h > y0]
+    expected = sum(rows * (1 + (cols * bits + 7) // 8) for cols, rows in sizes)
+    try:   # (at most what the header asks for is inflated: a bomb inflates no further)
+        got = len(zlib.decompressobj().decompress(b"".join(idat), expected))
+    except zlib.error as exc:
+        return f"its pixel data is corrupt ({exc})"
+    if got >= expected:
+        return None
+    row = expected / max(1, h)
+    return (f"its pixel data ends early: {got} of the {expected} bytes its {w}x{h} header needs (about "
+            f"{int(got // row)} of {h} rows)")
 
 
 #: image files are refused beyond this size (an 8192x8192 RGBA image is 256 MiB raw)

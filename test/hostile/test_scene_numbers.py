@@ -8,7 +8,7 @@ import os
 import pytest
 
 from pixelsand_ros.images import builtin, read_png, write_png
-from pixelsand_ros.scenes import SceneError, SceneRunner, parse_scene, read_yaml
+from pixelsand_ros.scenes import SceneError, SceneRunner, load_scene_file, parse_scene, read_yaml
 from pixelsand_ros.simulation import Simulation
 
 
@@ -76,3 +76,18 @@ def test_image_paths_say_what_they_are(tmp_path):
         assert words in str(err.value), (name, str(err.value))
     write_png(tmp_path / "ok.png", builtin("heap", 8, 6))
     assert read_png(tmp_path / "ok.png").shape == (6, 8, 4)
+
+
+@pytest.mark.parametrize("text,first,again", [
+    ("canvas: {width: 64, width: 80}", 1, 1), ("seed: 1\nsliding: true\n\"seed\": 2\n", 1, 3),
+    ("canvas: {width: 64}\ncanvas: {height: 48}\n", 1, 2)])
+def test_a_key_given_twice_is_refused_with_both_lines(tmp_path, text, first, again):
+    """(YAML would keep the last silently: `{width: 64, width: 80}` gave 80)"""
+    path = tmp_path / "twice.yaml"
+    path.write_text(text)
+    with pytest.raises(SceneError, match=f"twice.yaml.*line {again}: .*duplicate key .*first on line {first}"):
+        load_scene_file(path)
+
+
+def test_merge_keys_still_override_what_they_merge():
+    assert read_yaml("a: &base {x: 1, y: 2}\nb:\n  <<: *base\n  x: 3\n")["b"] == {"x": 3, "y": 2}

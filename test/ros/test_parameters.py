@@ -47,6 +47,7 @@ def test_every_default_passes_its_own_check_and_every_row_says_what_it_accepts(n
     ("rate", 0.0), ("rate", math.nan), ("width", 0), ("width", True), ("precision", "half"),
     ("gravity", [0.0]), ("gravity", [0.0, 2e9]), ("borders", ["closed", "lava"]), ("borders", ["open"] * 3),
     ("encoding", "yuv422"), ("seed", -1), ("image", ""), ("explosion_strength", 1e10),
+    ("frame_id", "sand\0box"), ("borders", ["closed", "op\0en"]), ("world_frame", "m\0ap"),
 ])
 def test_bad_values_are_refused_with_what_is_accepted(name, value):
     with pytest.raises(ValueError) as err:
