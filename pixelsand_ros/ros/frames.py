@@ -22,8 +22,10 @@ MAX_QUEUED_EXPLOSIONS = 64
 #: a tick steps for at most this share of a frame period, and never longer than TICK_BUDGET_MAX_S
 TICK_BUDGET_SHARE = 0.8
 TICK_BUDGET_MAX_S = 0.5
-#: a stall longer than this (s) is dropped, not replayed
+#: a stall longer than this (s), or than STALL_PERIODS frame periods where those are longer, is not
+#: replayed: the rest of it is dropped and counted
 MAX_TICK_S = 1.0
+STALL_PERIODS = 2.0
 
 
 class Loader:
@@ -122,7 +124,9 @@ class FrameLoop:
         self.counters["ticks_while_loading"] += int(self.loader.busy)
         failed = self._apply_loaded()
         if not self.paused and elapsed > 0:
-            self.advance(min(elapsed, MAX_TICK_S))
+            due = min(elapsed, max(MAX_TICK_S, STALL_PERIODS / self.param("rate")))
+            self.dropped_s += (elapsed - due) * self.param("time_scale")    # (so simulated + dropped = wall)
+            self.advance(due)
         return failed
 
     def pause(self, on: bool, now: float) -> None:

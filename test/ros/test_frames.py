@@ -36,11 +36,21 @@ def _stepped(loop) -> int:
     return loop.sim.steps + round(loop.dropped_s * 240)
 
 
-def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped(loop):
+def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped_and_counted(loop):
     loop.tick(100.125)
     assert loop.sim.steps > 0 and _stepped(loop) == 30          # 240 steps/s × 0.125 s
-    loop.tick(105.125)                  # a 5 s stall: only MAX_TICK_S of it is due
-    assert _stepped(loop) == 30 + int(240 * MAX_TICK_S)
+    before = loop.sim.steps
+    loop.tick(105.125)                  # a 5 s stall: only MAX_TICK_S of it is stepped, the rest dropped
+    assert loop.sim.steps - before <= int(240 * MAX_TICK_S)
+    assert _stepped(loop) == 30 + 5 * 240                       # simulated + dropped = wall time
+
+
+def test_at_a_low_rate_a_frame_period_is_no_stall_and_the_time_adds_up(loop):
+    """(at 0.1 Hz, 36 of 40 s used to be neither simulated nor counted as dropped)"""
+    loop.param = {"rate": 0.1, "time_scale": 2.0, "max_substeps_per_frame": 1000}.__getitem__
+    for k in range(1, 5):               # 10 s frames: each one's time is due (some of it dropped by the caps)
+        loop.tick(100.0 + 10.0 * k)
+        assert loop.sim.sim_time + loop.dropped_s == pytest.approx(2.0 * 10.0 * k, abs=1 / 240)
 
 
 def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
