@@ -36,7 +36,9 @@ class _Short(reprlib.Repr):
 
     def repr_int(self, x: int, level: int) -> str:
         if x.bit_length() > 128:    # (an int of more than 4300 digits has no repr at all)
-            return f"{'-' if x < 0 else ''}an integer of {int(x.bit_length() * math.log10(2)) + 1} digits"
+            digits = int(x.bit_length() * math.log10(2)) + 1     # (this or one more: bits say too little)
+            digits -= abs(x) < 10 ** (digits - 1)
+            return f"{'-' if x < 0 else ''}an integer of {digits} digits"
         return super().repr_int(x, level)
 
 

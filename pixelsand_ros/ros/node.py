@@ -145,11 +145,13 @@ class PixelSandNode(Node):
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.refusals = Refusals(self.get_logger(), self.counters)
         self._declare_parameters()
+        scene_image = self.scene.image
         self.sim = self._make_simulation()
         try:
             initial = self._decode_image_param(self.p("image"))
-        except ValueError as exc:
-            raise StartupError(f"parameter image: {exc}") from None
+        except ValueError as exc:    # (named as the user gave it: the scene's key, or the parameter)
+            where = (f"scene {self.p('scene')}: image" if self.p("image") == scene_image else "parameter image")
+            raise StartupError(f"{where}: {exc}") from None
         self.sim.load_image(initial)
         self.sim.prepare()    # what the first steps would compile (or load) now, before the first frame
         reliability = (ReliabilityPolicy.BEST_EFFORT if self.p("reliability") == "best_effort"

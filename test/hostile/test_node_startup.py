@@ -54,6 +54,14 @@ def test_a_parameter_the_node_cannot_take_fails_the_start_with_one_line(params, 
     assert word in _one_line(out)
 
 
+def test_a_scene_whose_image_will_not_decode_names_the_scene_key(truncated_png, tmp_path):
+    scene = tmp_path / "cut_scene.yaml"
+    scene.write_text(f"canvas: {{width: 64, height: 48}}\nimage: {truncated_png}\n")
+    status, out = wait_exit(start_node(f"scene:={scene}", name="badimage"))
+    assert status == 1, out
+    assert f"scene {scene}: image:" in _one_line(out) and "parameter image" not in out
+
+
 @pytest.mark.parametrize("args,word", [
     (["-p", "rate:="], "parameter override rule: '-p rate:='"), (["-r", "nonsense"], "remap rule"),
     (["--params-file", "/nonexistent/params.yaml"], "/nonexistent/params.yaml"),
