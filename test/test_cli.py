@@ -50,7 +50,7 @@ def test_render_sheet_puts_frames_side_by_side(tmp_path):
 @pytest.mark.slow
 def test_bench_json(tmp_path):
     res = pixelsand("bench", "--sizes", "32x32", "--steps", "4", "--repeats", "2", "--rounds", "2",
-                    "--first-step-runs", "1", "--json")
+                    "--first-step-runs", "1", "--no-sparse", "--json")    # (sparse_cost: test_sparse_bench_…)
     assert res.returncode == 0, res.stderr
     lines = res.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -63,6 +63,17 @@ def test_bench_json(tmp_path):
     assert data["triad"]["gb_per_s"] > 0 and data["bytes_per_cell_step"] > 0
     assert set(data["cpu_share_of_bound"]) == keys
     assert all(data["first_step"][k] > 0 for k in ("gl_s", "cpu_cold_cache_s", "cpu_warm_cache_s"))
+
+
+@pytest.mark.needs_numba
+@pytest.mark.parametrize("workload", ["falling column", "scattered blasts"])
+def test_sparse_bench_reports_its_cost_share_against_the_target(workload):
+    """bench's sparse workloads (at full HD in `pixelsand bench`) on a small canvas, in this process."""
+    from pixelsand_ros.tools import bench
+    out = bench.sparse_cost(workload, width=160, height=96, steps=8, repeats=1)
+    assert out["workload"] == workload and out["size"] == "160x96"
+    assert 0 < out["pixel_share"] < 1 and out["cost_share"] > 0 and out["dense_ms"] > 0
+    assert out["target"] == pytest.approx(1.5 * out["pixel_share"] + 0.05, abs=1e-3)
 
 
 def test_bad_scene_is_one_clear_line():

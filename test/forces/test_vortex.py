@@ -126,3 +126,27 @@ def test_a_scene_file_takes_it_and_refuses_bad_values():
         entry = {"kind": "vortex", "strength": 300, **bad}
         with pytest.raises(SceneError, match=says):
             parse_scene({"canvas": {"width": 64, "height": 48}, "forces": [entry]}, "test")
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("backend", ["gl", "cpu"])
+def test_leaving_out_settled_sand_never_changes_what_it_does(backend, precision, closing):
+    """A vortex over a resting heap, with and without skipping: the same bytes (its record is
+    what a settled region's fixed point depends on, settling.py)."""
+    img = _ring()
+    img[80:, :] = (120, 90, 40, 255)          # a floor of sand that rests under gravity
+    sims = []
+    for skip in (True, False):
+        cfg = SimConfig(width=W, height=H, gravity=(0.0, 200.0), backend=backend, precision=precision,
+                        sliding=True, resting=True, skip_idle=skip,
+                        forces=(Vortex(300.0, center=(0.5, 0.35), radius=0.3, pull=0.5, start=0.2),))
+        sims.append(closing(Simulation(cfg)))
+        sims[-1].load_image(img)
+    for _ in range(4):
+        for sim in sims:
+            sim.step(60)
+        on, off = sims
+        assert on.read_image().tobytes() == off.read_image().tobytes()
+        assert on.read_speed().tobytes() == off.read_speed().tobytes()
+    if precision == "float":    # (in rgba8 it acts in kicks: its record changes, so every step runs)
+        assert sims[0].active_fraction() < 1.0, "nothing was left out: the comparison is empty"
