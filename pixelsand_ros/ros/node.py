@@ -144,6 +144,7 @@ class PixelSandNode(Node):
             raise StartupError(str(exc)) from None
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.refusals = Refusals(self.get_logger(), self.counters)
+        self._world_key, self._world = None, None    # world(): the placement, made again when it changes
         self._declare_parameters()
         scene_image = self.scene.image
         self.sim = self._make_simulation()
@@ -212,7 +213,7 @@ class PixelSandNode(Node):
         if not frame:
             return None
         key = (frame, self.p("resolution"), tuple(self.p("origin")))
-        if getattr(self, "_world_key", None) != key:    # (made again only when a parameter changed)
+        if self._world_key != key:
             self._world_key = key
             self._world = World(frame, key[1], key[2], self.sim.width, self.sim.height)
         return self._world

@@ -40,6 +40,12 @@ def _sim(backend, precision="float", **vortex):
     return sim
 
 
+def _assert_same(a, b, maps=("image", "speed", "move")):
+    """The two simulations' states are the same bytes, map by map."""
+    for name in maps:
+        assert getattr(a, f"read_{name}")().tobytes() == getattr(b, f"read_{name}")().tobytes(), name
+
+
 def _angular_momentum(sim):
     """Sum over particles of (r × v)_z on screen (y down: counter-clockwise is negative)."""
     ys, xs = np.nonzero(sim.read_image()[..., 3])
@@ -109,10 +115,7 @@ def test_backends_agree_with_the_reference_bit_for_bit(backend, precision, closi
     for _ in range(3):
         for sim in sims:
             sim.step(40)
-        got, ref = sims
-        assert got.read_image().tobytes() == ref.read_image().tobytes()
-        assert got.read_speed().tobytes() == ref.read_speed().tobytes()
-        assert got.read_move().tobytes() == ref.read_move().tobytes()
+        _assert_same(*sims)
 
 
 def test_a_scene_file_takes_it_and_refuses_bad_values():
@@ -145,8 +148,6 @@ def test_leaving_out_settled_sand_never_changes_what_it_does(backend, precision,
     for _ in range(4):
         for sim in sims:
             sim.step(60)
-        on, off = sims
-        assert on.read_image().tobytes() == off.read_image().tobytes()
-        assert on.read_speed().tobytes() == off.read_speed().tobytes()
+        _assert_same(*sims, maps=("image", "speed"))
     if precision == "float":    # (in rgba8 it acts in kicks: its record changes, so every step runs)
         assert sims[0].active_fraction() < 1.0, "nothing was left out: the comparison is empty"
