@@ -90,3 +90,17 @@ def check_buffer(what: str, buffer, sizes: dict[str, int], pixels: int) -> None:
     if view.readonly or view.nbytes != want:
         raise ValueError(f"buffer must be writable and hold exactly {want} bytes for {what}, "
                          f"got {view.nbytes}{' read-only' if view.readonly else ''}")
+
+
+def check_walls(mask, height: int, width: int, walled: bool) -> np.ndarray:
+    """Wall cells: an HxW bool array (or 0/1 integers), on a simulation made with the wall rule."""
+    if not walled:
+        raise ValueError("set_walls needs the wall rule compiled in: make the simulation with "
+                         "SimConfig(walls=True) (a scene with walls: has it)")
+    want = (height, width)
+    if not isinstance(mask, np.ndarray) or mask.shape != want:
+        raise ValueError(f"walls must be a numpy array of shape {want} (height, width), got "
+                         f"{getattr(mask, 'shape', type(mask).__name__)}")
+    if mask.dtype != bool and not (mask.dtype.kind in "iu" and np.isin(mask, (0, 1)).all()):
+        raise ValueError(f"walls must be bool (or integers 0 and 1), got dtype {mask.dtype}")
+    return np.ascontiguousarray(mask, bool).copy()

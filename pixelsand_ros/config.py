@@ -171,6 +171,12 @@ class SimConfig:
                                     "supports take every speed it is given. Resting particles are solid, so a "
                                     "settled pile is a fixed point until something pushes it; explosions wake what "
                                     "they push; particles a force holds (the hold phase) rest.")
+    walls: bool = setting(False, "bool", "the wall rule: cells set as walls block sand", live=False, param=False,
+                          details="Compiles in the rule for walls inside the canvas (Simulation.set_walls, a "
+                                  "scene's walls: image, the node's ~/walls map); a scene with walls: sets it. A "
+                                  "speed component into a wall cell is taken as a closed border takes it, except "
+                                  "that with sliding, where a cell 45° off it is free (a slope), the move is blocked "
+                                  "and slides as off a particle. Walls are not particles and never move.")
     skip_idle: bool = setting(True, "bool", "leave out what cannot change (never changes the result)", live=False,
                               param=False,
                               details="GL and CPU backends: run the step only where a particle that is not resting "

@@ -30,3 +30,22 @@ class SpeedLines:
         faded = (self._shown.astype(np.float32) * np.float32(self.fade)).astype(np.uint8)
         self._shown = np.where(rgba[..., 3:4] > 0, rgba, faded)
         return self._shown
+
+
+class WallPaint:
+    """Walls drawn into a shown frame in one RGBA colour (alpha 0: not drawn). The walls are no
+    particles: the canvas has nothing there, and this is the only place they are seen."""
+
+    def __init__(self) -> None:
+        self.cells = np.zeros(0, np.int64)     # flat indices of the wall cells
+        self.word = np.uint32(0)
+
+    def set(self, walls: np.ndarray | None, color) -> None:
+        """The walls (HxW bool, or None) and their colour (r, g, b, a, each 0-255)."""
+        self.cells = np.zeros(0, np.int64) if walls is None or color[3] == 0 else np.flatnonzero(walls)
+        self.word = np.frombuffer(bytes(int(c) for c in color), np.uint32)[0]
+
+    def apply(self, frame) -> None:
+        """Draw them into an RGBA8 frame in place: an HxWx4 uint8 array or its bytes (a message's data)."""
+        if self.cells.size:
+            np.frombuffer(frame, np.uint32).reshape(-1)[self.cells] = self.word

@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from . import arguments
+from . import arguments, walls
 from .backends import Explosion
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
@@ -71,6 +71,8 @@ class Simulation:
         self._handover = Handover(self._config, background_compile)
         self._timeline = Timeline(self._config)
         self._step_cost: float | None = None   # wall seconds per step, last measured (advance with a deadline)
+        self._walls = np.zeros((self.height, self.width), bool) if self._config.walls else None
+        self._displaced = 0
 
     @property
     def _backend(self):
@@ -174,8 +176,44 @@ class Simulation:
         """
         arguments.check_image(rgba, self.height, self.width)
         speed = arguments.check_speed(speed, rgba, self._config.max_speed)
+        if self._walls is not None:
+            walls.check_room(rgba[..., 3] > 0, self._walls)
         self._backend.load(rgba, speed)
         self._timeline.restart()
+        self._place_walls(self._walls)
+
+    # -- walls -----------------------------------------------------------------
+    @property
+    def walls(self) -> np.ndarray | None:
+        """The wall cells, HxW bool, row 0 on top (a copy); None without the wall rule
+        (``SimConfig(walls=True)``)."""
+        return None if self._walls is None else self._walls.copy()
+
+    @property
+    def displaced(self) -> int:
+        """Particles moved off cells that became walls (by set_walls, or by a load or a shift that
+        put sand on walls) since construction: moved, never lost."""
+        return self._displaced
+
+    def set_walls(self, mask: np.ndarray) -> int:
+        """Make the cells of ``mask`` (HxW bool, row 0 on top) the walls, in place of those before.
+
+        Walls block sand as a closed border does, never move and are no particles; a removed
+        wall frees its cells. Sand on a cell that becomes a wall moves to the nearest free cells,
+        at rest. Needs ``SimConfig(walls=True)``. Returns how many particles moved; ValueError,
+        and nothing changes, for a mask of the wrong shape or one that leaves no room for the
+        sand it covers."""
+        mask = arguments.check_walls(mask, self.height, self.width, self._config.walls)
+        walls.check_room(self.read_image()[..., 3] > 0, mask)
+        return self._place_walls(mask)
+
+    def _place_walls(self, mask: np.ndarray | None) -> int:
+        if mask is None:
+            return 0
+        moved = walls.place(self._backend, mask)
+        self._walls = mask
+        self._displaced += moved
+        return moved
 
     def explode(self, x: float, y: float, strength: float, radius: float) -> None:
         """Queue an explosion for the next step.
@@ -195,13 +233,16 @@ class Simulation:
         """Scroll the whole state by (dx, dy) pixels (x right, y down); what
         leaves one side re-enters on the other."""
         self._backend.shift(*arguments.check_shift(dx, dy))
+        self._place_walls(self._walls)    # the walls stay where they are: sand shifted onto them moves off
 
     def stamp(self, rgba: np.ndarray, x: int = 0, y: int = 0, speed: Sequence[float] = (0.0, 0.0)) -> int:
         """Stamp an image into the canvas with its top-left pixel at (x, y):
         its opaque pixels become particles moving at ``speed`` (px/s, at rest
         by default) where the canvas is empty (filled pixels keep theirs; what
-        falls outside the canvas is dropped). Returns how many were placed."""
+        falls outside the canvas, or on a wall, is dropped). Returns how many were placed."""
         x, y, velocity = arguments.check_stamp(rgba, x, y, speed, self._config.max_speed)
+        if self._walls is not None:
+            rgba = walls.off_walls(rgba, x, y, self._walls)
         return self._backend.stamp(rgba, x, y, velocity)
 
     # -- stepping --------------------------------------------------------------

@@ -45,21 +45,48 @@ int pixel_coin(ivec2 p) {
 
 #include_forces
 
+#ifdef WALLS    // wall cells (SimConfig.walls): 0 off the canvas, as imageLoad gives there
+layout(binding = B_WALLS, r8ui) readonly uniform uimage2D u_walls;
+bool wall_at(ivec2 q) { return imageLoad(u_walls, q).r != 0u; }
+// a diagonal move d from p that would pass between two wall cells (the reference's _squeezed)
+bool squeezed(ivec2 p, ivec2 d) { return d.x != 0 && d.y != 0 && wall_at(p + ivec2(d.x, 0)) && wall_at(p + ivec2(0, d.y)); }
+#endif
+
 #ifdef SLIDING
 
-// occupancy at the start of the previous step (the reference's _slide says why)
-bool empty_before(ivec2 q) { return inside(q) && imageLoad(PREV_CODES, q).r == 0u; }
+// whether the move d from p finds its pixel free: on the canvas, empty at the start of the previous
+// step (the reference's _slide says why), no wall and not between two (the reference's _open)
+bool open_step(ivec2 p, ivec2 d) {
+    ivec2 q = p + d;
+#ifdef WALLS
+    if (wall_at(q) || squeezed(p, d)) return false;
+#endif
+    return inside(q) && imageLoad(PREV_CODES, q).r == 0u;
+}
 
 // granular sliding: a unit move in ring direction k blocked by a particle turns by 45° to a free
 // neighbouring direction, k + SLIDE_TURN first where the coin is 1, k - SLIDE_TURN first where it is 0
 uint slide(ivec2 p, ivec2 step, uint code) {
-    if (code >= 8u || empty_before(p + step)) return code;
+    if (code >= 8u || open_step(p, step)) return code;
     int turn = pixel_coin(p) == 1 ? SLIDE_TURN : -SLIDE_TURN;
     for (int i = 0; i < 2; ++i) {
         uint k = uint(int(code) + (i == 0 ? turn : -turn)) & 7u;
-        if (empty_before(p + RING[k])) return k;
+        if (open_step(p, RING[k])) return k;
     }
     return code;
+}
+#endif
+
+#ifdef WALLS
+// whether a wall cell at p + d (d a unit axis step) takes the speed component into it, as a closed
+// border does; with sliding, not where a move 45° off d is open: the move is blocked and slides
+bool wall_takes(ivec2 p, ivec2 d) {
+    if (!wall_at(p + d)) return false;
+#ifdef SLIDING
+    ivec2 across = ivec2(d.y, d.x);
+    if (open_step(p, d + across) || open_step(p, d - across)) return false;
+#endif
+    return true;
 }
 #endif
 
@@ -87,7 +114,7 @@ bool supported(ivec2 p, ivec2 d) {
     if (!rested_before(p + d)) return false;
 #ifdef SLIDING
     ivec2 across = ivec2(d.y, d.x);
-    if (empty_before(p + d + across) || empty_before(p + d - across)) return false;
+    if (open_step(p, d + across) || open_step(p, d - across)) return false;
 #endif
     return true;
 }
@@ -102,11 +129,17 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     FORCES_MULTIPLY
     v = v + u_gravity;
     FORCES_ADD
-    bool pushed = false;     // a closed wall or (REST) a resting particle took a speed component
+    bool pushed = false;     // a closed border, a wall cell or (REST) a resting particle took a speed component
     v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);
     v.x = wall(v.x, p.x == u_size.x - 1 && v.x > SCALAR(0), u_borders.y, pushed);
     v.y = wall(v.y, p.y == 0 && v.y < SCALAR(0), u_borders.z, pushed);
     v.y = wall(v.y, p.y == u_size.y - 1 && v.y > SCALAR(0), u_borders.w, pushed);
+#ifdef WALLS
+    bool wall_x = v.x != SCALAR(0) && wall_takes(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
+    bool wall_y = v.y != SCALAR(0) && wall_takes(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
+    if (wall_x) { v.x = SCALAR(0); pushed = true; }
+    if (wall_y) { v.y = SCALAR(0); pushed = true; }
+#endif
 #ifdef REST
     bool sup_y = v.y != SCALAR(0) && supported(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
     bool sup_x = v.x != SCALAR(0) && supported(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
@@ -143,6 +176,9 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     }
 #ifdef SLIDING
     code = slide(p, step, code);
+#endif
+#ifdef WALLS
+    if (code < 8u && (wall_at(p + RING[code]) || squeezed(p, RING[code]))) code = NONE;    // (it did not slide)
 #endif
     s = SVEC4(v, mx, my);
 #ifdef REST

@@ -21,6 +21,7 @@ class Case:
     speed: np.ndarray | None = None
     explosions: dict = field(default_factory=dict)   # step -> [(x, y, strength, radius)]
     closed: bool = True
+    walls: np.ndarray | None = None    # wall cells (SimConfig.walls), set after the load
 
     def shifted(self, steps: int) -> "Case":
         """The same case with its explosion schedule counted from ``steps`` on
@@ -30,9 +31,11 @@ class Case:
     def build(self, backend: str, precision: str, **extra) -> Simulation:
         h, w = self.mask.shape
         cfg = SimConfig(width=w, height=h, backend=backend, precision=precision,
-                        **{"seed": 7, **self.config, **extra})
+                        **{"seed": 7, **self.config, **extra, **({"walls": True} if self.walls is not None else {})})
         sim = Simulation(cfg)
         sim.load_image(unique_colours(self.mask), self.speed)
+        if self.walls is not None:
+            sim.set_walls(self.walls)
         return sim
 
 
@@ -114,9 +117,31 @@ def borders_case(kind: str, w=32, h=28) -> Case:
                 speed, closed=kind != "open")
 
 
+def wall_cells(w: int, h: int) -> np.ndarray:
+    """Walls of every shape the rule meets: a shelf, a line on the diagonal (one pixel thick: sand
+    must not slip between its cells), a shallow slope, a block and a one-pixel post."""
+    y, x = _rows(h, w)
+    walls = (y == h // 2) & (x >= 2) & (x < w // 2)
+    walls |= (x + y == w + h // 3) & (y > h // 3) & (y < h - 2)
+    walls |= (y == h - 4 - (x - w // 4) // 2) & (x > 3) & (x < w // 2)
+    walls |= (x >= w // 2) & (x < w // 2 + 4) & (y >= 6) & (y < 10)
+    walls[h // 4, w - 6] = True
+    return walls
+
+
+def walled_heap(w=64, h=48, **config) -> Case:
+    """Sand falling onto walls of every shape (wall_cells), some of it set on by the walls (it
+    moves off), blown up at step 120 and falling again."""
+    rng = np.random.default_rng(4)
+    y, x = _rows(h, w)
+    mask = (rng.random((h, w)) < 0.7) & (y < h // 3) & (x > 4)
+    return Case("walled_heap", mask, {"sliding": True, "resting": True, **config},
+                explosions={120: [(w * 0.3, h * 0.45, 700.0, 12.0)]}, walls=wall_cells(w, h))
+
+
 INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
-                   borders_case("closed"), borders_case("bounce"), borders_case("open")]
+                   borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap()]
 
 
 class InvariantChecker:

@@ -12,13 +12,12 @@ from typing import Generic, Protocol
 import pytest
 
 from pixelsand_ros.backends import Backend, StepBatch
-from pixelsand_ros.backends.interface import Resumable
 
 PACKAGE = Path(__file__).resolve().parents[1] / "pixelsand_ros"
 #: top to bottom; a module may import from its own layer and the ones below it
 LAYERS = [
     ("ros", "cli", "tools"),
-    ("simulation", "arguments", "handover", "timeline", "world", "scenes", "display"),
+    ("simulation", "arguments", "handover", "timeline", "world", "walls", "scenes", "display"),
     ("backends",),
     ("config",),
     ("forces",),
@@ -104,25 +103,16 @@ def _parameters(signature: inspect.Signature) -> list[str]:
 def test_every_backend_implements_the_protocol_with_its_signatures(cls):
     """Structurally: no backend inherits the protocol (whose empty bodies would stand in for a
     missing method), and each defines every method with the protocol's parameters."""
-    assert Backend not in cls.__mro__ and Resumable not in cls.__mro__
-    protocols = [Backend] + ([Resumable] if hasattr(cls, "import_state") else [])
-    for protocol in protocols:
-        _, methods = _protocol_members(protocol)
-        assert {"load", "run", "read_color", "stamp", "close", "export_state"} <= set(methods)
-        for name, want in methods.items():
-            got = getattr(cls, name, None)
-            assert callable(got), f"{cls.__name__} lacks {protocol.__name__}.{name}"
-            assert _parameters(inspect.signature(got)) == _parameters(want), \
-                f"{cls.__name__}.{name}{inspect.signature(got)} is not {protocol.__name__}.{name}{want}"
+    assert Backend not in cls.__mro__
+    _, methods = _protocol_members(Backend)
+    assert {"load", "run", "read_color", "stamp", "close", "export_state", "import_state", "set_walls"} <= set(methods)
+    for name, want in methods.items():
+        got = getattr(cls, name, None)
+        assert callable(got), f"{cls.__name__} lacks Backend.{name}"
+        assert _parameters(inspect.signature(got)) == _parameters(want), \
+            f"{cls.__name__}.{name}{inspect.signature(got)} is not Backend.{name}{want}"
     run = inspect.signature(cls.run).parameters["steps"].annotation
     assert run in ("StepBatch", StepBatch), f"{cls.__name__}.run takes {run}, not a StepBatch"
-
-
-def test_the_array_backends_take_another_backends_state():
-    from pixelsand_ros.backends.reference import NumpyBackend
-    assert hasattr(NumpyBackend, "import_state")
-    from pixelsand_ros.backends.gl import GLBackend
-    assert not hasattr(GLBackend, "import_state"), "GL would then be a hand-over target: say so in Resumable"
 
 
 @pytest.mark.parametrize("backend", ["gl", "cpu", "numpy"])

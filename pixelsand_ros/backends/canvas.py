@@ -173,6 +173,8 @@ class ArrayCanvas:
         self.intent = np.full((h, w), NONE, intent_dtype)
         self.delete = np.full((h, w), NONE, intent_dtype)
         self.gone = 0
+        #: HxW bool wall cells (SimConfig.walls; None without the wall rule)
+        self.walls = np.zeros((h, w), bool) if cfg.walls else None
         self.families = active_families(cfg.forces)
         #: each layered family's static HxWx4 fields, by its name (Family.layered)
         self.layers = {family.name: family.field_layers(members, w, h, cfg.seed)
@@ -188,9 +190,14 @@ class ArrayCanvas:
         self.intent.fill(NONE)
         self.delete.fill(NONE)
 
+    def set_walls(self, mask: np.ndarray) -> None:
+        """The wall cells, HxW bool (none of them holds sand: the simulation moved it first)."""
+        self.walls = np.array(mask, bool, order="C")
+
     def export_state(self) -> State:
         return State(self.color.copy(), self.vel.copy(), self.move.copy(), self.prev_filled.copy(),
-                     self.prev_rest.copy(), self.read_intent(), self.read_delete(), self.gone)
+                     self.prev_rest.copy(), self.read_intent(), self.read_delete(), self.gone,
+                     None if self.walls is None else self.walls.copy())
 
     def import_state(self, state: State) -> None:
         """Go on from another backend's state (Backend.export_state) as if it had run here."""
@@ -200,6 +207,8 @@ class ArrayCanvas:
         self.prev_filled, self.prev_rest = state.filled_before.copy(), state.rest_before.copy()
         self.intent[:], self.delete[:] = state.intent, state.delete
         self.gone = state.gone
+        if self.walls is not None and state.walls is not None:
+            self.set_walls(state.walls)
 
     def read_color(self) -> np.ndarray:
         return self.color.copy()
@@ -246,7 +255,8 @@ class ArrayCanvas:
         np.copyto(np.frombuffer(buffer, data.dtype).reshape(data.shape), data)
 
     def memory_bytes(self) -> int:
-        return sum(a.nbytes for a in (self.color, self.vel, self.move, self.intent, self.delete))
+        walls = () if self.walls is None else (self.walls,)
+        return sum(a.nbytes for a in (self.color, self.vel, self.move, self.intent, self.delete, *walls))
 
     def sync(self) -> None:
         """Steps run when called: nothing to wait for."""

@@ -88,6 +88,7 @@ class State:
     intent: np.ndarray         # HxW uint8: the last step's intents (a debug map)
     delete: np.ndarray         # HxW uint8: the last step's delete signals (a debug map)
     gone: int                  # particles that have left through open sides
+    walls: np.ndarray | None = None    # HxW bool wall cells (SimConfig.walls), None without the wall rule
 
 
 @runtime_checkable
@@ -144,7 +145,15 @@ class Backend(Protocol):
         """``image``, ``speed`` or ``speed_color`` straight into a buffer of the right size."""
 
     def export_state(self) -> State:
-        """The whole state, for another backend to go on from (the array backends ``import_state`` it)."""
+        """The whole state, for another backend to go on from (:meth:`import_state`)."""
+
+    def import_state(self, state: State) -> None:
+        """Go on from ``state`` (another backend's :meth:`export_state`, or one an edit of the
+        simulation changed: walls moving sand) as if it had run here."""
+
+    def set_walls(self, mask: np.ndarray) -> None:
+        """The wall cells (SimConfig.walls), HxW bool; none of them holds sand (the simulation
+        moves it first, with :meth:`import_state`)."""
 
     def particle_count(self) -> int: ...
 
@@ -161,12 +170,3 @@ class Backend(Protocol):
 
     def close(self) -> None:
         """Release what it holds (GL objects, threads)."""
-
-
-@runtime_checkable
-class Resumable(Backend, Protocol):
-    """A backend that can go on from another's state: the array backends, the targets of the
-    hand-over from a backend that ran while the CPU step compiled."""
-
-    def import_state(self, state: State) -> None:
-        """Go on from ``state`` (another backend's :meth:`Backend.export_state`) as if it had run here."""

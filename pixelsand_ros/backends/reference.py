@@ -92,6 +92,8 @@ class NumpyBackend(ArrayCanvas):
             axis[edge] = np.where(out, a.reflect(strip, factor), strip)
             if kind == CLOSED:
                 pushed[edge] |= out
+        if self.walls is not None:
+            vx, vy = self._wall_cells(vx, vy, pushed)
         if self.cfg.resting:
             vx, vy = self._support(vx, vy, pushed)
         vx, vy = a.clamp(vx, vy)
@@ -110,19 +112,52 @@ class NumpyBackend(ArrayCanvas):
             vx, vy = np.where(rest, a.zero, vx), np.where(rest, a.zero, vy)
         return before, (np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)), rest
 
+    def _squeezed(self, dx: int, dy: int):
+        """Where a diagonal move (dx, dy) would pass between two wall cells (the pixels beside it
+        on both axes): it is blocked, so nothing slips through a wall one pixel thick drawn on the
+        diagonal. False for an axis move, or without walls."""
+        if self.walls is None or dx == 0 or dy == 0:
+            return np.False_
+        return neighbour(self.walls, dx, 0, False) & neighbour(self.walls, 0, dy, False)
+
+    def _open(self, dx: int, dy: int) -> np.ndarray:
+        """Where a move (dx, dy) finds its pixel free for sliding and the supports: on the canvas,
+        empty at the start of the previous step, no wall, and not squeezed between two walls."""
+        free = ~self.prev_filled if self.walls is None else ~(self.prev_filled | self.walls)
+        return neighbour(free, dx, dy, False) & ~self._squeezed(dx, dy)
+
+    def _wall_cells(self, vx, vy, pushed):
+        """Walls inside the canvas: a speed component into a wall cell next to the particle is
+        taken as a closed border takes it, except that with sliding, where a move 45° off it is
+        open, the move is left to be blocked and slide (a slope sheds sand as a heap does). Marks
+        ``pushed`` where it acts."""
+        zero, taken = self.arith.zero, []
+        for v, axis in ((vx, (1, 0)), (vy, (0, 1))):
+            hit_any = np.zeros_like(pushed)
+            for sign, moving in ((1, v > 0), (-1, v < 0)):
+                dx, dy = axis[0] * sign, axis[1] * sign
+                hit = moving & neighbour(self.walls, dx, dy, False)
+                if self.cfg.sliding:
+                    hit &= ~self._open(dx + dy, dy + dx) & ~self._open(dx - dy, dy - dx)
+                hit_any |= hit
+            taken.append(hit_any)
+        wall_x, wall_y = taken
+        pushed |= wall_x | wall_y
+        return np.where(wall_x, zero, vx), np.where(wall_y, zero, vy)
+
     def _support(self, vx, vy, pushed):
         """The rest rule's support: a speed component into a particle that rested
         in the previous step is taken away, where sliding would find neither of
         the two directions 45° off it free either. Marks ``pushed`` where it acts."""
-        zero, solid, filled = self.arith.zero, self.prev_rest, self.prev_filled
+        zero, solid = self.arith.zero, self.prev_rest
         supported = []
         for v, axis in ((vx, (1, 0)), (vy, (0, 1))):
             held_any = np.zeros_like(pushed)
             for sign, moving in ((1, v > 0), (-1, v < 0)):
                 dx, dy = axis[0] * sign, axis[1] * sign
                 held = moving & neighbour(solid, dx, dy, False)
-                if self.cfg.sliding:    # off the canvas counts as occupied, as in _slide
-                    held &= neighbour(filled, dx + dy, dy + dx, True) & neighbour(filled, dx - dy, dy - dx, True)
+                if self.cfg.sliding:    # (off the canvas is not open, as in _slide)
+                    held &= ~self._open(dx + dy, dy + dx) & ~self._open(dx - dy, dy - dx)
                 held_any |= held
             supported.append(held_any)
         sup_x, sup_y = supported
@@ -171,24 +206,28 @@ class NumpyBackend(ArrayCanvas):
         intent = _MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
         intent = np.where(outside, np.where(blocked, NONE, LEAVE), intent)
         if self.cfg.sliding:
-            intent = self._slide(p, self.prev_filled, intent, ix, iy)
+            intent = self._slide(p, intent)
+        if self.walls is not None:    # a move into a wall or between two (that did not slide) is blocked
+            for k, (dx, dy) in enumerate(RING):
+                into = neighbour(self.walls, dx, dy, False) | self._squeezed(dx, dy)
+                intent = np.where((intent == k) & into, NONE, intent)
         self.intent = intent
         return mx, my, intent
 
-    def _slide(self, p: StepParams, filled, intent, ix, iy):
-        """A unit move blocked by a particle turns by 45° to a free neighbouring
-        direction of the ring: k + SLIDE_TURN first where the per-pixel coin is
-        1, k - SLIDE_TURN first where it is 0 (model.SLIDE_TURN).
+    def _slide(self, p: StepParams, intent):
+        """A unit move that is not open (:meth:`_open`: blocked by a particle or a wall) turns by
+        45° to an open neighbouring direction of the ring: k + SLIDE_TURN first where the
+        per-pixel coin is 1, k - SLIDE_TURN first where it is 0 (model.SLIDE_TURN).
 
-        ``filled`` is the occupancy at the start of the previous step (of this
-        one right after a load): the GL step folds the intent phase into the
-        previous step's last pass, where only that occupancy is complete. A
-        slide into a pixel filled since is blocked like any move."""
+        The occupancy it looks at is the one at the start of the previous step (of this one right
+        after a load): the GL step folds the intent phase into the previous step's last pass,
+        where only that occupancy is complete. A slide into a pixel filled since is blocked like
+        any move."""
         turn = np.where(pixel_coin(self.xs, self.ys, p.salt) == 1, SLIDE_TURN, -SLIDE_TURN)
-        free = [neighbour(~filled, dx, dy, False) for dx, dy in RING]    # (off the canvas is not free)
+        free = [self._open(dx, dy) for dx, dy in RING]
         result = intent.copy()
-        for k, (dx, dy) in enumerate(RING):
-            blocked = (intent == k) & neighbour(filled, dx, dy, False)
+        for k in range(8):
+            blocked = (intent == k) & ~free[k]
             first, second = (k + turn) % 8, (k - turn) % 8
             free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
             free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])

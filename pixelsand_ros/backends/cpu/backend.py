@@ -84,7 +84,8 @@ class CompiledBackend(ArrayCanvas):
                      Floats(max2=c.max2, target=c.clamp_target, half_dt=c.half_dt, rest2=c.rest2))
         # a configuration with no force family has no force phase: the sweep adds gravity itself
         self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
-                             holding=any("hold" in family.phases for family, _ in self.families))
+                             holding=any("hold" in family.phases for family, _ in self.families),
+                             walled=cfg.walls, walls=self._wall_array())
         #: each family's static fields stacked (its pack's layers; none but a layered family's)
         self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
@@ -103,6 +104,14 @@ class CompiledBackend(ArrayCanvas):
         self.cells = C.make_cells(w, h)
         self._settled_under = None
         self.set_threads(threads)
+
+    def _wall_array(self) -> np.ndarray:
+        return self.walls if self.walls is not None else np.zeros((1, 1), bool)
+
+    def set_walls(self, mask: np.ndarray) -> None:
+        super().set_walls(mask)
+        self.rules = self.rules._replace(walls=self._wall_array())
+        C.touch_all(self.cells)
 
     def set_threads(self, threads: int) -> None:
         """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""

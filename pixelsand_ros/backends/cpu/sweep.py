@@ -7,7 +7,7 @@ families; with gravity alone the sweep adds gravity itself. The sweep is
 pipelined, with three stages per row:
 
 finish
-    gravity (without a force phase), walls, the rest rule, the clamp,
+    gravity (without a force phase), the borders, wall cells, the rest rule, the clamp,
     holding, the move accumulator (from the speeds before and after the
     forces) and the intent (with sliding) of every particle: the rest of the
     reference's ``_forces``, its ``_support``, ``_intent`` and ``_slide``;
@@ -135,11 +135,13 @@ class Rules(NamedTuple):
     resting: bool
     gravity_in_sweep: bool    # there is no force phase: the sweep adds gravity (Steps.gravity) itself
     holding: bool             # a force may hold particles: the force phase marked them in ``held``
+    walled: bool              # the wall rule (SimConfig.walls)
+    walls: np.ndarray         # HxW bool: the wall cells (1x1, never read, without the wall rule)
 
 
 @jit(inner=True)
-def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
-    """The speed after the walls the particle touches (their kinds: left, right, top, bottom), and
+def borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
+    """The speed after the canvas's sides the particle touches (their kinds: left, right, top, bottom), and
     whether a closed one took some of it."""
     pushed = False
     for side in range(4):
@@ -156,6 +158,33 @@ def walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
                 vy = a
             pushed = pushed or kind == CLOSED
     return vx, vy, pushed
+
+
+@jit(inline=True, counted=False)
+def open_step(filled, walls, walled, x, y, dx, dy):
+    """Whether the move (dx, dy) from (x, y) finds its pixel free for sliding and the supports: on
+    the canvas, empty at the start of the previous step, no wall, and not between two wall cells
+    (a diagonal whose pixels beside it on both axes are walls): the reference's ``_open``."""
+    h, w = filled.shape
+    tx, ty = x + dx, y + dy
+    if tx < 0 or tx >= w or ty < 0 or ty >= h or filled[ty, tx]:
+        return False
+    return not (walled and (walls[ty, tx] or (dx != 0 and dy != 0 and walls[y, tx] and walls[ty, x])))
+
+
+@jit(inline=True, counted=False)
+def wall_takes(walls, filled, x, y, dx, dy, sliding):
+    """Whether a wall cell at (x + dx, y + dy) (d a unit axis step) takes the speed component into
+    it: the reference's ``_wall_cells``. With sliding, not where a move 45° off d is open."""
+    h, w = walls.shape
+    qx, qy = x + dx, y + dy
+    if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
+        return False
+    if sliding:
+        for s in (1, -1):
+            if open_step(filled, walls, True, x, y, dx + s * dy, dy + s * dx):
+                return False
+    return True
 
 
 @jit(inner=True, counted=False)
@@ -187,7 +216,7 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
 # into sweep_band: a call per row that passes arrays would count their references.
 @jit(inline=True, counted=False)
 def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells):
-    """The finish of row y (``own``: one of the band's rows, not its halo): walls, the rest rule,
+    """The finish of row y (``own``: one of the band's rows, not its halo): borders, wall cells, the rest rule,
     the clamp, holding, the move accumulator and the intent (with sliding) of every particle that
     runs; the row's spans of cells found once for its three stages."""
     color32, speed, move, filled_in, rest_in = src.color32, src.speed, src.move, src.filled, src.rest
@@ -233,6 +262,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
                 rest_row[x] = rest_in[y, x]
                 intent_row[x] = NONE
     sliding, resting, gravity, holding = rules.sliding, rules.resting, rules.gravity_in_sweep, rules.holding
+    walled, walls = rules.walled, rules.walls
     gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
     salt, bounce = steps.salt[k], steps.bounce[k]
@@ -247,20 +277,28 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         mvx, mvy = move[y, x, 0], move[y, x, 1]
         pushed = False
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
-            vx, vy, pushed = walls(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
+            vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
+        if walled:
+            wall_x = vx != 0 and wall_takes(walls, filled_in, x, y, 1 if vx > 0 else -1, 0, sliding)
+            wall_y = vy != 0 and wall_takes(walls, filled_in, x, y, 0, 1 if vy > 0 else -1, sliding)
+            pushed = pushed or wall_x or wall_y
+            if wall_x:
+                vx = z
+            if wall_y:
+                vy = z
         if resting:    # the support: what points into a particle that rested last step is taken,
             # where sliding would find neither direction 45° off it free either (off the canvas
             # counts as full)
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or ((x + 1 >= w or filled_in[y + dy, x + 1])
-                                                     and (x - 1 < 0 or filled_in[y + dy, x - 1]))
+                    sup_y = sup_y or not sliding or (not open_step(filled_in, walls, walled, x, y, 1, dy)
+                                                     and not open_step(filled_in, walls, walled, x, y, -1, dy))
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or ((y + 1 >= h or filled_in[y + 1, x + dx])
-                                                     and (y - 1 < 0 or filled_in[y - 1, x + dx]))
+                    sup_x = sup_x or not sliding or (not open_step(filled_in, walls, walled, x, y, dx, 1)
+                                                     and not open_step(filled_in, walls, walled, x, y, dx, -1))
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
@@ -289,14 +327,17 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             intent[x] = NONE if blocked else LEAVE
             continue
         code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
-        if sliding and code < 8 and filled_in[ty, tx]:    # blocked: a free direction 45° off it
-            turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # which first, by a coin
+        if sliding and code < 8 and not open_step(filled_in, walls, walled, x, y, ix, iy):
+            turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # blocked: 45° off, by a coin
             for t in (turn, -turn):
                 c = (code + t) & 7
-                sx, sy = x + RX[c], y + RY[c]
-                if 0 <= sx < w and 0 <= sy < h and not filled_in[sy, sx]:
+                if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]):
                     code = c
                     break
+        if walled and code < 8:    # into a wall, or between two: blocked
+            dx, dy = RX[code], RY[code]
+            if walls[y + dy, x + dx] or (dx != 0 and dy != 0 and walls[y, x + dx] and walls[y + dy, x]):
+                code = NONE
         intent[x] = code
     if own:
         row_map = maps.intent[y]

@@ -125,11 +125,14 @@ class GLBackend:
         self._uniform_cache: dict[tuple[str, str], object] = {}
         self._members: dict[str, set[str]] = {}
         self._families = active_families(cfg.forces)
-        #: each layered family's static fields, a texture array by its image unit (passes.image_units)
-        self._layers = {f"{family.name}_layers": ctx.texture_array(
+        #: the images the intent rule reads besides the state, by image unit (passes.image_units): each
+        #: layered family's static fields (a texture array), the wall cells
+        self._rule_images = {f"{family.name}_layers": ctx.texture_array(
             (w, h, len(layers)), 4, data=np.stack(layers).tobytes(), dtype="f4")
             for family, members in self._families if family.layered
             and (layers := family.field_layers(members, w, h, cfg.seed))}
+        if cfg.walls:
+            self._rule_images["walls"] = ctx.texture((w, h), 1, dtype="u1", data=bytes(w * h))
         self._programs = {"intent": self._program("intent"), "resolve": self._program("resolve"),
                           "resolve_fused": self._program("resolve", fused=True)}   # the rest on first use
         if self.tiled:
@@ -147,6 +150,7 @@ class GLBackend:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.rgba8, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
+                   "WALLS": self.cfg.walls,
                    "PIXEL_COIN": self.cfg.sliding or any(family.uses_coin(members) for family, members in self._families)}
         for family, members in self._families:
             defines.update(family.defines(members))
@@ -221,7 +225,7 @@ class GLBackend:
 
     def memory_bytes(self) -> int:
         """GL memory this backend holds: textures and buffers."""
-        textures = [*self._textures.values(), *self._exports.values(), *self._layers.values()]
+        textures = [*self._textures.values(), *self._exports.values(), *self._rule_images.values()]
         if self._delete_map:
             textures.append(self._delete_map)
         size = sum(t.width * t.height * getattr(t, "layers", 1) * t.components * (4 if t.dtype == "f4" else 1)
@@ -299,6 +303,36 @@ class GLBackend:
         self._intent(1).write(np.zeros_like(occupancy).tobytes())   # no last step to show
         self._state().write(state.tobytes())
         self.pingpong.restart()
+        self._changed()
+
+    def set_walls(self, mask: np.ndarray) -> None:
+        """The wall cells, HxW bool (none of them holds sand: the simulation moved it first)."""
+        self._rule_images["walls"].write(np.ascontiguousarray(mask, np.uint8).tobytes())
+        self.pingpong.stamped()    # (between calls the intents are due anyway: a batch ends unfused)
+        self._changed()
+
+    def import_state(self, state: State) -> None:
+        """Go on from ``state`` (an array backend's, or this one's changed by an edit) as if it had
+        run here: the last step's codes carry its occupancy at the start and its rest flags."""
+        speed, move = np.asarray(state.speed), np.asarray(state.move)
+        if self.rgba8:
+            packed = (np.concatenate([speed, move], axis=-1) + CODE_OFFSET).astype(np.uint8)
+        else:
+            packed = np.concatenate([speed, move], axis=-1).astype(np.float32)
+        filled = state.color[..., 3] > 0
+        before = np.where(state.filled_before, NONE + INTENT_BIAS, 0) | np.where(state.rest_before, REST_BIT, 0)
+        self._color().write(np.ascontiguousarray(state.color, np.uint8).tobytes())
+        self._state().write(packed.tobytes())
+        self._intent().write(np.where(filled, NONE + INTENT_BIAS, 0).astype(np.uint8).tobytes())
+        self._intent(1).write(before.astype(np.uint8).tobytes())
+        self._gone.write(np.array([state.gone], np.uint32).tobytes())
+        if self.cfg.walls and state.walls is not None:
+            self._rule_images["walls"].write(np.ascontiguousarray(state.walls, np.uint8).tobytes())
+        self.pingpong.needs_intent, self.pingpong.fresh = True, False
+        self._changed()
+
+    def _changed(self) -> None:
+        """Outside a step, something changed anywhere: every tile runs for the next two steps."""
         self.idle = False
         if self.tiled:
             self._mark_all_tiles()
@@ -331,8 +365,9 @@ class GLBackend:
         speed, move = state[..., :2].copy(), state[..., 2:].copy()
         before = self._read(self._intent(0 if self.pingpong.fresh else 1), np.uint8, 1)[..., 0]
         rest = np.zeros(before.shape, bool) if self.pingpong.fresh else (before & REST_BIT) != 0
+        walls = self._read(self._rule_images["walls"], np.uint8, 1)[..., 0] != 0 if self.cfg.walls else None
         return State(self.read_color(), speed, move, (before & CODE_MASK) != 0, rest, self.read_intent(),
-                     self.read_delete(), self.gone)
+                     self.read_delete(), self.gone, walls)
 
     def read_intent(self) -> np.ndarray:
         stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
@@ -385,7 +420,7 @@ class GLBackend:
                 item.release()
         for prog in self._programs.values():
             prog.release()
-        extra = [*self._layers.values(), *self._stamp_textures.values(), *self._exports.values()]
+        extra = [*self._rule_images.values(), *self._stamp_textures.values(), *self._exports.values()]
         for tex in extra + ([self._delete_map] if self._delete_map else []):
             tex.release()
         self._stamp_counter.release()
@@ -414,7 +449,7 @@ class GLBackend:
                 self._set("intent", "u_fresh", self.pingpong.fresh)
                 previous = self._intent(0 if self.pingpong.fresh else 1)
                 self._programs["intent"].bind(color=self._color(), state=self._state(), intent=self._intent(),
-                                              codes_prev=previous, **self._layers)
+                                              codes_prev=previous, **self._rule_images)
                 self._dispatch(self._programs["intent"])
                 self.pingpong.intent_ran()
             name = "resolve_fused" if fused else "resolve"
@@ -424,7 +459,7 @@ class GLBackend:
                 self._set_intent_uniforms(name, nxt)
             self._programs[name].bind(gone=self._gone, color=self._color(), state=self._state(), intent=self._intent(),
                                       state_out=self._state(1), intent_out=self._intent(1),
-                                      **(self._layers if fused else {}))
+                                      **(self._rule_images if fused else {}))
             if self.tiled:
                 self._programs[name].bind(busy=self._busy)
             self._dispatch(self._programs[name])
@@ -497,9 +532,7 @@ class GLBackend:
         next step starts afresh, and sliding's "previous step" is the shifted
         canvas, with no rest flags."""
         self.pingpong.restart()
-        self.idle = False
-        if self.tiled:
-            self._mark_all_tiles()
+        self._changed()
 
     def _run_explosions(self, chunk: list[Explosion]) -> None:
         explode = self._lazy("explode")

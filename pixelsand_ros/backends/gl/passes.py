@@ -41,15 +41,18 @@ BUFFERS: dict[str, dict[str, int]] = {
 }
 
 
-def image_units(shader: str, families: Sequence = ()) -> tuple[str, ...]:
-    """A shader's image units in binding order, with the force ``families`` ((family, forces) pairs) in use."""
+def image_units(shader: str, families: Sequence = (), walls: bool = False) -> tuple[str, ...]:
+    """A shader's image units in binding order, with the force ``families`` ((family, forces) pairs)
+    in use and, with ``walls`` (SimConfig.walls), the wall cells."""
+    if shader not in RULE_PASSES:
+        return IMAGES.get(shader, ())
     layers = tuple(f"{family.name}_layers" for family, _ in families if family.layered)
-    return IMAGES.get(shader, ()) + (layers if shader in RULE_PASSES else ())
+    return IMAGES[shader] + layers + (("walls",) if walls else ())
 
 
-def unit_defines(shader: str, families: Sequence = ()) -> dict[str, int]:
+def unit_defines(shader: str, families: Sequence = (), walls: bool = False) -> dict[str, int]:
     """``B_<NAME>`` for each image unit and buffer of a shader."""
-    units = {f"B_{name.upper()}": unit for unit, name in enumerate(image_units(shader, families))}
+    units = {f"B_{name.upper()}": unit for unit, name in enumerate(image_units(shader, families, walls))}
     units.update({f"B_{name.upper()}": point for name, point in BUFFERS.get(shader, {}).items()})
     return units
 
@@ -61,9 +64,10 @@ class Pass:
                  families: Sequence = ()) -> None:
         self.name = name
         self.shader = shader or name
-        units = unit_defines(self.shader, families)
+        walls = bool(defines.get("WALLS"))
+        units = unit_defines(self.shader, families, walls)
         self.program = ctx.compute_shader(assemble(self.shader, {**defines, **units}, families))
-        self._images = {unit_name: unit for unit, unit_name in enumerate(image_units(self.shader, families))}
+        self._images = {unit_name: unit for unit, unit_name in enumerate(image_units(self.shader, families, walls))}
         self._buffers = BUFFERS.get(self.shader, {})
 
     def bind(self, **resources) -> None:

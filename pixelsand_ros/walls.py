@@ -1,0 +1,184 @@
+"""Walls inside the canvas (SimConfig.walls): cells that block sand as a closed border does, that
+never move and are no particles.
+
+Where a mask of them comes from (an image: opaque = wall; an occupancy grid of the robot's
+world, resampled onto the canvas), and what setting them does to the sand: sand on a cell that
+becomes a wall moves to the nearest free cells, at rest, and is counted; none is lost. The rule
+itself is each backend's (``_wall_cells`` in the reference, ``wall_takes`` in the CPU sweep,
+``wall_takes`` in ``intent_rule.glsl``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy import ndimage
+
+from .backends import Backend, State
+from .validate import COORD_LIMIT, check_int, check_range, shown
+from .world import RESOLUTION_RANGE, World
+
+#: map_server's occupied threshold: cells at or above it are walls (unknown, -1, is free)
+WALL_THRESHOLD = 65
+#: how far from level (the sine of its tilt) a map may lie and still be read as lying on the canvas
+LEVEL_TOLERANCE = 1e-3
+
+
+def mask_from_image(rgba: np.ndarray) -> np.ndarray:
+    """Wall cells of an HxWx4 image: its opaque (alpha > 0) pixels."""
+    return np.ascontiguousarray(rgba[..., 3] > 0)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """An occupancy grid as nav_msgs/OccupancyGrid carries it: ``data`` int8, row-major from the
+    cell at ``origin`` (x, y, yaw: the pose in the frame of cell (0, 0)'s outer corner), rows along
+    the grid's y axis; values 0-100 (occupancy), -1 unknown."""
+
+    data: np.ndarray
+    width: int
+    height: int
+    resolution: float
+    origin: tuple[float, float, float]
+
+
+def grid(data, width: int, height: int, resolution: float, position, orientation) -> Grid:
+    """A checked :class:`Grid` from a map message's fields (``position`` x, y, z; ``orientation``
+    a quaternion x, y, z, w); ValueError, saying what is wrong and what is accepted, otherwise."""
+    width, height = check_int("map width", width, 1, 2**32 - 1), check_int("map height", height, 1, 2**32 - 1)
+    cells = np.frombuffer(data, np.int8) if isinstance(data, (bytes, bytearray, memoryview)) else \
+        np.asarray(data, np.int8).reshape(-1)
+    if cells.size != width * height:
+        raise ValueError(f"map data has {cells.size} cells, but width·height = {width}·{height} = "
+                         f"{width * height}: accepted: exactly width·height cells")
+    resolution = check_range("map resolution", resolution, *RESOLUTION_RANGE)
+    x, y = (check_range(f"map origin.position.{axis}", v, -COORD_LIMIT, COORD_LIMIT)
+            for axis, v in zip("xy", list(position)[:2]))
+    return Grid(cells, width, height, resolution, (x, y, _yaw(orientation)))
+
+
+def _yaw(orientation) -> float:
+    """The yaw of a level quaternion (x, y, z, w); ValueError for one that is not finite, not a
+    rotation or not level."""
+    q = np.asarray(list(orientation), np.float64)
+    if q.shape != (4,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"map origin.orientation must be 4 finite numbers (a quaternion), got {shown(list(q))}")
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise ValueError("map origin.orientation is a zero quaternion: accepted: a rotation about z")
+    qx, qy, qz, qw = q / norm
+    if math.hypot(qx, qy) > LEVEL_TOLERANCE:
+        raise ValueError(f"map origin.orientation tilts the map out of the canvas's plane (x {qx:.4g}, y "
+                         f"{qy:.4g}): accepted: a rotation about z only")
+    return 2.0 * math.atan2(qz, qw)
+
+
+def grid_mask(g: Grid, world: World, threshold: int = WALL_THRESHOLD) -> np.ndarray:
+    """The wall cells of the canvas that ``world`` places: a pixel is a wall where the map cell
+    under its centre holds ``threshold`` or more; unknown (-1) cells and pixels off the map are free."""
+    h, w = world.height, world.width
+    mask = np.zeros((h, w), bool)
+    c, s = math.cos(g.origin[2]), math.sin(g.origin[2])
+    cells = g.data.reshape(g.height, g.width) >= np.int8(threshold)
+    cols = np.arange(w) + 0.5
+    for y0 in range(0, h, 256):    # rows at a time: the temporaries stay small on a 2000² canvas
+        rows = np.arange(y0, min(h, y0 + 256))[:, None] + 0.5
+        x, y = world.to_world(cols[None, :], rows)
+        dx, dy = x - g.origin[0], y - g.origin[1]
+        i = np.floor((c * dx + s * dy) / g.resolution)
+        j = np.floor((-s * dx + c * dy) / g.resolution)
+        on = (i >= 0) & (i < g.width) & (j >= 0) & (j < g.height)
+        mask[y0:y0 + len(rows)][on] = cells[j[on].astype(np.int64), i[on].astype(np.int64)]
+    return mask
+
+
+def check_room(filled: np.ndarray, mask: np.ndarray) -> None:
+    """ValueError unless the cells of ``mask`` leave a free cell for every particle of ``filled``
+    (HxW bool) they cover."""
+    n = int(np.count_nonzero(filled & mask))
+    free = int(np.count_nonzero(~filled & ~mask))
+    if free < n:
+        raise ValueError(f"the walls cover {n} particles and leave {free} free cells: there is nowhere to move "
+                         "the sand to; accepted: walls that leave room for the sand they cover")
+
+
+def place(backend: Backend, mask: np.ndarray) -> int:
+    """Make ``mask`` the backend's walls, the sand on them moved off first (:func:`displace`);
+    how many particles moved. The room for them was checked (:func:`check_room`)."""
+    if not np.count_nonzero((backend.read_color()[..., 3] > 0) & mask):
+        backend.set_walls(mask)
+        return 0
+    state, moved = displace(backend.export_state(), mask)
+    backend.import_state(replace(state, walls=mask))
+    return moved
+
+
+def off_walls(rgba: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
+    """A stamp (HxWx4) to land with its top-left pixel at (x, y), with no particle on a wall cell."""
+    h, w = mask.shape
+    sh, sw = rgba.shape[:2]
+    x0, y0, x1, y1 = max(0, x), max(0, y), min(w, x + sw), min(h, y + sh)
+    if x0 >= x1 or y0 >= y1 or not mask[y0:y1, x0:x1].any():
+        return rgba
+    out = rgba.copy()
+    out[y0 - y:y1 - y, x0 - x:x1 - x, 3][mask[y0:y1, x0:x1]] = 0
+    return out
+
+
+def displace(state: State, mask: np.ndarray) -> tuple[State, int]:
+    """``state`` with the sand on wall cells of ``mask`` moved to the nearest free cells (at rest:
+    speed and move zero, not resting, in the previous occupancy as a stamped particle is), and how
+    many moved. The free cells taken are the ones nearest to the covered sand; each particle goes
+    to one near it. ValueError, and nothing changes, where there are fewer free cells than
+    particles to move."""
+    filled = state.color[..., 3] > 0
+    on_wall = filled & mask
+    n = int(np.count_nonzero(on_wall))
+    if n == 0:
+        return state, 0
+    check_room(filled, mask)
+    free = ~filled & ~mask
+    window = _window(on_wall, free, n)
+    sources, targets = _nearest_cells(on_wall[window], free[window], n)
+    y0, x0 = window[0].start, window[1].start
+    src = tuple(a + o for a, o in zip(np.unravel_index(sources, on_wall[window].shape), (y0, x0)))
+    dst = tuple(a + o for a, o in zip(np.unravel_index(targets, on_wall[window].shape), (y0, x0)))
+    color, speed, move = state.color.copy(), state.speed.copy(), state.move.copy()
+    filled_before, rest_before = state.filled_before.copy(), state.rest_before.copy()
+    color[dst] = color[src]
+    speed[dst], move[dst] = 0, 0
+    filled_before[dst], rest_before[dst] = True, False
+    color[mask], speed[mask], move[mask] = 0, 0, 0
+    filled_before[mask], rest_before[mask] = False, False
+    return replace(state, color=color, speed=speed, move=move, filled_before=filled_before,
+                   rest_before=rest_before), n
+
+
+def _window(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[slice, slice]:
+    """A box around the covered sand, grown until it holds at least twice as many free cells as
+    there are particles to move, or the whole canvas (so a small change costs a small box)."""
+    h, w = on_wall.shape
+    ys, xs = np.nonzero(on_wall)
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    margin = 4
+    while True:
+        box = (slice(max(0, y0 - margin), min(h, y1 + margin)), slice(max(0, x0 - margin), min(w, x1 + margin)))
+        whole = box[0].stop - box[0].start == h and box[1].stop - box[1].start == w
+        if whole or np.count_nonzero(free[box]) >= 2 * n:
+            return box
+        margin *= 2
+
+
+def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices of the ``n`` covered cells and of the ``n`` free cells nearest to them, paired:
+    each free cell goes to the covered cell it is nearest to, in raster order of those (ties
+    broken by raster order, so the result is the same on every machine)."""
+    distance, nearest = ndimage.distance_transform_edt(~on_wall, return_indices=True)
+    candidates = np.flatnonzero(free)
+    d = distance.reshape(-1)[candidates]
+    chosen = candidates[np.lexsort((candidates, d))[:n]]
+    owner = np.ravel_multi_index((nearest[0].reshape(-1)[chosen], nearest[1].reshape(-1)[chosen]), on_wall.shape)
+    targets = chosen[np.lexsort((d[np.searchsorted(candidates, chosen)], owner))]
+    return np.flatnonzero(on_wall), targets
