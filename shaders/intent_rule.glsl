@@ -137,8 +137,8 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
 #ifdef WALLS
     bool wall_x = v.x != SCALAR(0) && wall_takes(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
     bool wall_y = v.y != SCALAR(0) && wall_takes(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
-    if (wall_x) { v.x = SCALAR(0); pushed = true; }
-    if (wall_y) { v.y = SCALAR(0); pushed = true; }
+    if (wall_x) { v.x = reflect_speed(v.x, 0.0); pushed = true; }    // as a closed border (the same signed zero)
+    if (wall_y) { v.y = reflect_speed(v.y, 0.0); pushed = true; }
 #endif
 #ifdef REST
     bool sup_y = v.y != SCALAR(0) && supported(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));

@@ -128,10 +128,10 @@ class NumpyBackend(ArrayCanvas):
 
     def _wall_cells(self, vx, vy, pushed):
         """Walls inside the canvas: a speed component into a wall cell next to the particle is
-        taken as a closed border takes it, except that with sliding, where a move 45° off it is
+        taken as a closed border takes it (reflected with factor 0: the same signed zero), except that with sliding, where a move 45° off it is
         open, the move is left to be blocked and slide (a slope sheds sand as a heap does). Marks
         ``pushed`` where it acts."""
-        zero, taken = self.arith.zero, []
+        taken = []
         for v, axis in ((vx, (1, 0)), (vy, (0, 1))):
             hit_any = np.zeros_like(pushed)
             for sign, moving in ((1, v > 0), (-1, v < 0)):
@@ -143,7 +143,7 @@ class NumpyBackend(ArrayCanvas):
             taken.append(hit_any)
         wall_x, wall_y = taken
         pushed |= wall_x | wall_y
-        return np.where(wall_x, zero, vx), np.where(wall_y, zero, vy)
+        return np.where(wall_x, self.arith.reflect(vx, 0.0), vx), np.where(wall_y, self.arith.reflect(vy, 0.0), vy)
 
     def _support(self, vx, vy, pushed):
         """The rest rule's support: a speed component into a particle that rested

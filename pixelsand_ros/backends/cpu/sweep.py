@@ -282,10 +282,10 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             wall_x = vx != 0 and wall_takes(walls, filled_in, x, y, 1 if vx > 0 else -1, 0, sliding)
             wall_y = vy != 0 and wall_takes(walls, filled_in, x, y, 0, 1 if vy > 0 else -1, sliding)
             pushed = pushed or wall_x or wall_y
-            if wall_x:
-                vx = z
+            if wall_x:    # as a closed border takes it (the same signed zero)
+                vx = reflect(prec, F32(0), vx)
             if wall_y:
-                vy = z
+                vy = reflect(prec, F32(0), vy)
         if resting:    # the support: what points into a particle that rested last step is taken,
             # where sliding would find neither direction 45° off it free either (off the canvas
             # counts as full)
