@@ -67,3 +67,7 @@
     resolution: 0.01
     # pose in world_frame of the canvas's bottom-left corner [x, y, yaw], as nav_msgs/MapMetaData places a map; m, m, rad; three finite numbers
     origin: [0.0, 0.0, 0.0]
+    # ~/walls map cells at or above this are walls (map_server's occupied threshold); unknown (-1) cells are free; [1, 100]
+    wall_threshold: 65
+    # colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn; RGBA; four integers, each in [0, 255]
+    wall_color: [110, 112, 128, 255]

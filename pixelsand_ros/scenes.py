@@ -18,6 +18,7 @@ from .forces import KINDS, Region
 from .images import image_file_size, resolve_image
 from .resources import config_path
 from .user_files import read_user_file
+from .walls import mask_from_image
 from .validate import (MAX_SPEED_RANGE, STRENGTH_LIMIT, check_finite, check_path, check_range, check_vector, is_int,
                        is_number, show_number, shown, shown_path)
 from .yaml12 import YamlError, read_yaml
@@ -80,16 +81,24 @@ class Emitter:
 
 @dataclass(frozen=True)
 class Scene:
-    """What to simulate: configuration, initial image, scheduled explosions, emitters."""
+    """What to simulate: configuration, initial image, walls, scheduled explosions, emitters."""
 
     name: str
     config: SimConfig
     image: str = "builtin:pour"
     explosions: tuple[TimedExplosion, ...] = field(default=())
     emitters: tuple[Emitter, ...] = field(default=())
+    #: an image whose opaque pixels are walls (a PNG path or builtin:NAME; config.walls is then on)
+    walls: str | None = None
 
     def initial_image(self) -> np.ndarray:
         return resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
+
+    def wall_mask(self) -> np.ndarray | None:
+        """The walls, HxW bool, or None where the scene has none."""
+        if self.walls is None:
+            return None
+        return mask_from_image(resolve_image(self.walls, self.config.width, self.config.height, self.config.seed))
 
     def with_config(self, **changes) -> "Scene":
         return replace(self, config=replace(self.config, **changes))
@@ -101,7 +110,8 @@ class SceneError(ValueError):
 
 
 #: a scene file's own keys (the configuration's come from its settings): key → kind
-_SCENE_KEYS = {"name": "string", "image": "string", "explosions": "list", "emitters": "list", "forces": "list"}
+_SCENE_KEYS = {"name": "string", "image": "string", "walls": "string", "explosions": "list", "emitters": "list",
+               "forces": "list"}
 #: the kind of a scene value that sets a setting of this (parameter) type
 _KIND_OF_TYPE = {"int": "int", "double": "number", "string": "string", "bool": "bool", "double[]": "pair",
                  "string[]": "borders"}
@@ -191,7 +201,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         raise SceneError(f"{source}: {exc}") from None
     fields = {name: value for name, path in CONFIG_KEYS.items() if (value := _at(data, path)) is not None}
     try:
-        cfg = SimConfig(**fields, forces=forces)
+        cfg = SimConfig(**fields, forces=forces, walls="walls" in data)
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
     for i, e in enumerate(emitters):
@@ -203,7 +213,7 @@ def parse_scene(data: Any, source: str) -> Scene:
             raise SceneError(f"{source}: explosions[{i}].every: at least one step (1/max_speed = "
                              f"{show_number(1.0 / cfg.max_speed)} s), got {show_number(e.every)}")
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
-                 explosions=explosions, emitters=emitters)
+                 explosions=explosions, emitters=emitters, walls=data.get("walls"))
 
 
 def _at(data: dict, path: tuple[str, ...]) -> Any:
@@ -307,6 +317,8 @@ def load_scene_file(path: str | Path) -> Scene:
     folder = os.path.dirname(os.path.abspath(path))    # (abspath: no link is followed, so a loop cannot raise)
     if not scene.image.startswith("builtin:"):
         scene = replace(scene, image=os.path.join(folder, scene.image))
+    if scene.walls is not None and not scene.walls.startswith("builtin:"):
+        scene = replace(scene, walls=os.path.join(folder, scene.walls))
     scene = scene.with_config(forces=tuple(f.relative_to(folder) for f in scene.config.forces))
     _check_files(scene, shown_path(path))
     return scene
@@ -315,7 +327,8 @@ def load_scene_file(path: str | Path) -> Scene:
 def _check_files(scene: Scene, source: str) -> None:
     """SceneError unless every image file the scene names opens as an image of at most
     MAX_PIXELS (its header is read, nothing decoded): the file and the key say which."""
-    named = {} if scene.image.startswith("builtin:") else {"image": scene.image}
+    named = {key: file for key, file in (("image", scene.image), ("walls", scene.walls))
+             if file is not None and not file.startswith("builtin:")}
     for i, force in enumerate(scene.config.forces):
         named.update({f"forces[{i}].{key}": file for key, file in force.files().items()})
     for key, file in named.items():
@@ -358,6 +371,9 @@ class SceneRunner:
             raise ValueError(f"scene must be a Scene (load_scene, parse_scene), got {shown(scene)}")
         self.scene = scene
         self.sim = sim
+        walls = scene.wall_mask()
+        if walls is not None:    # the scene's walls go up with it (sand under them moves off)
+            sim.set_walls(walls)
         self.emitted = 0
         self.exploded = 0             # timed explosions fired
         self.explosions_dropped = 0   # firings beyond MAX_FIRINGS_PER_FRAME in one stretch

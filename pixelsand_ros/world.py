@@ -111,7 +111,9 @@ def cloud_points(world: World, rgba: np.ndarray) -> np.ndarray:
     return points
 
 
-def occupancy(rgba: np.ndarray) -> np.ndarray:
-    """The canvas as OccupancyGrid data: int8, OCCUPIED where a particle is, FREE elsewhere, rows
-    bottom-up (cell (0, 0) is the canvas's bottom-left pixel, at MapMetaData.origin)."""
-    return np.where(rgba[::-1, :, 3] > 0, np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)
+def occupancy(rgba: np.ndarray, walls: np.ndarray | None = None) -> np.ndarray:
+    """The canvas as OccupancyGrid data: int8, OCCUPIED where a particle or a wall (HxW bool) is,
+    FREE elsewhere, rows bottom-up (cell (0, 0) is the canvas's bottom-left pixel, at
+    MapMetaData.origin)."""
+    taken = rgba[..., 3] > 0 if walls is None else (rgba[..., 3] > 0) | walls
+    return np.where(taken[::-1], np.int8(OCCUPIED), np.int8(FREE)).astype(np.int8)

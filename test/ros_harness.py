@@ -156,6 +156,8 @@ def parameter_value(value) -> ParameterValue:
         v.type, v.string_value = ParameterType.PARAMETER_STRING, value
     elif isinstance(value, list) and all(isinstance(x, float) for x in value):
         v.type, v.double_array_value = ParameterType.PARAMETER_DOUBLE_ARRAY, value
+    elif isinstance(value, list) and value and all(type(x) is int for x in value):
+        v.type, v.integer_array_value = ParameterType.PARAMETER_INTEGER_ARRAY, value
     else:
         v.type, v.string_array_value = ParameterType.PARAMETER_STRING_ARRAY, value
     return v

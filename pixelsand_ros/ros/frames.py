@@ -29,18 +29,19 @@ STALL_PERIODS = 2.0
 
 
 class Loader:
-    """Decodes and fits images on a worker thread, so the executor keeps
-    ticking; the newest request replaces one still waiting or decoding."""
+    """Prepares what a tick will apply (decodes and fits images, resamples maps) on a worker
+    thread, so the executor keeps ticking; the newest request replaces one still waiting or
+    under way, counted in ``counters[replaced]``."""
 
-    def __init__(self, counters: dict[str, int]) -> None:
+    def __init__(self, counters: dict[str, int], replaced: str = "images_replaced") -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pixelsand-load")
         self._job: tuple[str, Future] | None = None
-        self._counters = counters
+        self._counters, self._replaced = counters, replaced
 
     def submit(self, tag: str, work: Callable[[], np.ndarray]) -> None:
         if self._job is not None:   # replaced before it was applied: its work is cancelled or discarded
             self._job[1].cancel()
-            self._counters["images_replaced"] += 1
+            self._counters[self._replaced] += 1
         self._job = (tag, self._pool.submit(work))
 
     def take(self) -> tuple[str, np.ndarray | None, str] | None:
@@ -141,10 +142,13 @@ class FrameLoop:
         tag, image, reason = done
         if image is None:
             return tag, reason
+        try:
+            self.load(image)
+        except ValueError as exc:    # (the walls leave no room for its sand)
+            return tag, str(exc)
         self.counters["images_loaded"] += 1
         if tag.startswith("image:"):   # the initial image from now on
             self.image_spec, self.initial = tag[len("image:"):], image
-        self.load(image)
         return None
 
     def load(self, rgba: np.ndarray) -> None:
@@ -164,7 +168,8 @@ class FrameLoop:
                 "paused": int(self.paused), "idle": int(self.sim.idle),
                 "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,
                 "scene_explosions_dropped": self.runner.explosions_dropped,
-                "explosions_queued": len(self._explosions), "loading": int(self.loader.busy)}
+                "explosions_queued": len(self._explosions), "loading": int(self.loader.busy),
+                "displaced": self.sim.displaced}
 
     def close(self) -> None:
         self.loader.close()

@@ -202,7 +202,12 @@ class Inputs:
 
     @guarded
     def _on_reset(self, _req, resp):
-        self.loop.reset()
+        try:
+            self.loop.reset()
+        except ValueError as exc:    # (walls that leave no room for the initial image's sand)
+            self.refusals.refuse("reset", str(exc))
+            resp.success, resp.message = False, str(exc)
+            return resp
         resp.success, resp.message = True, "canvas reset to the initial image"
         return resp
 

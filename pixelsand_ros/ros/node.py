@@ -50,7 +50,7 @@ from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
-from .world_topics import WorldPublisher
+from .world_topics import WallsInput, WorldPublisher
 
 #: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
 SHUTDOWN_GRACE_S = 0.8
@@ -59,10 +59,12 @@ IDLE_REPUBLISH_S = 1.0
 COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
-            "images_replaced", "ticks_while_loading", "imu_received")
+            "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
+            "walls_replaced")
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
-              "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY}
+              "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
+              "int[]": ParameterType.PARAMETER_INTEGER_ARRAY}
 
 
 def descriptor(param: Setting) -> ParameterDescriptor:
@@ -163,6 +165,9 @@ class PixelSandNode(Node):
         self.loop = FrameLoop(self.sim, self.scene, initial, self.p("image"), self.counters, self.p, self._now(),
                               on_load=self._loaded)
         self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish, self.world)
+        self.walls_input = WallsInput(self, self.sim, self.refusals, self.counters, self.world, self.p,
+                                      self._show_walls) if self.world() else None
+        self._show_walls()
         self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
         self._backend_seen = self.sim.backend_name
         self.timer = None
@@ -183,6 +188,8 @@ class PixelSandNode(Node):
     def _on_tick(self) -> None:
         now = self.get_clock().now()
         self.inputs.before_tick()
+        if self.walls_input is not None:
+            self.walls_input.apply()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
         if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
             self._backend_seen = self.sim.backend_name
@@ -217,6 +224,9 @@ class PixelSandNode(Node):
             self._world_key = key
             self._world = World(frame, key[1], key[2], self.sim.width, self.sim.height)
         return self._world
+
+    def _show_walls(self) -> None:
+        self.frames.set_walls(self.sim.walls, self.p("wall_color"))
 
     def _loaded(self) -> None:
         self.frames.reset()
@@ -310,7 +320,8 @@ class PixelSandNode(Node):
 
     def _make_simulation(self) -> Simulation:
         try:
-            cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces)
+            cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces,
+                            walls=self.scene.config.walls or bool(self.p("world_frame")))    # (~/walls)
             self.scene = replace(self.scene, config=cfg, image=self.p("image"))
             return Simulation(cfg, background_compile=True)    # frames from the first tick: see backend_reason
         except (ValueError, GLUnavailableError) as exc:
@@ -342,12 +353,16 @@ class PixelSandNode(Node):
                 self._make_timer()
             elif name == "speed_lines":
                 self.frames.set_speed_lines(value)
+            elif name == "wall_color":
+                self._show_walls()
+            elif name in ("wall_threshold", "resolution", "origin") and self.walls_input is not None:
+                self.walls_input.resample()
             elif name == "image" and value != self.loop.image_spec:
                 self.loop.loader.submit(f"image:{value}", lambda spec=value: self._decode_image_param(spec))
 
     def destroy_node(self) -> None:
-        for part in ("frames", "loop"):
-            if hasattr(self, part):
+        for part in ("frames", "loop", "walls_input"):
+            if getattr(self, part, None) is not None:
                 getattr(self, part).close()
         if hasattr(self, "sim"):
             self.sim.close()

@@ -20,17 +20,25 @@ from ..images import BUILTINS
 from ..images.codec import OUTPUT_ENCODINGS
 from ..scenes import Scene, builtin_scenes
 from ..validate import STRENGTH_LIMIT, is_int, shown
+from ..walls import WALL_THRESHOLD
 from ..world import RESOLUTION_RANGE, check_origin
 from . import imu
 
 #: ``type`` of a row → the Python type of its value (arrays: of each item)
-TYPES = {"double": float, "int": int, "string": str, "bool": bool, "double[]": float, "string[]": str}
+TYPES = {"double": float, "int": int, "string": str, "bool": bool, "double[]": float, "string[]": str, "int[]": int}
 
 
 def _frame(name: str, value: str) -> str:
     if not isinstance(value, str) or "\0" in value:
         raise ValueError(f"{name} must be a frame name without NUL (or empty: off), got {shown(value)}")
     return value
+
+
+def _rgba(name: str, value) -> list[int]:
+    items = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else None
+    if items is None or len(items) != 4 or not all(is_int(v) and 0 <= v <= 255 for v in items):
+        raise ValueError(f"{name} must be four integers [r, g, b, a], each in [0, 255], got {shown(value)}")
+    return [int(v) for v in items]
 
 
 def _image(name: str, value: str) -> str:
@@ -77,6 +85,11 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
     (Setting("double[]", "pose in world_frame of the canvas's bottom-left corner [x, y, yaw], as "
              "nav_msgs/MapMetaData places a map", "m, m, rad", constraint="three finite numbers",
              check=check_origin, name="origin"), [0.0, 0.0, 0.0]),
+    (Setting("int", "~/walls map cells at or above this are walls (map_server's occupied threshold); unknown "
+             "(-1) cells are free", bounds=(1, 100), name="wall_threshold"), WALL_THRESHOLD),
+    (Setting("int[]", "colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn",
+             "RGBA", constraint="four integers, each in [0, 255]", check=_rgba, name="wall_color"),
+     [110, 112, 128, 255]),
 )}
 #: the simulation's settings that are node parameters
 CONFIG_PARAMS: dict[str, Setting] = {name: spec for name, spec in settings().items() if spec.param}

@@ -13,7 +13,7 @@ import numpy as np
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import CompressedImage, Image
 
-from ..display import SpeedLines
+from ..display import SpeedLines, WallPaint
 from ..images.codec import OUTPUT_ENCODINGS, encode_frame, encode_png
 from ..simulation import Simulation
 
@@ -94,12 +94,18 @@ class FramePublisher:
         self.compressed = CompressedPublisher(self.pub_compressed, counters)
         self.pub_debug = {name: node.create_publisher(Image, f"~/debug/{name}", qos) for name in DEBUG_MAPS}
         self.lines = SpeedLines(param("speed_lines"))
+        self.walls = WallPaint()
         self.last_publish = 0.0
         self._messages: dict[tuple[str, str], Image] = {}   # reused: publish copies them out
         self._current: set[tuple[str, str]] = set()         # messages that hold the state as it is now
 
     def set_speed_lines(self, fade: float) -> None:
         self.lines = SpeedLines(fade)
+
+    def set_walls(self, walls: np.ndarray | None, color) -> None:
+        """Show these walls (HxW bool, or None) in ``color`` (RGBA) on ~/image from the next frame."""
+        self.walls.set(walls, color)
+        self._current.clear()
 
     def reset(self) -> None:
         """The canvas started again: no trails of what was before."""
@@ -135,7 +141,9 @@ class FramePublisher:
 
     def _shown(self) -> np.ndarray:
         self.counters["readback_image"] += 1
-        return self.lines.apply(self.sim.read_image())
+        shown = self.lines.apply(self.sim.read_image())
+        self.walls.apply(shown)
+        return shown
 
     def _debug_message(self, name: str, stamp) -> Image:
         """A debug view: move as 32FC2 px, intent and delete as mono8 codes
@@ -170,6 +178,8 @@ class FramePublisher:
         else:
             self.counters[f"readback_{name}"] += 1
             self.sim.read_into(name, msg.data)
+            if name == "image":
+                self.walls.apply(msg.data)
         return msg
 
     def close(self) -> None:

@@ -1,18 +1,28 @@
-"""What the node publishes for 3-D displays once its canvas is placed in a frame (``world_frame``):
-~/cloud (sensor_msgs/PointCloud2, a point per particle) and ~/map (nav_msgs/OccupancyGrid, the
-sand as an obstacle layer), each built only while subscribed and from one read-back of the canvas
-a frame; and how an input's frame is read (pixels, or metres in the world frame)."""
+"""The node in the robot's world once its canvas is placed in a frame (``world_frame``): what it
+publishes for 3-D displays, ~/cloud (sensor_msgs/PointCloud2, a point per particle) and ~/map
+(nav_msgs/OccupancyGrid, sand and walls as an obstacle layer), each built only while subscribed
+and from one read-back of the canvas a frame; the walls it takes from a map on ~/walls; and how an
+input's frame is read (pixels, or metres in the world frame)."""
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
 
+import numpy as np
 from geometry_msgs.msg import Pose
 from nav_msgs.msg import OccupancyGrid
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2, PointField
 
 from ..simulation import Simulation
+from ..walls import Grid, grid, grid_mask
 from ..world import CLOUD_DTYPE, World, cloud_points, occupancy
+from .frames import Loader
+from .refusals import Refusals, guarded
+
+#: ~/walls as map_server publishes /map: the last map kept for late subscribers
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: ~/cloud's fields, as sensor_msgs_py.point_cloud2 would declare them
 CLOUD_FIELDS = [PointField(name=name, offset=CLOUD_DTYPE.fields[name][1], datatype=PointField.FLOAT32, count=1)
@@ -73,5 +83,78 @@ class WorldPublisher:
         info.origin.position.x, info.origin.position.y, info.origin.position.z = px, py, pz
         o = info.origin.orientation
         o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        msg.data = occupancy(rgba).tobytes()
+        msg.data = occupancy(rgba, self.sim.walls).tobytes()
         return msg
+
+
+class WallsInput:
+    """~/walls: a map in the world frame (nav_msgs/OccupancyGrid, latched as map_server publishes
+    it) whose occupied cells become the canvas's walls. A map is checked where it arrives,
+    resampled onto the canvas on a worker thread, and applied between two ticks (:meth:`apply`);
+    a newer map replaces one still being resampled. A change of wall_threshold, resolution or
+    origin resamples the last map.
+
+    Parameters
+    ----------
+    node
+        The node the subscription belongs to.
+    sim
+        The simulation whose walls it sets.
+    refusals, counters
+        Where refusals go; the node's counters (walls_received, walls_applied, walls_replaced).
+    world
+        Where the canvas lies (the map is resampled onto it).
+    param
+        The node's parameters by name (wall_threshold).
+    changed
+        Called after the walls changed (the frames show them).
+    """
+
+    def __init__(self, node, sim: Simulation, refusals: Refusals, counters: dict[str, int],
+                 world: Callable[[], World], param: Callable[[str], Any], changed: Callable[[], None]) -> None:
+        self.sim, self.refusals, self.counters, self.world, self.param = sim, refusals, counters, world, param
+        self.changed = changed
+        self.loader = Loader(counters, replaced="walls_replaced")
+        self.last: Grid | None = None
+        node.create_subscription(OccupancyGrid, "~/walls", self._on_walls, LATCHED)
+
+    @guarded
+    def _on_walls(self, msg: OccupancyGrid) -> None:
+        self.counters["walls_received"] += 1
+        world = self.world()
+        if msg.header.frame_id != world.frame:
+            return self.refusals.refuse("walls", f"frame_id {msg.header.frame_id!r} is not the world frame: a map "
+                                                 f"must be in world_frame {world.frame!r}")
+        info, pose = msg.info, msg.info.origin
+        try:
+            g = grid(msg.data, info.width, info.height, info.resolution,
+                     (pose.position.x, pose.position.y, pose.position.z),
+                     (pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w))
+        except ValueError as exc:
+            return self.refusals.refuse("walls", str(exc))
+        self.last = g
+        self.resample()
+
+    def resample(self) -> None:
+        """Resample the last map onto the canvas as it lies now (on the worker thread)."""
+        if self.last is not None:
+            g, world, threshold = self.last, self.world(), self.param("wall_threshold")
+            self.loader.submit("walls", lambda: grid_mask(g, world, threshold))
+
+    def apply(self) -> None:
+        """Between two ticks: set the walls of a map that finished resampling."""
+        done = self.loader.take()
+        if done is None:
+            return
+        _, mask, reason = done
+        try:
+            if mask is None:
+                raise ValueError(reason)
+            self.sim.set_walls(np.asarray(mask))
+        except ValueError as exc:    # (walls that leave no room for the sand they cover)
+            return self.refusals.refuse("walls", str(exc))
+        self.counters["walls_applied"] += 1
+        self.changed()
+
+    def close(self) -> None:
+        self.loader.close()
