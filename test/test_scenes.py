@@ -156,3 +156,34 @@ def test_emitters_and_timed_explosions_keep_to_the_simulated_time_stepped(name):
     assert steps == capped_steps and dropped_none == 0 and dropped == pytest.approx(steps / scene.config.max_speed)
     assert abs(capped_emitted - emitted) <= 0.01 * emitted and capped_exploded == exploded
     assert (emitted > 500) if name == "fountain" else (exploded >= 1)
+
+
+def test_a_scene_with_walls_puts_them_up_and_moves_the_sand_under_them(tmp_path, closing):
+    """``walls:`` (a PNG beside the scene file, opaque = wall) compiles the wall rule in; the scene's
+    runner sets them, and the sand of its image that lies on them moves off, counted."""
+    from pixelsand_ros.images import write_png
+    walls = np.zeros((30, 40, 4), np.uint8)
+    walls[20, 5:35, 3] = 255           # a shelf
+    walls[0:4, 0:40, 3] = 255          # over the top of the poured column
+    write_png(tmp_path / "walls.png", walls)
+    (tmp_path / "s.yaml").write_text("canvas: {width: 40, height: 30}\nimage: builtin:pour\nwalls: walls.png\n"
+                                     "sliding: true\n")
+    scene = load_scene_file(tmp_path / "s.yaml")
+    assert scene.config.walls and scene.walls == str(tmp_path / "walls.png")
+    sim = closing(Simulation(scene.with_config(backend="numpy").config))
+    sim.load_image(scene.initial_image())
+    count = sim.particle_count()
+    runner = SceneRunner(scene, sim)
+    assert (sim.walls == (walls[..., 3] > 0)).all()
+    assert sim.displaced > 0 and sim.particle_count() == count
+    for _ in range(30):
+        runner.advance(1 / 30)
+    img = sim.read_image()
+    assert not img[sim.walls, 3].any() and sim.particle_count() == count
+    assert img[:20, 5:35, 3].any(), "the shelf holds nothing"
+
+
+def test_a_scene_whose_walls_file_is_missing_says_so(tmp_path):
+    (tmp_path / "s.yaml").write_text("walls: nowhere.png\n")
+    with pytest.raises(SceneError, match="walls: .*nowhere.png"):
+        load_scene_file(tmp_path / "s.yaml")
