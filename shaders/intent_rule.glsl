@@ -77,17 +77,21 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 }
 #endif
 
+#ifdef SLIDING
+// whether a move 45° off the unit axis step d from p is open: then a wall or a resting particle at
+// p + d leaves the speed component into it, and the move is blocked and slides
+bool slides_off(ivec2 p, ivec2 d) {
+    ivec2 across = ivec2(d.y, d.x);
+    return open_step(p, d + across) || open_step(p, d - across);
+}
+#else
+bool slides_off(ivec2 p, ivec2 d) { return false; }
+#endif
+
 #ifdef WALLS
 // whether a wall cell at p + d (d a unit axis step) takes the speed component into it, as a closed
-// border does; with sliding, not where a move 45° off d is open: the move is blocked and slides
-bool wall_takes(ivec2 p, ivec2 d) {
-    if (!wall_at(p + d)) return false;
-#ifdef SLIDING
-    ivec2 across = ivec2(d.y, d.x);
-    if (open_step(p, d + across) || open_step(p, d - across)) return false;
-#endif
-    return true;
-}
+// border does (with sliding, not where the move slides off it)
+bool wall_takes(ivec2 p, ivec2 d) { return wall_at(p + d) && !slides_off(p, d); }
 #endif
 
 #ifdef REST
@@ -109,15 +113,8 @@ bool slow(SVEC2 v) { precise float m2 = v.x * v.x + v.y * v.y; return m2 <= u_re
 bool rested_before(ivec2 q) { return !u_fresh && (imageLoad(PREV_CODES, q).r & REST_BIT) != 0u; }
 
 // whether the particle that rested last step at p + d (d a unit axis step) takes the speed
-// component into it: with sliding, only where neither direction 45° off d is free either
-bool supported(ivec2 p, ivec2 d) {
-    if (!rested_before(p + d)) return false;
-#ifdef SLIDING
-    ivec2 across = ivec2(d.y, d.x);
-    if (open_step(p, d + across) || open_step(p, d - across)) return false;
-#endif
-    return true;
-}
+// component into it: with sliding, only where the move does not slide off it
+bool supported(ivec2 p, ivec2 d) { return rested_before(p + d) && !slides_off(p, d); }
 #endif
 
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
