@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import arguments, walls
+from .bodies import MAX_BODIES, Bodies, check_polygon
 from .backends import Explosion
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
@@ -72,6 +73,8 @@ class Simulation:
         self._timeline = Timeline(self._config)
         self._step_cost: float | None = None   # wall seconds per step, last measured (advance with a deadline)
         self._walls = np.zeros((self.height, self.width), bool) if self._config.walls else None
+        self._bodies = Bodies(self._walls, self._config.max_speed, self._config.precision == "rgba8") \
+            if self._config.walls else None
         self._displaced = 0
 
     @property
@@ -177,7 +180,7 @@ class Simulation:
         arguments.check_image(rgba, self.height, self.width)
         speed = arguments.check_speed(speed, rgba, self._config.max_speed)
         if self._walls is not None:
-            walls.check_room(rgba[..., 3] > 0, self._walls)
+            walls.check_room(rgba[..., 3] > 0, self._blocked())
         self._backend.load(rgba, speed)
         self._timeline.restart()
         self._place_walls(self._walls)
@@ -204,16 +207,59 @@ class Simulation:
         and nothing changes, for a mask of the wrong shape or one that leaves no room for the
         sand it covers."""
         mask = arguments.check_walls(mask, self.height, self.width, self._config.walls)
-        walls.check_room(self.read_image()[..., 3] > 0, mask)
+        walls.check_room(self.read_image()[..., 3] > 0, mask | (self._blocked() & ~self._walls))
         return self._place_walls(mask)
 
     def _place_walls(self, mask: np.ndarray | None) -> int:
         if mask is None:
             return 0
-        moved = walls.place(self._backend, mask)
-        self._walls = mask
+        self._walls[...] = mask    # (in place: the bodies stand on it)
+        moved = walls.place(self._backend, self._bodies.mask())
         self._displaced += moved
         return moved
+
+    def _blocked(self) -> np.ndarray:
+        """The walls and the bodies' pixels (the walls themselves while there is no body)."""
+        return self._bodies.mask() if self._bodies.items else self._walls
+
+    # -- bodies ----------------------------------------------------------------
+    @property
+    def bodies(self) -> dict[str, np.ndarray]:
+        """Each body's footprint as it stands now (Nx2 px), by name; {} without the wall rule."""
+        return {} if self._bodies is None else self._bodies.footprints()
+
+    @property
+    def blocked(self) -> np.ndarray | None:
+        """The walls and the bodies' pixels now, HxW bool (None without the wall rule)."""
+        return None if self._bodies is None else self._bodies.mask()
+
+    def set_body(self, name: str, footprint, seconds: float = 0.0) -> int:
+        """Put body ``name`` at ``footprint`` or move it there.
+
+        A body (a robot, a blade: up to 8, ``SimConfig(walls=True)``) is a polygon of (x, y) px,
+        concave ones too, covering the pixels whose centres it holds; it blocks sand as a wall
+        does. A new body, or one given ``seconds`` 0, stands there at once and the sand under it
+        moves to the nearest free pixels at rest; one given ``seconds`` > 0 moves there over that
+        much simulated time, its vertices in a straight line, its pose updated every half pixel,
+        and the sand it comes to cover is pushed off with its velocity. Returns the particles moved
+        now. ValueError, and nothing changes, for a bad name or footprint."""
+        arguments.check_walls(None, self.height, self.width, self._config.walls)
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"a body's name must be a non-empty string, got {shown(name)}")
+        footprint = check_polygon(f"body {name!r}", footprint)
+        seconds = check_range("seconds", seconds, 0.0, 1e6)
+        if name not in self._bodies.items and len(self._bodies.items) >= MAX_BODIES:
+            raise ValueError(f"at most {MAX_BODIES} bodies; remove one first (remove_body)")
+        moved = self._bodies.set(self._backend, name, footprint, self.steps,
+                                 int(round(seconds * self._config.max_speed)))
+        self._displaced += moved
+        return moved
+
+    def remove_body(self, name: str) -> None:
+        """Take body ``name`` away: its pixels are free again. ValueError for a name it does not have."""
+        if self._bodies is None or name not in self._bodies.items:
+            raise ValueError(f"no body {shown(name)}; bodies: {', '.join(self.bodies) or 'none'}")
+        self._bodies.remove(self._backend, name)
 
     def explode(self, x: float, y: float, strength: float, radius: float) -> None:
         """Queue an explosion for the next step.
@@ -242,7 +288,7 @@ class Simulation:
         falls outside the canvas, or on a wall, is dropped). Returns how many were placed."""
         x, y, velocity = arguments.check_stamp(rgba, x, y, speed, self._config.max_speed)
         if self._walls is not None:
-            rgba = walls.off_walls(rgba, x, y, self._walls)
+            rgba = walls.off_walls(rgba, x, y, self._blocked())
         return self._backend.stamp(rgba, x, y, velocity)
 
     # -- stepping --------------------------------------------------------------
@@ -253,9 +299,20 @@ class Simulation:
         self._handover.poll()
         left = int(n)
         while left:   # in batches, so a long run never holds the inputs of millions of steps
-            batch = self._timeline.next_batch(self._config, min(left, STEP_BATCH))
+            take = min(left, STEP_BATCH, self._move_bodies())
+            batch = self._timeline.next_batch(self._config, take)
             self._backend.run(batch)
             left -= len(batch)
+        if n:
+            self._move_bodies()    # (what is due when the last step has run: the bodies are where they are now)
+
+    def _move_bodies(self) -> int:
+        """Apply the bodies' pose updates due now; the steps until the next one is due."""
+        if self._bodies is None:
+            return STEP_BATCH
+        self._displaced += self._bodies.apply_due(self._backend, self.steps)
+        due = self._bodies.next_due()
+        return STEP_BATCH if due is None else max(1, due - self.steps)
 
     def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
                 deadline: float | None = None,

@@ -17,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 
 from .backends import Backend, State
+from .backends.interface import Box, window
 from .validate import COORD_LIMIT, check_int, check_range, shown
 from .world import RESOLUTION_RANGE, World
 
@@ -104,15 +105,41 @@ def check_room(filled: np.ndarray, mask: np.ndarray) -> None:
                          "the sand to; accepted: walls that leave room for the sand they cover")
 
 
-def place(backend: Backend, mask: np.ndarray) -> int:
-    """Make ``mask`` the backend's walls, the sand on them moved off first (:func:`displace`);
-    how many particles moved. The room for them was checked (:func:`check_room`)."""
-    if not np.count_nonzero((backend.read_color()[..., 3] > 0) & mask):
-        backend.set_walls(mask)
-        return 0
-    state, moved = displace(backend.export_state(), mask)
-    backend.import_state(replace(state, walls=mask))
+def place(backend: Backend, mask: np.ndarray, box: Box | None = None, speed=(0, 0), ahead=None) -> int:
+    """Make ``mask`` the backend's walls, the sand on them moved off first (:func:`displace`, at
+    ``speed``: the state's units, to cells ``ahead`` where it can); how many particles moved. With ``box``, the walls changed in
+    that box only, and only the state around it is read and written. The room for the sand was
+    checked (:func:`check_room`)."""
+    if box is None:
+        if not np.count_nonzero((backend.read_color()[..., 3] > 0) & mask):
+            backend.set_walls(mask)
+            return 0
+        state, moved = displace(backend.export_state(), mask, speed)
+        backend.import_state(replace(state, walls=mask))
+        return moved
+    region, state = _around(backend, mask, box)
+    walls = mask[window(region)]
+    state, moved = displace(state, walls, speed, ahead)
+    if moved:
+        backend.import_state(replace(state, walls=walls), region)
+    else:
+        backend.set_walls(mask, box)
     return moved
+
+
+def _around(backend: Backend, mask: np.ndarray, box: Box) -> tuple[Box, State]:
+    """A box around ``box`` holding free cells for twice the sand ``mask`` covers in it, or the
+    whole canvas, and the backend's state there."""
+    h, w = mask.shape
+    margin = 8
+    while True:
+        region = (max(0, box[0] - margin), max(0, box[1] - margin), min(w, box[2] + margin), min(h, box[3] + margin))
+        state = backend.export_state(region)
+        filled, walls = state.color[..., 3] > 0, mask[window(region)]
+        if (np.count_nonzero(~filled & ~walls) >= 2 * np.count_nonzero(filled & walls)
+                or region == (0, 0, w, h)):
+            return region, state
+        margin *= 4
 
 
 def off_walls(rgba: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
@@ -127,10 +154,12 @@ def off_walls(rgba: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
     return out
 
 
-def displace(state: State, mask: np.ndarray) -> tuple[State, int]:
-    """``state`` with the sand on wall cells of ``mask`` moved to the nearest free cells (at rest:
-    speed and move zero, not resting, in the previous occupancy as a stamped particle is), and how
-    many moved. The free cells taken are the ones nearest to the covered sand; each particle goes
+def displace(state: State, mask: np.ndarray, speed=(0, 0), ahead=None) -> tuple[State, int]:
+    """``state`` with the sand on wall cells of ``mask`` moved to the nearest free cells (at
+    ``speed``, in the state's units, at rest by default; move zero, not resting, in the previous
+    occupancy as a stamped particle is), and how many moved. With ``ahead`` (a direction x, y:
+    a moving wall's), cells behind the sand they take are taken only where there are too few
+    others: a moving body pushes sand ahead and aside, never leaves it in its track. The free cells taken are the ones nearest to the covered sand; each particle goes
     to one near it. ValueError, and nothing changes, where there are fewer free cells than
     particles to move."""
     filled = state.color[..., 3] > 0
@@ -141,14 +170,15 @@ def displace(state: State, mask: np.ndarray) -> tuple[State, int]:
     check_room(filled, mask)
     free = ~filled & ~mask
     window = _window(on_wall, free, n)
-    sources, targets = _nearest_cells(on_wall[window], free[window], n)
+    sources, targets = _nearest_cells(on_wall[window], free[window], n, ahead)
     y0, x0 = window[0].start, window[1].start
     src = tuple(a + o for a, o in zip(np.unravel_index(sources, on_wall[window].shape), (y0, x0)))
     dst = tuple(a + o for a, o in zip(np.unravel_index(targets, on_wall[window].shape), (y0, x0)))
+    speed_to = speed
     color, speed, move = state.color.copy(), state.speed.copy(), state.move.copy()
     filled_before, rest_before = state.filled_before.copy(), state.rest_before.copy()
     color[dst] = color[src]
-    speed[dst], move[dst] = 0, 0
+    speed[dst], move[dst] = np.asarray(speed_to, speed.dtype), 0
     filled_before[dst], rest_before[dst] = True, False
     color[mask], speed[mask], move[mask] = 0, 0, 0
     filled_before[mask], rest_before[mask] = False, False
@@ -171,13 +201,19 @@ def _window(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[slice, slice
         margin *= 2
 
 
-def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) -> tuple[np.ndarray, np.ndarray]:
     """Flat indices of the ``n`` covered cells and of the ``n`` free cells nearest to them, paired:
     each free cell goes to the covered cell it is nearest to, in raster order of those (ties
-    broken by raster order, so the result is the same on every machine)."""
+    broken by raster order, so the result is the same on every machine). With ``ahead``, a cell
+    behind its covered cell counts as farther than any other."""
     distance, nearest = ndimage.distance_transform_edt(~on_wall, return_indices=True)
     candidates = np.flatnonzero(free)
     d = distance.reshape(-1)[candidates]
+    if ahead is not None and np.any(ahead):
+        ys, xs = np.unravel_index(candidates, on_wall.shape)
+        behind = ((xs - nearest[1].reshape(-1)[candidates]) * ahead[0]
+                  + (ys - nearest[0].reshape(-1)[candidates]) * ahead[1]) < 0
+        d = d + behind * float(sum(on_wall.shape))
     chosen = candidates[np.lexsort((candidates, d))[:n]]
     owner = np.ravel_multi_index((nearest[0].reshape(-1)[chosen], nearest[1].reshape(-1)[chosen]), on_wall.shape)
     targets = chosen[np.lexsort((d[np.searchsorted(candidates, chosen)], owner))]

@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "pixelsand_ros"
 #: top to bottom; a module may import from its own layer and the ones below it
 LAYERS = [
     ("ros", "cli", "tools"),
-    ("simulation", "arguments", "handover", "timeline", "world", "walls", "scenes", "display"),
+    ("simulation", "arguments", "handover", "timeline", "world", "bodies", "walls", "scenes", "display"),
     ("backends",),
     ("config",),
     ("forces",),

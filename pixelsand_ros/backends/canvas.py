@@ -11,7 +11,7 @@ from ..config import SimConfig
 from ..forces import active_families
 from ..model import (MOVE_CODES_PER_PX, NONE, SPEED_CODE_MAX, StepConstants, codes_to_speed, speed_color,
                      speed_to_codes)
-from .interface import Explosion, State
+from .interface import Box, Explosion, State, window
 
 F32 = np.float32
 
@@ -190,25 +190,27 @@ class ArrayCanvas:
         self.intent.fill(NONE)
         self.delete.fill(NONE)
 
-    def set_walls(self, mask: np.ndarray) -> None:
-        """The wall cells, HxW bool (none of them holds sand: the simulation moved it first)."""
-        self.walls = np.array(mask, bool, order="C")
+    def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
+        """The wall cells, HxW bool (none of them holds sand: the simulation moved it first); in
+        place, so the compiled step's record of them stays valid."""
+        win = window(box)
+        self.walls[win] = mask[win]
 
-    def export_state(self) -> State:
-        return State(self.color.copy(), self.vel.copy(), self.move.copy(), self.prev_filled.copy(),
-                     self.prev_rest.copy(), self.read_intent(), self.read_delete(), self.gone,
-                     None if self.walls is None else self.walls.copy())
+    def export_state(self, box: Box | None = None) -> State:
+        win = window(box)
+        return State(self.color[win].copy(), self.vel[win].copy(), self.move[win].copy(), self.prev_filled[win].copy(),
+                     self.prev_rest[win].copy(), self.intent[win].astype(np.uint8), self.delete[win].astype(np.uint8),
+                     self.gone, None if self.walls is None else self.walls[win].copy())
 
-    def import_state(self, state: State) -> None:
+    def import_state(self, state: State, box: Box | None = None) -> None:
         """Go on from another backend's state (Backend.export_state) as if it had run here."""
-        self.color = np.array(state.color, np.uint8, order="C")
-        self.vel = np.array(state.speed, self.vel.dtype, order="C")
-        self.move = np.array(state.move, self.move.dtype, order="C")
-        self.prev_filled, self.prev_rest = state.filled_before.copy(), state.rest_before.copy()
-        self.intent[:], self.delete[:] = state.intent, state.delete
+        win = window(box)
+        self.color[win], self.vel[win], self.move[win] = state.color, state.speed, state.move
+        self.prev_filled[win], self.prev_rest[win] = state.filled_before, state.rest_before
+        self.intent[win], self.delete[win] = state.intent, state.delete
         self.gone = state.gone
         if self.walls is not None and state.walls is not None:
-            self.set_walls(state.walls)
+            self.walls[win] = state.walls
 
     def read_color(self) -> np.ndarray:
         return self.color.copy()

@@ -12,6 +12,18 @@ from typing import Mapping, Protocol, runtime_checkable
 import numpy as np
 
 
+#: a rectangle of pixels: x0, y0, x1, y1, end exclusive
+Box = tuple[int, int, int, int]
+
+
+def window(box: Box | None) -> tuple[slice, slice]:
+    """The array index (rows, columns) of a box; the whole canvas for None."""
+    if box is None:
+        return slice(None), slice(None)
+    x0, y0, x1, y1 = box
+    return slice(y0, y1), slice(x0, x1)
+
+
 @dataclass(frozen=True)
 class Explosion:
     """A one-shot radial push: centre (px), strength (px/s at the centre), radius (px)."""
@@ -144,16 +156,18 @@ class Backend(Protocol):
     def read_into(self, what: str, buffer) -> None:
         """``image``, ``speed`` or ``speed_color`` straight into a buffer of the right size."""
 
-    def export_state(self) -> State:
-        """The whole state, for another backend to go on from (:meth:`import_state`)."""
+    def export_state(self, box: Box | None = None) -> State:
+        """The whole state, for another backend to go on from (:meth:`import_state`); with ``box``,
+        the state of those pixels only (its arrays the box's size)."""
 
-    def import_state(self, state: State) -> None:
+    def import_state(self, state: State, box: Box | None = None) -> None:
         """Go on from ``state`` (another backend's :meth:`export_state`, or one an edit of the
-        simulation changed: walls moving sand) as if it had run here."""
+        simulation changed: walls moving sand) as if it had run here; with ``box``, ``state`` is
+        that box's, and the rest stays as it is."""
 
-    def set_walls(self, mask: np.ndarray) -> None:
-        """The wall cells (SimConfig.walls), HxW bool; none of them holds sand (the simulation
-        moves it first, with :meth:`import_state`)."""
+    def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
+        """The wall cells (SimConfig.walls), HxW bool (with ``box``, only those pixels change);
+        none of them holds sand (the simulation moves it first, with :meth:`import_state`)."""
 
     def particle_count(self) -> int: ...
 

@@ -22,7 +22,7 @@ from ...compiled import Floats, Rgba8
 from ...config import SimConfig
 from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
-from ..interface import State, StepBatch
+from ..interface import Box, State, StepBatch
 from ..settling import forces_keys, leaves_settled, neutral, settled_under
 from . import batch as B
 from . import cells as C
@@ -85,7 +85,7 @@ class CompiledBackend(ArrayCanvas):
         # a configuration with no force family has no force phase: the sweep adds gravity itself
         self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
                              holding=any("hold" in family.phases for family, _ in self.families),
-                             walled=cfg.walls, walls=self._wall_array())
+                             walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool))
         #: each family's static fields stacked (its pack's layers; none but a layered family's)
         self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
@@ -105,13 +105,16 @@ class CompiledBackend(ArrayCanvas):
         self._settled_under = None
         self.set_threads(threads)
 
-    def _wall_array(self) -> np.ndarray:
-        return self.walls if self.walls is not None else np.zeros((1, 1), bool)
+    def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
+        super().set_walls(mask, box)
+        self._touch(box)
 
-    def set_walls(self, mask: np.ndarray) -> None:
-        super().set_walls(mask)
-        self.rules = self.rules._replace(walls=self._wall_array())
-        C.touch_all(self.cells)
+    def _touch(self, box: Box | None) -> None:
+        """What changed in ``box`` (everything: None) runs for the next two steps."""
+        if box is None:
+            C.touch_all(self.cells)
+        else:
+            C.mark(self.cells.busy[0], *box)
 
     def set_threads(self, threads: int) -> None:
         """Run on ``threads`` threads (0: every core this process may use), one band of rows each."""
@@ -173,9 +176,9 @@ class CompiledBackend(ArrayCanvas):
         super().shift(dx, dy)
         C.touch_all(self.cells)
 
-    def import_state(self, state: State) -> None:
-        super().import_state(state)
-        C.touch_all(self.cells)    # (it knows nothing of which cells have settled)
+    def import_state(self, state: State, box: Box | None = None) -> None:
+        super().import_state(state, box)
+        self._touch(box)    # (it knows nothing of which cells have settled)
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         placed = super().stamp(rgba, x, y, speed)

@@ -23,7 +23,7 @@ import numpy as np
 from ...config import SimConfig
 from ...forces import active_families
 from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
-from ..interface import Explosion, State, StepBatch, StepParams
+from ..interface import Box, Explosion, State, StepBatch, StepParams, window
 from ..settling import forces_keys, leaves_settled, settled_under
 from .context import create_context
 from .passes import Pass
@@ -305,37 +305,50 @@ class GLBackend:
         self.pingpong.restart()
         self._changed()
 
-    def set_walls(self, mask: np.ndarray) -> None:
+    def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
         """The wall cells, HxW bool (none of them holds sand: the simulation moved it first)."""
-        self._rule_images["walls"].write(np.ascontiguousarray(mask, np.uint8).tobytes())
+        self._write(self._rule_images["walls"], mask[window(box)].astype(np.uint8), box)
         self.pingpong.stamped()    # (between calls the intents are due anyway: a batch ends unfused)
-        self._changed()
+        self._changed(box)
 
-    def import_state(self, state: State) -> None:
-        """Go on from ``state`` (an array backend's, or this one's changed by an edit) as if it had
-        run here: the last step's codes carry its occupancy at the start and its rest flags."""
+    def import_state(self, state: State, box: Box | None = None) -> None:
+        """Go on from ``state`` (an array backend's, or this one's changed by an edit; with
+        ``box``, that box's) as if it had run here: the last step's codes carry its occupancy at the
+        start and its rest flags. Right after a load (no last step) the codes of this step stand
+        for both, as the state's occupancy at the start is then its occupancy now."""
         speed, move = np.asarray(state.speed), np.asarray(state.move)
         if self.rgba8:
             packed = (np.concatenate([speed, move], axis=-1) + CODE_OFFSET).astype(np.uint8)
         else:
             packed = np.concatenate([speed, move], axis=-1).astype(np.float32)
         filled = state.color[..., 3] > 0
-        before = np.where(state.filled_before, NONE + INTENT_BIAS, 0) | np.where(state.rest_before, REST_BIT, 0)
-        self._color().write(np.ascontiguousarray(state.color, np.uint8).tobytes())
-        self._state().write(packed.tobytes())
-        self._intent().write(np.where(filled, NONE + INTENT_BIAS, 0).astype(np.uint8).tobytes())
-        self._intent(1).write(before.astype(np.uint8).tobytes())
+        self._write(self._color(), state.color.astype(np.uint8), box)
+        self._write(self._state(), packed, box)
+        self._write(self._intent(), np.where(filled, NONE + INTENT_BIAS, 0).astype(np.uint8), box)
+        if not (self.pingpong.fresh and box is not None):
+            before = np.where(state.filled_before, NONE + INTENT_BIAS, 0) | np.where(state.rest_before, REST_BIT, 0)
+            self._write(self._intent(1), before.astype(np.uint8), box)
+            self.pingpong.fresh = False
         self._gone.write(np.array([state.gone], np.uint32).tobytes())
         if self.cfg.walls and state.walls is not None:
-            self._rule_images["walls"].write(np.ascontiguousarray(state.walls, np.uint8).tobytes())
-        self.pingpong.needs_intent, self.pingpong.fresh = True, False
-        self._changed()
+            self._write(self._rule_images["walls"], state.walls.astype(np.uint8), box)
+        self.pingpong.needs_intent = True
+        self._changed(box)
 
-    def _changed(self) -> None:
-        """Outside a step, something changed anywhere: every tile runs for the next two steps."""
+    def _write(self, texture: moderngl.Texture, data: np.ndarray, box: Box | None) -> None:
+        """A whole texture, or the box's pixels of it."""
+        viewport = None if box is None else (box[0], box[1], box[2] - box[0], box[3] - box[1])
+        texture.write(np.ascontiguousarray(data).tobytes(), viewport=viewport)
+
+    def _changed(self, box: Box | None = None) -> None:
+        """Outside a step, something changed (in ``box``, or anywhere): its tiles run for the next
+        two steps."""
         self.idle = False
-        if self.tiled:
+        if self.tiled and box is None:
             self._mark_all_tiles()
+        elif self.tiled:
+            self._mark_rect_tiles(box[0], box[1], box[2] - 1, box[3] - 1)
+            self.tiles.marked = True
 
     def _read(self, tex: moderngl.Texture, dtype, channels: int) -> np.ndarray:
         data = np.frombuffer(tex.read(), dtype)
@@ -357,8 +370,8 @@ class GLBackend:
         m = self._read_state()[..., 2:]
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.rgba8 else m.copy()
 
-    def export_state(self) -> State:
-        """The state as arrays. The last step's codes hold what the reference keeps in arrays: the
+    def export_state(self, box: Box | None = None) -> State:
+        """The state as arrays (the box's: read whole, cut to it). The last step's codes hold what the reference keeps in arrays: the
         occupancy at the start of that step (a code, 0: empty) and its rest flags (REST_BIT); right
         after a load or an edit that is the current occupancy, with nothing resting."""
         state = self._read_state()    # (float px/s and px, or int32 codes)
@@ -366,8 +379,9 @@ class GLBackend:
         before = self._read(self._intent(0 if self.pingpong.fresh else 1), np.uint8, 1)[..., 0]
         rest = np.zeros(before.shape, bool) if self.pingpong.fresh else (before & REST_BIT) != 0
         walls = self._read(self._rule_images["walls"], np.uint8, 1)[..., 0] != 0 if self.cfg.walls else None
-        return State(self.read_color(), speed, move, (before & CODE_MASK) != 0, rest, self.read_intent(),
-                     self.read_delete(), self.gone, walls)
+        win = window(box)
+        return State(self.read_color()[win], speed[win], move[win], ((before & CODE_MASK) != 0)[win], rest[win],
+                     self.read_intent()[win], self.read_delete()[win], self.gone, None if walls is None else walls[win])
 
     def read_intent(self) -> np.ndarray:
         stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
