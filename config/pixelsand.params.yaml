@@ -71,3 +71,7 @@
     wall_threshold: 65
     # colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn; RGBA; four integers, each in [0, 255]
     wall_color: [110, 112, 128, 255]
+    # the bodies that push sand: for each name a footprint topic ~/bodies/NAME (geometry_msgs/PolygonStamped, in world_frame or pixels); at most 8 names of letters, digits and _; read-only: fixed at start
+    bodies: []
+    # a body whose footprint is not renewed for this long is taken away; [0.01, 3600] s
+    body_timeout: 1.0

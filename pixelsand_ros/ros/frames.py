@@ -169,7 +169,7 @@ class FrameLoop:
                 "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,
                 "scene_explosions_dropped": self.runner.explosions_dropped,
                 "explosions_queued": len(self._explosions), "loading": int(self.loader.busy),
-                "displaced": self.sim.displaced}
+                "displaced": self.sim.displaced, "bodies": len(self.sim.bodies)}
 
     def close(self) -> None:
         self.loader.close()

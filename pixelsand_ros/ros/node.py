@@ -50,6 +50,7 @@ from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
+from .bodies_input import BodiesInput
 from .world_topics import WallsInput, WorldPublisher
 
 #: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
@@ -60,7 +61,7 @@ COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readba
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
-            "walls_replaced")
+            "walls_replaced", "footprints_received", "bodies_timed_out")
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
@@ -167,6 +168,8 @@ class PixelSandNode(Node):
         self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish, self.world)
         self.walls_input = WallsInput(self, self.sim, self.refusals, self.counters, self.world, self.p,
                                       self._show_walls) if self.world() else None
+        self.bodies_input = BodiesInput(self, self.sim, self.refusals, self.counters, self.world, self.p) \
+            if self.p("bodies") else None
         self._show_walls()
         self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
         self._backend_seen = self.sim.backend_name
@@ -190,6 +193,8 @@ class PixelSandNode(Node):
         self.inputs.before_tick()
         if self.walls_input is not None:
             self.walls_input.apply()
+        if self.bodies_input is not None:
+            self.bodies_input.apply()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
         if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
             self._backend_seen = self.sim.backend_name
@@ -239,7 +244,10 @@ class PixelSandNode(Node):
 
     # -- parameters ------------------------------------------------------------
     def p(self, name: str) -> Any:
-        return self.get_parameter(name).value
+        try:
+            return self.get_parameter(name).value
+        except ParameterUninitializedException:    # (a list declared by its type, given no value: _declare)
+            return []
 
     def _declare_parameters(self) -> None:
         # `-p rate:=30` arrives as an integer; take it as the double it means
@@ -256,11 +264,12 @@ class PixelSandNode(Node):
             if name == "scene":
                 continue
             try:
-                self.declare_parameter(name, value, descriptor(PARAMS[name]))
+                self._declare(name, value)
             except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
             try:
-                self.get_parameter(name)
+                if value != []:
+                    self.get_parameter(name)
             except ParameterUninitializedException:     # `gravity:=[]`: a value of no type
                 raise StartupError(f"parameter {name}: an empty value is not accepted; "
                                    f"{PARAMS[name].constraints()}") from None
@@ -269,6 +278,15 @@ class PixelSandNode(Node):
                 self._check(name, self.p(name), force=(0.0, 0.0))
             except ValueError as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
+
+    def _declare(self, name: str, value: Any) -> None:
+        """Declare a parameter at its default. An empty list says nothing of its items' type (rclpy
+        would take it for bytes): such a parameter is declared by its type, and is [] (:meth:`p`)
+        unless the command line gives it a value."""
+        if value == [] and PARAMS[name].type == "string[]":
+            self.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor(PARAMS[name]))
+        else:
+            self.declare_parameter(name, value, descriptor(PARAMS[name]))
 
     def _check(self, name: str, value: Any, force: tuple[float, float] | None = None) -> None:
         """ValueError unless ``value`` can be applied to ``name`` now; ``force``: the ~/force to
@@ -291,8 +309,7 @@ class PixelSandNode(Node):
         range and read-only checks as well as ours — is logged and counted."""
         try:
             wanted = [self._as_declared(p) for p in parameter_list]
-            changed = [p for p in wanted if not (self.has_parameter(p.name)
-                                                 and same_value(self.get_parameter(p.name).value, p.value))]
+            changed = [p for p in wanted if not (self.has_parameter(p.name) and same_value(self.p(p.name), p.value))]
             if not changed:
                 return SetParametersResult(successful=True)
             result = super().set_parameters_atomically(changed)
@@ -321,7 +338,7 @@ class PixelSandNode(Node):
     def _make_simulation(self) -> Simulation:
         try:
             cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces,
-                            walls=self.scene.config.walls or bool(self.p("world_frame")))    # (~/walls)
+                            walls=self.scene.config.walls or bool(self.p("world_frame")) or bool(self.p("bodies")))
             self.scene = replace(self.scene, config=cfg, image=self.p("image"))
             return Simulation(cfg, background_compile=True)    # frames from the first tick: see backend_reason
         except (ValueError, GLUnavailableError) as exc:

@@ -20,6 +20,7 @@ from ..images import BUILTINS
 from ..images.codec import OUTPUT_ENCODINGS
 from ..scenes import Scene, builtin_scenes
 from ..validate import STRENGTH_LIMIT, is_int, shown
+from ..bodies import MAX_BODIES
 from ..walls import WALL_THRESHOLD
 from ..world import RESOLUTION_RANGE, check_origin
 from . import imu
@@ -32,6 +33,16 @@ def _frame(name: str, value: str) -> str:
     if not isinstance(value, str) or "\0" in value:
         raise ValueError(f"{name} must be a frame name without NUL (or empty: off), got {shown(value)}")
     return value
+
+
+def _body_names(name: str, value) -> list[str]:
+    names = list(value)
+    if len(names) > MAX_BODIES or len(set(names)) != len(names) or not all(
+            isinstance(n, str) and n and (n[0].isalpha() or n[0] == "_") and all(c.isalnum() or c == "_" for c in n)
+            for n in names):
+        raise ValueError(f"{name} must be at most {MAX_BODIES} different names of letters, digits and _ (not "
+                         f"starting with a digit: each a topic ~/bodies/NAME), got {shown(value)}")
+    return names
 
 
 def _rgba(name: str, value) -> list[int]:
@@ -90,6 +101,11 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
     (Setting("int[]", "colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn",
              "RGBA", constraint="four integers, each in [0, 255]", check=_rgba, name="wall_color"),
      [110, 112, 128, 255]),
+    (Setting("string[]", "the bodies that push sand: for each name a footprint topic ~/bodies/NAME "
+             "(geometry_msgs/PolygonStamped, in world_frame or pixels)", live=False,
+             constraint=f"at most {MAX_BODIES} names of letters, digits and _", check=_body_names, name="bodies"), []),
+    (Setting("double", "a body whose footprint is not renewed for this long is taken away", "s",
+             bounds=(0.01, 3600.0), name="body_timeout"), 1.0),
 )}
 #: the simulation's settings that are node parameters
 CONFIG_PARAMS: dict[str, Setting] = {name: spec for name, spec in settings().items() if spec.param}

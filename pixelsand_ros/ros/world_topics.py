@@ -83,7 +83,7 @@ class WorldPublisher:
         info.origin.position.x, info.origin.position.y, info.origin.position.z = px, py, pz
         o = info.origin.orientation
         o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        msg.data = occupancy(rgba, self.sim.walls).tobytes()
+        msg.data = occupancy(rgba, self.sim.blocked).tobytes()
         return msg
 
 
