@@ -5,7 +5,7 @@
 # (any node name or namespace: the key /** matches them all)
 /**:
   ros__parameters:
-    # scene that gives the defaults of the other parameters; a built-in scene (colorsort, default, display, dune, fireworks, fountain, hourglass, logo, original) or a path to a .yaml file; read-only: fixed at start
+    # scene that gives the defaults of the other parameters; a built-in scene (colorsort, default, display, dune, fireworks, fountain, hourglass, logo, original, sandbox) or a path to a .yaml file; read-only: fixed at start
     scene: default
     # canvas width; [1, 16384] px; read-only: fixed at start
     width: 320
@@ -35,7 +35,7 @@
     resting: true
     # frames per second; [0.1, 240] Hz
     rate: 30.0
-    # initial image; setting it to a new value loads it and resets the canvas; a PNG path or builtin:NAME (hourglass, dunes, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
+    # initial image; setting it to a new value loads it and resets the canvas; a PNG path or builtin:NAME (hourglass, dunes, sandbox, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
     image: "builtin:pour"
     # header.frame_id of the published frames; any string
     frame_id: pixelsand

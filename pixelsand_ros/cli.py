@@ -13,7 +13,7 @@ import numpy as np
 
 from . import images
 from .config import BACKEND_CHOICES, BACKENDS, PRECISIONS
-from .display import SpeedLines
+from .display import WALL_COLOR, SpeedLines, WallPaint
 from .scenes import SceneRunner, load_scene
 from .simulation import GLUnavailableError, Simulation
 
@@ -44,9 +44,13 @@ def _render(args: argparse.Namespace) -> dict:
         runner = SceneRunner(scene, sim)
         start_count = sim.particle_count()
         started = time.perf_counter()
+        walls = WallPaint()
         for _ in range(args.frames):
             runner.advance(1.0 / args.fps)
             shown = lines.apply(sim.read_image())
+            if sim.blocked is not None:    # walls and bodies as the node draws walls (wall_color's default)
+                walls.set(sim.blocked, WALL_COLOR)
+                walls.apply(shown)
             if recorder is not None:
                 recorder.write(sim.sim_time, shown, sim.read_speed())
             else:

@@ -32,6 +32,10 @@ class SpeedLines:
         return self._shown
 
 
+#: what walls are drawn in unless told otherwise (the node's wall_color default)
+WALL_COLOR = (110, 112, 128, 255)
+
+
 class WallPaint:
     """Walls drawn into a shown frame in one RGBA colour (alpha 0: not drawn). The walls are no
     particles: the canvas has nothing there, and this is the only place they are seen."""

@@ -18,6 +18,7 @@ from .forces import KINDS, Region
 from .images import image_file_size, resolve_image
 from .resources import config_path
 from .user_files import read_user_file
+from .bodies import MAX_BODIES, check_polygon
 from .walls import mask_from_image
 from .validate import (MAX_SPEED_RANGE, STRENGTH_LIMIT, check_finite, check_path, check_range, check_vector, is_int,
                        is_number, show_number, shown, shown_path)
@@ -90,6 +91,7 @@ class Scene:
     emitters: tuple[Emitter, ...] = field(default=())
     #: an image whose opaque pixels are walls (a PNG path or builtin:NAME; config.walls is then on)
     walls: str | None = None
+    bodies: tuple["SceneBody", ...] = field(default=())
 
     def initial_image(self) -> np.ndarray:
         return resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
@@ -111,7 +113,8 @@ class SceneError(ValueError):
 
 #: a scene file's own keys (the configuration's come from its settings): key → kind
 _SCENE_KEYS = {"name": "string", "image": "string", "walls": "string", "explosions": "list", "emitters": "list",
-               "forces": "list"}
+               "forces": "list", "bodies": "list"}
+_BODY = {"name": "string", "footprint": "list", "path": "list"}
 #: the kind of a scene value that sets a setting of this (parameter) type
 _KIND_OF_TYPE = {"int": "int", "double": "number", "string": "string", "bool": "bool", "double[]": "pair",
                  "string[]": "borders"}
@@ -194,6 +197,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         for key in ("explosions", "emitters", "forces"):
             if len(data.get(key, [])) > MAX_ENTRIES:
                 raise SceneError(f"{key}: at most {MAX_ENTRIES} entries, got {len(data[key])}")
+        bodies = _bodies(data.get("bodies", []))
         explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
         emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
@@ -201,7 +205,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         raise SceneError(f"{source}: {exc}") from None
     fields = {name: value for name, path in CONFIG_KEYS.items() if (value := _at(data, path)) is not None}
     try:
-        cfg = SimConfig(**fields, forces=forces, walls="walls" in data)
+        cfg = SimConfig(**fields, forces=forces, walls="walls" in data or bool(bodies))
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
     for i, e in enumerate(emitters):
@@ -213,7 +217,7 @@ def parse_scene(data: Any, source: str) -> Scene:
             raise SceneError(f"{source}: explosions[{i}].every: at least one step (1/max_speed = "
                              f"{show_number(1.0 / cfg.max_speed)} s), got {show_number(e.every)}")
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
-                 explosions=explosions, emitters=emitters, walls=data.get("walls"))
+                 explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies)
 
 
 def _at(data: dict, path: tuple[str, ...]) -> Any:
@@ -246,6 +250,53 @@ def _force(i: int, f: Any) -> Any:
         return cls.from_scene(f, life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class SceneBody:
+    """A body the scene drives (Simulation.set_body): its footprint and its path, both as fractions
+    of the canvas (x of its width, y of its height); the path's waypoints (t s, dx, dy), the
+    footprint's offset at scene time t, joined by straight moves (before the first and after the
+    last it stands at their offsets)."""
+
+    name: str
+    footprint: tuple[tuple[float, float], ...]
+    path: tuple[tuple[float, float, float], ...]
+
+    def at(self, k: int, width: int, height: int) -> np.ndarray:
+        """The footprint at waypoint k, in pixels."""
+        _, dx, dy = self.path[k]
+        return (np.array(self.footprint) + [dx, dy]) * [width, height]
+
+
+def _bodies(items: Any) -> tuple[SceneBody, ...]:
+    _check_kind("bodies", items, "list")
+    if len(items) > MAX_BODIES:
+        raise SceneError(f"bodies: at most {MAX_BODIES}, got {len(items)}")
+    bodies = tuple(_body(i, b) for i, b in enumerate(items))
+    names = [b.name for b in bodies]
+    if len(set(names)) != len(names):
+        raise SceneError(f"bodies: two have the same name ({', '.join(sorted(names))})")
+    return bodies
+
+
+def _body(i: int, b: Any) -> SceneBody:
+    where = f"bodies[{i}]"
+    _check_kind(where, b, "mapping")
+    _check_keys(where, b, _BODY)
+    if not isinstance(b.get("name"), str) or not b["name"] or "footprint" not in b:
+        raise SceneError(f"{where}: needs a name and a footprint [[x, y], ...] (fractions of the canvas)")
+    try:
+        footprint = check_polygon(f"{where}.footprint", b["footprint"])
+    except ValueError as exc:
+        raise SceneError(str(exc)) from None
+    path = b.get("path", [[0.0, 0.0, 0.0]])
+    if (not path or len(path) > MAX_ENTRIES or not all(isinstance(p, list) and len(p) == 3 and all(
+            is_number(v) and abs(v) <= MAX_SCENE_TIME for v in p) for p in path)
+            or any(b_[0] <= a[0] for a, b_ in zip(path, path[1:])) or path[0][0] < 0):
+        raise SceneError(f"{where}.path: must be waypoints [[t, dx, dy], ...] (s, fractions of the canvas), t from 0 "
+                         f"up and increasing, at most {MAX_ENTRIES}; got {shown(path)}")
+    return SceneBody(b["name"], tuple(map(tuple, footprint.tolist())), tuple(tuple(float(v) for v in p) for p in path))
 
 
 def _checked(where: str, check, *args):
@@ -399,6 +450,21 @@ class SceneRunner:
         a, b = t0 - self._origin, t1 - self._origin
         self.schedule(a, b)
         self._emit(a, b)
+        self._drive(a, b)
+
+    def _drive(self, t0: float, t1: float) -> None:
+        """Each body's move toward its next waypoint, sent as its segment starts within [t0, t1)."""
+        w, h = self.sim.width, self.sim.height
+        for body in self.scene.bodies:
+            for k in range(1, len(body.path)):
+                start, end = body.path[k - 1][0], body.path[k][0]
+                if t0 <= start < t1 or (k == 1 and t0 == 0.0 and start < t1):
+                    self.sim.set_body(body.name, body.at(k, w, h), seconds=end - t0)
+
+    def _place_bodies(self) -> None:
+        """The scene's bodies where their paths start (the sand under them moves off)."""
+        for body in self.scene.bodies:
+            self.sim.set_body(body.name, body.at(0, self.sim.width, self.sim.height))
 
     def _emit(self, t0: float, t1: float) -> None:
         """Spawn what each emitter owes for (t0, t1]; fractions carry over."""
@@ -424,3 +490,4 @@ class SceneRunner:
         self._origin = self.sim.sim_time
         self._carry = [0.0] * len(self.scene.emitters)
         self._rngs = [np.random.default_rng([self.sim.config.seed, k]) for k in range(len(self.scene.emitters))]
+        self._place_bodies()

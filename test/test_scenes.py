@@ -187,3 +187,36 @@ def test_a_scene_whose_walls_file_is_missing_says_so(tmp_path):
     (tmp_path / "s.yaml").write_text("walls: nowhere.png\n")
     with pytest.raises(SceneError, match="walls: .*nowhere.png"):
         load_scene_file(tmp_path / "s.yaml")
+
+
+def test_a_scene_drives_its_bodies_along_their_paths(closing):
+    """The sandbox's rover starts where its path starts, is at each waypoint when the scene's time
+    reaches it, and the sand is all there at every frame."""
+    scene = load_scene("sandbox")
+    assert scene.config.walls and [b.name for b in scene.bodies] == ["rover"]
+    sim = closing(Simulation(scene.with_config(backend="numpy").config))
+    sim.load_image(scene.initial_image())
+    runner = SceneRunner(scene, sim)
+    count = sim.particle_count()
+    rover = scene.bodies[0]
+    assert np.allclose(sim.bodies["rover"], rover.at(0, sim.width, sim.height))
+    for _ in range(6 * 30):
+        runner.advance(1 / 30)
+        assert sim.particle_count() == count
+    assert np.allclose(sim.bodies["rover"], rover.at(2, sim.width, sim.height), atol=1.0)    # at t = 6 s
+    assert sim.displaced > 0 and not sim.read_image()[sim.blocked, 3].any()
+
+
+@pytest.mark.parametrize("bodies, says", [
+    ("[{name: a}]", "needs a name and a footprint"),
+    ("[{name: a, footprint: [[0, 0], [1, 1]]}]", "3 to"),
+    ("[{name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]], path: [[1.0, 0, 0], [0.5, 0, 0]]}]", "increasing"),
+    ("[{name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]], path: [[0, 0]]}]", "waypoints"),
+    ("[{name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]]}, {name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]]}]",
+     "same name"),
+    ("[{name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]], speed: 3}]", "unknown key 'speed'"),
+])
+def test_bad_bodies_in_a_scene_say_where_and_what(tmp_path, bodies, says):
+    (tmp_path / "s.yaml").write_text(f"bodies: {bodies}\n")
+    with pytest.raises(SceneError, match=says):
+        load_scene_file(tmp_path / "s.yaml")

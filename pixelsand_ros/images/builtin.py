@@ -146,8 +146,22 @@ def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
     return img
 
 
+def sandbox(w: int, h: int, seed: int = 0) -> np.ndarray:
+    """Walls for a sandbox (as ``walls:``, opaque = wall): a sloped bank on the left, a low kerb
+    and a post on the right, a shelf up on the left, each a few pixels thick."""
+    y, x = np.mgrid[0:h, 0:w]
+    t = max(2, round(h / 60))
+    bank = (x < w * 0.16) & (y > h - 1 - (w * 0.16 - x) * 0.9)
+    kerb = (np.abs(x - w * 0.82) < t) & (y > h * 0.82)
+    post = (np.abs(x - w * 0.93) < t) & (y > h * 0.55)
+    shelf = (np.abs(y - h * 0.35) < t / 2 + 0.5) & (x > w * 0.05) & (x < w * 0.3)
+    img = np.zeros((h, w, 4), np.uint8)
+    img[bank | kerb | post | shelf] = (110, 112, 128, 255)
+    return img
+
+
 BUILTINS: dict[str, Callable[..., np.ndarray]] = {
-    "hourglass": hourglass, "dunes": dunes,
+    "hourglass": hourglass, "dunes": dunes, "sandbox": sandbox,
     "pour": pour, "heap": heap, "sparks": sparks, "confetti": confetti, "logo": logo, "scatter": scatter,
     "full": full, "empty": empty, "dense": dense,
 }

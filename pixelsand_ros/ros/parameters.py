@@ -21,6 +21,7 @@ from ..images.codec import OUTPUT_ENCODINGS
 from ..scenes import Scene, builtin_scenes
 from ..validate import STRENGTH_LIMIT, is_int, shown
 from ..bodies import MAX_BODIES
+from ..display import WALL_COLOR
 from ..walls import WALL_THRESHOLD
 from ..world import RESOLUTION_RANGE, check_origin
 from . import imu
@@ -100,7 +101,7 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
              "(-1) cells are free", bounds=(1, 100), name="wall_threshold"), WALL_THRESHOLD),
     (Setting("int[]", "colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn",
              "RGBA", constraint="four integers, each in [0, 255]", check=_rgba, name="wall_color"),
-     [110, 112, 128, 255]),
+     list(WALL_COLOR)),
     (Setting("string[]", "the bodies that push sand: for each name a footprint topic ~/bodies/NAME "
              "(geometry_msgs/PolygonStamped, in world_frame or pixels)", live=False,
              constraint=f"at most {MAX_BODIES} names of letters, digits and _", check=_body_names, name="bodies"), []),
