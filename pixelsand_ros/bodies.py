@@ -157,16 +157,25 @@ class Bodies:
         self.max_speed, self.rgba8 = max_speed, rgba8
         self.items: dict[str, Body] = {}
         self._covers: dict[str, tuple[np.ndarray, Box]] = {}    # each body's pixels now (rasterise)
+        self._solid = walls.copy()      # the walls and the bodies' pixels, kept up to date box by box
 
     def footprints(self) -> dict[str, np.ndarray]:
         return {name: body.now.copy() for name, body in self.items.items()}
 
     def mask(self) -> np.ndarray:
-        """The static walls and every body's pixels, HxW bool."""
-        mask = self.walls.copy()
-        for cover, box in self._covers.values():
-            mask[window(box)] |= cover
-        return mask
+        """The static walls (as they are now) and every body's pixels, HxW bool (a copy)."""
+        self._refresh(None)
+        return self._solid.copy()
+
+    def _refresh(self, box: Box | None) -> None:
+        """Make the walls-and-bodies mask right again in ``box`` (everywhere: None)."""
+        h, w = self.walls.shape
+        x0, y0, x1, y1 = box or (0, 0, w, h)
+        self._solid[y0:y1, x0:x1] = self.walls[y0:y1, x0:x1]
+        for cover, (cx0, cy0, cx1, cy1) in self._covers.values():
+            ox0, oy0, ox1, oy1 = max(x0, cx0), max(y0, cy0), min(x1, cx1), min(y1, cy1)
+            if ox0 < ox1 and oy0 < oy1:
+                self._solid[oy0:oy1, ox0:ox1] |= cover[oy0 - cy0:oy1 - cy0, ox0 - cx0:ox1 - cx0]
 
     def set(self, backend, name: str, footprint: np.ndarray, step: int, steps: int) -> int:
         """Body ``name`` to ``footprint``: a new one (or with ``steps`` 0) at once, moving sand off
@@ -182,7 +191,8 @@ class Bodies:
         self.items.pop(name)
         _, box = self._covers.pop(name)
         if box[2] > box[0]:
-            backend.set_walls(self.mask(), box)
+            self._refresh(box)
+            backend.set_walls(self._solid, box)
 
     def next_due(self) -> int | None:
         """The step the next pose update of any body is due at."""
@@ -204,13 +214,16 @@ class Bodies:
         """Put body ``name`` at ``pose``: what it comes to cover moves off at ``velocity`` (px/s)."""
         h, w = self.walls.shape
         self.items[name].now = pose
-        old = self._covers.get(name, (None, (0, 0, 0, 0)))[1]
+        old_cover, old = self._covers.get(name, (None, (0, 0, 0, 0)))
         self._covers[name] = cover = rasterise(pose, w, h)
+        if old == cover[1] and np.array_equal(old_cover, cover[0]):
+            return 0    # (it moved less than to the next pixel centre: nothing changed on the canvas)
         box = _union(old, cover[1])
         if box[2] <= box[0]:
             return 0
+        self._refresh(box)
         speed = speed_to_codes(velocity[None, :], self.max_speed)[0] if self.rgba8 else velocity.astype(np.float32)
-        return place(backend, self.mask(), box, speed, ahead=velocity)
+        return place(backend, self._solid, box, speed, ahead=velocity)
 
 
 def _union(a: Box, b: Box) -> Box:
