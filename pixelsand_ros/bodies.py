@@ -3,8 +3,9 @@ and push the sand in their way (SimConfig.walls: they are moving walls).
 
 A body's footprint is a polygon in pixel coordinates (x right, y down; pixel (i, j) has its centre
 at (i + 0.5, j + 0.5)); it covers the pixels whose centres lie inside it (even-odd rule). Sent a
-new footprint with a time to reach it, a body moves there vertex by vertex, in increments of at
-most half a pixel, each at the step it is due; its speed meanwhile is its centroid's. Sand on a
+new footprint with a time to reach it, a body moves there vertex by vertex, its pose updated at
+the step its farthest vertex has gone a pixel (every moving body's then); its speed meanwhile is
+its centroid's. Sand on a
 pixel a body comes to cover moves to the nearest free pixels with the body's velocity (it is
 pushed ahead and aside, never inside and never lost), as sand under a new wall does.
 """
@@ -25,8 +26,9 @@ from .walls import place
 MAX_BODIES = 8
 #: vertices a footprint may have (a robot's footprint has a handful)
 MAX_VERTICES = 256
-#: a moving body's pose is updated whenever it has gone this far (px) since the last update
-INCREMENT_PX = 0.5
+#: a moving body's pose is updated whenever its farthest vertex has gone this far (px) since the last
+#: update (every moving body's at once)
+INCREMENT_PX = 1.0
 
 
 def check_polygon(name: str, points) -> np.ndarray:
@@ -102,42 +104,45 @@ def rasterise(polygon: np.ndarray, width: int, height: int) -> tuple[np.ndarray,
 
 @dataclass
 class Body:
-    """One body: the footprint last applied (``now``) and its move, from ``start`` at step
-    ``begin`` to ``target`` at step ``end``, of which ``done`` pose updates have been applied."""
+    """One body: the footprint last applied (``now``, at step ``applied``) and its move, from
+    ``start`` at step ``begin`` to ``target`` at step ``end``."""
 
     now: np.ndarray
     start: np.ndarray
     target: np.ndarray
     begin: int
     end: int
-    done: int = 0
+    applied: int
 
     @classmethod
     def at(cls, footprint: np.ndarray, step: int) -> "Body":
         """A body standing at ``footprint`` (applied) from ``step`` on."""
-        return cls(footprint, footprint, footprint, step, step, 0)
+        return cls(footprint, footprint, footprint, step, step, step)
 
     def move(self, target: np.ndarray, step: int, steps: int) -> None:
         """Go from where it is to ``target`` over the ``steps`` steps after ``step`` (0: at once)."""
-        self.start, self.target, self.begin, self.end, self.done = self.now, target, step, step + steps, 0
+        self.start, self.target, self.begin, self.end = self.now, target, step, step + steps
 
-    def increments(self) -> int:
-        """How many pose updates the move takes: one per INCREMENT_PX of its farthest vertex (one,
-        at once, between footprints of different vertex counts)."""
-        if self.start.shape != self.target.shape:
-            return 1
-        return max(1, math.ceil(float(np.abs(self.target - self.start).max()) / INCREMENT_PX))
+    @property
+    def moving(self) -> bool:
+        return self.now is not self.target
 
-    def due(self) -> tuple[int, np.ndarray] | None:
-        """(the step the next pose update is due at, that pose), or None when it stands still."""
-        m = self.increments()
-        if self.done >= m or (self.end == self.begin and np.array_equal(self.now, self.target)):
+    def pose(self, step: int) -> np.ndarray:
+        """Where its move puts it at ``step``: vertex by vertex on straight lines (at once between
+        footprints of different vertex counts)."""
+        if step >= self.end or self.start.shape != self.target.shape:
+            return self.target
+        return self.start + (self.target - self.start) * ((step - self.begin) / (self.end - self.begin))
+
+    def due(self) -> int | None:
+        """The step its pose is next updated at: when its farthest vertex has gone INCREMENT_PX
+        since the last update, or the move ends; None when it stands still."""
+        if not self.moving:
             return None
-        i = self.done + 1
-        at = self.begin + -(-i * (self.end - self.begin) // m)
-        pose = self.target if i == m or self.start.shape != self.target.shape else \
-            self.start + (self.target - self.start) * (i / m)
-        return at, pose
+        if self.start.shape != self.target.shape or self.end <= self.begin:
+            return self.begin
+        per_step = float(np.abs(self.target - self.start).max()) / (self.end - self.begin)
+        return min(self.end, self.applied + max(1, math.ceil(INCREMENT_PX / per_step))) if per_step else self.end
 
     def velocity(self, max_speed: float) -> np.ndarray:
         """Its centroid's speed while it moves (px/s, at most max_speed), given to the sand it pushes."""
@@ -196,17 +201,21 @@ class Bodies:
 
     def next_due(self) -> int | None:
         """The step the next pose update of any body is due at."""
-        steps = [due[0] for body in self.items.values() if (due := body.due()) is not None]
+        steps = [due for body in self.items.values() if (due := body.due()) is not None]
         return min(steps) if steps else None
 
     def apply_due(self, backend, step: int) -> int:
-        """Every pose update due at ``step`` or before; the particles they moved."""
+        """Where an update is due at ``step`` or before, every moving body to its pose at ``step``
+        (all together, so their updates share the steps between them); the particles they moved."""
+        due = self.next_due()
+        if due is None or due > step:
+            return 0
         moved = 0
         for name, body in self.items.items():
-            while (due := body.due()) is not None and due[0] <= step:
-                moved += self._pose(backend, name, due[1], body.velocity(self.max_speed))
-                body.done += 1
-                if body.done >= body.increments():    # arrived: it stands still
+            if body.moving:
+                moved += self._pose(backend, name, body.pose(step), body.velocity(self.max_speed))
+                body.applied = step
+                if body.now is body.target:    # arrived: it stands still
                     body.start, body.begin = body.target, body.end
         return moved
 

@@ -240,7 +240,7 @@ class Simulation:
         concave ones too, covering the pixels whose centres it holds; it blocks sand as a wall
         does. A new body, or one given ``seconds`` 0, stands there at once and the sand under it
         moves to the nearest free pixels at rest; one given ``seconds`` > 0 moves there over that
-        much simulated time, its vertices in a straight line, its pose updated every half pixel,
+        much simulated time, its vertices in a straight line, its pose updated every pixel,
         and the sand it comes to cover is pushed off with its velocity. Returns the particles moved
         now. ValueError, and nothing changes, for a bad name or footprint."""
         arguments.check_walls(None, self.height, self.width, self._config.walls)
