@@ -113,7 +113,7 @@ class SceneError(ValueError):
 
 #: a scene file's own keys (the configuration's come from its settings): key → kind
 _SCENE_KEYS = {"name": "string", "image": "string", "walls": "string", "explosions": "list", "emitters": "list",
-               "forces": "list", "bodies": "list"}
+               "forces": "list", "driven_bodies": "list"}
 _BODY = {"name": "string", "footprint": "list", "path": "list"}
 #: the kind of a scene value that sets a setting of this (parameter) type
 _KIND_OF_TYPE = {"int": "int", "double": "number", "string": "string", "bool": "bool", "double[]": "pair",
@@ -197,7 +197,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         for key in ("explosions", "emitters", "forces"):
             if len(data.get(key, [])) > MAX_ENTRIES:
                 raise SceneError(f"{key}: at most {MAX_ENTRIES} entries, got {len(data[key])}")
-        bodies = _bodies(data.get("bodies", []))
+        bodies = _bodies(data.get("driven_bodies", []))
         explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
         emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
@@ -270,18 +270,18 @@ class SceneBody:
 
 
 def _bodies(items: Any) -> tuple[SceneBody, ...]:
-    _check_kind("bodies", items, "list")
+    _check_kind("driven_bodies", items, "list")
     if len(items) > MAX_BODIES:
-        raise SceneError(f"bodies: at most {MAX_BODIES}, got {len(items)}")
+        raise SceneError(f"driven_bodies: at most {MAX_BODIES}, got {len(items)}")
     bodies = tuple(_body(i, b) for i, b in enumerate(items))
     names = [b.name for b in bodies]
     if len(set(names)) != len(names):
-        raise SceneError(f"bodies: two have the same name ({', '.join(sorted(names))})")
+        raise SceneError(f"driven_bodies: two have the same name ({', '.join(sorted(names))})")
     return bodies
 
 
 def _body(i: int, b: Any) -> SceneBody:
-    where = f"bodies[{i}]"
+    where = f"driven_bodies[{i}]"
     _check_kind(where, b, "mapping")
     _check_keys(where, b, _BODY)
     if not isinstance(b.get("name"), str) or not b["name"] or "footprint" not in b:

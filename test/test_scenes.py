@@ -217,6 +217,6 @@ def test_a_scene_drives_its_bodies_along_their_paths(closing):
     ("[{name: a, footprint: [[0, 0], [0.2, 0], [0.1, 0.2]], speed: 3}]", "unknown key 'speed'"),
 ])
 def test_bad_bodies_in_a_scene_say_where_and_what(tmp_path, bodies, says):
-    (tmp_path / "s.yaml").write_text(f"bodies: {bodies}\n")
+    (tmp_path / "s.yaml").write_text(f"driven_bodies: {bodies}\n")
     with pytest.raises(SceneError, match=says):
         load_scene_file(tmp_path / "s.yaml")

@@ -13,7 +13,7 @@ resting: true
 seed: 5
 image: builtin:heap
 walls: builtin:sandbox
-bodies:
+driven_bodies:                         # (the node's own bodies come on ~/bodies/NAME)
   - name: rover                        # a blade on a low chassis, fractions of the canvas
     footprint: [[0.16, 0.92], [0.24, 0.92], [0.24, 0.80], [0.28, 0.80], [0.28, 0.995], [0.16, 0.995]]
     path: [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [6.0, 0.48, 0.0], [7.0, 0.48, 0.0], [11.0, 0.05, 0.0]]
