@@ -8,8 +8,12 @@
 // next: the ring is read only for tiles next to a busy one. A tile also runs
 // for one pass after it last did for either reason, which leaves both
 // ping-pong buffers holding the same settled (or empty) content, so skipping
-// never changes the result. Writes the indirect dispatch arguments and the
-// list (each tile as x | y << 16); the count is zeroed before this pass.
+// never changes the result. And a pass whose forces hold a nonzero uniform
+// force runs every tile that ran since the last such pass: in a step with a
+// zero increment (8-bit steps between carried codes) sand rests that no
+// support holds, which only a uniform force shows (cpu/cells.py's
+// held_still). Writes the indirect dispatch arguments and the list (each tile
+// as x | y << 16); the count is zeroed before this pass.
 // (Compiled with LOCAL_X = 64, LOCAL_Y = 1: one invocation per tile.)
 
 uniform ivec2 u_tiles;       // tiles across, down
@@ -19,6 +23,9 @@ layout(std430, binding = B_BUSY) readonly buffer Busy { uint busy_tiles[]; };
 // 1 where the tile ran for a reason at the previous listing
 layout(std430, binding = B_RECENT) buffer Recent { uint recent[]; };
 layout(std430, binding = B_TILE_ARGS) buffer TileArgs { uint groups[3]; uint list[]; };
+// 1 where the tile ran since the last pass with a nonzero uniform force
+layout(std430, binding = B_HELD) buffer Held { uint held[]; };
+uniform bool u_uniform;      // this pass applies a nonzero uniform force
 layout(binding = B_CODES, r8ui) readonly uniform uimage2D u_codes;        // for the next step
 layout(binding = B_CODES_LAST, r8ui) readonly uniform uimage2D u_codes_last;   // of the last step
 
@@ -54,7 +61,8 @@ void main() {
         edge = edge || unsettled_at(q);
     }
     bool reason = busy || edge;
-    bool run = reason || recent[i] != 0u;
+    bool run = reason || recent[i] != 0u || (u_uniform && held[i] != 0u);
     recent[i] = uint(reason);
+    held[i] = u_uniform ? 0u : uint(held[i] != 0u || run);
     if (run) list[atomicAdd(groups[0], 1u)] = uint(t.x) | uint(t.y) << 16;
 }

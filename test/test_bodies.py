@@ -61,10 +61,7 @@ def test_a_body_driven_through_a_heap_keeps_every_grain_and_none_inside_it(backe
 @pytest.mark.parametrize("precision", ["float", "rgba8"])
 @pytest.mark.parametrize("backend", ["gl", "cpu"])
 def test_bodies_run_bit_for_bit_as_the_reference(backend, precision, closing):
-    # (GL's tile skipping in rgba8 drifts from the reference after ~700 steps of a resting heap
-    # with or without bodies; it is compared without skipping there until that is found)
-    extra = {"skip_idle": False} if (backend, precision) == ("gl", "rgba8") else {}
-    sims = [closing(_heap(b, precision, **extra)) for b in (backend, "numpy")]
+    sims = [closing(_heap(b, precision)) for b in (backend, "numpy")]
     for sim in sims:
         _drive(sim, 100.0)
     a, b = sims

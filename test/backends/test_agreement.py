@@ -170,3 +170,20 @@ def test_pixels_a_particle_left_read_as_empty(first_read, closing):
         sim.step(2)
     np.testing.assert_array_equal(gl.read_image(), ref.read_image())
     assert gl.particle_count() == ref.particle_count()
+
+
+@pytest.mark.needs_gl
+def test_gl_tiles_wake_sand_a_zero_increment_left_resting_unheld(closing):
+    """In rgba8 gravity comes in carried codes, so some steps add none; sand that rests through
+    such a step although no support holds it any more (its support's diagonal emptied a step
+    before) wakes at the next step with gravity. GL's tile list must run its tile then: it once
+    skipped it (first seen 745 steps into this heap, blasted every 100 steps)."""
+    h, w = 48, 80
+    y, x = np.mgrid[0:h, 0:w]
+    heap = Case("heap", y > h - 1 - (30 - np.abs(x - 45)) * 0.8, {"sliding": True, "resting": True, "seed": 2},
+                explosions={k: [(40.0, 40.0, 300.0, 15.0)] for k in range(51, 900, 100)})
+    sims = [closing(heap.build(b, "rgba8")) for b in ("gl", "numpy")]
+    for chunk in range(3):
+        for sim in sims:
+            run_case(heap.shifted(chunk * 300), sim, 300)
+        assert_same_state(*sims)

@@ -24,7 +24,7 @@ from ...config import SimConfig
 from ...forces import active_families
 from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
-from ..settling import forces_keys, leaves_settled, settled_under
+from ..settling import forces_keys, leaves_settled, neutral, settled_under
 from .context import create_context
 from .passes import Pass
 
@@ -165,6 +165,7 @@ class GLBackend:
         self._tile_prog.program["u_tiles"].value = self._groups
         self._busy = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)
+        self._held = self.ctx.buffer(data=bytes(4 * n))    # tiles run since the last nonzero uniform force
         self._tile_args = self.ctx.buffer(reserve=12 + 4 * n)
         self._args_reset = np.array([0, 1, 1], np.uint32).tobytes()
         self.tiles = TileState()
@@ -173,6 +174,7 @@ class GLBackend:
         """After a load, an edit or a change of forces every tile runs for the next two steps."""
         self._busy.write(np.full(self._n_tiles, self.tiles.generation, np.uint32).tobytes())
         self._recent.write(np.ones(self._n_tiles, np.uint32).tobytes())
+        self._held.write(np.ones(self._n_tiles, np.uint32).tobytes())
         self.tiles.marked = True
 
     def _mark_blasted_tiles(self, explosions: tuple[Explosion, ...]) -> None:
@@ -206,12 +208,13 @@ class GLBackend:
             self._mark_all_tiles()
         self.tiles.marked = False
         self._tile_prog.program["u_generation"].value = self.tiles.generation
+        self._tile_prog.program["u_uniform"].value = any(not neutral(key[0]) for key in applied)
         self.tiles.generation = (self.tiles.generation + 1) & 0xFFFFFFFF
         for name in ("resolve", "resolve_fused"):
             self._set(name, "u_generation", self.tiles.generation)
         self._tile_args.write(self._args_reset)
         self._tile_prog.bind(codes=self._intent(), codes_last=self._intent(1), busy=self._busy, recent=self._recent,
-                             tile_args=self._tile_args)
+                             tile_args=self._tile_args, held=self._held)
         self._tile_prog.program.run(-(-self._n_tiles // 64))
         self.ctx.memory_barrier()
 
@@ -230,7 +233,7 @@ class GLBackend:
             textures.append(self._delete_map)
         size = sum(t.width * t.height * getattr(t, "layers", 1) * t.components * (4 if t.dtype == "f4" else 1)
                    for t in textures)
-        buffers = [self._gone] + ([self._busy, self._recent, self._tile_args] if self.tiled else [])
+        buffers = [self._gone] + ([self._busy, self._recent, self._held, self._tile_args] if self.tiled else [])
         return size + sum(b.size for b in buffers)
 
     def sync(self) -> None:
@@ -430,7 +433,7 @@ class GLBackend:
             tex.release()
         self._gone.release()
         if self.tiled:
-            for item in (self._tile_prog, self._busy, self._recent, self._tile_args):
+            for item in (self._tile_prog, self._busy, self._recent, self._held, self._tile_args):
                 item.release()
         for prog in self._programs.values():
             prog.release()

@@ -33,7 +33,7 @@ TILE_LIST = 3
 BUFFERS: dict[str, dict[str, int]] = {
     "intent": {"tile_list": TILE_LIST},
     "resolve": {"gone": 0, "busy": 1, "tile_list": TILE_LIST},
-    "tiles": {"busy": 1, "recent": 2, "tile_args": TILE_LIST},
+    "tiles": {"busy": 1, "recent": 2, "tile_args": TILE_LIST, "held": 4},
     "stamp": {"counter": 0, "tile_list": TILE_LIST},
     "explode": {"tile_list": TILE_LIST},
     "shift": {"tile_list": TILE_LIST},
