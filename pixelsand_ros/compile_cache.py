@@ -150,7 +150,37 @@ def _cache_classes():
         _locator_classes = [Locator]
 
     class Cache(FunctionCache):
+        """A cache file that cannot be read (truncated, garbage or empty: a full disk, a killed
+        ``pixelsand warm``, two versions sharing a folder) is removed, with a warning, and the
+        function compiled again, instead of every start failing until someone deletes it."""
+
         _impl_class = Impl
+
+        def load_overload(self, sig, target_context):
+            try:
+                return super().load_overload(sig, target_context)
+            except Exception as exc:  # noqa: BLE001 - whatever a damaged pickle raises
+                self._discard(exc)
+                return None
+
+        def save_overload(self, sig, data):
+            try:
+                super().save_overload(sig, data)
+            except Exception as exc:  # noqa: BLE001 - a damaged index it reads first
+                self._discard(exc)
+                try:
+                    super().save_overload(sig, data)
+                except Exception as again:  # noqa: BLE001 - (a full disk): it runs, uncached
+                    log.warning(f"pixelsand: cannot write the compile cache in {CACHE.path} "
+                                f"({type(again).__name__}: {again}); it compiles again next time")
+
+        def _discard(self, exc: Exception) -> None:
+            log.warning(f"pixelsand: a damaged compile cache file in {CACHE.path} ({type(exc).__name__}: {exc}) "
+                        "was removed; compiling again")
+            try:
+                os.remove(self._cache_file._index_path)
+            except OSError:
+                pass
 
     return Cache
 

@@ -1,0 +1,47 @@
+"""The compile cache (compile_cache.py) recovers from damaged files: an index or a data file that
+is truncated, garbage or empty is removed with a warning and the function compiled again, so the
+next start works (it used to fail every start with UnpicklingError or EOFError)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .marks import fast_only
+
+pytest.importorskip("numba", reason="numba is not installed")
+
+#: a compiled rule of the package, small enough to compile in a second, and its cache's hits
+CODE = ("import json\nfrom pixelsand_ros.compiled import round_half_away\n"
+        "print(json.dumps([float(round_half_away(2.5)), sum(sum(s.cache_hits.values()) "
+        "for s in [round_half_away.stats])]))\n")
+
+
+def _run(env: dict) -> tuple[list, str]:
+    done = subprocess.run([sys.executable, "-c", CODE], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout), done.stderr
+
+
+def _damage(path: Path, how: str) -> None:
+    data = path.read_bytes()
+    path.write_bytes({"truncated": data[:len(data) // 2], "garbage": b"\x80\x04garbage" * 8, "empty": b""}[how])
+
+
+@pytest.mark.parametrize("kind", ["index", "data"])
+@pytest.mark.parametrize("how", fast_only(["truncated", "garbage", "empty"], {"truncated"}))
+def test_a_damaged_cache_file_is_compiled_again_and_then_read(tmp_path, how, kind):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    assert _run(env)[0] == [3.0, 0]                      # compiled, written
+    assert _run(env)[0] == [3.0, 1]                      # read
+    suffix = ".nbi" if kind == "index" else ".nbc"
+    files = [f for f in tmp_path.rglob(f"*round_half_away*{suffix}")]
+    assert files, list(tmp_path.rglob("*"))
+    for f in files:
+        _damage(f, how)
+    result, err = _run(env)
+    assert result == [3.0, 0] and "damaged compile cache" in err, err
+    assert _run(env)[0] == [3.0, 1]                      # written anew, read again
