@@ -92,13 +92,16 @@ def check_buffer(what: str, buffer, sizes: dict[str, int], pixels: int) -> None:
                          f"got {view.nbytes}{' read-only' if view.readonly else ''}")
 
 
-def check_walls(mask, height: int, width: int, walled: bool) -> np.ndarray:
-    """Wall cells: an HxW bool array (or 0/1 integers), on a simulation made with the wall rule."""
+def check_walled(walled: bool) -> None:
+    """Walls and bodies need a simulation made with the wall rule."""
     if not walled:
         raise ValueError("walls and bodies need the wall rule compiled in: make the simulation with "
                          "SimConfig(walls=True) (a scene with walls: has it)")
-    if mask is None:    # (the wall rule is all a body needs of it)
-        return None
+
+
+def check_walls(mask, height: int, width: int, walled: bool) -> np.ndarray:
+    """Wall cells: an HxW bool array (or 0/1 integers), on a simulation made with the wall rule."""
+    check_walled(walled)
     want = (height, width)
     if not isinstance(mask, np.ndarray) or mask.shape != want:
         raise ValueError(f"walls must be a numpy array of shape {want} (height, width), got "

@@ -167,10 +167,14 @@ class Bodies:
     def footprints(self) -> dict[str, np.ndarray]:
         return {name: body.now.copy() for name, body in self.items.items()}
 
-    def mask(self) -> np.ndarray:
-        """The static walls (as they are now) and every body's pixels, HxW bool (a copy)."""
+    @property
+    def solid(self) -> np.ndarray:
+        """The static walls and every body's pixels, HxW bool (the live array: read it, do not keep it)."""
+        return self._solid
+
+    def walls_changed(self) -> None:
+        """The static walls were set anew (in place): the mask follows them everywhere."""
         self._refresh(None)
-        return self._solid.copy()
 
     def _refresh(self, box: Box | None) -> None:
         """Make the walls-and-bodies mask right again in ``box`` (everywhere: None)."""

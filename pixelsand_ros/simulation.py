@@ -214,13 +214,14 @@ class Simulation:
         if mask is None:
             return 0
         self._walls[...] = mask    # (in place: the bodies stand on it)
-        moved = walls.place(self._backend, self._bodies.mask())
+        self._bodies.walls_changed()
+        moved = walls.place(self._backend, self._bodies.solid)
         self._displaced += moved
         return moved
 
     def _blocked(self) -> np.ndarray:
-        """The walls and the bodies' pixels (the walls themselves while there is no body)."""
-        return self._bodies.mask() if self._bodies.items else self._walls
+        """The walls and the bodies' pixels (not a copy: for reading)."""
+        return self._bodies.solid
 
     # -- bodies ----------------------------------------------------------------
     @property
@@ -231,7 +232,7 @@ class Simulation:
     @property
     def blocked(self) -> np.ndarray | None:
         """The walls and the bodies' pixels now, HxW bool (None without the wall rule)."""
-        return None if self._bodies is None else self._bodies.mask()
+        return None if self._bodies is None else self._bodies.solid.copy()
 
     def set_body(self, name: str, footprint, seconds: float = 0.0) -> int:
         """Put body ``name`` at ``footprint`` or move it there.
@@ -243,7 +244,7 @@ class Simulation:
         much simulated time, its vertices in a straight line, its pose updated every pixel,
         and the sand it comes to cover is pushed off with its velocity. Returns the particles moved
         now. ValueError, and nothing changes, for a bad name or footprint."""
-        arguments.check_walls(None, self.height, self.width, self._config.walls)
+        arguments.check_walled(self._config.walls)
         if not isinstance(name, str) or not name:
             raise ValueError(f"a body's name must be a non-empty string, got {shown(name)}")
         footprint = check_polygon(f"body {name!r}", footprint)
