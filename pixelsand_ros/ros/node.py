@@ -445,11 +445,20 @@ def main(args: list[str] | None = None) -> int:
     The executor spins on a thread of its own; SIGINT and SIGTERM end its loop
     between callbacks, so shutdown never races a callback still using the
     context. One that is still running after SHUTDOWN_GRACE_S (a single step
-    of a huge canvas) is not waited for.
+    of a huge canvas) is not waited for. Signals after the first are ignored, so
+    however many arrive the status is 0.
     """
     stop = threading.Event()
+
+    def first_signal(*_) -> None:
+        # later ones are ignored: shutdown is under way, and at interpreter exit Python puts the
+        # default handlers back, which would end the process by the signal (status 130/143)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        stop.set()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, first_signal)
     refused = None
     with _stderr_kept() as kept:    # rcl logs a line of its own before it raises; ours says it all
         try:

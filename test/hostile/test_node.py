@@ -73,6 +73,24 @@ def test_a_tick_is_bounded_in_wall_time_and_sigint_still_ends_it_at_once():
     assert "Traceback" not in out
 
 
+@pytest.mark.parametrize("first,second,delay", [
+    (signal.SIGINT, signal.SIGINT, 0.05), (signal.SIGINT, signal.SIGTERM, 0.2),
+    (signal.SIGTERM, signal.SIGINT, 0.1), (signal.SIGTERM, signal.SIGTERM, 0.3)],
+    ids=["int-int", "int-term", "term-int", "term-term"])
+def test_signals_during_shutdown_still_end_with_status_zero(first, second, delay):
+    """launch and systemd send SIGINT then SIGTERM: the later ones land while the node shuts down,
+    and once Python's exit had put the default handlers back they ended the process by the signal."""
+    with first_frame(f"width:={W}", f"height:={H}", name="twice") as (proc, _, _):
+        proc.send_signal(first)
+        for _ in range(3):
+            time.sleep(delay)
+            if proc.poll() is None:
+                proc.send_signal(second)
+        out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out
+
+
 def test_bursts_are_received_in_full_and_counters_add_up():
     with first_frame(f"width:={W}", f"height:={H}", "rate:=10.0", name="burst") as (_, c, _):
         c.subscribe(DiagnosticStatus, "/burst/stats", "stats")
