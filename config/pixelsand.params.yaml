@@ -29,6 +29,8 @@
     backend: auto
     # worker threads of the CPU backend; 0 = every core the process may use; [0, 256]; read-only: fixed at start
     threads: 0
+    # most memory the backends may take; a larger canvas is refused at start; 0 = what the machine has available then; [0, 1048576] GiB; read-only: fixed at start
+    max_memory: 0.0
     # granular sliding: blocked sand takes a free move 45° off its own, so it piles; read-only: fixed at start
     sliding: true
     # the rest rule: settled sand rests until pushed and costs nothing; read-only: fixed at start

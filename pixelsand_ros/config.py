@@ -156,6 +156,9 @@ class SimConfig:
                            "or gl, cpu, numpy (the reference) by name", live=False, choices=BACKEND_CHOICES)
     threads: int = setting(0, "int", "worker threads of the CPU backend; 0 = every core the process may use",
                            live=False, bounds=(0, MAX_THREADS))
+    max_memory: float = setting(0.0, "double", "most memory the backends may take; a larger canvas is refused at "
+                                "start; 0 = what the machine has available then", "GiB", live=False,
+                                bounds=(0.0, 2.0**20))
     sliding: bool = setting(False, "bool",
                             "granular sliding: blocked sand takes a free move 45° off its own, so it piles",
                             live=False, scene="sliding",

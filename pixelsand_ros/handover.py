@@ -13,19 +13,26 @@ class Handover:
 
     With ``background_compile``, where the compiled CPU backend is chosen but its step for this
     configuration is not cached yet, it starts on a backend that is ready at once (GL where a
-    context can be made, else the numpy reference) while a child process compiles, and
-    :meth:`poll` hands the state over to the CPU backend once that is done: bit for bit what it
+    context can be made, else the numpy reference) while a child process compiles (unless the
+    two backends would not fit in memory at once), and :meth:`poll` hands the state over to the CPU backend once that is done: bit for bit what it
     would have been (the backends agree).
     """
 
     def __init__(self, config: SimConfig, background_compile: bool):
         self.choice = backends.choose(config)
         self.compilation = None    # the CPU backend being compiled, while another one runs
+        self.running = self.choice
         if background_compile and self.choice.name == "cpu" and not backends.compiled_ready(config):
-            self.running = backends.fallback(config)
-            self.compilation = backends.compile_in_background(config)
+            ready = backends.fallback(config)
+            try:
+                backends.check_memory(config, [ready, self.choice])
+                self.running = ready
+            except ValueError:    # no room for two backends at once: compile before the first step
+                pass
+        if self.running == self.choice:    # (where two run, both were found room for above)
+            backends.check_memory(config, [self.choice])
         else:
-            self.running = self.choice
+            self.compilation = backends.compile_in_background(config)
         self.backend: Backend = backends.make(config, self.running)
         self.compiled_after: float | None = None
 

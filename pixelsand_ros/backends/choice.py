@@ -7,6 +7,7 @@ import functools
 from dataclasses import dataclass
 
 from .. import compiled
+from . import memory
 from ..config import SimConfig
 from ..validate import MAX_SIDE
 from .gl.context import GLUnavailableError
@@ -92,3 +93,14 @@ def make(cfg: SimConfig, choice: Choice) -> Backend:
         raise ValueError(f"width and height must be at most {limit} (GL_MAX_TEXTURE_SIZE of this "
                          f"context), got {cfg.width}x{cfg.height}")
     return GLBackend(cfg)
+
+
+def check_memory(cfg: SimConfig, held: list[Choice]) -> None:
+    """ValueError, before anything is allocated, unless the backends ``held`` at once (with the
+    state handed over between two of them) fit in memory (:func:`memory.check`)."""
+    if cfg.max_memory == 0 and cfg.width * cfg.height <= memory.PROBE_SIDE ** 2:
+        return    # (a canvas this small takes a few tens of megabytes)
+    needs = {choice.name: memory.estimate(cfg, lambda small, choice=choice: make(small, choice)) for choice in held}
+    if len(held) > 1:
+        needs["hand-over"] = memory.estimate(cfg, lambda small: make(small, Choice("numpy", "")))
+    memory.check(cfg, needs)

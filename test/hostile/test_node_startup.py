@@ -46,6 +46,7 @@ def truncated_png(tmp_path_factory) -> Path:
     (("gravity:=[]",), "gravity: an empty value"), (("borders:=[]",), "borders: an empty value"),
     (("use_sim_time:=7",), "use_sim_time"), (("image:=TRUNCATED",), "truncated"),
     (("seed:=99999999999999999999999",), "seed"), (("width:=1e400",), "width"),
+    (("width:=8192", "height:=8192", "max_memory:=0.5"), "canvas needs about"),
 ])
 def test_a_parameter_the_node_cannot_take_fails_the_start_with_one_line(params, word, truncated_png):
     params = tuple(p.replace("TRUNCATED", str(truncated_png)) for p in params)
