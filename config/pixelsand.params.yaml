@@ -37,7 +37,7 @@
     resting: true
     # frames per second; [0.1, 240] Hz
     rate: 30.0
-    # initial image; setting it to a new value loads it and resets the canvas; a PNG path or builtin:NAME (hourglass, dunes, sandbox, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
+    # initial image; setting it decodes it before the reply (refused, changing nothing, if it will not load) and resets the canvas on the next tick; a PNG path or builtin:NAME (hourglass, dunes, sandbox, pour, heap, sparks, confetti, logo, scatter, full, empty, dense); at most 8192x8192 pixels
     image: "builtin:pour"
     # header.frame_id of the published frames; any string
     frame_id: pixelsand

@@ -177,13 +177,18 @@ class Simulation:
             zero where not given or where the pixel is empty. Moves are zeroed
             and queued explosions dropped.
         """
-        arguments.check_image(rgba, self.height, self.width)
+        self.check_load(rgba)
         speed = arguments.check_speed(speed, rgba, self._config.max_speed)
-        if self._walls is not None:
-            walls.check_room(rgba[..., 3] > 0, self._blocked())
         self._backend.load(rgba, speed)
         self._timeline.restart()
         self._place_walls(self._walls)
+
+    def check_load(self, rgba: np.ndarray) -> None:
+        """ValueError unless :meth:`load_image` would take ``rgba`` now (its shape and type, and
+        room for its sand beside the walls)."""
+        arguments.check_image(rgba, self.height, self.width)
+        if self._walls is not None:
+            walls.check_room(rgba[..., 3] > 0, self._blocked())
 
     # -- walls -----------------------------------------------------------------
     @property

@@ -9,7 +9,8 @@ module declares and applies the parameters and ticks the parts in turn.
 
 No callback can raise: every input is validated where it arrives, and a
 refusal is logged (throttled per reason) and counted. Work per callback is
-bounded in wall time, large images are decoded off the executor thread, and
+bounded in wall time, ~/reset_image images are decoded off the executor thread
+(an ``image`` parameter is decoded before its reply, so the reply is true), and
 the executor spins on a thread of its own so that SIGINT/SIGTERM end the
 process within a second whatever it is doing.
 """
@@ -148,6 +149,7 @@ class PixelSandNode(Node):
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.refusals = Refusals(self.get_logger(), self.counters)
         self._world_key, self._world = None, None    # world(): the placement, made again when it changes
+        self._decoded: tuple[str, np.ndarray] | None = None   # the image a parameter request checked, for its apply
         self._declare_parameters()
         scene_image = self.scene.image
         self.sim = self._make_simulation()
@@ -202,7 +204,7 @@ class PixelSandNode(Node):
         if failed is not None:
             tag, reason = failed
             self.refusals.refuse(tag, reason)
-            if tag.startswith("image:"):   # the parameter names an image that would not decode: put it back
+            if tag.startswith("image:"):   # walls that came since the reply leave its sand no room: put it back
                 self.set_parameters([Parameter("image", value=self.loop.image_spec)])
         if self.sim.idle and self.frames.since_last() < IDLE_REPUBLISH_S:
             self.counters["idle_frames"] += 1   # nothing could change: no step ran, nothing to read
@@ -297,7 +299,7 @@ class PixelSandNode(Node):
         elif name in ("imu_scale", "imu_axes") and force is None:   # with the latest ~/imu reading
             self.inputs.total_gravity(**{name[len("imu_"):]: value})
         elif name == "image" and not value.startswith("builtin:"):
-            image_file_size(value, IMAGE_MAX_PIXELS)     # the header only: decoding comes later
+            image_file_size(value, IMAGE_MAX_PIXELS)     # the header first: a bomb is refused undecoded
         elif name == "image" and value[len("builtin:"):] not in BUILTINS:
             raise ValueError(f"unknown built-in image {shown(value)}; known: builtin:{', builtin:'.join(BUILTINS)}")
 
@@ -354,9 +356,19 @@ class PixelSandNode(Node):
                 continue
             try:
                 self._check(param.name, param.value)
+                if param.name == "image" and param.value != self.loop.image_spec:
+                    self._decoded = (param.value, self._decoded_for_load(param.value))
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=f"{param.name}: {exc}")
         return SetParametersResult(successful=True)
+
+    def _decoded_for_load(self, spec: str) -> np.ndarray:
+        """The image ``spec`` names, decoded and checked against the canvas now, before the reply:
+        a request that sets it succeeds only if the image can be loaded (the frames wait for the
+        decode: about 0.1 s for a full-HD PNG on these machines)."""
+        image = self._decode_image_param(spec)
+        self.sim.check_load(image)
+        return image
 
     @guarded
     def _apply_parameters(self, params: list) -> None:
@@ -374,8 +386,9 @@ class PixelSandNode(Node):
                 self._show_walls()
             elif name in ("wall_threshold", "resolution", "origin") and self.walls_input is not None:
                 self.walls_input.resample()
-            elif name == "image" and value != self.loop.image_spec:
-                self.loop.loader.submit(f"image:{value}", lambda spec=value: self._decode_image_param(spec))
+            elif name == "image" and value != self.loop.image_spec:    # (decoded by _validate_parameters)
+                spec, image = self._decoded
+                self.loop.loader.submit(f"image:{spec}", lambda image=image: image)
 
     def destroy_node(self) -> None:
         for part in ("frames", "loop", "walls_input"):

@@ -64,7 +64,8 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
     (Setting("string", "scene that gives the defaults of the other parameters", live=False, name="scene",
              constraint="a built-in scene (" + ", ".join(builtin_scenes()) + ") or a path to a .yaml file"), "default"),
     (Setting("double", "frames per second", "Hz", bounds=(0.1, 240.0), name="rate"), 30.0),
-    (Setting("string", "initial image; setting it to a new value loads it and resets the canvas", name="image",
+    (Setting("string", "initial image; setting it decodes it before the reply (refused, changing nothing, if it "
+                       "will not load) and resets the canvas on the next tick", name="image",
              constraint="a PNG path or builtin:NAME (" + ", ".join(BUILTINS) + "); at most 8192x8192 pixels",
              check=_image), None),
     (Setting("string", "header.frame_id of the published frames", constraint="any string", name="frame_id"),

@@ -18,7 +18,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from ..ros_harness import Client, first_frame, set_parameter, start_node, stats, stop_node, wait_exit  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParamMsg  # noqa: E402
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically  # noqa: E402
+
+from ..ros_harness import (Client, first_frame, get_parameter, parameter_value, set_parameter, start_node,  # noqa: E402
+                           stats, stop_node, wait_exit)
 from pixelsand_ros.images import write_png  # noqa: E402
 
 W, H = 64, 48
@@ -114,6 +118,32 @@ def test_bursts_are_received_in_full_and_counters_add_up():
         assert all(f.result().success for f in futures)
 
 
+def test_a_parameter_reply_is_the_truth_about_an_image_that_will_not_load(tmp_path):
+    """An image that fails to decode fails its request before the reply: an atomic set of it with
+    rate changes neither, a plain set of both reports each one's own outcome, and nothing is
+    reverted afterwards (it used to reply success, then put image back)."""
+    whole = np.zeros((48, 64, 4), np.uint8)
+    whole[20:40, 10:50] = (200, 180, 90, 255)
+    write_png(tmp_path / "whole.png", whole)
+    (tmp_path / "cut.png").write_bytes((tmp_path / "whole.png").read_bytes()[:90])
+    with first_frame(f"width:={W}", f"height:={H}", name="truth") as (proc, c, _):
+        c.subscribe(DiagnosticStatus, "/truth/stats", "stats")
+        cut = [ParamMsg(name="rate", value=parameter_value(20.0)),
+               ParamMsg(name="image", value=parameter_value(str(tmp_path / "cut.png")))]
+        atomic = c.call(SetParametersAtomically, "/truth/set_parameters_atomically",
+                        SetParametersAtomically.Request(parameters=cut)).result
+        assert not atomic.successful and "image" in atomic.reason and "truncated" in atomic.reason, atomic.reason
+        assert get_parameter(c, "/truth", "rate") == 30.0
+        plain = c.call(SetParameters, "/truth/set_parameters", SetParameters.Request(parameters=cut)).results
+        assert [r.successful for r in plain] == [True, False], plain
+        assert set_parameter(c, "/truth", "image", str(tmp_path / "whole.png")) == (True, "")
+        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 1, 30, "the whole PNG loaded")
+        c.spin_for(0.5)
+        assert get_parameter(c, "/truth", "image") == str(tmp_path / "whole.png")
+        assert get_parameter(c, "/truth", "rate") == 20.0
+        assert _fresh_stats(c)["refused"] == 2 and proc.poll() is None
+
+
 @pytest.mark.slow
 def test_big_images_load_while_frames_keep_coming(tmp_path):
     big = np.zeros((3000, 4000, 4), np.uint8)
@@ -121,12 +151,13 @@ def test_big_images_load_while_frames_keep_coming(tmp_path):
     write_png(tmp_path / "big.png", big)
     with first_frame(f"width:={W}", f"height:={H}", name="loader") as (_, c, _):
         c.subscribe(DiagnosticStatus, "/loader/stats", "stats", depth=50)
-        assert set_parameter(c, "/loader", "image", str(tmp_path / "big.png")) == (True, "")   # header only
-        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 1, 60, "the PNG decoded")
-        assert _stats(c)["ticks_while_loading"] >= 2          # ticks went on while it decoded
+        assert set_parameter(c, "/loader", "image", str(tmp_path / "big.png")) == (True, "")   # decoded first
+        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 1, 60, "the PNG loaded")
+        before = _stats(c)["ticks_while_loading"]
         pub = _publisher(c, Image, "/loader/reset_image", depth=2)
         pub.publish(Image(height=3000, width=4000, encoding="rgba8", step=16000, data=big.tobytes()))
         c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 2, 60, "the message decoded")
+        assert _stats(c)["ticks_while_loading"] >= before + 2          # ticks went on while it decoded
         c.received["image"].clear()
         c.wait_for(lambda: c.received["image"], 10, "a frame after it")
         frame = np.frombuffer(bytes(c.received["image"][-1][1].data), np.uint8).reshape(H, W, 4)
