@@ -19,6 +19,7 @@ from geometry_msgs.msg import PolygonStamped
 from ..bodies import MAX_VERTICES, check_polygon
 from ..simulation import Simulation
 from ..world import World
+from .losses import subscribe
 from .refusals import Refusals, guarded
 from .world_topics import input_frame
 
@@ -48,8 +49,8 @@ class BodiesInput:
         self._stamps: dict[str, float] = {}      # each body's last footprint stamp (s)
         self._seen: dict[str, float] = {}        # when each body's last footprint arrived (the node's clock, s)
         for name in param("bodies"):
-            node.create_subscription(PolygonStamped, f"~/bodies/{name}",
-                                     lambda msg, name=name: self._on_footprint(name, msg), 10)
+            subscribe(node, PolygonStamped, f"~/bodies/{name}", lambda msg, name=name: self._on_footprint(name, msg),
+                      10, counters)
 
     def _now(self) -> float:
         return self.clock.now().nanoseconds * 1e-9

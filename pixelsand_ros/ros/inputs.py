@@ -12,7 +12,7 @@ import math
 from typing import Any, Callable
 
 from geometry_msgs.msg import AccelStamped, Point, PointStamped
-from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Image, Imu
 from std_srvs.srv import SetBool, Trigger
 
@@ -21,14 +21,13 @@ from ..validate import GRAVITY_LIMIT, STRENGTH_LIMIT, check_vector, show_number
 from ..world import World
 from .frames import FrameLoop
 from .imu import image_gravity
+from .losses import subscribe
 from .refusals import Refusals, guarded
 from .world_topics import input_frame
 
 #: images decoded from files or messages: at most this many pixels (checked
 #: before decoding, so decompression bombs are refused cheaply)
 IMAGE_MAX_PIXELS = 8192 * 8192
-#: history of the explosion subscription: a burst of this many is received in full
-EXPLOSION_HISTORY = 2000
 #: requests a service keeps queued: bursts of this many calls are all answered
 SERVICE_HISTORY = 500
 #: explosion centres are accepted up to one canvas size outside the canvas
@@ -81,13 +80,14 @@ class Inputs:
         self.imu_accel: tuple[float, float, float] | None = None    # the latest ~/imu reading, m/s²
         self._imu_pending = False  # a reading arrived since gravity was last set: set once per tick
         self.clock = node.get_clock()
-        node.create_subscription(PointStamped, "~/explosion", self._on_explosion,
-                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EXPLOSION_HISTORY))
-        node.create_subscription(Point, "~/image_mouse_left", self._on_click, 10)
-        node.create_subscription(AccelStamped, "~/force", self._on_force, 10)
-        node.create_subscription(Imu, "~/imu", self._on_imu, qos_profile_sensor_data)
+        every = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)   # none replaced
+        subscribe(node, PointStamped, "~/explosion", self._on_explosion, every, self.counters)
+        subscribe(node, Point, "~/image_mouse_left", self._on_click, every, self.counters)
+        subscribe(node, AccelStamped, "~/force", self._on_force, 10, self.counters)   # (the newest counts)
+        subscribe(node, Imu, "~/imu", self._on_imu, qos_profile_sensor_data, self.counters)
         # serialized: parsed and decoded off the executor (images.codec.parse_image_cdr says why)
-        node.create_subscription(Image, "~/reset_image", self._on_reset_image, 2, raw=True)
+        # every one is taken (a newer one replaces it while it decodes: counted), so none goes uncounted
+        subscribe(node, Image, "~/reset_image", self._on_reset_image, every, self.counters, raw=True)
         services = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SERVICE_HISTORY)
         node.create_service(Trigger, "~/reset", self._on_reset, qos_profile=services)
         node.create_service(SetBool, "~/pause", self._on_pause, qos_profile=services)

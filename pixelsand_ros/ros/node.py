@@ -47,6 +47,7 @@ from ..validate import shown
 from ..world import World
 from .frames import FrameLoop
 from .inputs import IMAGE_MAX_PIXELS, Inputs, check_gravity
+from .losses import LOST
 from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
@@ -62,7 +63,7 @@ COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readba
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
-            "walls_replaced", "footprints_received", "bodies_timed_out")
+            "walls_replaced", "footprints_received", "bodies_timed_out", *LOST.values())
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
@@ -125,6 +126,10 @@ class Figures:
     @property
     def ticks(self) -> int:
         return self.counters["frames"] + self.counters["idle_frames"]
+
+    @property
+    def lost(self) -> int:
+        return sum(self.counters[name] for name in LOST.values())
 
     def figures(self) -> dict[str, Any]:
         gravity = self.sim.config.gravity

@@ -28,6 +28,7 @@ class Source(Protocol):
     sim_time: float        # simulated seconds so far
     dropped_s: float       # simulated seconds dropped so far
     ticks: int             # frames so far, idle ones included
+    lost: int              # messages the middleware lost so far, all topics
 
     def figures(self) -> dict[str, Any]:
         """Every counter and figure ~/stats carries."""
@@ -58,20 +59,21 @@ class Reporter:
         self.pub_stats = node.create_publisher(DiagnosticStatus, "~/stats", 10)
         self.pub_diagnostics = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         now = time.perf_counter()
-        self._window = (now, source.sim_time, source.ticks, source.dropped_s)
-        self.rtf, self.fps, self.dropping = 0.0, 0.0, False
+        self._window = (now, source.sim_time, source.ticks, source.dropped_s, source.lost)
+        self.rtf, self.fps, self.dropping, self.losing = 0.0, 0.0, False, 0
         self._last_stats = self._last_diagnostics = 0.0
         self._last_status = now
 
     def report(self) -> None:
         """Whatever is due now."""
         wall, src = time.perf_counter(), self.source
-        t0, sim0, ticks0, dropped0 = self._window
+        t0, sim0, ticks0, dropped0, lost0 = self._window
         if wall - t0 >= WINDOW_S:
             self.rtf = (src.sim_time - sim0) / (wall - t0)
             self.fps = (src.ticks - ticks0) / (wall - t0)
             self.dropping = src.dropped_s > dropped0
-            self._window = (wall, src.sim_time, src.ticks, src.dropped_s)
+            self.losing = src.lost - lost0
+            self._window = (wall, src.sim_time, src.ticks, src.dropped_s, src.lost)
         values = None     # the figures, gathered once for whichever of the two goes out now
         if wall - self._last_stats >= STATS_PERIOD_S:
             self._last_stats = wall
@@ -101,7 +103,7 @@ class Reporter:
 
     def diagnostic_status(self, values: dict[str, Any]) -> DiagnosticStatus:
         """The node's health for /diagnostics: WARN while paused, slower than
-        real time or dropping time, with the key figures as values."""
+        real time, dropping time or losing messages, with the key figures as values."""
         src = self.source
         problems = []
         if src.paused:
@@ -110,6 +112,8 @@ class Reporter:
             problems.append(f"real-time factor {self.rtf:.2f} < {SLOW_REAL_TIME_FACTOR}")
         if self.dropping:
             problems.append("dropping simulated time")
+        if self.losing:
+            problems.append(f"{self.losing} messages lost by the middleware in the last {WINDOW_S:g} s (*_lost)")
         level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
         values = {"backend": src.backend, "backend_reason": src.backend_reason, "canvas": src.canvas,
                   "particles": src.particles(), "rate": self.param("rate"), **values}

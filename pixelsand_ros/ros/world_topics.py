@@ -18,6 +18,7 @@ from ..simulation import Simulation
 from ..walls import Grid, grid, grid_mask
 from ..world import CLOUD_DTYPE, World, cloud_points, occupancy
 from .frames import Loader
+from .losses import subscribe
 from .refusals import Refusals, guarded
 
 #: ~/walls as map_server publishes /map: the last map kept for late subscribers
@@ -116,7 +117,7 @@ class WallsInput:
         self.changed = changed
         self.loader = Loader(counters, replaced="walls_replaced")
         self.last: Grid | None = None
-        node.create_subscription(OccupancyGrid, "~/walls", self._on_walls, LATCHED)
+        subscribe(node, OccupancyGrid, "~/walls", self._on_walls, LATCHED, counters)
 
     @guarded
     def _on_walls(self, msg: OccupancyGrid) -> None:

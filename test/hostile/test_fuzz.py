@@ -147,15 +147,14 @@ def images(draw):
 def test_reset_images_are_applied_or_refused_and_counted(msgs, batch):
     before = msgs.latest_stats()    # (what the last example ended with: it waited until all was counted)
     sent = time.monotonic()
-    for msg in batch:   # a moment apart: ~/reset_image keeps the 2 newest, by design (the newest wins)
+    for msg in batch:   # at once: ~/reset_image keeps every message, so none goes uncounted
         msgs.pubs["reset_image"].publish(msg)
-        msgs.c.spin_for(0.05)
 
     def accounted() -> bool:
         s = msgs.latest_stats(since=sent)
-        return s is not None and s["loading"] == 0 and sum(
-            s[k] - before[k] for k in ("refused", "images_loaded", "images_replaced")) >= len(batch)
-    msgs.c.wait_for(accounted, 30, "every image applied, refused or replaced")
+        return s is not None and s["loading"] == 0 and sum(s[k] - before[k] for k in (
+            "refused", "images_loaded", "images_replaced", "reset_images_lost")) >= len(batch)
+    msgs.c.wait_for(accounted, 30, "every image applied, refused, replaced or counted lost")
     msgs.alive()
     assert msgs.stats()["errors"] == 0
 

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
@@ -116,6 +116,33 @@ def test_bursts_are_received_in_full_and_counters_add_up():
         futures = [client.call_async(SetBool.Request(data=i % 2 == 1)) for i in range(100)]
         c.wait_for(lambda: all(f.done() for f in futures), 30, "100 answers")
         assert all(f.result().success for f in futures)
+
+
+@pytest.mark.slow
+def test_every_explosion_is_received_or_counted_lost():
+    """~/explosion keeps every message (KEEP_ALL): a reliable KEEP_ALL publisher's 10,000 in a burst
+    all arrive (a depth of 2000 took 792 of them); what a shallow publisher's history discards
+    before the node takes it is counted in explosions_lost, so received + lost = sent."""
+    with first_frame(f"width:={W}", f"height:={H}", "rate:=10.0", name="flood") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/flood/stats", "stats")
+        every = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        boom = c.node.create_publisher(PointStamped, "/flood/explosion", every)
+        c.wait_for(lambda: boom.get_subscription_count() > 0, 10, "the node's subscription")
+        msg = PointStamped()
+        for i in range(10_000):
+            msg.point.x, msg.point.y = float(i % W), float(i % H)
+            boom.publish(msg)
+        c.wait_for(lambda: _fresh_stats(c)["explosions_received"] == 10_000, 120, "all 10,000 received")
+        assert _stats(c)["explosions_lost"] == 0
+        shallow = _publisher(c, PointStamped, "/flood/explosion", depth=5)
+        for _ in range(5_000):
+            shallow.publish(msg)
+
+        def accounted() -> bool:
+            s = _fresh_stats(c)
+            return s["explosions_received"] + s["explosions_lost"] == 15_000
+        c.wait_for(accounted, 120, "received + lost = sent")
+        assert _stats(c)["errors"] == 0
 
 
 def test_a_parameter_reply_is_the_truth_about_an_image_that_will_not_load(tmp_path):

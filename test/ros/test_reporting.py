@@ -52,7 +52,7 @@ class _Node:
 
 class _Source:
     backend, backend_reason, label, canvas = "cpu", "auto: software GL", "cpu (2 threads)", "48x32"
-    paused, sim_time, dropped_s, ticks = False, 0.0, 0.0, 0
+    paused, sim_time, dropped_s, ticks, lost = False, 0.0, 0.0, 0, 0
 
     def figures(self) -> dict:
         return {"frames": self.ticks, "refused": 3}
@@ -91,3 +91,19 @@ def test_the_status_line_names_the_backend_and_the_subscribers():
     reporter.report()
     (line,) = node.lines
     assert "cpu (2 threads)" in line and "1234 particles" in line and "image=1 speed=0 speed_color=0" in line
+
+
+def test_diagnostics_warn_while_the_middleware_loses_messages():
+    node, source = _Node(), _Source()
+    params = {"rate": 30.0, "time_scale": 0.0, "status_period": 0.0}     # (no real-time warning)
+    reporter = Reporter(node, source, params.__getitem__)
+    source.lost = 7
+    reporter._window = (reporter._window[0] - 2.0, *reporter._window[1:])   # a window has passed
+    reporter.report()
+    (status,) = node.publishers["/diagnostics"].sent[-1].status
+    assert status.level == DiagnosticStatus.WARN and "7 messages lost by the middleware" in status.message
+    reporter._window = (reporter._window[0] - 2.0, *reporter._window[1:])   # a window without losses
+    reporter._last_diagnostics = 0.0
+    reporter.report()
+    (status,) = node.publishers["/diagnostics"].sent[-1].status
+    assert status.level == DiagnosticStatus.OK, status.message
