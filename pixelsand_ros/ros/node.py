@@ -36,6 +36,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 
 from ..compile_cache import CACHE
 from ..config import Setting
@@ -57,6 +58,8 @@ from .world_topics import WallsInput, WorldPublisher
 
 #: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
 SHUTDOWN_GRACE_S = 0.8
+#: a clock that goes back more than this (ns) has jumped (a bag played again): stamps follow it
+CLOCK_JUMP_NS = 1_000_000_000
 #: while nothing can change, the last frames are published again this often (for late subscribers)
 IDLE_REPUBLISH_S = 1.0
 COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
@@ -155,6 +158,7 @@ class PixelSandNode(Node):
         self.refusals = Refusals(self.get_logger(), self.counters)
         self._world_key, self._world = None, None    # world(): the placement, made again when it changes
         self._decoded: tuple[str, np.ndarray] | None = None   # the image a parameter request checked, for its apply
+        self._last_stamp = -CLOCK_JUMP_NS    # (ns) of the frames published last: _publish_at
         self._declare_parameters()
         scene_image = self.scene.image
         self.sim = self._make_simulation()
@@ -214,14 +218,23 @@ class PixelSandNode(Node):
         if self.sim.idle and self.frames.since_last() < IDLE_REPUBLISH_S:
             self.counters["idle_frames"] += 1   # nothing could change: no step ran, nothing to read
         else:
-            self._publish_at(now.to_msg())
+            self._publish_at(now)
         self.reporter.report()
 
     def publish(self) -> None:
         """Publish the canvas now."""
-        self._publish_at(self.get_clock().now().to_msg())
+        self._publish_at(self.get_clock().now())
 
-    def _publish_at(self, stamp) -> None:
+    def _publish_at(self, now: Time) -> None:
+        """Publish on every output topic, stamped ``now`` or, where that is not after the last
+        stamp (a load or reset published during a tick, stamped when it happened, comes before
+        that tick's own frame), 1 ns after it: stamps increase on every topic. A clock that goes
+        back further (a bag played again under use_sim_time) is followed."""
+        ns = now.nanoseconds
+        if self._last_stamp - CLOCK_JUMP_NS < ns <= self._last_stamp:
+            ns = self._last_stamp + 1
+        self._last_stamp = ns
+        stamp = Time(nanoseconds=ns, clock_type=now.clock_type).to_msg()
         self.frames.publish(stamp)
         if self.world_topics is not None:
             self.world_topics.publish(stamp)

@@ -15,6 +15,7 @@ pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the R
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
@@ -143,6 +144,32 @@ def test_every_explosion_is_received_or_counted_lost():
             return s["explosions_received"] + s["explosions_lost"] == 15_000
         c.wait_for(accounted, 120, "received + lost = sent")
         assert _stats(c)["errors"] == 0
+
+
+def test_frame_stamps_increase_through_image_loads_resets_and_explosions():
+    """A load applied during a tick published its frame with a later time than the tick's own
+    frame after it: stamps went back by a few ms (message_filters, rosbag2 and TF expect them
+    to increase)."""
+    with first_frame(f"width:={W}", f"height:={H}", "rate:=60.0", name="stamps") as (_, c, _):
+        c.subscribe(Image, "/stamps/image", "frames", depth=1000)
+        c.subscribe(DiagnosticStatus, "/stamps/stats", "stats")
+        images = _publisher(c, Image, "/stamps/reset_image")
+        boom = _publisher(c, PointStamped, "/stamps/explosion")
+        reset = c.node.create_client(Trigger, "/stamps/reset")
+        c.wait_for(reset.service_is_ready, 10, "the reset service")
+        picture = np.zeros((H, W, 4), np.uint8)
+        for i in range(40):
+            picture[...] = 0
+            picture[10 + i % 20:30, 5:60] = (200, 120, 60, 255)
+            images.publish(Image(height=H, width=W, encoding="rgba8", step=W * 4, data=picture.tobytes()))
+            boom.publish(PointStamped())
+            if i % 5 == 0:
+                reset.call_async(Trigger.Request())
+            c.spin_for(0.1)
+        c.wait_for(lambda: _fresh_stats(c)["images_loaded"] >= 20, 30, "the images loaded")
+        stamps = [Time.from_msg(msg.header.stamp).nanoseconds for _, msg in c.received["frames"]]
+    backwards = [(a, b) for a, b in zip(stamps, stamps[1:]) if b <= a]
+    assert len(stamps) > 100 and not backwards, (len(stamps), backwards[:5])
 
 
 def test_a_parameter_reply_is_the_truth_about_an_image_that_will_not_load(tmp_path):

@@ -177,12 +177,16 @@ def test_pause_freezes_and_step_advances_one_frame(client):
     assert not client.call(Trigger, f"{NODE}/step", Trigger.Request()).success   # only while paused
 
 
-def _wait_received(client, counter: str, before: float) -> dict:
+def _wait_received(client, counter: str, before: float, resend=None) -> dict:
+    """The stats once ``counter`` went past ``before``; ``resend`` (a publish) is called again meanwhile
+    (~/imu is best effort, as sensors publish it: one message may be lost)."""
     end = time.monotonic() + 15
     while time.monotonic() < end:
         s = latest_stats(client)
         if s[counter] > before:
             return s
+        if resend is not None:
+            resend()
     raise AssertionError(f"{counter} never increased")
 
 
@@ -245,8 +249,7 @@ def test_imu_tilts_the_sand(client):
     msg = Imu()
     msg.linear_acceleration.z = 9.81          # level, at rest: the reaction to gravity points up
     before = latest_stats(client)
-    pub.publish(msg)
-    _wait_received(client, "imu_received", before["imu_received"])
+    _wait_received(client, "imu_received", before["imu_received"], lambda: pub.publish(msg))
     _wait_gravity(client, 0.0, 300.0)          # imu_scale 0: off, gravity from the parameter
     assert set_param(client, "imu_scale", 20.0)[0]
     _wait_gravity(client, 0.0, 20.0 * 9.81)    # the reading that had arrived is taken at once
@@ -270,8 +273,7 @@ def test_imu_tilts_the_sand(client):
     huge = Imu()
     huge.linear_acceleration.y = 1e8                          # 2e9 px/s²: over the limit
     for m in (bad, no_accel, huge):
-        pub.publish(m)
-        refused = _wait_received(client, "refused", refused)["refused"]
+        refused = _wait_received(client, "refused", refused, lambda m=m: pub.publish(m))["refused"]
     _wait_gravity(client, gx, gy)                             # none of them changed gravity
     for axes in (["x", "-x"], ["q", "y"], ["y"]):
         ok, reason = set_param(client, "imu_axes", axes)
