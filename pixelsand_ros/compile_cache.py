@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import pickle
 import shutil
 import tempfile
 import time
@@ -109,6 +110,34 @@ def _remove_stale(root: Path, keep: Path) -> None:
             continue
         if stale:
             shutil.rmtree(old, ignore_errors=True)
+
+
+def _index_sound(index: Path) -> bool:
+    """Whether numba can read ``index`` (as ``IndexDataCacheFile._load_index`` does) and every data
+    file it names is there and not empty."""
+    try:
+        with open(index, "rb") as f:
+            pickle.load(f)                              # (numba's version)
+            _stamp, overloads = pickle.loads(f.read())
+        return all((index.parent / name).stat().st_size > 0 for name in overloads.values())
+    except Exception:  # noqa: BLE001 - whatever a damaged pickle raises
+        return False
+
+
+def discard_damaged() -> int:
+    """Remove, with a warning, every index file of :data:`CACHE` that cannot be read or names a data
+    file that is missing or empty; how many. (Run before a start trusts a ready mark: what it
+    removed is then compiled in the background as on a cold start, not before the first frame.)"""
+    if CACHE.path is None:
+        return 0
+    damaged = [index for index in CACHE.path.rglob("*.nbi") if not _index_sound(index)]
+    for index in damaged:
+        log.warning(f"pixelsand: a damaged compile cache file {index} was removed; compiling again")
+        try:
+            index.unlink()
+        except OSError:
+            pass
+    return len(damaged)
 
 
 def cached(dispatcher):

@@ -45,3 +45,31 @@ def test_a_damaged_cache_file_is_compiled_again_and_then_read(tmp_path, how, kin
     result, err = _run(env)
     assert result == [3.0, 0] and "damaged compile cache" in err, err
     assert _run(env)[0] == [3.0, 1]                      # written anew, read again
+
+
+#: warm a configuration's step into the cache, damage every index file, then start as the node does
+START = ("import json, sys\nfrom pixelsand_ros.simulation import SimConfig, Simulation\n"
+         "from pixelsand_ros.backends.cpu.warm import ready, warm\n"
+         "cfg = SimConfig(width=32, height=24, backend='cpu')\n"
+         "if sys.argv[1] == 'warm':\n    warm(cfg)\n"
+         "else:\n"
+         "    sim = Simulation(SimConfig(width=32, height=24, backend='auto'), background_compile=True)\n"
+         "    print(json.dumps([sim.backend_name, sim.compiling]))\n    sim.close()\n")
+
+
+@pytest.mark.slow
+def test_a_start_on_a_damaged_cache_compiles_in_the_background_as_a_cold_one(tmp_path):
+    """A ready mark over damaged index files used to send the start onto the CPU backend, whose
+    first step then compiled everything again before the first frame (30 s and more); the start
+    finds the damage first and compiles in the background, running on a ready backend meanwhile."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    run = [sys.executable, "-c", START]
+    subprocess.run(run + ["warm"], env=env, check=True, capture_output=True, timeout=600)
+    for index in tmp_path.rglob("*.nbi"):
+        _damage(index, "garbage")
+    done = subprocess.run(run + ["start"], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    backend, compiling = json.loads(done.stdout)
+    assert compiling and backend != "cpu", done.stdout
+    assert "damaged compile cache file" in done.stderr
+    assert not list(tmp_path.rglob("*.nbi")) and not list(tmp_path.rglob("ready-*"))

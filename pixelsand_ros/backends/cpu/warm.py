@@ -23,7 +23,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from ...compile_cache import CACHE
+from ...compile_cache import CACHE, discard_damaged
 from ...config import SimConfig
 from .backend import CompiledBackend
 
@@ -68,9 +68,17 @@ def warm(cfg: SimConfig) -> float:
 
 
 def ready(cfg: SimConfig) -> bool:
-    """Whether ``cfg``'s compiled step is in the disk cache (warmed here or by another process)."""
+    """Whether ``cfg``'s compiled step is in the disk cache (warmed here or by another process) and
+    the cache is sound: a damaged index or a missing data file (compile_cache.discard_damaged)
+    makes it not ready, so it is compiled again in the background."""
     mark = _mark(variant_key(cfg))
-    return mark is not None and mark.exists()
+    if mark is None or not mark.exists():
+        return False
+    if discard_damaged():
+        for other in mark.parent.glob("ready-*"):    # (which variants used what was removed is not known)
+            other.unlink(missing_ok=True)
+        return False
+    return True
 
 
 class Compilation:
