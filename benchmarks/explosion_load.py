@@ -3,10 +3,13 @@ with none, then with ``--per-second`` explosion messages a second on
 ~/explosion (spread over the canvas), each phase read from the node's own
 ~/stats, in one node.
 
-    .venv/bin/python benchmarks/explosion_load.py [--per-second 100] [--seconds 20] [--param backend=gl]
+    .venv/bin/python benchmarks/explosion_load.py [--per-second 100] [--seconds 20] [--depth 0] [--param backend=gl]
 
 Prints one JSON object: frames/s and real-time factor in both phases, their
-ratios, and how many explosions were received, applied and dropped. (A tick
+ratios, and how many explosions were received, applied, dropped and lost by
+the middleware, and how many of those sent are in none of these once the node
+has caught up (``unaccounted``: 0 is the guarantee). ``--depth`` is the
+publisher's history (reliable; 0: KEEP_ALL). (A tick
 steps for at most 0.8 of a frame period, so the frame rate holds while the
 simulation falls behind: the real-time factor is what an overload shows in.)
 """
@@ -27,6 +30,7 @@ from node_realtime import node_arguments, watched_node  # noqa: E402
 from ros_harness import Client, stats  # noqa: E402
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile  # noqa: E402
 
 
 def phase(client: Client, seconds: float, pub=None, per_second: float = 0.0, size=(320, 240)) -> dict:
@@ -53,22 +57,45 @@ def phase(client: Client, seconds: float, pub=None, per_second: float = 0.0, siz
             "explosions_received": int(end["explosions_received"] - start["explosions_received"]),
             "explosions_applied": int(end["explosions_applied"] - start["explosions_applied"]),
             "explosions_dropped": int(end["explosions_dropped"] - start["explosions_dropped"]),
-            "dropped_s": round(end["dropped_s"] - start["dropped_s"], 3)}
+            "dropped_s": round(end["dropped_s"] - start["dropped_s"], 3), "start": start}
+
+
+def accounted(client: Client, phase_: dict, wait: float = 30.0) -> dict:
+    """How many of the phase's explosions were received and lost once the node has caught up."""
+    start = phase_.pop("start")
+
+    def counts() -> tuple[int, int]:
+        client.received["stats"].clear()
+        client.wait_for(lambda: client.received["stats"], 10, "stats")
+        s = stats(client.received["stats"][-1][1])
+        return (int(s["explosions_received"] - start["explosions_received"]),
+                int(s["explosions_lost"] - start["explosions_lost"]))
+    end = time.monotonic() + wait
+    received, lost = counts()
+    while received + lost < phase_["sent"] and time.monotonic() < end:
+        received, lost = counts()
+    return {**phase_, "explosions_received": received, "explosions_lost": lost,
+            "unaccounted": phase_["sent"] - received - lost}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--per-second", type=float, default=100.0)
     parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--depth", type=int, default=0, help="the publisher's history depth (0: KEEP_ALL)")
     node_arguments(parser)
     args = parser.parse_args()
     with watched_node(args, "pixelsand_explosion_bench", "resting:=false") as client:
-        pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", 100)
+        history = (QoSProfile(history=HistoryPolicy.KEEP_ALL) if args.depth == 0
+                   else QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth))
+        pub = client.node.create_publisher(PointStamped, "/pixelsand/explosion", history)
         client.wait_for(lambda: pub.get_subscription_count() > 0, 30, "the explosion subscription")
         client.spin_for(2.0)
         quiet = phase(client, args.seconds)
-        loaded = phase(client, args.seconds, pub, args.per_second, (args.width, args.height))
+        quiet.pop("start")
+        loaded = accounted(client, phase(client, args.seconds, pub, args.per_second, (args.width, args.height)))
         result = {"canvas": f"{args.width}x{args.height}", "params": args.param, "per_second": args.per_second,
+                  "publisher_depth": args.depth or "keep_all",
                   "without": quiet, "with": loaded, "fps_kept": round(loaded["fps"] / quiet["fps"], 3),
                   "real_time_factor_kept": round(loaded["real_time_factor"] / quiet["real_time_factor"], 3)}
     print(json.dumps(result))

@@ -252,7 +252,7 @@ class ArrayCanvas:
         return int(place.sum())
 
     def read_into(self, what: str, buffer) -> None:
-        data = {"image": self.read_color, "speed": self.read_speed,
+        data = {"image": lambda: self.color, "speed": self.read_speed,    # (the colours as they are: one copy)
                 "speed_color": lambda: speed_color(self.read_speed(), self.cfg.max_speed)}[what]()
         np.copyto(np.frombuffer(buffer, data.dtype).reshape(data.shape), data)
 
