@@ -71,7 +71,7 @@
     origin: [0.0, 0.0, 0.0]
     # ~/walls map cells at or above this are walls (map_server's occupied threshold); unknown (-1) cells are free; [1, 100]
     wall_threshold: 65
-    # colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn; RGBA; four integers, each in [0, 255]
+    # colour the walls and bodies are drawn in on ~/image (they are no particles); alpha 0 = not drawn; RGBA; four integers, each in [0, 255]
     wall_color: [110, 112, 128, 255]
     # the bodies that push sand: for each name a footprint topic ~/bodies/NAME (geometry_msgs/PolygonStamped, in world_frame or pixels); at most 8 names of letters, digits and _; read-only: fixed at start
     bodies: []

@@ -207,6 +207,8 @@ class PixelSandNode(Node):
         if self.bodies_input is not None:
             self.bodies_input.apply()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
+        if self.bodies_input is not None:
+            self._follow_bodies()
         if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
             self._backend_seen = self.sim.backend_name
             self.get_logger().info(f"pixelsand: now on {backend_label(self.sim)} ({self.sim.backend_reason})")
@@ -251,7 +253,14 @@ class PixelSandNode(Node):
         return self._world
 
     def _show_walls(self) -> None:
-        self.frames.set_walls(self.sim.walls, self.p("wall_color"))
+        """Draw the walls and the bodies where they stand now on ~/image from the next frame."""
+        self._bodies_shown = {name: fp.tobytes() for name, fp in self.sim.bodies.items()}
+        self.frames.set_walls(self.sim.blocked, self.p("wall_color"))
+
+    def _follow_bodies(self) -> None:
+        """After a tick: bodies that moved (or came, or went) are drawn where they are now."""
+        if {name: fp.tobytes() for name, fp in self.sim.bodies.items()} != self._bodies_shown:
+            self._show_walls()
 
     def _loaded(self) -> None:
         self.frames.reset()

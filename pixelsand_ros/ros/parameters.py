@@ -100,7 +100,8 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
              check=check_origin, name="origin"), [0.0, 0.0, 0.0]),
     (Setting("int", "~/walls map cells at or above this are walls (map_server's occupied threshold); unknown "
              "(-1) cells are free", bounds=(1, 100), name="wall_threshold"), WALL_THRESHOLD),
-    (Setting("int[]", "colour the walls are drawn in on ~/image (they are no particles); alpha 0 = not drawn",
+    (Setting("int[]", "colour the walls and bodies are drawn in on ~/image (they are no particles); alpha 0 = "
+             "not drawn",
              "RGBA", constraint="four integers, each in [0, 255]", check=_rgba, name="wall_color"),
      list(WALL_COLOR)),
     (Setting("string[]", "the bodies that push sand: for each name a footprint topic ~/bodies/NAME "

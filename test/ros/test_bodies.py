@@ -20,13 +20,15 @@ from ..ros_harness import Client, image_array, start_node, stats, stop_node  # n
 
 W, H, RES = 96, 64, 0.1
 NODE = "/pixelsand"
+#: the colour bodies are drawn in on ~/image (wall_color), no sand's colour
+BODY = (1, 2, 3, 255)
 
 
 @pytest.fixture(scope="module")
 def client():
     proc = start_node(f"width:={W}", f"height:={H}", "rate:=15.0", "image:=builtin:heap", "world_frame:=map",
                       f"resolution:={RES}", "bodies:=[robot, arm]", "body_timeout:=1.5", "sliding:=true",
-                      "resting:=true")
+                      "resting:=true", f"wall_color:={list(BODY)}")
     c = Client()
     c.subscribe(Image, f"{NODE}/image", "image")
     c.subscribe(DiagnosticStatus, f"{NODE}/stats", "stats", depth=10)
@@ -69,6 +71,11 @@ def _frame(c: Client) -> np.ndarray:
     return image_array(c.received["image"][-1][1])
 
 
+def _sand(rgba: np.ndarray) -> np.ndarray:
+    """Where a frame shows sand (not a body drawn in its colour)."""
+    return (rgba[..., 3] > 0) & ~np.all(rgba == BODY, axis=-1)
+
+
 def _inside(points, erode: int = 1) -> np.ndarray:
     """The pixels a footprint covers, eroded by ``erode`` px."""
     cover, box = rasterise(np.asarray(points, float), W, H)
@@ -78,19 +85,22 @@ def _inside(points, erode: int = 1) -> np.ndarray:
 
 
 def test_a_footprint_over_sand_moves_it_off_and_moving_ones_keep_it_out(client):
-    count = int((_frame(client)[..., 3] > 0).sum())
+    count = int(_sand(_frame(client)).sum())
     square = np.array([[30, 40], [44, 40], [44, 63], [30, 63]], float)    # on the heap
     after = _send(client, "robot", _footprint(square, stamp=100.0))
     assert after["bodies"] >= 1 and after["displaced"] > 0
     rgba = _frame(client)
-    assert not rgba[_inside(square, 0), 3].any() and int((rgba[..., 3] > 0).sum()) == count
+    assert not _sand(rgba)[_inside(square, 0)].any() and int(_sand(rgba).sum()) == count
+    assert np.all(rgba[_inside(square, 0)] == BODY)            # the body is drawn where it stands
     for k in range(1, 9):    # 5 px a footprint, 0.1 s apart: 50 px/s to the right
         previous, square = square, square + [5.0, 0.0]
         _send(client, "robot", _footprint(square, stamp=100.0 + 0.1 * k))
         for _ in range(2):
             rgba = _frame(client)
-            assert not rgba[_inside(previous) & _inside(square), 3].any(), f"sand inside the moving body at {k}"
-            assert int((rgba[..., 3] > 0).sum()) == count, "sand was lost or made"
+            assert not _sand(rgba)[_inside(previous) & _inside(square)].any(), f"sand inside the moving body at {k}"
+            assert int(_sand(rgba).sum()) == count, "sand was lost or made"
+    assert np.all(rgba[_inside(square, 0)] == BODY) and not np.any(np.all(rgba[_inside(square - [40, 0], 0)] == BODY,
+                                                                          axis=-1))    # drawn where it went
 
 
 def test_a_footprint_in_the_world_frame_is_in_metres(client):
@@ -101,7 +111,7 @@ def test_a_footprint_in_the_world_frame_is_in_metres(client):
     _frame(client)
     pixels = [(x / RES, H - y / RES) for x, y in metres]
     rgba = _frame(client)
-    assert not rgba[_inside(pixels, 0), 3].any()
+    assert not _sand(rgba)[_inside(pixels, 0)].any()
 
 
 @pytest.mark.parametrize("points, frame, says", [
