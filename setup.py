@@ -18,6 +18,7 @@ setup(
         (f"share/{PACKAGE}/shaders/forces", glob("shaders/forces/*.glsl")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
         (f"share/{PACKAGE}/config/scenes", glob("config/scenes/*.yaml")),
+        (f"share/{PACKAGE}/config/shows", glob("config/shows/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.*")),
     ],
     install_requires=["numpy", "scipy", "moderngl>=5.8", "pillow", "pyyaml", "mcap>=1.1", "mcap-ros2-support>=0.5",

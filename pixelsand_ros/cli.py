@@ -103,6 +103,22 @@ def _write_frames(out: Path, frames: list[np.ndarray], fps: float, sheet: int = 
     return str(out)
 
 
+# -- show ---------------------------------------------------------------------
+def _show(args: argparse.Namespace) -> int:
+    from .show import load_show
+    show = load_show(args.file)
+    if args.check:
+        print("\n".join(str(event) for event in show.events) or "(no events)")
+        return 0
+    from .ros.show_player import ShowError, play    # (rclpy only here: checking needs no ROS)
+    try:
+        play(show, args.node or show.node or "/pixelsand", args.wait)
+    except ShowError as exc:
+        print(f"pixelsand: show stopped: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
 # -- bench --------------------------------------------------------------------
 def _bench(args: argparse.Namespace) -> dict:
     from .backends.cpu import BYTES_PER_CELL_STEP
@@ -266,6 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
                                                            "(default: the scene's own)")
     warm.add_argument("--json", action="store_true", help="no progress bar; print one JSON object")
 
+    show = sub.add_parser("show", help="play a show file (a timeline of parameter changes and inputs) against a "
+                                       "running node")
+    show.add_argument("file", help="the show file (YAML; docs/ROS.md, 'Scripting a show')")
+    show.add_argument("--node", help="the node's name, e.g. /robot1/sand (default: the file's node:, else "
+                                     "/pixelsand)")
+    show.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the node (default: %(default)s)")
+    show.add_argument("--check", action="store_true", help="check the file and print its events; play nothing")
+
     params = sub.add_parser("params", help="the node's parameters: the params file or the docs' table")
     params.add_argument("--format", choices=("yaml", "markdown"), default="yaml",
                         help="yaml: config/pixelsand.params.yaml; markdown: docs/ROS.md's table (default: yaml)")
@@ -320,10 +344,15 @@ def _positive_int(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--ros-args" in argv:    # (as a launch file's node gets them: ours need none)
+        argv = argv[:argv.index("--ros-args")]
     args = build_parser().parse_args(argv)
     try:
         if args.command == "render":
             print(json.dumps(_render(args)))
+        elif args.command == "show":
+            return _show(args)
         elif args.command == "params":
             from .ros import parameters
             from .scenes import default_scene

@@ -16,7 +16,7 @@ from pixelsand_ros.backends import Backend, StepBatch
 PACKAGE = Path(__file__).resolve().parents[1] / "pixelsand_ros"
 #: top to bottom; a module may import from its own layer and the ones below it
 LAYERS = [
-    ("ros", "cli", "tools"),
+    ("ros", "cli", "tools", "show"),
     ("simulation", "arguments", "handover", "timeline", "world", "bodies", "walls", "scenes", "display"),
     ("backends",),
     ("config",),

@@ -137,7 +137,7 @@ def coerce(name: str, value: Any) -> Any:
     if param.type == "double" and isinstance(value, int):
         return float(value)
     if param.type == "double[]" and isinstance(value, (list, tuple)) and all(
-            is_int(v) for v in value):
+            is_int(v) or isinstance(v, float) for v in value):    # (a YAML list may mix 0 and 0.5)
         return [float(v) for v in value]
     return value
 

@@ -195,7 +195,7 @@ def test_launch_files_are_installed_and_declare_their_arguments():
     assert "package='pixelsand_ros'" in source and "executable='pixelsand_node'" in source
     xml = ET.parse(ROOT / "launch" / "pixelsand.launch.xml").getroot()
     args = {a.get("name") for a in xml.findall("arg")}
-    assert args == {"scene", "namespace", "name", "params_file"}
+    assert args == {"scene", "namespace", "name", "params_file", "show"}
     assert "ARGUMENTS = {" in source and all(f"'{a}'" in source for a in args)
     for node in xml.findall("node"):
-        assert (node.get("pkg"), node.get("exec")) == ("pixelsand_ros", "pixelsand_node")
+        assert node.get("pkg") == "pixelsand_ros" and node.get("exec") in ("pixelsand_node", "pixelsand")
