@@ -7,6 +7,7 @@ Errors name the file, the key path and what is accepted.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -42,12 +43,16 @@ class TimedExplosion:
     strength: float
     radius: float
     every: float | None = None
+    name: str = ""              # (unique among the scene's explosions; the parser names unnamed ones)
+    enabled: bool = True
 
     def in_pixels(self, width: int, height: int) -> tuple[float, float, float, float]:
         return self.x * width, self.y * height, self.strength, self.radius * width
 
     def fires_in(self, t0: float, t1: float) -> int:
         """How many times it fires in the simulated interval (t0, t1]."""
+        if not self.enabled:
+            return 0
         if self.every is None:
             return int(t0 < self.at <= t1)
         first = max(0, int(np.floor((t0 - self.at) / self.every)) + 1)
@@ -68,6 +73,8 @@ class Emitter:
     speed: tuple[float, float] = (0.0, 0.0)
     start: float = 0.0
     stop: float | None = None
+    name: str = ""              # (unique among the scene's emitters; the parser names unnamed ones)
+    enabled: bool = True
 
     def pixels(self, width: int, height: int) -> tuple[int, int, int, int]:
         x0, y0, x1, y1 = self.rect
@@ -76,6 +83,8 @@ class Emitter:
 
     def active_time(self, t0: float, t1: float) -> float:
         """How much of the scene-time interval (t0, t1] it emits in."""
+        if not self.enabled:
+            return 0.0
         end = t1 if self.stop is None else min(t1, self.stop)
         return max(0.0, end - max(t0, self.start))
 
@@ -134,8 +143,8 @@ def schema() -> dict[str, Any]:
     return {**top, **_SCENE_KEYS}
 
 
-_EXPLOSION = {"at": "number", "x": "number", "y": "number", "strength": "number", "radius": "number",
-              "every": "number"}
+_EXPLOSION = {"name": "string", "at": "number", "x": "number", "y": "number", "strength": "number",
+              "radius": "number", "every": "number", "enabled": "bool"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
 #: scene times (s) are at most this
 MAX_SCENE_TIME = 1e9
@@ -152,8 +161,8 @@ MAX_FIRINGS_PER_FRAME = 8
 #: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
 FORCE_COMMON_KEYS = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
-_EMITTER = {"rect": "list", "rate": "number", "colors": "list", "speed": "pair", "start": "number",
-            "stop": "number"}
+_EMITTER = {"name": "string", "rect": "list", "rate": "number", "colors": "list", "speed": "pair",
+            "start": "number", "stop": "number", "enabled": "bool"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
           "bool": "true or false", "pair": "a list of two numbers [x, y]", "list": "a list",
           "borders": "one border kind or a list of four (left, right, top, bottom)"}
@@ -198,8 +207,8 @@ def parse_scene(data: Any, source: str) -> Scene:
             if len(data.get(key, [])) > MAX_ENTRIES:
                 raise SceneError(f"{key}: at most {MAX_ENTRIES} entries, got {len(data[key])}")
         bodies = _bodies(data.get("driven_bodies", []))
-        explosions = tuple(_explosion(i, e) for i, e in enumerate(data.get("explosions", [])))
-        emitters = tuple(_emitter(i, e) for i, e in enumerate(data.get("emitters", [])))
+        explosions = _named("explosions", [parse_explosion(i, e) for i, e in enumerate(data.get("explosions", []))])
+        emitters = _named("emitters", [parse_emitter(i, e) for i, e in enumerate(data.get("emitters", []))])
         forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
@@ -208,16 +217,45 @@ def parse_scene(data: Any, source: str) -> Scene:
         cfg = SimConfig(**fields, forces=forces, walls="walls" in data or bool(bodies))
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
+    try:
+        check_with_config(cfg, emitters, explosions)
+    except SceneError as exc:
+        raise SceneError(f"{source}: {exc}") from None
+    return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
+                 explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies)
+
+
+def check_with_config(cfg: SimConfig, emitters, explosions) -> None:
+    """SceneError unless the emitters and explosions fit the configuration: no emitter faster than
+    max_speed, no explosion repeating more often than once a step."""
     for i, e in enumerate(emitters):
         if abs(complex(*e.speed)) > cfg.max_speed:
-            raise SceneError(f"{source}: emitters[{i}].speed: at most max_speed = {show_number(cfg.max_speed)} px/s, "
+            raise SceneError(f"emitters[{i}].speed: at most max_speed = {show_number(cfg.max_speed)} px/s, "
                              f"got {show_number(abs(complex(*e.speed)))}")
     for i, e in enumerate(explosions):
         if e.every is not None and e.every < 1.0 / cfg.max_speed:
-            raise SceneError(f"{source}: explosions[{i}].every: at least one step (1/max_speed = "
+            raise SceneError(f"explosions[{i}].every: at least one step (1/max_speed = "
                              f"{show_number(1.0 / cfg.max_speed)} s), got {show_number(e.every)}")
-    return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
-                 explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies)
+
+
+#: an element's name: letters, digits and _, not starting with a digit (a part of a parameter name)
+_ELEMENT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _named(kind: str, elements: list) -> tuple:
+    """The elements, each unnamed one named after its kind and place (``emitter0``, ``explosion2``);
+    SceneError where a name is not a name or is given twice."""
+    prefix, seen, named = kind[:-1], {}, []
+    for i, e in enumerate(elements):
+        name = e.name or f"{prefix}{i}"
+        if not _ELEMENT_NAME.fullmatch(name):
+            raise SceneError(f"{kind}[{i}].name: letters, digits and _, not starting with a digit, got {shown(name)}")
+        if name in seen:
+            raise SceneError(f"{kind}[{i}].name: {shown(name)} is the name of {kind}[{seen[name]}] too; names are "
+                             f"unique per kind")
+        seen[name] = i
+        named.append(replace(e, name=name))
+    return tuple(named)
 
 
 def _at(data: dict, path: tuple[str, ...]) -> Any:
@@ -307,7 +345,8 @@ def _checked(where: str, check, *args):
         raise SceneError(str(exc)) from None
 
 
-def _emitter(i: int, e: Any) -> Emitter:
+def parse_emitter(i: int, e: Any) -> Emitter:
+    """The ``i``-th emitter of a scene file (parsed YAML); SceneError saying what is wrong."""
     where = f"emitters[{i}]"
     _check_kind(where, e, "mapping")
     _check_keys(where, e, _EMITTER)
@@ -331,10 +370,12 @@ def _emitter(i: int, e: Any) -> Emitter:
         if stop <= start:
             raise SceneError(f"{where}: stop must come after start, got start {show_number(start)}, "
                              f"stop {show_number(stop)}")
-    return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop)
+    return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop,
+                   e.get("name", ""), e.get("enabled", True))
 
 
-def _explosion(i: int, e: Any) -> TimedExplosion:
+def parse_explosion(i: int, e: Any) -> TimedExplosion:
+    """The ``i``-th timed explosion of a scene file (parsed YAML); SceneError saying what is wrong."""
     where = f"explosions[{i}]"
     _check_kind(where, e, "mapping")
     _check_keys(where, e, _EXPLOSION)
@@ -347,7 +388,8 @@ def _explosion(i: int, e: Any) -> TimedExplosion:
             _checked(f"{where}.{key}", check_range, e[key], low, high)
     if e["radius"] <= 0:
         raise SceneError(f"{where}.radius: must be > 0 (a fraction of the canvas width), got {shown(e['radius'])}")
-    return TimedExplosion(**{k: float(v) for k, v in e.items()})
+    numbers = {k: float(v) for k, v in e.items() if k not in ("name", "enabled")}
+    return TimedExplosion(**numbers, name=e.get("name", ""), enabled=e.get("enabled", True))
 
 
 def load_scene_file(path: str | Path) -> Scene:

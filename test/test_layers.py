@@ -17,7 +17,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "pixelsand_ros"
 #: top to bottom; a module may import from its own layer and the ones below it
 LAYERS = [
     ("ros", "cli", "tools", "show"),
-    ("simulation", "arguments", "handover", "timeline", "world", "bodies", "walls", "scenes", "display"),
+    ("simulation", "arguments", "handover", "timeline", "world", "bodies", "walls", "scenes", "scene_elements",
+     "display"),
     ("backends",),
     ("config",),
     ("forces",),

@@ -43,6 +43,7 @@ from ..config import Setting
 from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
+from .. import scene_elements
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
 from ..world import World
@@ -307,6 +308,23 @@ class PixelSandNode(Node):
                 self._check(name, self.p(name), force=(0.0, 0.0))
             except ValueError as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
+        self._declare_elements()
+
+    def _declare_elements(self) -> None:
+        """A parameter for each setting of each of the scene's emitters and timed explosions
+        (scene_elements.py); values given at start-up change the scene as a live set would."""
+        self.elements = {name: setting for name, (setting, _) in scene_elements.parameters(self.scene).items()}
+        self.settings = {**PARAMS, **self.elements}
+        for name, (setting, value) in scene_elements.parameters(self.scene).items():
+            if name in self._parameter_overrides:    # (`-p emitters.pour.rate:=600` is an integer)
+                self._parameter_overrides[name] = self._as_declared(self._parameter_overrides[name])
+            try:
+                self.declare_parameter(name, value, descriptor(setting))
+                if not same_value(self.p(name), value):
+                    self.scene = scene_elements.with_parameter(self.scene, name, self.p(name))
+            except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
+                raise StartupError(f"parameter {exc}" if isinstance(exc, ValueError) else
+                                   f"parameter {name}: {exc}") from None
 
     def _declare(self, name: str, value: Any) -> None:
         """Declare a parameter at its default. An empty list says nothing of its items' type (rclpy
@@ -337,7 +355,7 @@ class PixelSandNode(Node):
         file works, read-only entries included), and any refusal — rclpy's type,
         range and read-only checks as well as ours — is logged and counted."""
         try:
-            wanted = [self._as_declared(p) for p in parameter_list]
+            wanted = [self._as_declared(p) for p in parameter_list]    # (rclpy calls this before _declare ends)
             changed = [p for p in wanted if not (self.has_parameter(p.name) and same_value(self.p(p.name), p.value))]
             if not changed:
                 return SetParametersResult(successful=True)
@@ -355,10 +373,9 @@ class PixelSandNode(Node):
             self.refusals.refuse("parameter " + ", ".join(p.name for p in changed), result.reason)
         return result
 
-    @staticmethod
-    def _as_declared(param: Parameter) -> Parameter:
+    def _as_declared(self, param: Parameter) -> Parameter:
         """An integer (array) sent for a double (array) parameter, as that double (array)."""
-        value = coerce(param.name, param.value)
+        value = coerce(param.name, param.value, getattr(self, "settings", None))
         if value is param.value:
             return param
         kind = Parameter.Type.DOUBLE if isinstance(value, float) else Parameter.Type.DOUBLE_ARRAY
@@ -378,15 +395,20 @@ class PixelSandNode(Node):
         return resolve_image(spec, self.sim.width, self.sim.height, self.sim.config.seed, IMAGE_MAX_PIXELS)
 
     def _validate_parameters(self, params: list) -> SetParametersResult:
+        scene = self.loop.runner.scene
         for param in params:
-            if param.name not in PARAMS:
+            if param.name not in self.settings:
                 continue
             try:
+                if param.name in self.elements:    # (several in one request: each on the one before)
+                    scene = self._next_scene = scene_elements.with_parameter(scene, param.name, param.value)
+                    continue
                 self._check(param.name, param.value)
                 if param.name == "image" and param.value != self.loop.image_spec:
                     self._decoded = (param.value, self._decoded_for_load(param.value))
-            except ValueError as exc:
-                return SetParametersResult(successful=False, reason=f"{param.name}: {exc}")
+            except ValueError as exc:    # (an element's reason names it already)
+                return SetParametersResult(successful=False, reason=str(exc) if param.name in self.elements
+                                           else f"{param.name}: {exc}")
         return SetParametersResult(successful=True)
 
     def _decoded_for_load(self, spec: str) -> np.ndarray:
@@ -413,6 +435,8 @@ class PixelSandNode(Node):
                 self._show_walls()
             elif name in ("wall_threshold", "resolution", "origin") and self.walls_input is not None:
                 self.walls_input.resample()
+            elif name in self.elements:    # (the scene with the request's changes: _validate_parameters)
+                self.loop.runner.scene = self._next_scene
             elif name == "image" and value != self.loop.image_spec:    # (decoded by _validate_parameters)
                 spec, image = self._decoded
                 self.loop.loader.submit(f"image:{spec}", lambda image=image: image)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .. import scene_elements
 from ..config import Setting, settings
 from ..images import BUILTINS
 from ..images.codec import OUTPUT_ENCODINGS
@@ -129,9 +130,10 @@ def _as_param(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def coerce(name: str, value: Any) -> Any:
-    """An integer given for a double parameter, as a double (``rate:=30``); anything else as it is."""
-    param = PARAMS.get(name)
+def coerce(name: str, value: Any, table: dict[str, Setting] | None = None) -> Any:
+    """An integer given for a double parameter, as a double (``rate:=30``); anything else as it is.
+    ``table``: the parameters' rows (default PARAMS)."""
+    param = (PARAMS if table is None else table).get(name)
     if param is None or TYPES[param.type] is not float or isinstance(value, bool):
         return value
     if param.type == "double" and isinstance(value, int):
@@ -163,17 +165,24 @@ def params_file_text(scene: Scene) -> str:
              "# SimConfig (pixelsand_ros/config.py); do not edit by hand.",
              "# Use: ros2 run pixelsand_ros pixelsand_node --ros-args --params-file <this file>",
              "# (any node name or namespace: the key /** matches them all)", "/**:", "  ros__parameters:"]
-    for name, value in defaults(scene).items():
+    for name, value in defaults(scene).items():    # (not the scene's elements: another scene has others)
         param = PARAMS[name]
-        lines += [f"    # {param.description}; {param.constraints()}", f"    {name}: {_yaml_value(value)}"]
+        lines += [f"    # {'; '.join(filter(None, (param.description, param.constraints())))}",
+                  f"    {name}: {_yaml_value(value)}"]
     return "\n".join(lines) + "\n"
 
 
+def _rows(scene: Scene) -> dict[str, tuple[Setting, Any]]:
+    """Every parameter of a node running ``scene``, with its default: PARAMS, then one for each
+    setting of each of the scene's emitters and timed explosions."""
+    return {**{name: (PARAMS[name], value) for name, value in defaults(scene).items()},
+            **scene_elements.parameters(scene)}
+
+
 def markdown_table(scene: Scene) -> str:
-    """The README's parameter table."""
+    """The docs' parameter table: every parameter, then those of the scene's emitters and explosions."""
     rows = ["| name | type | default | accepted | live | meaning |", "| --- | --- | --- | --- | --- | --- |"]
-    for name, value in defaults(scene).items():
-        param = PARAMS[name]
+    for name, (param, value) in _rows(scene).items():
         accepted = param.constraints().replace("; read-only: fixed at start", "").replace("|", "\\|")
         shown = _yaml_value(value)
         shown = shown if shown == '""' else shown.strip('"')

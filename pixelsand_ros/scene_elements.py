@@ -1,0 +1,102 @@
+"""A running scene's emitters and timed explosions by name, each setting of each one a parameter
+that may change while it runs (the node's ``emitters.NAME.rate``, ``explosions.NAME.every`` …),
+checked exactly as the scene file's entry is.
+
+A change takes effect from the next stretch of steps; an emitter keeps its random stream and its
+carried fraction through it, so setting a value and setting it back, with no step between, leaves
+the frames as if nothing had changed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+from .config import Setting
+from .scenes import (MAX_EMITTER_RATE, MAX_SCENE_TIME, Emitter, Scene, SceneError, TimedExplosion, check_with_config,
+                     parse_emitter, parse_explosion)
+from .validate import STRENGTH_LIMIT, shown
+
+#: each kind's settings by field (the parameter ``KIND.NAME.FIELD`` has this row, named)
+FIELDS: dict[str, dict[str, Setting]] = {
+    "emitters": {
+        "rate": Setting("double", "particles it places a simulated second", "1/s", bounds=(0.0, MAX_EMITTER_RATE)),
+        "rect": Setting("double[]", "where it places them: [x0, y0, x1, y1], fractions of the canvas",
+                        constraint="0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1"),
+        "speed": Setting("double[]", "the speed it gives them [x, y]", "px/s", constraint="two numbers, |v| <= max_speed"),
+        "colors": Setting("int[]", "the two RGB ends their colours are drawn between [r, g, b, r, g, b]",
+                          constraint="six integers, each in [0, 255]"),
+        "enabled": Setting("bool", "whether it emits"),
+    },
+    "explosions": {
+        "strength": Setting("double", "its strength", "px/s", bounds=(-STRENGTH_LIMIT, STRENGTH_LIMIT)),
+        "radius": Setting("double", "its radius, a fraction of the canvas width", constraint="> 0, at most 100"),
+        "every": Setting("double", "how often it fires again; 0: once", "s", bounds=(0.0, MAX_SCENE_TIME)),
+        "enabled": Setting("bool", "whether it fires"),
+    },
+}
+
+
+def _value(element: Emitter | TimedExplosion, field: str) -> Any:
+    """A field's value as a parameter holds it (lists, 0 for no repeat, colours flat)."""
+    value = getattr(element, field)
+    if field == "colors":
+        return [int(c) for end in value for c in end]
+    if field == "every":
+        return 0.0 if value is None else float(value)
+    return [float(v) for v in value] if isinstance(value, tuple) else value
+
+
+def parameters(scene: Scene) -> dict[str, tuple[Setting, Any]]:
+    """``KIND.NAME.FIELD`` → (its Setting, named so, its value now), for every element of the scene."""
+    found = {}
+    for kind, fields in FIELDS.items():
+        for element in getattr(scene, kind):
+            for field, setting in fields.items():
+                name = f"{kind}.{element.name}.{field}"
+                found[name] = (replace(setting, name=name), _value(element, field))
+    return found
+
+
+def _entry(element: Emitter | TimedExplosion) -> dict[str, Any]:
+    """The element as its scene-file entry (parsed YAML)."""
+    if isinstance(element, Emitter):
+        entry = {"rect": list(element.rect), "rate": element.rate, "colors": [list(c) for c in element.colors],
+                 "speed": list(element.speed), "start": element.start, "stop": element.stop}
+    else:
+        entry = {"at": element.at, "x": element.x, "y": element.y, "strength": element.strength,
+                 "radius": element.radius, "every": element.every}
+    return {**{k: v for k, v in entry.items() if v is not None}, "name": element.name, "enabled": element.enabled}
+
+
+def with_parameter(scene: Scene, name: str, value: Any) -> Scene:
+    """The scene with the parameter ``KIND.NAME.FIELD`` set to ``value``; ValueError saying what is
+    wrong and what is accepted (as for the scene file's entry), and the scene unchanged."""
+    kind, element_name, field = (name.split(".") + ["", "", ""])[:3] if name.count(".") == 2 else ("", "", "")
+    if kind not in FIELDS or field not in FIELDS[kind]:
+        raise ValueError(f"{name}: no such scene element parameter; accepted: emitters.NAME.("
+                         f"{'|'.join(FIELDS['emitters'])}) and explosions.NAME.({'|'.join(FIELDS['explosions'])})")
+    elements = list(getattr(scene, kind))
+    index = next((i for i, e in enumerate(elements) if e.name == element_name), None)
+    if index is None:
+        raise ValueError(f"{name}: the scene has no {kind[:-1]} {shown(element_name)}; its {kind}: "
+                         f"{', '.join(e.name for e in elements) or 'none'}")
+    entry = _entry(elements[index])
+    if not isinstance(value, (str, bool, int, float)) and hasattr(value, "__len__"):
+        value = list(value)    # (rclpy gives arrays as array.array)
+    if field == "colors":
+        flat = list(value) if isinstance(value, (list, tuple)) else None
+        value = [flat[:3], flat[3:]] if flat is not None and len(flat) == 6 else value
+    if field == "every" and value == 0:
+        entry.pop("every", None)
+    else:
+        entry[field] = value
+    parse = parse_emitter if kind == "emitters" else parse_explosion
+    try:
+        elements[index] = replace(parse(index, entry), name=element_name)
+        changed = replace(scene, **{kind: tuple(elements)})
+        check_with_config(changed.config, changed.emitters, changed.explosions)
+    except SceneError as exc:
+        reason = str(exc).replace(f"{kind}[{index}].", "").replace(f"{kind}[{index}]: ", "")
+        raise ValueError(f"{name}: {reason.split(': ', 1)[-1] if reason.startswith(field + ': ') else reason}") from None
+    return changed

@@ -1,0 +1,70 @@
+"""A scene's emitters and timed explosions as node parameters: listed and described, set live
+with the scene file's checks (a bad value refused with the reason, an atomic request with one
+bad value changing nothing), taking effect without a reset, and given at start-up too."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from rcl_interfaces.msg import Parameter as ParamMsg  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParametersAtomically  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from ..ros_harness import (first_frame, get_parameter, image_array, parameter_value, set_parameter,  # noqa: E402
+                           start_node, wait_exit)
+
+SCENE = ("canvas: {width: 64, height: 48}\nimage: builtin:empty\ngravity: [0, 300]\n"
+         "emitters:\n  - {name: pour, rect: [0.4, 0.0, 0.6, 0.2], rate: 300}\n"
+         "explosions:\n  - {name: boom, at: 100.0, x: 0.5, y: 0.9, strength: 600, radius: 0.2}\n")
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    (tmp_path / "elements.yaml").write_text(SCENE)
+    return tmp_path / "elements.yaml"
+
+
+def _particles_after_steps(c, node: str, frames: int) -> int:
+    """Sand in the frame published after ``frames`` frames stepped by hand (paused)."""
+    for _ in range(frames):
+        c.received["image"].clear()
+        assert c.call(Trigger, f"{node}/step", Trigger.Request()).success
+    c.wait_for(lambda: c.received["image"], 10, "the stepped frame")
+    return int((image_array(c.received["image"][-1][1])[..., 3] > 0).sum())
+
+
+def test_element_parameters_are_listed_set_live_and_refused_with_the_reason(scene_file):
+    with first_frame(f"scene:={scene_file}", name="elements") as (_, c, _):
+        names = c.call(ListParameters, "/elements/list_parameters", ListParameters.Request()).result.names
+        assert {"emitters.pour.rate", "emitters.pour.rect", "emitters.pour.enabled", "explosions.boom.every",
+                "explosions.boom.strength"} <= set(names)
+        (described,) = c.call(DescribeParameters, "/elements/describe_parameters",
+                              DescribeParameters.Request(names=["emitters.pour.rect"])).descriptors
+        assert "0 <= x0 < x1 <= 1" in described.additional_constraints and not described.read_only
+        assert c.call(SetBool, "/elements/pause", SetBool.Request(data=True)).success
+        ok, reason = set_parameter(c, "/elements", "emitters.pour.rect", [0.5, 0.0, 0.4, 1.0])
+        assert not ok and "emitters.pour.rect" in reason and "0 <= x0 < x1 <= 1" in reason, reason
+        atomic = c.call(SetParametersAtomically, "/elements/set_parameters_atomically",
+                        SetParametersAtomically.Request(parameters=[
+                            ParamMsg(name="emitters.pour.rate", value=parameter_value(10.0)),
+                            ParamMsg(name="explosions.boom.radius", value=parameter_value(-1.0))])).result
+        assert not atomic.successful and get_parameter(c, "/elements", "emitters.pour.rate") == 300.0
+        assert set_parameter(c, "/elements", "emitters.pour.enabled", False) == (True, "")
+        assert set_parameter(c, "/elements", "emitters.pour.rate", 500) == (True, "")    # (an integer: taken)
+        assert get_parameter(c, "/elements", "emitters.pour.rate") == 500.0
+        before = _particles_after_steps(c, "/elements", 1)
+        assert _particles_after_steps(c, "/elements", 5) == before   # disabled: nothing placed
+        assert set_parameter(c, "/elements", "emitters.pour.enabled", True) == (True, "")
+        assert _particles_after_steps(c, "/elements", 5) > before    # on again, without a reset
+
+
+def test_element_parameters_given_at_start_are_taken_and_checked(scene_file):
+    with first_frame(f"scene:={scene_file}", "emitters.pour.rate:=100", "explosions.boom.every:=2",
+                     name="given") as (_, c, _):
+        assert get_parameter(c, "/given", "emitters.pour.rate") == 100.0
+        assert get_parameter(c, "/given", "explosions.boom.every") == 2.0
+    status, out = wait_exit(start_node(f"scene:={scene_file}", "emitters.pour.rect:=[0.5, 0.0, 0.4, 1.0]",
+                                       name="badstart"))
+    errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
+    assert status == 1 and len(errors) == 1 and "emitters.pour.rect" in errors[0], out

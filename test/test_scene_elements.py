@@ -1,0 +1,89 @@
+"""A scene's emitters and timed explosions by name (scene_elements.py): names given or made by
+place, unique; every setting of each a parameter, checked as the scene file's entry is; a change
+takes effect on the running scene, and a value set and set back leaves the frames unchanged."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pixelsand_ros import scene_elements
+from pixelsand_ros.scenes import SceneError, SceneRunner, load_scene_file
+from pixelsand_ros.simulation import Simulation
+
+SCENE = ("canvas: {width: 64, height: 48}\nimage: builtin:empty\nseed: 3\n"
+         "emitters:\n  - {name: pour, rect: [0.4, 0.0, 0.6, 0.1], rate: 400, speed: [0, 50]}\n"
+         "  - {rect: [0.0, 0.0, 0.1, 0.1], rate: 50}\n"
+         "explosions:\n  - {name: boom, at: 0.5, x: 0.5, y: 0.9, strength: 600, radius: 0.2, every: 0.5}\n")
+
+
+@pytest.fixture
+def scene(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENE)
+    return load_scene_file(tmp_path / "s.yaml").with_config(backend="numpy")
+
+
+def _run(scene, frames: int, change=None) -> tuple[bytes, int, int]:
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        for k in range(frames):
+            if change is not None and k == frames // 2:
+                change(runner)
+            runner.advance(1 / 30)
+        return sim.read_image().tobytes(), runner.emitted, runner.exploded
+
+
+def test_elements_are_named_as_given_or_by_their_place(scene):
+    assert [e.name for e in scene.emitters] == ["pour", "emitter1"] and scene.explosions[0].name == "boom"
+    names = scene_elements.parameters(scene)
+    assert names["emitters.pour.rate"][1] == 400.0 and names["emitters.emitter1.colors"][1] == [237, 201, 150,
+                                                                                                 168, 116, 70]
+    assert names["explosions.boom.every"][1] == 0.5 and names["explosions.boom.enabled"][1] is True
+    assert names["emitters.pour.rect"][0].name == "emitters.pour.rect"
+
+
+@pytest.mark.parametrize("entries, says", [
+    ("emitters: [{name: a, rect: [0, 0, 1, 1], rate: 1}, {name: a, rect: [0, 0, 1, 1], rate: 1}]", "unique"),
+    ("emitters: [{name: 2fast, rect: [0, 0, 1, 1], rate: 1}]", "not starting with a digit"),
+    ("emitters: [{name: a.b, rect: [0, 0, 1, 1], rate: 1}]", "letters, digits and _"),
+    ("explosions: [{at: 1, x: 0, y: 0, strength: 1, radius: 1, enabled: maybe}]", "true or false"),
+])
+def test_bad_names_and_flags_are_refused(tmp_path, entries, says):
+    (tmp_path / "bad.yaml").write_text(f"canvas: {{width: 32, height: 32}}\n{entries}\n")
+    with pytest.raises(SceneError, match=says):
+        load_scene_file(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize("name, value, says", [
+    ("emitters.pour.rate", -1.0, "rate must be in [0, 1000000]"),
+    ("emitters.pour.rect", [0.5, 0.0, 0.4, 1.0], "0 <= x0 < x1 <= 1"),
+    ("emitters.pour.speed", [0.0, 1e3], "at most max_speed"),
+    ("emitters.pour.colors", [1, 2, 3], "two RGB ends"),
+    ("emitters.pour.enabled", "no", "true or false"),
+    ("explosions.boom.radius", 0.0, "must be > 0"),
+    ("explosions.boom.every", 1e-9, "at least one step"),
+    ("explosions.nope.radius", 1.0, "no explosion 'nope'; its explosions: boom"),
+    ("emitters.pour.size", 1.0, "no such scene element parameter"),
+])
+def test_a_bad_value_is_refused_with_the_reason_and_nothing_changes(scene, name, value, says):
+    with pytest.raises(ValueError) as err:
+        scene_elements.with_parameter(scene, name, value)
+    assert says in str(err.value) and str(err.value).startswith(name), err.value
+
+
+def test_a_change_takes_effect_and_set_back_leaves_the_frames_as_they_were(scene):
+    base = _run(scene, 60)
+    pour = scene_elements.with_parameter(scene, "emitters.pour.rate", 0.0)
+    there_and_back = scene_elements.with_parameter(pour, "emitters.pour.rate", 400.0)
+    assert there_and_back == scene
+    assert _run(scene, 60, lambda r: (setattr(r, "scene", pour), setattr(r, "scene", there_and_back))) == base
+    stopped = _run(scene, 60, lambda r: setattr(r, "scene", pour))
+    assert stopped[1] < base[1] and stopped[0] != base[0]
+    quiet = scene_elements.with_parameter(scene, "explosions.boom.enabled", False)
+    assert _run(quiet, 60)[2] == 0 and base[2] >= 3
+    once = scene_elements.with_parameter(scene, "explosions.boom.every", 0.0)
+    assert once.explosions[0].every is None and _run(once, 60)[2] == 1
+    off = scene_elements.with_parameter(scene, "emitters.emitter1.enabled", False)
+    assert _run(off, 60)[1] < base[1]
+    assert _run(replace(scene, emitters=()), 60)[1] == 0
