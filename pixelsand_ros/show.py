@@ -7,6 +7,7 @@ of ``ros2 param set`` calls.
     node: /pixelsand                  # optional: the node's name (``--node`` wins)
     events:                           # in time order; `at`: seconds after the show starts
       - {at: 0.0, set: {explosion_strength: 1500.0, gravity: [0.0, 300.0]}}
+      - {at: 0.5, set: {explosions.explosion0.enabled: false}}     # a scene element's (pixelsand_ros.scene_elements)
       - {at: 1.0, explosion: {x: 160.0, y: 200.0}}          # strength (px/s), frame_id optional
       - {at: 2.0, force: {x: 0.0, y: -600.0}}               # px/s² (frame_id: m/s² of world_frame)
       - {at: 4.0, pause: true}
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import scene_elements
 from .ros.parameters import PARAMS
 from .user_files import read_user_file
 from .validate import GRAVITY_LIMIT, STRENGTH_LIMIT, shown, shown_path
@@ -108,17 +110,26 @@ def _settings(where: str, value: Any) -> dict[str, Any]:
         if name == "scene":
             raise ValueError(f"{where}: scene is fixed while the node runs: start the node with the scene "
                              "(-p scene:=NAME) and play the show against it")
-        if name not in PARAMS:
-            raise ValueError(f"{where}: no parameter {shown(name)}; the node has {', '.join(PARAMS)}")
-        if not PARAMS[name].live:
+        row = PARAMS.get(name) or _element_row(name)
+        if row is None:
+            raise ValueError(f"{where}: no parameter {shown(name)}; the node has {', '.join(PARAMS)}, and "
+                             "emitters.NAME.FIELD, explosions.NAME.FIELD for its scene's elements")
+        if not row.live:
             raise ValueError(f"{where}: {name} is read-only (fixed at start); these change live: "
                              f"{', '.join(n for n, p in PARAMS.items() if p.live)}")
         try:
-            PARAMS[name].validate(v)
+            row.validate(v, name)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
         checked[name] = v
     return checked
+
+
+def _element_row(name: str):
+    """The row of a scene element's parameter (``emitters.NAME.rate``), None if it is none: whether
+    the scene has that element, and the value with the rest of it, the node judges."""
+    parts = name.split(".")
+    return scene_elements.FIELDS.get(parts[0], {}).get(parts[2]) if len(parts) == 3 and parts[1] else None
 
 
 def _point(where: str, value: Any, keys: tuple[str, ...], limit: float) -> dict[str, Any]:

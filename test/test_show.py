@@ -8,7 +8,7 @@ from pixelsand_ros.show import Event, load_show, parse_show
 
 def test_a_show_is_read_into_its_events_in_time_order():
     show = parse_show({"node": "/robot1/sand", "events": [
-        {"at": 0, "set": {"explosion_strength": 1500, "gravity": [0, 150.5]}},
+        {"at": 0, "set": {"explosion_strength": 1500, "gravity": [0, 150.5], "emitters.pour.rate": 0}},
         {"at": 1.5, "explosion": {"x": 10, "y": 20}},
         {"at": 1.5, "force": {"x": 1.0, "y": -2.0, "frame_id": "map"}},
         {"at": 2, "pause": True}, {"at": 3, "reset": True}]})
@@ -26,6 +26,8 @@ def test_a_show_is_read_into_its_events_in_time_order():
     ([{"at": 0, "pause": True, "reset": True}], "one thing"),
     ([{"at": 0, "dance": True}], "one thing"),
     ([{"at": 0, "set": {"nope": 1}}], "no parameter 'nope'"),
+    ([{"at": 0, "set": {"emitters.pour.size": 1}}], "no parameter 'emitters.pour.size'"),
+    ([{"at": 0, "set": {"emitters.pour.rate": -5.0}}], "emitters.pour.rate must be in"),
     ([{"at": 0, "set": {"width": 64}}], "width is read-only"),
     ([{"at": 0, "set": {"scene": "fireworks"}}], "scene is fixed"),
     ([{"at": 0, "set": {"rate": 1e6}}], "rate"),

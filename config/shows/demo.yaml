@@ -7,6 +7,8 @@ events:
   - {at: 4.0, force: {x: 0.0, y: 0.0}}
   - {at: 4.5, set: {gravity: [0.0, -300.0]}}      # sand falls up
   - {at: 6.5, set: {gravity: [0.0, 300.0]}}
+  - {at: 7.0, set: {explosions.explosion0.enabled: false}}   # the default scene's big blast, off
   - {at: 8.0, pause: true}
   - {at: 9.0, pause: false}
   - {at: 10.0, reset: true}
+  - {at: 10.5, set: {explosions.explosion0.enabled: true}}

@@ -33,7 +33,8 @@ def _stats(c) -> dict:
 def test_a_show_plays_its_events_against_the_node(tmp_path):
     show = tmp_path / "show.yaml"
     show.write_text("events:\n"
-                    "  - {at: 0.0, set: {explosion_strength: 1234.0, gravity: [0, 150.5]}}\n"
+                    "  - {at: 0.0, set: {explosion_strength: 1234.0, gravity: [0, 150.5], "
+                    "explosions.explosion0.every: 3}}\n"
                     "  - {at: 0.2, explosion: {x: 30.0, y: 40.0}}\n"
                     "  - {at: 0.3, explosion: {x: 10.0, y: 40.0, strength: 500}}\n"
                     "  - {at: 0.4, force: {x: 20.0, y: 0.0}}\n"
@@ -49,6 +50,7 @@ def test_a_show_plays_its_events_against_the_node(tmp_path):
         assert s["explosions_received"] == 2 and s["explosions_lost"] == 0 and s["refused"] == 0
         assert s["gravity_x"] == 20.0 and s["gravity_y"] == 150.5          # the parameter plus ~/force
         assert get_parameter(c, "/showtime", "explosion_strength") == 1234.0
+        assert get_parameter(c, "/showtime", "explosions.explosion0.every") == 3.0    # a scene element's
         assert proc.poll() is None
 
 
