@@ -27,12 +27,17 @@ FIELDS: dict[str, dict[str, Setting]] = {
         "colors": Setting("int[]", "the two RGB ends their colours are drawn between [r, g, b, r, g, b]",
                           constraint="six integers, each in [0, 255]"),
         "enabled": Setting("bool", "whether it emits"),
+        "follow": Setting("string", "a geometry_msgs/PoseStamped topic its rect follows (centred on the pose, turned "
+                                    "by its yaw, what it places given the pose's velocity); empty: it stays put",
+                          constraint="a topic name, or empty"),
     },
     "explosions": {
         "strength": Setting("double", "its strength", "px/s", bounds=(-STRENGTH_LIMIT, STRENGTH_LIMIT)),
         "radius": Setting("double", "its radius, a fraction of the canvas width", constraint="> 0, at most 100"),
         "every": Setting("double", "how often it fires again; 0: once", "s", bounds=(0.0, MAX_SCENE_TIME)),
         "enabled": Setting("bool", "whether it fires"),
+        "follow": Setting("string", "a geometry_msgs/PoseStamped topic it fires at; empty: at its x, y",
+                          constraint="a topic name, or empty"),
     },
 }
 
@@ -66,7 +71,8 @@ def _entry(element: Emitter | TimedExplosion) -> dict[str, Any]:
     else:
         entry = {"at": element.at, "x": element.x, "y": element.y, "strength": element.strength,
                  "radius": element.radius, "every": element.every}
-    return {**{k: v for k, v in entry.items() if v is not None}, "name": element.name, "enabled": element.enabled}
+    return {**{k: v for k, v in entry.items() if v is not None}, "name": element.name, "enabled": element.enabled,
+            "follow": element.follow}
 
 
 def with_parameter(scene: Scene, name: str, value: Any) -> Scene:

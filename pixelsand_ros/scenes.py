@@ -45,6 +45,7 @@ class TimedExplosion:
     every: float | None = None
     name: str = ""              # (unique among the scene's explosions; the parser names unnamed ones)
     enabled: bool = True
+    follow: str = ""            # a pose topic it fires at (the node's; "": where x, y put it)
 
     def in_pixels(self, width: int, height: int) -> tuple[float, float, float, float]:
         return self.x * width, self.y * height, self.strength, self.radius * width
@@ -75,6 +76,7 @@ class Emitter:
     stop: float | None = None
     name: str = ""              # (unique among the scene's emitters; the parser names unnamed ones)
     enabled: bool = True
+    follow: str = ""            # a pose topic its rect follows (the node's; "": where rect puts it)
 
     def pixels(self, width: int, height: int) -> tuple[int, int, int, int]:
         x0, y0, x1, y1 = self.rect
@@ -144,7 +146,7 @@ def schema() -> dict[str, Any]:
 
 
 _EXPLOSION = {"name": "string", "at": "number", "x": "number", "y": "number", "strength": "number",
-              "radius": "number", "every": "number", "enabled": "bool"}
+              "radius": "number", "every": "number", "enabled": "bool", "follow": "string"}
 _EXPLOSION_REQUIRED = ("at", "x", "y", "strength", "radius")
 #: scene times (s) are at most this
 MAX_SCENE_TIME = 1e9
@@ -156,13 +158,15 @@ _EXPLOSION_RANGES = {"at": (0.0, MAX_SCENE_TIME), "x": (-1.0, 2.0), "y": (-1.0, 
 MAX_EMITTER_RATE = 1e6        # particles/s
 #: entries per list (explosions, emitters, forces) a scene may have
 MAX_ENTRIES = 64
+#: an element that follows a pose does nothing once its pose is older than this (scene time, s)
+FOLLOW_STALE_S = 1.0
 #: firings of one timed explosion in one stretch of steps at most; more (a long frame) are dropped
 MAX_FIRINGS_PER_FRAME = 8
 #: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
 FORCE_COMMON_KEYS = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
 _EMITTER = {"name": "string", "rect": "list", "rate": "number", "colors": "list", "speed": "pair",
-            "start": "number", "stop": "number", "enabled": "bool"}
+            "start": "number", "stop": "number", "enabled": "bool", "follow": "string"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
           "bool": "true or false", "pair": "a list of two numbers [x, y]", "list": "a list",
           "borders": "one border kind or a list of four (left, right, top, bottom)"}
@@ -371,7 +375,7 @@ def parse_emitter(i: int, e: Any) -> Emitter:
             raise SceneError(f"{where}: stop must come after start, got start {show_number(start)}, "
                              f"stop {show_number(stop)}")
     return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop,
-                   e.get("name", ""), e.get("enabled", True))
+                   e.get("name", ""), e.get("enabled", True), _topic(f"{where}.follow", e.get("follow", "")))
 
 
 def parse_explosion(i: int, e: Any) -> TimedExplosion:
@@ -388,8 +392,37 @@ def parse_explosion(i: int, e: Any) -> TimedExplosion:
             _checked(f"{where}.{key}", check_range, e[key], low, high)
     if e["radius"] <= 0:
         raise SceneError(f"{where}.radius: must be > 0 (a fraction of the canvas width), got {shown(e['radius'])}")
-    numbers = {k: float(v) for k, v in e.items() if k not in ("name", "enabled")}
-    return TimedExplosion(**numbers, name=e.get("name", ""), enabled=e.get("enabled", True))
+    numbers = {k: float(v) for k, v in e.items() if k not in ("name", "enabled", "follow")}
+    return TimedExplosion(**numbers, name=e.get("name", ""), enabled=e.get("enabled", True),
+                          follow=_topic(f"{where}.follow", e.get("follow", "")))
+
+
+#: a topic name as ROS takes one (relative, absolute or ~/private)
+_TOPIC = re.compile(r"(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def _topic(where: str, value: str) -> str:
+    if value and not _TOPIC.fullmatch(value):
+        raise SceneError(f"{where}: a topic name (letters, digits, _ and /; or empty: off), got {shown(value)}")
+    return value
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Where a following element is (:meth:`SceneRunner.follow`): at (x, y) px of the canvas, its
+    x axis turned by ``yaw`` rad (image axes: x right, y down), moving at (vx, vy) px/s, as of
+    scene time ``t`` s."""
+
+    x: float
+    y: float
+    yaw: float
+    vx: float
+    vy: float
+    t: float
+
+    def at(self, t: float) -> tuple[float, float]:
+        """Where it is at scene time ``t`` (carried on at its velocity)."""
+        return self.x + self.vx * (t - self.t), self.y + self.vy * (t - self.t)
 
 
 def load_scene_file(path: str | Path) -> Scene:
@@ -468,17 +501,39 @@ class SceneRunner:
         if walls is not None:    # the scene's walls go up with it (sand under them moves off)
             sim.set_walls(walls)
         self.emitted = 0
+        self.poses: dict[tuple[str, str], Pose] = {}    # (kind, name) → the pose a following element has
         self.exploded = 0             # timed explosions fired
         self.explosions_dropped = 0   # firings beyond MAX_FIRINGS_PER_FRAME in one stretch
         self.restart()
 
+    @property
+    def scene_time(self) -> float:
+        """Simulated seconds since the scene (re)started."""
+        return self.sim.sim_time - self._origin
+
+    def follow(self, kind: str, name: str, pose: Pose) -> None:
+        """The element ``name`` of ``kind`` (emitters, explosions) is at ``pose`` from now: an
+        emitter's rect centred on it and turned by its yaw, what it places given the pose's velocity
+        too; an explosion fired there. One that follows a topic and has no pose fresher than
+        FOLLOW_STALE_S does nothing."""
+        self.poses[(kind, name)] = pose
+
+    def _pose(self, kind: str, element, t: float) -> Pose | None:
+        """The pose a following element has at scene time ``t``, None if it has none fresh."""
+        pose = self.poses.get((kind, element.name))
+        return pose if pose is not None and 0.0 <= t - pose.t <= FOLLOW_STALE_S else None
+
     def schedule(self, t0: float, t1: float) -> None:
         """Queue the explosions that fire in the interval (t0, t1] of scene time."""
         for e in self.scene.explosions:
-            fires = e.fires_in(t0, t1)
+            pose = self._pose("explosions", e, t0) if e.follow else None    # (applied before the stretch)
+            fires = e.fires_in(t0, t1) if pose is not None or not e.follow else 0
             self.explosions_dropped += max(0, fires - MAX_FIRINGS_PER_FRAME)
             for _ in range(min(fires, MAX_FIRINGS_PER_FRAME)):
-                self.sim.explode(*e.in_pixels(self.sim.width, self.sim.height))
+                x, y, strength, radius = e.in_pixels(self.sim.width, self.sim.height)
+                if pose is not None:
+                    x, y = pose.at(t0)
+                self.sim.explode(x, y, strength, radius)
                 self.exploded += 1
 
     def advance(self, seconds: float, time_scale: float = 1.0, max_substeps: int | None = None,
@@ -512,24 +567,47 @@ class SceneRunner:
         """Spawn what each emitter owes for (t0, t1]; fractions carry over."""
         w, h = self.sim.width, self.sim.height
         for k, e in enumerate(self.scene.emitters):
-            due = e.rate * e.active_time(t0, t1) + self._carry[k]
+            pose = self._pose("emitters", e, t0) if e.follow else None
+            active = e.active_time(t0, t1) if pose is not None or not e.follow else 0.0
+            due = e.rate * active + self._carry[k]
             n = int(due + 1e-9)    # (times are step counts over max_speed: 149.99999… is 150 due)
             self._carry[k] = max(0.0, due - n)
             if n == 0:
                 continue
-            x0, y0, x1, y1 = e.pixels(w, h)
             rng = self._rngs[k]
-            xs, ys = rng.integers(x0, x1, n), rng.integers(y0, y1, n)
+            x0, y0, x1, y1 = e.pixels(w, h)
+            if pose is None:
+                xs, ys, speed = rng.integers(x0, x1, n), rng.integers(y0, y1, n), e.speed
+            else:
+                xs, ys, speed = self._turned(rng, n, x1 - x0, y1 - y0, e.speed, pose, t0)
+                if xs.size == 0:
+                    continue
+                x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
             a, b = (np.array(c, np.float64) for c in e.colors)
-            rgb = np.rint(a + rng.random((n, 1)) * (b - a)).astype(np.uint8)
+            rgb = np.rint(a + rng.random((len(xs), 1)) * (b - a)).astype(np.uint8)
             patch = np.zeros((y1 - y0, x1 - x0, 4), np.uint8)
             patch[ys - y0, xs - x0, :3] = rgb
             patch[ys - y0, xs - x0, 3] = 255
-            self.emitted += self.sim.stamp(patch, x0, y0, e.speed)
+            self.emitted += self.sim.stamp(patch, x0, y0, speed)
+
+    def _turned(self, rng, n: int, width: int, height: int, speed, pose: Pose, t: float):
+        """``n`` pixels at random in a width×height rect centred on the pose at scene time ``t``,
+        turned by its yaw (those on the canvas), and the speed they get: the pose's velocity plus
+        ``speed`` turned by the yaw, at most max_speed."""
+        cx, cy = pose.at(t)
+        u, v = (rng.random(n) - 0.5) * width, (rng.random(n) - 0.5) * height
+        c, s = np.cos(pose.yaw), np.sin(pose.yaw)
+        xs, ys = np.floor(cx + c * u - s * v).astype(np.int64), np.floor(cy + s * u + c * v).astype(np.int64)
+        inside = (xs >= 0) & (xs < self.sim.width) & (ys >= 0) & (ys < self.sim.height)
+        vx, vy = pose.vx + c * speed[0] - s * speed[1], pose.vy + s * speed[0] + c * speed[1]
+        scale = min(1.0, self.sim.config.max_speed / max(np.hypot(vx, vy), 1e-30))
+        return xs[inside], ys[inside], (float(vx * scale), float(vy * scale))
 
     def restart(self) -> None:
-        """Scene time 0 is now: the timeline starts again (after a reset)."""
+        """Scene time 0 is now: the timeline starts again (after a reset), following elements wait
+        for their next pose."""
         self._origin = self.sim.sim_time
+        self.poses = {}
         self._carry = [0.0] * len(self.scene.emitters)
         self._rngs = [np.random.default_rng([self.sim.config.seed, k]) for k in range(len(self.scene.emitters))]
         self._place_bodies()

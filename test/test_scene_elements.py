@@ -87,3 +87,51 @@ def test_a_change_takes_effect_and_set_back_leaves_the_frames_as_they_were(scene
     off = scene_elements.with_parameter(scene, "emitters.emitter1.enabled", False)
     assert _run(off, 60)[1] < base[1]
     assert _run(replace(scene, emitters=()), 60)[1] == 0
+
+
+def test_an_emitter_following_a_moving_pose_keeps_its_rate_and_places_inside_the_moved_rect(tmp_path):
+    """At 100 px/s, poses 10 a second: the rate per simulated second holds (±2 %) and every particle
+    lands inside the rect (turned by the pose's yaw) centred where the pose is at its step; a pose
+    older than a second stops it; an explosion that follows fires at the pose."""
+    from pixelsand_ros.scenes import Pose
+    (tmp_path / "f.yaml").write_text(
+        "canvas: {width: 400, height: 240}\nimage: builtin:empty\ngravity: [0, 0]\n"
+        "emitters: [{name: jet, rect: [0.0, 0.0, 0.2, 0.25], rate: 300, speed: [0, 150], follow: /jet_pose}]\n"
+        "explosions: [{name: pop, at: 0.5, x: 0.0, y: 0.0, strength: 300, radius: 0.02, every: 1.0, "
+        "follow: /jet_pose}]\n")
+    scene = load_scene_file(tmp_path / "f.yaml").with_config(backend="numpy")
+    yaw, placed, blasts = 0.5, [], []
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        stamp, explode = sim.stamp, sim.explode
+
+        def recording_stamp(patch, x, y, speed):
+            ys, xs = np.nonzero(patch[..., 3])
+            placed.append((runner.scene_time, xs + x, ys + y, speed))
+            return stamp(patch, x, y, speed)
+        sim.stamp = recording_stamp
+        sim.explode = lambda *a: (blasts.append((runner.scene_time, a[:2])), explode(*a))
+        for k in range(90):                            # 3 s
+            if k % 3 == 0:                             # a pose every 0.1 s, moving right at 100 px/s
+                t = runner.scene_time
+                runner.follow("emitters", "jet", Pose(40 + 100 * t, 60, yaw, 100, 0, t))
+                runner.follow("explosions", "pop", Pose(40 + 100 * t, 60, yaw, 100, 0, t))
+            runner.advance(1 / 30)
+        emitted = runner.emitted
+        for _ in range(60):                            # no pose for 2 s: it stops once its pose is a second old
+            runner.advance(1 / 30)
+        assert runner.emitted - emitted <= 300 * 1.05
+        emitted_late = runner.emitted
+        for _ in range(15):
+            runner.advance(1 / 30)
+        assert runner.emitted == emitted_late
+    assert abs(emitted - 300 * 3) <= 0.02 * 900, emitted
+    c, s = np.cos(yaw), np.sin(yaw)
+    for t, xs, ys, speed in placed[:90]:
+        cx, cy = 40 + 100 * t, 60
+        u, v = c * (xs + 0.5 - cx) + s * (ys + 0.5 - cy), -s * (xs + 0.5 - cx) + c * (ys + 0.5 - cy)
+        assert np.all(np.abs(u) <= 40 + 1) and np.all(np.abs(v) <= 30 + 1), t       # 80×60 px, turned
+        assert speed == pytest.approx((100 - 150 * s, 150 * c))
+    assert [t < at <= t + 1 / 30 + 1e-9 for (t, _), at in zip(blasts, (0.5, 1.5, 2.5))] == [True] * 3
+    assert all(x == pytest.approx(40 + 100 * t, abs=1e-6) for t, (x, _) in blasts[:3])

@@ -19,7 +19,7 @@ from .refusals import WARN_THROTTLE_S
 #: the counter of each subscription that can lose messages
 LOST = {"~/explosion": "explosions_lost", "~/image_mouse_left": "clicks_lost", "~/force": "forces_lost",
         "~/imu": "imu_lost", "~/reset_image": "reset_images_lost", "~/walls": "walls_lost",
-        "~/bodies/": "footprints_lost"}
+        "~/bodies/": "footprints_lost", "follow": "poses_lost"}    # (follow: the topics elements follow)
 
 
 def lost_counter(topic: str) -> str:
@@ -27,10 +27,11 @@ def lost_counter(topic: str) -> str:
     return LOST["~/bodies/" if topic.startswith("~/bodies/") else topic]
 
 
-def subscribe(node, msg_type, topic: str, callback: Callable, qos, counters: dict[str, int], **kwargs):
-    """``node.create_subscription`` whose lost messages, as the RMW reports them, are counted
-    (:func:`lost_counter`) and warned about (throttled)."""
-    counter, logger = lost_counter(topic), node.get_logger()
+def subscribe(node, msg_type, topic: str, callback: Callable, qos, counters: dict[str, int],
+              counter: str | None = None, **kwargs):
+    """``node.create_subscription`` whose lost messages, as the RMW reports them, are counted in
+    ``counter`` (default :func:`lost_counter`) and warned about (throttled)."""
+    counter, logger = counter or lost_counter(topic), node.get_logger()
 
     def on_lost(info: QoSMessageLostInfo) -> None:
         counters[counter] += info.total_count_change

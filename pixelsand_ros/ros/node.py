@@ -55,6 +55,7 @@ from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
 from .bodies_input import BodiesInput
+from .follow_input import Followers
 from .world_topics import WallsInput, WorldPublisher
 
 #: after SIGINT/SIGTERM, wait this long for a step in progress before leaving without it
@@ -67,7 +68,7 @@ COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readba
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
-            "walls_replaced", "footprints_received", "bodies_timed_out", *LOST.values())
+            "walls_replaced", "footprints_received", "bodies_timed_out", "poses_received", *LOST.values())
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
@@ -182,6 +183,7 @@ class PixelSandNode(Node):
                                       self._show_walls) if self.world() else None
         self.bodies_input = BodiesInput(self, self.sim, self.refusals, self.counters, self.world, self.p) \
             if self.p("bodies") else None
+        self.followers = Followers(self, self.loop, self.refusals, self.counters, self.world)
         self._show_walls()
         self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
         self._backend_seen = self.sim.backend_name
@@ -437,6 +439,7 @@ class PixelSandNode(Node):
                 self.walls_input.resample()
             elif name in self.elements:    # (the scene with the request's changes: _validate_parameters)
                 self.loop.runner.scene = self._next_scene
+                self.followers.update()
             elif name == "image" and value != self.loop.image_spec:    # (decoded by _validate_parameters)
                 spec, image = self._decoded
                 self.loop.loader.submit(f"image:{spec}", lambda image=image: image)

@@ -68,3 +68,33 @@ def test_element_parameters_given_at_start_are_taken_and_checked(scene_file):
                                        name="badstart"))
     errors = [line for line in out.splitlines() if line.startswith("pixelsand_node: error:")]
     assert status == 1 and len(errors) == 1 and "emitters.pour.rect" in errors[0], out
+
+
+def test_an_emitter_follows_a_pose_topic_set_live(scene_file):
+    """emitters.pour.follow names a PoseStamped topic: the node subscribes, the emitter waits for a
+    pose, then emits around it; a pose in another frame is refused and counted."""
+    import math
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import PoseStamped
+    from ..ros_harness import stats
+    with first_frame(f"scene:={scene_file}", "gravity:=[0.0, 0.0]", name="follower") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/follower/stats", "stats")
+        assert c.call(SetBool, "/follower/pause", SetBool.Request(data=True)).success
+        assert c.call(Trigger, "/follower/reset", Trigger.Request()).success
+        assert set_parameter(c, "/follower", "emitters.pour.follow", "/pour_pose") == (True, "")
+        pub = c.node.create_publisher(PoseStamped, "/pour_pose", 10)
+        c.wait_for(lambda: pub.get_subscription_count() > 0, 10, "the node's pose subscription")
+        assert _particles_after_steps(c, "/follower", 3) == 0          # following, no pose yet: nothing
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = 50.0, 30.0
+        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(0.3), math.cos(0.3)    # yaw 0.6
+        pub.publish(pose)
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["poses_received"] >= 1, 10,
+                   "the pose")
+        assert _particles_after_steps(c, "/follower", 3) > 0
+        frame = image_array(c.received["image"][-1][1])
+        ys, xs = (frame[..., 3] > 0).nonzero()
+        assert abs(xs.mean() + 0.5 - 50.0) < 3 and abs(ys.mean() + 0.5 - 30.0) < 3     # around the pose
+        pose.header.frame_id = "odom"
+        pub.publish(pose)
+        c.wait_for(lambda: stats(c.received["stats"][-1][1])["refused"] >= 1, 10, "the pose in odom refused")
