@@ -78,7 +78,11 @@ class BodiesInput:
         # the move takes the time between the two stamps (the arrival times where stamps are not set)
         span = stamp - last if last is not None and stamp > last else now - self._seen.get(name, now)
         self._stamps[name], self._seen[name] = stamp, now
-        self._pending[name] = (footprint, min(max(span, 0.0), self.param("body_timeout")))
+        span = max(span, 0.0)
+        if name in self._pending:    # two in one tick: the newest is gone to over the time of both
+            self.counters["footprints_replaced"] += 1
+            span += self._pending[name][1]
+        self._pending[name] = (footprint, min(span, self.param("body_timeout")))
 
     def apply(self) -> None:
         """Between two ticks: each body to its newest footprint; bodies not renewed in time go."""

@@ -68,7 +68,7 @@ COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readba
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
-            "walls_replaced", "footprints_received", "bodies_timed_out", "poses_received", *LOST.values())
+            "walls_replaced", "footprints_received", "footprints_replaced", "bodies_timed_out", "poses_received", *LOST.values())
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,

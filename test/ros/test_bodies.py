@@ -142,3 +142,19 @@ def test_a_body_not_renewed_is_taken_away(client):
     _send(client, "arm", _footprint([(60, 10), (70, 10), (65, 20)], stamp=200.0))
     client.wait_for(lambda: _latest_stats(client)["bodies"] == 0, 20, "every body timed out")
     assert _latest_stats(client)["bodies_timed_out"] >= 2
+
+
+def test_footprints_faster_than_the_frames_are_counted_and_go_to_the_newest(client):
+    """Two footprints between two ticks: the first is passed over (counted), the body goes to the
+    second, and every footprint sent is received and accounted for."""
+    before = _latest_stats(client)
+    first = np.array([[60, 10], [70, 10], [70, 20], [60, 20]], float)
+    for k, shift in enumerate((0.0, 4.0, 8.0)):     # paused: no tick between them
+        client.pubs["arm"].publish(_footprint(first + [shift, 0.0], stamp=300.0 + 0.1 * k))
+    client.wait_for(lambda: _latest_stats(client)["footprints_received"] >= before["footprints_received"] + 3, 15,
+                    "the footprints")
+    for _ in range(5):      # (a move, where a tick came between two of them, lasts at most their 0.2 s)
+        rgba = _frame(client)
+    s = _latest_stats(client)
+    assert s["footprints_replaced"] >= before["footprints_replaced"] + 1
+    assert np.all(rgba[_inside(first + [8.0, 0.0], 0)] == BODY)       # at the newest
