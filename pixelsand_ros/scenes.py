@@ -18,12 +18,11 @@ from .config import SimConfig, settings
 from .forces import KINDS, Region
 from .images import image_file_size, resolve_image
 from .resources import config_path
-from .user_files import read_user_file
 from .bodies import MAX_BODIES, check_polygon
 from .walls import mask_from_image
 from .validate import (MAX_SPEED_RANGE, STRENGTH_LIMIT, check_finite, check_path, check_range, check_vector, is_int,
                        is_number, show_number, shown, shown_path)
-from .yaml12 import YamlError, read_yaml
+from .yaml12 import read_yaml_file
 
 #: scene files are refused beyond this size (the largest scene the schema allows is a few hundred KiB)
 MAX_SCENE_BYTES = 2**20
@@ -430,15 +429,9 @@ def load_scene_file(path: str | Path) -> Scene:
     file for anything it cannot take: not a regular file, larger than MAX_SCENE_BYTES, not
     UTF-8, YAML beyond the bounds of :mod:`.yaml12`, or not the schema."""
     try:
-        raw = read_user_file(path, "scene file", MAX_SCENE_BYTES)
+        data = read_yaml_file(path, "scene file", MAX_SCENE_BYTES)
     except ValueError as exc:
         raise SceneError(str(exc)) from None
-    try:
-        data = read_yaml(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise SceneError(f"{shown_path(path)}: not UTF-8 text (byte {exc.start}); a scene file is YAML") from None
-    except YamlError as exc:
-        raise SceneError(f"{shown_path(path)}: {exc}") from None
     scene = parse_scene(data, str(path))
     folder = os.path.dirname(os.path.abspath(path))    # (abspath: no link is followed, so a loop cannot raise)
     if not scene.image.startswith("builtin:"):

@@ -28,9 +28,8 @@ from typing import Any
 
 from . import scene_elements
 from .ros.parameters import PARAMS
-from .user_files import read_user_file
 from .validate import GRAVITY_LIMIT, STRENGTH_LIMIT, shown, shown_path
-from .yaml12 import read_yaml
+from .yaml12 import read_yaml_file
 
 #: a show file is a list of events: this is plenty
 MAX_SHOW_BYTES = 1 << 20
@@ -58,15 +57,7 @@ class Show:
 
 def load_show(path: str | Path) -> Show:
     """Read and check a show file; ValueError naming the file, the event and what is accepted."""
-    where = shown_path(path)
-    raw = read_user_file(path, "show file", MAX_SHOW_BYTES)
-    try:
-        data = read_yaml(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{where}: not UTF-8 text (byte {exc.start}); a show file is YAML") from None
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
-    return parse_show(data, where)
+    return parse_show(read_yaml_file(path, "show file", MAX_SHOW_BYTES), shown_path(path))
 
 
 def parse_show(data: Any, where: str = "show") -> Show:

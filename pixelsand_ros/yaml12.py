@@ -17,6 +17,9 @@ from typing import Any
 import yaml
 from yaml import events
 
+from .user_files import read_user_file
+from .validate import shown_path
+
 #: nesting levels (mappings and lists) a scene may use; the schema needs 4
 MAX_DEPTH = 32
 #: values (scalars, lists and mappings, each alias counted as what it stands for) in a scene
@@ -149,6 +152,18 @@ def read_yaml(text: str) -> Any:
         raise YamlError(f"not valid YAML ({_one_line(exc)})") from None
     except RecursionError:    # (the bounds keep the composer well inside the stack; this is the last guard)
         raise YamlError(f"nested too deeply (at most {MAX_DEPTH} levels)") from None
+
+
+def read_yaml_file(path, what: str, max_bytes: int) -> Any:
+    """A user's YAML file (``what``: "scene file"), read with :func:`user_files.read_user_file`'s
+    checks and parsed with :func:`read_yaml`'s; ValueError naming the file."""
+    raw = read_user_file(path, what, max_bytes)
+    try:
+        return read_yaml(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise YamlError(f"{shown_path(path)}: not UTF-8 text (byte {exc.start}); a {what} is YAML") from None
+    except YamlError as exc:
+        raise YamlError(f"{shown_path(path)}: {exc}") from None
 
 
 def _one_line(exc: yaml.YAMLError) -> str:
