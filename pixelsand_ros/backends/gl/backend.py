@@ -353,17 +353,28 @@ class GLBackend:
             self._mark_rect_tiles(box[0], box[1], box[2] - 1, box[3] - 1)
             self.tiles.marked = True
 
-    def _read(self, tex: moderngl.Texture, dtype, channels: int) -> np.ndarray:
-        data = np.frombuffer(tex.read(), dtype)
-        return data.reshape(self.cfg.height, self.cfg.width, channels)
+    def _read(self, tex: moderngl.Texture, dtype, channels: int, box: Box | None = None) -> np.ndarray:
+        """A texture's pixels, HxWxchannels; with ``box``, only the box's, read through a framebuffer
+        (a body's move or a small edit reads a few kB, not every texture whole)."""
+        if box is None:
+            return np.frombuffer(tex.read(), dtype).reshape(self.cfg.height, self.cfg.width, channels)
+        x0, y0, x1, y1 = box
+        if x1 <= x0 or y1 <= y0:
+            return np.zeros((max(0, y1 - y0), max(0, x1 - x0), channels), dtype)
+        fbo = self.ctx.framebuffer(color_attachments=[tex])
+        try:
+            data = fbo.read(viewport=(x0, y0, x1 - x0, y1 - y0), components=channels, dtype=tex.dtype)
+        finally:
+            fbo.release()
+        return np.frombuffer(data, dtype).reshape(y1 - y0, x1 - x0, channels)
 
     def read_color(self) -> np.ndarray:
         return self._read(self._color(), np.uint8, 4).copy()
 
-    def _read_state(self) -> np.ndarray:
+    def _read_state(self, box: Box | None = None) -> np.ndarray:
         if self.rgba8:
-            return self._read(self._state(), np.uint8, 4).astype(np.int32) - CODE_OFFSET
-        return self._read(self._state(), np.float32, 4)
+            return self._read(self._state(), np.uint8, 4, box).astype(np.int32) - CODE_OFFSET
+        return self._read(self._state(), np.float32, 4, box)
 
     def read_speed(self) -> np.ndarray:
         v = self._read_state()[..., :2]
@@ -374,31 +385,39 @@ class GLBackend:
         return (m.astype(np.float32) / np.float32(MOVE_CODES_PER_PX)) if self.rgba8 else m.copy()
 
     def export_state(self, box: Box | None = None) -> State:
-        """The state as arrays (the box's: read whole, cut to it). The last step's codes hold what the reference keeps in arrays: the
-        occupancy at the start of that step (a code, 0: empty) and its rest flags (REST_BIT); right
-        after a load or an edit that is the current occupancy, with nothing resting."""
-        state = self._read_state()    # (float px/s and px, or int32 codes)
+        """The state as arrays (with ``box``, the box's: only it is read). The last step's codes hold
+        what the reference keeps in arrays: the occupancy at the start of that step (a code, 0: empty)
+        and its rest flags (REST_BIT); right after a load or an edit that is the current occupancy,
+        with nothing resting."""
+        state = self._read_state(box)    # (float px/s and px, or int32 codes)
         speed, move = state[..., :2].copy(), state[..., 2:].copy()
-        before = self._read(self._intent(0 if self.pingpong.fresh else 1), np.uint8, 1)[..., 0]
+        before = self._read(self._intent(0 if self.pingpong.fresh else 1), np.uint8, 1, box)[..., 0]
         rest = np.zeros(before.shape, bool) if self.pingpong.fresh else (before & REST_BIT) != 0
-        walls = self._read(self._rule_images["walls"], np.uint8, 1)[..., 0] != 0 if self.cfg.walls else None
-        win = window(box)
-        return State(self.read_color()[win], speed[win], move[win], ((before & CODE_MASK) != 0)[win], rest[win],
-                     self.read_intent()[win], self.read_delete()[win], self.gone, None if walls is None else walls[win])
+        walls = self._read(self._rule_images["walls"], np.uint8, 1, box)[..., 0] != 0 if self.cfg.walls else None
+        return State(self._read(self._color(), np.uint8, 4, box).copy(), speed, move, (before & CODE_MASK) != 0, rest,
+                     self._intents(box), self._deletes(box), self.gone, walls)
 
     def read_intent(self) -> np.ndarray:
-        stored = self._read(self._intent(1), np.uint8, 1)[..., 0] & CODE_MASK   # the last step's codes
+        """HxW uint8: the last step's intents (ring index, NONE: empty or staying)."""
+        return self._intents(None)
+
+    def _intents(self, box: Box | None) -> np.ndarray:
+        stored = self._read(self._intent(1), np.uint8, 1, box)[..., 0] & CODE_MASK   # the last step's codes
         return np.where(stored == 0, NONE, stored - INTENT_BIAS).astype(np.uint8)   # 0: empty pixel
 
     def read_delete(self) -> np.ndarray:
-        """The last step's delete signals, recomputed from its intents."""
+        """HxW uint8: the last step's delete signals."""
+        return self._deletes(None)
+
+    def _deletes(self, box: Box | None) -> np.ndarray:
+        """The last step's delete signals (in ``box``), recomputed from its intents."""
         if self._delete_map is None:
             self._delete_map = self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1")
         pass_ = self._lazy("delete_map")
         self._set("delete_map", "u_scan_order", self.pingpong.last_scan)
         pass_.bind(intent=self._intent(1), src=self._delete_map)
         self._run(pass_)
-        return self._read(self._delete_map, np.uint8, 1)[..., 0].copy()
+        return self._read(self._delete_map, np.uint8, 1, box)[..., 0].copy()
 
     def _export(self, kind: str) -> moderngl.Texture:
         """Run the export pass for ``speed`` or ``speed_color`` (compiled on first use)."""
