@@ -414,9 +414,12 @@ class GLBackend:
         if self._delete_map is None:
             self._delete_map = self.ctx.texture((self.cfg.width, self.cfg.height), 1, dtype="u1")
         pass_ = self._lazy("delete_map")
+        x0, y0, x1, y1 = box or (0, 0, self.cfg.width, self.cfg.height)
         self._set("delete_map", "u_scan_order", self.pingpong.last_scan)
+        self._set("delete_map", "u_origin", (x0, y0))
         pass_.bind(intent=self._intent(1), src=self._delete_map)
-        self._run(pass_)
+        pass_.program.run(-(-(x1 - x0) // LOCAL_SIZE[0]), -(-(y1 - y0) // LOCAL_SIZE[1]))   # (the box only)
+        self.ctx.memory_barrier()
         return self._read(self._delete_map, np.uint8, 1, box)[..., 0].copy()
 
     def _export(self, kind: str) -> moderngl.Texture:
