@@ -8,7 +8,8 @@ import os
 import pytest
 
 from pixelsand_ros.images import builtin, read_png, write_png
-from pixelsand_ros.scenes import SceneError, SceneRunner, load_scene_file, parse_scene, read_yaml
+from pixelsand_ros.scenes import SceneError, SceneRunner, load_scene_file, parse_scene
+from pixelsand_ros.yaml12 import read_yaml
 from pixelsand_ros.simulation import Simulation
 
 
