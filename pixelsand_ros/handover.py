@@ -8,6 +8,47 @@ from .backends import Backend
 from .config import SimConfig
 
 
+class Preparation:
+    """The backend of a configuration made ready while another simulation goes on running (a scene
+    switch), for ``Simulation(config, prepared=...)``, which then starts on it at once.
+
+    Where the compiled CPU backend is chosen, its step is compiled in a child process (unless it is
+    cached) and loaded on a thread (``cpu.warm.Compilation``): :meth:`done` says when. Any other
+    backend is made when it is taken, on the taker's thread (a GL context belongs to the thread
+    that made it; the numpy reference is ready at once). ValueError at once where it would not fit
+    in memory beside what runs now.
+    """
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.choice = backends.choose(config)
+        backends.check_memory(config, [self.choice])
+        self.compilation = (backends.compile_in_background(config, in_child=not backends.compiled_ready(config))
+                            if self.choice.name == "cpu" else None)
+
+    def done(self) -> bool:
+        """Whether :meth:`take` would wait for nothing (but, for GL, the making of the backend)."""
+        return self.compilation is None or self.compilation.done()
+
+    def take(self) -> tuple[backends.Choice, backends.Choice, Backend]:
+        """(the backend chosen, the one that runs, its object), waiting for the compile if it is under
+        way; a step that failed to compile leaves the backend that is ready at once, saying why."""
+        if self.compilation is None:
+            return self.choice, self.choice, backends.make(self.config, self.choice)
+        compilation, self.compilation = self.compilation, None    # (its backend is the taker's now)
+        compilation.wait()
+        if compilation.backend is not None:
+            return self.choice, self.choice, compilation.backend
+        ready = backends.fallback(self.config)
+        running = backends.Choice(ready.name, f"the CPU step did not compile ({compilation.error})")
+        return running, running, backends.make(self.config, ready)
+
+    def cancel(self) -> None:
+        """Stop a compile under way and give back what it made (nothing is taken from it after)."""
+        if self.compilation is not None:
+            self.compilation.cancel()
+
+
 class Handover:
     """The backend a simulation runs on (:attr:`backend`).
 
@@ -18,9 +59,13 @@ class Handover:
     would have been (the backends agree).
     """
 
-    def __init__(self, config: SimConfig, background_compile: bool):
-        self.choice = backends.choose(config)
+    def __init__(self, config: SimConfig, background_compile: bool, prepared: Preparation | None = None):
+        self.compiled_after: float | None = None
         self.compilation = None    # the CPU backend being compiled, while another one runs
+        if prepared is not None:
+            self.choice, self.running, self.backend = prepared.take()
+            return
+        self.choice = backends.choose(config)
         self.running = self.choice
         if background_compile and self.choice.name == "cpu" and not backends.compiled_ready(config):
             ready = backends.fallback(config)
@@ -34,7 +79,6 @@ class Handover:
         else:
             self.compilation = backends.compile_in_background(config)
         self.backend: Backend = backends.make(config, self.running)
-        self.compiled_after: float | None = None
 
     @property
     def compiling(self) -> bool:

@@ -19,12 +19,12 @@ from .bodies import MAX_BODIES, Bodies, check_polygon
 from .backends import Explosion
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
-from .handover import Handover
+from .handover import Handover, Preparation
 from .model import speed_color
 from .timeline import Timeline
 from .validate import check_finite, check_int, check_range, is_int, shown
 
-__all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion", "GLUnavailableError"]
+__all__ = ["Simulation", "SimConfig", "FrameResult", "Explosion", "GLUnavailableError", "Preparation"]
 
 MAX_STEPS_PER_CALL = 10_000_000
 STEP_BATCH = 1024       # steps handed to the backend at once
@@ -55,6 +55,10 @@ class Simulation:
         reference), compiles in a child process, and hands the state over to
         the CPU backend between two calls once it is ready. The backends agree
         bit for bit, so the result is the same either way.
+    prepared
+        A :class:`~pixelsand_ros.handover.Preparation` of this configuration, made while
+        another simulation ran: this one starts on the backend it made ready (waiting for it if
+        it is not done yet).
 
     Raises
     ------
@@ -65,11 +69,14 @@ class Simulation:
         If the GL backend is chosen and no GL context can be made.
     """
 
-    def __init__(self, config: SimConfig | None = None, background_compile: bool = False):
+    def __init__(self, config: SimConfig | None = None, background_compile: bool = False,
+                 prepared: Preparation | None = None):
         if config is not None and not isinstance(config, SimConfig):
             raise ValueError(f"config must be a SimConfig, got {shown(config)}")
         self._config = config if config is not None else SimConfig()
-        self._handover = Handover(self._config, background_compile)
+        if prepared is not None and prepared.config != self._config:
+            raise ValueError("prepared was made for another configuration than config")
+        self._handover = Handover(self._config, background_compile, prepared)
         self._timeline = Timeline(self._config)
         self._step_cost: float | None = None   # wall seconds per step, last measured (advance with a deadline)
         self._walls = np.zeros((self.height, self.width), bool) if self._config.walls else None

@@ -47,3 +47,49 @@ def test_background_compile_hands_over_bit_for_bit(monkeypatch, running, precisi
     assert on_running >= 1 and handed.steps == alone.steps
     assert handed.backend_name == "cpu" and "on cpu after" in handed.backend_reason
     assert _state(handed) == _state(alone)
+
+
+@pytest.mark.parametrize("cached", [True, False])
+def test_a_prepared_simulation_starts_on_the_cpu_backend_as_a_fresh_one(monkeypatch, cached, closing):
+    """A Preparation (a scene switch) makes the CPU backend ready while another simulation steps,
+    compiling in a child only where the step is not cached; the simulation made from it runs on
+    the CPU backend from its first step, bit for bit as one made directly."""
+    from pixelsand_ros import handover
+    from pixelsand_ros.backends.cpu import warm
+    if not cached:
+        monkeypatch.setattr(handover.backends, "compiled_ready", lambda cfg: False)
+    children = []
+    compile_in_child = warm.Compilation._compile_in_child
+    monkeypatch.setattr(warm.Compilation, "_compile_in_child",
+                        lambda self: children.append(1) or compile_in_child(self))
+    case = exploded_box(48, 32)
+    cfg = SimConfig(width=48, height=32, backend="cpu", seed=3, gravity=(0.0, 90.0))
+    running = closing(Simulation(SimConfig(width=16, height=16, backend="numpy")))
+    prep = handover.Preparation(cfg)
+    while not prep.done():
+        running.step(1)
+    prepared = closing(Simulation(cfg, prepared=prep))
+    alone = closing(Simulation(cfg))
+    assert prepared.backend_name == "cpu" and not prepared.compiling and len(children) == (0 if cached else 1)
+    for sim in (prepared, alone):
+        sim.load_image(case.build("numpy", "float").read_image())
+        run_case(case, sim, 12)
+    assert _state(prepared) == _state(alone)
+    other = handover.Preparation(cfg)
+    with pytest.raises(ValueError, match="another configuration"):
+        Simulation(SimConfig(width=48, height=30, backend="cpu"), prepared=other)
+    other.cancel()
+
+
+def test_a_preparation_whose_compile_fails_gives_the_ready_backend_and_says_why(monkeypatch, closing):
+    from pixelsand_ros import handover
+    from pixelsand_ros.backends.cpu import warm
+    monkeypatch.setattr(handover.backends, "compiled_ready", lambda cfg: False)
+    monkeypatch.setattr(handover.backends, "fallback", lambda cfg: backends.Choice("numpy", "ready at once"))
+    monkeypatch.setattr(warm.Compilation, "_compile_in_child", lambda self: (_ for _ in ()).throw(
+        RuntimeError("compiling in a child process failed: no compiler")))
+    cfg = SimConfig(width=24, height=16, backend="cpu")
+    sim = closing(Simulation(cfg, prepared=handover.Preparation(cfg)))
+    assert sim.backend_name == "numpy" and "did not compile" in sim.backend_reason and "no compiler" in sim.backend_reason
+    sim.step(3)
+    assert sim.steps == 3

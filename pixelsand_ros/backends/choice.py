@@ -73,10 +73,11 @@ def compiled_ready(cfg: SimConfig) -> bool:
     return ready(cfg)
 
 
-def compile_in_background(cfg: SimConfig):
-    """The CPU backend for ``cfg``, compiled while something else runs (``cpu.warm.Compilation``)."""
+def compile_in_background(cfg: SimConfig, in_child: bool = True):
+    """The CPU backend for ``cfg``, compiled while something else runs (``cpu.warm.Compilation``);
+    ``in_child`` False: cached already, only loaded on a thread."""
     from .cpu.warm import Compilation
-    return Compilation(cfg)
+    return Compilation(cfg, in_child)
 
 
 def make(cfg: SimConfig, choice: Choice) -> Backend:

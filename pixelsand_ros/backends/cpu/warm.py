@@ -85,13 +85,15 @@ class Compilation:
     """A configuration's CPU backend, made while something else runs: the step compiled in a
     child process (at a lower priority) into the disk cache, then the backend built and its
     compiled code loaded on a thread of this process. Where nothing can be cached, the thread
-    compiles it here instead (numba's compiler then shares the GIL with the caller).
+    compiles it here instead (numba's compiler then shares the GIL with the caller). With
+    ``in_child`` False (the step is cached already) no child is started: the thread loads it.
 
     :attr:`backend` is the CPU backend once :meth:`done`, or None, with :attr:`error` saying why.
     """
 
-    def __init__(self, cfg: SimConfig) -> None:
+    def __init__(self, cfg: SimConfig, in_child: bool = True) -> None:
         self.cfg = cfg
+        self._in_child = in_child    # False: the step is cached already, only loaded here
         self.backend: CompiledBackend | None = None
         self.error = ""
         self.seconds = 0.0
@@ -104,9 +106,12 @@ class Compilation:
     def done(self) -> bool:
         return not self._thread.is_alive()
 
+    def wait(self) -> None:
+        self._thread.join()
+
     def _run(self) -> None:
         try:
-            if CACHE.path is not None:
+            if CACHE.path is not None and self._in_child:
                 self._compile_in_child()
             if not self._cancelled:
                 self.backend = self._load()
