@@ -5,7 +5,7 @@
 # (any node name or namespace: the key /** matches them all)
 /**:
   ros__parameters:
-    # scene that gives the defaults of the other parameters; a built-in scene (colorsort, default, display, dune, fireworks, fountain, hourglass, logo, original, sandbox) or a path to a .yaml file; read-only: fixed at start
+    # the scene that runs, which gives the defaults of the simulation's parameters and image; setting it switches to that scene live (the old one runs on until the new one is ready; values given on the command line still apply, those set since go back to the new scene's); a built-in scene (colorsort, default, display, dune, fireworks, fountain, hourglass, logo, original, sandbox) or a path to a .yaml file
     scene: default
     # canvas width; [1, 16384] px; read-only: fixed at start
     width: 320

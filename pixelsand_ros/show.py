@@ -12,6 +12,7 @@ of ``ros2 param set`` calls.
       - {at: 2.0, force: {x: 0.0, y: -600.0}}               # px/s² (frame_id: m/s² of world_frame)
       - {at: 4.0, pause: true}
       - {at: 5.0, reset: true}
+      - {at: 6.0, scene: fireworks}                         # a built-in scene or a .yaml path
 
 Everything is checked before the show starts, with the node's own checks (each ``set`` with its
 parameter's row of :data:`~pixelsand_ros.ros.parameters.PARAMS`); what only the running node
@@ -28,13 +29,14 @@ from typing import Any
 
 from . import scene_elements
 from .ros.parameters import PARAMS
+from .scenes import load_scene
 from .validate import GRAVITY_LIMIT, STRENGTH_LIMIT, shown, shown_path
 from .yaml12 import read_yaml_file
 
 #: a show file is a list of events: this is plenty
 MAX_SHOW_BYTES = 1 << 20
 #: what an event does, and what it takes
-ACTIONS = ("set", "explosion", "force", "pause", "reset")
+ACTIONS = ("set", "explosion", "force", "pause", "reset", "scene")
 
 
 @dataclass(frozen=True)
@@ -99,8 +101,7 @@ def _settings(where: str, value: Any) -> dict[str, Any]:
     checked = {}
     for name, v in value.items():
         if name == "scene":
-            raise ValueError(f"{where}: scene is fixed while the node runs: start the node with the scene "
-                             "(-p scene:=NAME) and play the show against it")
+            raise ValueError(f"{where}: a scene switch is an event of its own: {{at: …, scene: NAME}}")
         row = PARAMS.get(name) or _element_row(name)
         if row is None:
             raise ValueError(f"{where}: no parameter {shown(name)}; the node has {', '.join(PARAMS)}, and "
@@ -157,5 +158,14 @@ def _reset(where: str, value: Any) -> bool:
     return True
 
 
-_CHECKS = {"set": _settings, "explosion": _explosion, "pause": _flag, "reset": _reset,
+def _scene(where: str, value: Any) -> str:
+    """A scene the node can switch to, read and checked now (its path as the node will open it)."""
+    try:
+        load_scene(value)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    return value
+
+
+_CHECKS = {"set": _settings, "scene": _scene, "explosion": _explosion, "pause": _flag, "reset": _reset,
            "force": lambda where, value: _point(where, value, ("x", "y"), GRAVITY_LIMIT)}

@@ -139,8 +139,14 @@ def image_array(msg) -> np.ndarray:
     return data.reshape(msg.height, msg.step)[:, :msg.width * channels].reshape(msg.height, msg.width, channels)
 
 
-def stats(msg) -> dict[str, float]:
-    return {kv.key: float(kv.value) for kv in msg.values}
+def stats(msg) -> dict[str, float | str]:
+    """~/stats values: numbers as floats, the rest (the scene's name) as they are."""
+    def value(text: str) -> float | str:
+        try:
+            return float(text)
+        except ValueError:
+            return text
+    return {kv.key: value(kv.value) for kv in msg.values}
 
 
 def parameter_value(value) -> ParameterValue:

@@ -11,9 +11,9 @@ def test_a_show_is_read_into_its_events_in_time_order():
         {"at": 0, "set": {"explosion_strength": 1500, "gravity": [0, 150.5], "emitters.pour.rate": 0}},
         {"at": 1.5, "explosion": {"x": 10, "y": 20}},
         {"at": 1.5, "force": {"x": 1.0, "y": -2.0, "frame_id": "map"}},
-        {"at": 2, "pause": True}, {"at": 3, "reset": True}]})
+        {"at": 2, "pause": True}, {"at": 3, "reset": True}, {"at": 4, "scene": "fireworks"}]})
     assert show.node == "/robot1/sand"
-    assert [e.action for e in show.events] == ["set", "explosion", "force", "pause", "reset"]
+    assert [e.action for e in show.events] == ["set", "explosion", "force", "pause", "reset", "scene"]
     assert show.events[1] == Event(1.5, "explosion", {"x": 10.0, "y": 20.0, "strength": 0.0, "frame_id": ""})
     assert show.events[2].value["frame_id"] == "map"
 
@@ -29,7 +29,9 @@ def test_a_show_is_read_into_its_events_in_time_order():
     ([{"at": 0, "set": {"emitters.pour.size": 1}}], "no parameter 'emitters.pour.size'"),
     ([{"at": 0, "set": {"emitters.pour.rate": -5.0}}], "emitters.pour.rate must be in"),
     ([{"at": 0, "set": {"width": 64}}], "width is read-only"),
-    ([{"at": 0, "set": {"scene": "fireworks"}}], "scene is fixed"),
+    ([{"at": 0, "set": {"scene": "fireworks"}}], "an event of its own"),
+    ([{"at": 0, "scene": "fireworx"}], "unknown scene 'fireworx'"),
+    ([{"at": 0, "scene": 5}], "scene"),
     ([{"at": 0, "set": {"rate": 1e6}}], "rate"),
     ([{"at": 0, "set": {"gravity": [0.0]}}], "gravity"),
     ([{"at": 0, "set": {}}], "parameter: value"),

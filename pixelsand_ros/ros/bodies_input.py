@@ -17,8 +17,8 @@ import numpy as np
 from geometry_msgs.msg import PolygonStamped
 
 from ..bodies import MAX_VERTICES, check_polygon
-from ..simulation import Simulation
 from ..world import World
+from .frames import FrameLoop
 from .losses import subscribe
 from .refusals import Refusals, guarded
 from .world_topics import input_frame
@@ -31,8 +31,8 @@ class BodiesInput:
     ----------
     node
         The node the subscriptions belong to.
-    sim
-        The simulation whose bodies they move.
+    loop
+        The frame loop, whose simulation (the one running now) is given the bodies.
     refusals, counters
         Where refusals go; the node's counters (footprints_received, bodies_timed_out).
     world
@@ -41,9 +41,9 @@ class BodiesInput:
         The node's parameters by name (bodies, body_timeout, rate, time_scale).
     """
 
-    def __init__(self, node, sim: Simulation, refusals: Refusals, counters: dict[str, int],
+    def __init__(self, node, loop: FrameLoop, refusals: Refusals, counters: dict[str, int],
                  world: Callable[[], World | None], param: Callable[[str], Any]) -> None:
-        self.sim, self.refusals, self.counters, self.world, self.param = sim, refusals, counters, world, param
+        self.loop, self.refusals, self.counters, self.world, self.param = loop, refusals, counters, world, param
         self.clock = node.get_clock()
         self._pending: dict[str, tuple[np.ndarray, float]] = {}    # the newest footprint (px) and its move time
         self._stamps: dict[str, float] = {}      # each body's last footprint stamp (s)
@@ -88,14 +88,14 @@ class BodiesInput:
         """Between two ticks: each body to its newest footprint; bodies not renewed in time go."""
         scale = self.param("time_scale")
         for name, (footprint, span) in self._pending.items():
-            first = name not in self.sim.bodies
+            first = name not in self.loop.sim.bodies
             try:
-                self.sim.set_body(name, footprint, 0.0 if first else span * scale)
+                self.loop.sim.set_body(name, footprint, 0.0 if first else span * scale)
             except ValueError as exc:    # (a first footprint whose sand there is no room for)
                 self.refusals.refuse(f"bodies/{name}", str(exc))
         self._pending.clear()
         now, timeout = self._now(), self.param("body_timeout")
-        for name in [n for n in self.sim.bodies if now - self._seen.get(n, now) > timeout]:
-            self.sim.remove_body(name)
+        for name in [n for n in self.loop.sim.bodies if now - self._seen.get(n, now) > timeout]:
+            self.loop.sim.remove_body(name)
             self._stamps.pop(name, None)
             self.counters["bodies_timed_out"] += 1

@@ -39,9 +39,7 @@ class Loader:
         self._counters, self._replaced = counters, replaced
 
     def submit(self, tag: str, work: Callable[[], np.ndarray]) -> None:
-        if self._job is not None:   # replaced before it was applied: its work is cancelled or discarded
-            self._job[1].cancel()
-            self._counters[self._replaced] += 1
+        self.drop()    # replaced before it was applied: its work is cancelled or discarded
         self._job = (tag, self._pool.submit(work))
 
     def take(self) -> tuple[str, np.ndarray | None, str] | None:
@@ -53,6 +51,13 @@ class Loader:
             return tag, job.result(), ""
         except ValueError as exc:
             return tag, None, str(exc)
+
+    def drop(self) -> None:
+        """Cancel the job waiting or under way (counted as replaced)."""
+        if self._job is not None:
+            self._job[1].cancel()
+            self._job = None
+            self._counters[self._replaced] += 1
 
     @property
     def busy(self) -> bool:
@@ -161,6 +166,16 @@ class FrameLoop:
 
     def reset(self) -> None:
         self.load(self.initial)
+
+    def switch(self, sim: Simulation, scene: Scene, initial: np.ndarray, image_spec: str) -> None:
+        """Go on with another simulation and scene (a scene switch; ``sim`` holds ``initial``
+        already): the explosions queued for the old canvas and an image decoding for it are dropped
+        (counted), the pause and the clock of the last tick carry over."""
+        self.sim, self.initial, self.image_spec = sim, initial, image_spec
+        self.runner = SceneRunner(scene, sim)
+        self.counters["explosions_dropped"] += len(self._explosions)
+        self._explosions.clear()
+        self.loader.drop()
 
     def values(self) -> dict[str, Any]:
         """Its figures for ~/stats and /diagnostics."""

@@ -70,7 +70,6 @@ class Inputs:
     def __init__(self, node, loop: FrameLoop, refusals: Refusals, param: Callable[[str], Any],
                  publish: Callable[[], None], world: Callable[[], World | None] = lambda: None) -> None:
         self.loop = loop
-        self.sim = loop.sim
         self.refusals = refusals
         self.counters = loop.counters
         self.param = param
@@ -111,7 +110,7 @@ class Inputs:
     def update_gravity(self) -> None:
         """Set the simulation's gravity: :meth:`total_gravity`."""
         self._imu_pending = False
-        self.sim.set_gravity(self.total_gravity())
+        self.loop.sim.set_gravity(self.total_gravity())
 
     def before_tick(self) -> None:
         """Take the latest ~/imu reading (readings come faster than frames; one is enough a frame)."""
@@ -122,7 +121,7 @@ class Inputs:
         """Queue an explosion at (x, y) px, or refuse it saying why."""
         if not all(math.isfinite(v) for v in (x, y, strength)):
             return self.refusals.refuse(what, f"non-finite point ({x}, {y}, {strength})")
-        w, h = self.sim.width, self.sim.height
+        w, h = self.loop.sim.width, self.loop.sim.height
         mx, my = OFF_CANVAS_MARGIN * w, OFF_CANVAS_MARGIN * h
         if not (-mx <= x <= w + mx and -my <= y <= h + my):
             return self.refusals.refuse(what, f"centre ({show_number(x)}, {show_number(y)}) is far off the {w}x{h} "
@@ -197,7 +196,7 @@ class Inputs:
             check_image_fields(encoding, width, height, step, len(data), IMAGE_MAX_PIXELS)
         except ValueError as exc:
             return self.refusals.refuse("reset_image", str(exc))
-        args = (encoding, width, height, step, data, IMAGE_MAX_PIXELS, (self.sim.width, self.sim.height))
+        args = (encoding, width, height, step, data, IMAGE_MAX_PIXELS, (self.loop.sim.width, self.loop.sim.height))
         self.loop.loader.submit("reset_image", lambda: decode_image(*args))
 
     @guarded

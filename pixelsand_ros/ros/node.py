@@ -23,7 +23,7 @@ import sys
 import tempfile
 import threading
 from dataclasses import replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import rclpy
@@ -44,6 +44,8 @@ from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
 from .. import scene_elements
+from ..handover import Preparation
+from ..scenes import Scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
 from ..world import World
@@ -54,6 +56,7 @@ from .parameters import CONFIG_PARAMS, PARAMS, coerce, defaults, same_value
 from .publishing import FramePublisher
 from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
+from .scene_switch import SceneSwitch
 from .bodies_input import BodiesInput
 from .follow_input import Followers
 from .world_topics import WallsInput, WorldPublisher
@@ -64,11 +67,14 @@ SHUTDOWN_GRACE_S = 0.8
 CLOCK_JUMP_NS = 1_000_000_000
 #: while nothing can change, the last frames are published again this often (for late subscribers)
 IDLE_REPUBLISH_S = 1.0
+#: the parameters a scene gives (a scene switch sets them as a fresh start of the new scene would)
+SCENE_GIVEN = (*CONFIG_PARAMS, "image")
 COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readback_speed_color", "readback_debug",
             "readback_cloud", "readback_map", "refused", "errors", "explosions_received", "explosions_applied", "explosions_dropped", "clicks",
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
-            "walls_replaced", "footprints_received", "footprints_replaced", "bodies_timed_out", "poses_received", *LOST.values())
+            "walls_replaced", "footprints_received", "footprints_replaced", "bodies_timed_out", "poses_received",
+            "scene_changes", *LOST.values())
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
@@ -100,9 +106,17 @@ def backend_label(sim: Simulation) -> str:
 class Figures:
     """What the reporter reads of the running node (reporting.Source)."""
 
-    def __init__(self, sim: Simulation, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int]) -> None:
-        self.sim, self.loop, self.frames, self.counters = sim, loop, frames, counters
-        self.canvas = f"{sim.width}x{sim.height}"
+    def __init__(self, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int],
+                 scenes: Callable[[], tuple[str, str]]) -> None:
+        self.loop, self.frames, self.counters, self.scenes = loop, frames, counters, scenes
+
+    @property
+    def sim(self) -> Simulation:
+        return self.loop.sim
+
+    @property
+    def canvas(self) -> str:
+        return f"{self.sim.width}x{self.sim.height}"
 
     @property
     def backend(self) -> str:
@@ -138,7 +152,9 @@ class Figures:
 
     def figures(self) -> dict[str, Any]:
         gravity = self.sim.config.gravity
-        return {**self.counters, "threads": self.sim.threads, "compiling": int(self.sim.compiling),
+        running, next_scene = self.scenes()
+        return {"scene": running, "scene_next": next_scene, **self.counters, "threads": self.sim.threads,
+                "compiling": int(self.sim.compiling),
                 "gravity_x": gravity[0], "gravity_y": gravity[1], **self.loop.values()}
 
     def particles(self) -> int:
@@ -161,6 +177,9 @@ class PixelSandNode(Node):
         self._world_key, self._world = None, None    # world(): the placement, made again when it changes
         self._decoded: tuple[str, np.ndarray] | None = None   # the image a parameter request checked, for its apply
         self._last_stamp = -CLOCK_JUMP_NS    # (ns) of the frames published last: _publish_at
+        self._switch: SceneSwitch | None = None    # the scene being made ready to run next
+        self._planned: SceneSwitch | None = None   # the one a parameter request checked, for its apply
+        self._switching = False    # the node sets the scene's parameters itself: no callback checks them
         self._declare_parameters()
         scene_image = self.scene.image
         self.sim = self._make_simulation()
@@ -174,18 +193,18 @@ class PixelSandNode(Node):
         reliability = (ReliabilityPolicy.BEST_EFFORT if self.p("reliability") == "best_effort"
                        else ReliabilityPolicy.RELIABLE)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p("depth"), reliability=reliability)
-        self.frames = FramePublisher(self, self.sim, qos, self.counters, self.p)
-        self.world_topics = WorldPublisher(self, self.sim, qos, self.counters, self.world) if self.world() else None
         self.loop = FrameLoop(self.sim, self.scene, initial, self.p("image"), self.counters, self.p, self._now(),
                               on_load=self._loaded)
+        self.frames = FramePublisher(self, self.loop, qos, self.counters, self.p)
+        self.world_topics = WorldPublisher(self, self.loop, qos, self.counters, self.world) if self.world() else None
         self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish, self.world)
-        self.walls_input = WallsInput(self, self.sim, self.refusals, self.counters, self.world, self.p,
+        self.walls_input = WallsInput(self, self.loop, self.refusals, self.counters, self.world, self.p,
                                       self._show_walls) if self.world() else None
-        self.bodies_input = BodiesInput(self, self.sim, self.refusals, self.counters, self.world, self.p) \
+        self.bodies_input = BodiesInput(self, self.loop, self.refusals, self.counters, self.world, self.p) \
             if self.p("bodies") else None
         self.followers = Followers(self, self.loop, self.refusals, self.counters, self.world)
         self._show_walls()
-        self.reporter = Reporter(self, Figures(self.sim, self.loop, self.frames, self.counters), self.p)
+        self.reporter = Reporter(self, Figures(self.loop, self.frames, self.counters, self._scenes), self.p)
         self._backend_seen = self.sim.backend_name
         self.timer = None
         self._make_timer()
@@ -204,6 +223,8 @@ class PixelSandNode(Node):
     @guarded
     def _on_tick(self) -> None:
         now = self.get_clock().now()
+        if self._switch is not None and self._switch.ready():
+            self._take_switch()
         self.inputs.before_tick()
         if self.walls_input is not None:
             self.walls_input.apply()
@@ -249,10 +270,10 @@ class PixelSandNode(Node):
         frame = self.p("world_frame")
         if not frame:
             return None
-        key = (frame, self.p("resolution"), tuple(self.p("origin")))
+        key = (frame, self.p("resolution"), tuple(self.p("origin")), self.sim.width, self.sim.height)
         if self._world_key != key:
             self._world_key = key
-            self._world = World(frame, key[1], key[2], self.sim.width, self.sim.height)
+            self._world = World(frame, *key[1:])
         return self._world
 
     def _show_walls(self) -> None:
@@ -310,23 +331,28 @@ class PixelSandNode(Node):
                 self._check(name, self.p(name), force=(0.0, 0.0))
             except ValueError as exc:
                 raise StartupError(f"parameter {name}: {exc}") from None
-        self._declare_elements()
+        self.scene = self._declare_elements(self.scene)
+        self._running_scene = self.p("scene")
+        self._given = dict(self._parameter_overrides)    # the command line's values: a scene switch keeps them
 
-    def _declare_elements(self) -> None:
-        """A parameter for each setting of each of the scene's emitters and timed explosions
-        (scene_elements.py); values given at start-up change the scene as a live set would."""
-        self.elements = {name: setting for name, (setting, _) in scene_elements.parameters(self.scene).items()}
+    def _declare_elements(self, scene: Scene) -> Scene:
+        """Declare a parameter for each setting of each of the scene's emitters and timed
+        explosions (scene_elements.py); values given at start-up change the scene as a live set
+        would: the scene with them."""
+        elements = scene_elements.parameters(scene)
+        self.elements = {name: setting for name, (setting, _) in elements.items()}
         self.settings = {**PARAMS, **self.elements}
-        for name, (setting, value) in scene_elements.parameters(self.scene).items():
+        for name, (setting, value) in elements.items():
             if name in self._parameter_overrides:    # (`-p emitters.pour.rate:=600` is an integer)
                 self._parameter_overrides[name] = self._as_declared(self._parameter_overrides[name])
             try:
                 self.declare_parameter(name, value, descriptor(setting))
                 if not same_value(self.p(name), value):
-                    self.scene = scene_elements.with_parameter(self.scene, name, self.p(name))
+                    scene = scene_elements.with_parameter(scene, name, self.p(name))
             except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
                 raise StartupError(f"parameter {exc}" if isinstance(exc, ValueError) else
                                    f"parameter {name}: {exc}") from None
+        return scene
 
     def _declare(self, name: str, value: Any) -> None:
         """Declare a parameter at its default. An empty list says nothing of its items' type (rclpy
@@ -385,21 +411,33 @@ class PixelSandNode(Node):
 
     def _make_simulation(self) -> Simulation:
         try:
-            cfg = SimConfig(**{name: self.p(name) for name in CONFIG_PARAMS}, forces=self.scene.config.forces,
-                            walls=self.scene.config.walls or bool(self.p("world_frame")) or bool(self.p("bodies")))
-            self.scene = replace(self.scene, config=cfg, image=self.p("image"))
-            return Simulation(cfg, background_compile=True)    # frames from the first tick: see backend_reason
+            self.scene = self._as_run(self.scene, {name: self.p(name) for name in SCENE_GIVEN})
+            return Simulation(self.scene.config, background_compile=True)    # frames from the first tick
         except (ValueError, GLUnavailableError) as exc:
             raise StartupError(str(exc)) from None
 
-    def _decode_image_param(self, spec: str) -> np.ndarray:
-        """The image a parameter names, fitted to the canvas (slow for big files: off the executor)."""
-        return resolve_image(spec, self.sim.width, self.sim.height, self.sim.config.seed, IMAGE_MAX_PIXELS)
+    def _as_run(self, scene: Scene, values: dict[str, Any]) -> Scene:
+        """The scene with the configuration and image these values of SCENE_GIVEN give it (ValueError
+        for a configuration that cannot be)."""
+        cfg = SimConfig(**{name: values[name] for name in CONFIG_PARAMS}, forces=scene.config.forces,
+                        walls=scene.config.walls or bool(self.p("world_frame")) or bool(self.p("bodies")))
+        return replace(scene, config=cfg, image=values["image"])
+
+    def _decode_image_param(self, spec: str, cfg: SimConfig | None = None) -> np.ndarray:
+        """The image a parameter names, fitted to the canvas (``cfg``'s, default the running one)."""
+        cfg = self.sim.config if cfg is None else cfg
+        return resolve_image(spec, cfg.width, cfg.height, cfg.seed, IMAGE_MAX_PIXELS)
 
     def _validate_parameters(self, params: list) -> SetParametersResult:
+        if self._switching:    # (the node sets them itself, as a scene switch gives them)
+            return SetParametersResult(successful=True)
         scene = self.loop.runner.scene
+        names = {param.name for param in params}
+        if "scene" in names and names & {*SCENE_GIVEN, *self.elements}:
+            return SetParametersResult(successful=False, reason=(
+                "scene: set it alone; it gives " + ", ".join(sorted(names & {*SCENE_GIVEN, *self.elements}))))
         for param in params:
-            if param.name not in self.settings:
+            if param.name not in self.settings or param.name == "scene":
                 continue
             try:
                 if param.name in self.elements:    # (several in one request: each on the one before)
@@ -411,6 +449,12 @@ class PixelSandNode(Node):
             except ValueError as exc:    # (an element's reason names it already)
                 return SetParametersResult(successful=False, reason=str(exc) if param.name in self.elements
                                            else f"{param.name}: {exc}")
+        for param in params:    # (last: it starts work, which nothing after it may refuse)
+            if param.name == "scene":
+                try:
+                    self._planned = None if param.value == self._running_scene else self._plan_switch(param.value)
+                except ValueError as exc:    # (the reason a start gives)
+                    return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _decoded_for_load(self, spec: str) -> np.ndarray:
@@ -423,9 +467,13 @@ class PixelSandNode(Node):
 
     @guarded
     def _apply_parameters(self, params: list) -> None:
+        if self._switching:
+            return
         for param in params:
             name, value = param.name, param.value
-            if name in ("gravity", "imu_scale", "imu_axes"):
+            if name == "scene":
+                self._start_switch()
+            elif name in ("gravity", "imu_scale", "imu_axes"):
                 self.inputs.update_gravity()
             elif name in CONFIG_PARAMS:    # (live ones only: the rest are read-only)
                 self.sim.configure(**{name: value})
@@ -444,7 +492,88 @@ class PixelSandNode(Node):
                 spec, image = self._decoded
                 self.loop.loader.submit(f"image:{spec}", lambda image=image: image)
 
+    # -- scene switches ----------------------------------------------------------------
+    def _scenes(self) -> tuple[str, str]:
+        """(the scene that runs, the one being made ready to run next or "")."""
+        return self._running_scene, "" if self._switch is None else self._switch.name
+
+    def _plan_switch(self, name: str) -> SceneSwitch:
+        """A switch to scene ``name`` as a fresh start of it with this node's command line would run
+        it, checked (ValueError with the reason a start gives) and its backend being made ready."""
+        scene = load_scene(name)
+        values = {n: v for n, v in defaults(scene).items() if n in SCENE_GIVEN}
+        values.update({n: given.value for n, given in self._given.items() if n in values})
+        for n, value in values.items():
+            try:
+                self._check(n, value)
+            except ValueError as exc:
+                raise ValueError(f"scene {name}: parameter {n}: {exc}") from None
+        for n in scene_elements.parameters(scene).keys() & self._given.keys():
+            scene = scene_elements.with_parameter(scene, n, self._as_declared(self._given[n]).value)
+        scene = self._as_run(scene, values)
+        initial = self._decode_image_param(values["image"], scene.config)
+        return SceneSwitch(name, scene, values, initial, Preparation(scene.config))
+
+    def _start_switch(self) -> None:
+        """After a `scene` request: make its scene ready while this one runs (or give up the one
+        being made ready, where the request named the scene that runs)."""
+        if self._switch is not None:
+            self._switch.cancel()
+        self._switch, self._planned = self._planned, None
+        if self._switch is not None:
+            self.get_logger().info(f"pixelsand: switching to scene {self._switch.name}" + (
+                "" if self._switch.ready() else "; its CPU step compiles, the scene that runs goes on until then"))
+
+    def _take_switch(self) -> None:
+        """Between two ticks: go on with the scene made ready, on its own simulation; the walls of
+        ~/walls and the bodies stand on it as they stood on the old one."""
+        switch, self._switch = self._switch, None
+        try:
+            sim = switch.simulation()
+        except (ValueError, GLUnavailableError) as exc:
+            self._set_by_node([Parameter("scene", value=self._running_scene)])
+            return self.refusals.refuse("scene", f"scene {switch.name}: {exc}")
+        old, self.sim, self.scene, self._running_scene = self.sim, sim, switch.scene, switch.name
+        self.loop.switch(sim, switch.scene, switch.initial, switch.values["image"])
+        self._set_by_node([Parameter(n, Parameter.Type(_ROS_TYPES[PARAMS[n].type]), v)
+                           for n, v in switch.values.items() if not same_value(self.p(n), v)], elements=True)
+        for name, footprint in old.bodies.items():
+            try:
+                sim.set_body(name, footprint)
+            except ValueError as exc:    # (no room for the sand it stands on)
+                self.refusals.refuse(f"bodies/{name}", str(exc))
+        old.close()
+        self.frames.switched()
+        if self.walls_input is not None:
+            self.walls_input.place_now()
+        self.followers.update()
+        self.inputs.update_gravity()
+        self._show_walls()
+        self.counters["scene_changes"] += 1
+        self.get_logger().info(f"pixelsand: now running scene {switch.name}: {sim.width}x{sim.height} on "
+                               f"{backend_label(sim)} ({sim.backend_reason})")
+
+    def _set_by_node(self, params: list[Parameter], elements: bool = False) -> None:
+        """Set parameters (read-only ones too) as the running scene has them, announced on
+        /parameter_events as any change is; with ``elements``, the old scene's element parameters
+        go and the new one's are declared. rclpy's public setters refuse read-only parameters, so
+        this goes through the one declare_parameters uses (descriptors given: no read-only check)."""
+        self._switching = True
+        try:
+            if params:
+                self._set_parameters_atomically_common(params, {p.name: self.describe_parameter(p.name)
+                                                                for p in params})
+            if elements:
+                for name in self.elements:
+                    self.undeclare_parameter(name)
+                self._declare_elements(self.scene)
+        finally:
+            self._switching = False
+
     def destroy_node(self) -> None:
+        for switch in (self._switch, self._planned):
+            if switch is not None:
+                switch.cancel()
         for part in ("frames", "loop", "walls_input"):
             if getattr(self, part, None) is not None:
                 getattr(self, part).close()

@@ -62,7 +62,10 @@ def _image(name: str, value: str) -> str:
 
 #: the node's own parameters (beyond SimConfig's), with their defaults
 NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, default in (
-    (Setting("string", "scene that gives the defaults of the other parameters", live=False, name="scene",
+    (Setting("string", "the scene that runs, which gives the defaults of the simulation's parameters and image; "
+                       "setting it switches to that scene live (the old one runs on until the new one is ready; "
+                       "values given on the command line still apply, those set since go back to the new "
+                       "scene's)", name="scene",
              constraint="a built-in scene (" + ", ".join(builtin_scenes()) + ") or a path to a .yaml file"), "default"),
     (Setting("double", "frames per second", "Hz", bounds=(0.1, 240.0), name="rate"), 30.0),
     (Setting("string", "initial image; setting it decodes it before the reply (refused, changing nothing, if it "

@@ -15,7 +15,7 @@ from sensor_msgs.msg import CompressedImage, Image
 
 from ..display import SpeedLines, WallPaint
 from ..images.codec import OUTPUT_ENCODINGS, encode_frame, encode_png
-from ..simulation import Simulation
+from .frames import FrameLoop
 
 #: ~/debug/<name> topics: the map as (bytes, encoding)
 DEBUG_MAPS = {
@@ -74,8 +74,8 @@ class FramePublisher:
     ----------
     node
         The node the publishers belong to (``create_publisher``).
-    sim
-        The simulation read from.
+    loop
+        The frame loop, whose simulation (the one running now) is read from.
     qos
         The image topics' QoS.
     counters
@@ -84,9 +84,9 @@ class FramePublisher:
         The node's live parameters by name (encoding, frame_id, speed_lines).
     """
 
-    def __init__(self, node, sim: Simulation, qos: QoSProfile, counters: dict[str, int],
+    def __init__(self, node, loop: FrameLoop, qos: QoSProfile, counters: dict[str, int],
                  param: Callable[[str], Any]) -> None:
-        self.sim = sim
+        self.loop = loop
         self.counters = counters
         self.param = param
         self.pubs = {name: node.create_publisher(Image, f"~/{name}", qos) for name in MAPS}
@@ -111,6 +111,13 @@ class FramePublisher:
         """The canvas started again: no trails of what was before."""
         self.lines.reset()
 
+    def switched(self) -> None:
+        """The loop runs another simulation (a scene switch, perhaps another canvas size): nothing
+        of the old one is shown or reused."""
+        self.reset()
+        self._messages.clear()
+        self._current.clear()
+
     def subscribers(self) -> dict[str, int]:
         return {name: pub.get_subscription_count() for name, pub in self.pubs.items()}
 
@@ -122,7 +129,7 @@ class FramePublisher:
         """Publish the frame at ``stamp`` (a builtin_interfaces Time) on every subscribed topic."""
         self.counters["frames"] += 1
         self.last_publish = time.perf_counter()
-        if not self.sim.idle or self.lines.fade > 0:
+        if not self.loop.sim.idle or self.lines.fade > 0:
             self._current.clear()
         encoding = self.param("encoding")
         shown = None   # the canvas as shown (speed lines applied), read once for every topic that needs it
@@ -141,16 +148,16 @@ class FramePublisher:
 
     def _shown(self) -> np.ndarray:
         self.counters["readback_image"] += 1
-        shown = self.lines.apply(self.sim.read_image())
+        shown = self.lines.apply(self.loop.sim.read_image())
         self.walls.apply(shown)
         return shown
 
     def _debug_message(self, name: str, stamp) -> Image:
         """A debug view: move as 32FC2 px, intent and delete as mono8 codes
         (0-7: ring index of model.RING, 8: none, 9: leaving)."""
-        data, encoding = DEBUG_MAPS[name](self.sim)
-        msg = Image(height=self.sim.height, width=self.sim.width, encoding=encoding, is_bigendian=0,
-                    step=self.sim.width * (8 if encoding == "32FC2" else 1))
+        data, encoding = DEBUG_MAPS[name](self.loop.sim)
+        msg = Image(height=self.loop.sim.height, width=self.loop.sim.width, encoding=encoding, is_bigendian=0,
+                    step=self.loop.sim.width * (8 if encoding == "32FC2" else 1))
         msg.header.stamp = stamp
         msg.header.frame_id = self.param("frame_id")
         msg.data = array.array("B", data)
@@ -163,8 +170,8 @@ class FramePublisher:
         converted on the CPU."""
         msg = self._messages.get((name, encoding))
         if msg is None:
-            msg = Image(height=self.sim.height, width=self.sim.width, encoding=encoding, is_bigendian=0)
-            msg.step = self.sim.width * (8 if encoding == "32FC2" else OUTPUT_ENCODINGS[encoding])
+            msg = Image(height=self.loop.sim.height, width=self.loop.sim.width, encoding=encoding, is_bigendian=0)
+            msg.step = self.loop.sim.width * (8 if encoding == "32FC2" else OUTPUT_ENCODINGS[encoding])
             msg.data = array.array("B", bytes(msg.step * msg.height))
             self._messages[(name, encoding)] = msg
         msg.header.stamp = stamp
@@ -177,7 +184,7 @@ class FramePublisher:
             msg.data = array.array("B", data)
         else:
             self.counters[f"readback_{name}"] += 1
-            self.sim.read_into(name, msg.data)
+            self.loop.sim.read_into(name, msg.data)
             if name == "image":
                 self.walls.apply(msg.data)
         return msg

@@ -1,7 +1,8 @@
 """Plays a :class:`~pixelsand_ros.show.Show` against a running node: its parameters through
 the node's set_parameters service (each reply waited for, so a refusal stops the show with the
 node's reason), explosions and forces on its topics (reliable, every message kept), pause and
-reset through its services."""
+reset through its services; a scene switch is waited for (~/stats says which scene runs), so
+that the events after it find the new scene's parameters."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 from typing import Callable
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, PointStamped
 from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
@@ -24,6 +26,10 @@ from .parameters import coerce
 EVERY = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 #: a reply not back in this long (s) stops the show
 REPLY_TIMEOUT_S = 10.0
+#: a scene switch not done in this long (s) stops the show (a cold compile takes ~30 s here)
+SWITCH_TIMEOUT_S = 300.0
+#: ~/stats comes twice a second: one this much later than a request was sent after it
+STATS_IN_FLIGHT_S = 2.0
 
 
 class ShowError(RuntimeError):
@@ -43,6 +49,9 @@ class Player:
         self.reset = self.node.create_client(Trigger, f"{self.target}/reset")
         self.explosion = self.node.create_publisher(PointStamped, f"{self.target}/explosion", EVERY)
         self.force = self.node.create_publisher(AccelStamped, f"{self.target}/force", EVERY)
+        self.stats: list[dict[str, str]] = []    # the node's ~/stats values, as they come
+        self.node.create_subscription(DiagnosticStatus, f"{self.target}/stats",
+                                      lambda msg: self.stats.append({kv.key: kv.value for kv in msg.values}), 10)
 
     def close(self) -> None:
         self.node.destroy_node()
@@ -75,6 +84,23 @@ class Player:
         refused = [f"{name}: {r.reason}" for name, r in zip(event.value, results) if not r.successful]
         if refused:
             raise ShowError(f"at {event.at:g} s the node refused " + "; ".join(refused))
+
+    def _scene(self, event: Event) -> None:
+        """Switch the node's scene and wait until it runs it (its compile may take a while). A
+        ~/stats that says it runs another scene with none coming, later than one that may have been
+        on its way before the request, means the switch failed (the node's log says why)."""
+        self._set(Event(event.at, "set", {"scene": event.value}))
+        self.stats.clear()
+        start = time.monotonic()
+        while not self.stats or self.stats[-1].get("scene") != event.value or self.stats[-1].get("scene_next"):
+            late = time.monotonic() - start
+            if self.stats and not self.stats[-1].get("scene_next") and late > STATS_IN_FLIGHT_S:
+                raise ShowError(f"at {event.at:g} s: {self.target} did not switch to scene {event.value} "
+                                f"(it runs {self.stats[-1].get('scene')}; its log says why)")
+            if late > SWITCH_TIMEOUT_S:
+                raise ShowError(f"at {event.at:g} s: {self.target} did not switch to scene {event.value} in "
+                                f"{SWITCH_TIMEOUT_S:g} s")
+            self.executor.spin_once(timeout_sec=0.05)
 
     def _explosion(self, event: Event) -> None:
         msg = PointStamped()

@@ -14,10 +14,9 @@ from nav_msgs.msg import OccupancyGrid
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2, PointField
 
-from ..simulation import Simulation
 from ..walls import Grid, grid, grid_mask
 from ..world import CLOUD_DTYPE, World, cloud_points, occupancy
-from .frames import Loader
+from .frames import FrameLoop, Loader
 from .losses import subscribe
 from .refusals import Refusals, guarded
 
@@ -47,8 +46,8 @@ def input_frame(world: World | None, frame_id: str) -> str | None:
 class WorldPublisher:
     """~/cloud and ~/map in the world frame, stamped like the frame they come with."""
 
-    def __init__(self, node, sim: Simulation, qos, counters: dict[str, int], world: Callable[[], World]) -> None:
-        self.sim, self.counters, self.world = sim, counters, world
+    def __init__(self, node, loop: FrameLoop, qos, counters: dict[str, int], world: Callable[[], World]) -> None:
+        self.loop, self.counters, self.world = loop, counters, world
         self.pub_cloud = node.create_publisher(PointCloud2, "~/cloud", qos)
         self.pub_map = node.create_publisher(OccupancyGrid, "~/map", qos)
 
@@ -58,7 +57,7 @@ class WorldPublisher:
                  if pub.get_subscription_count() > 0]
         if not wants:
             return
-        rgba, world = self.sim.read_image(), self.world()
+        rgba, world = self.loop.sim.read_image(), self.world()
         for pub, make in wants:
             pub.publish(make(rgba, world, stamp))
 
@@ -84,7 +83,7 @@ class WorldPublisher:
         info.origin.position.x, info.origin.position.y, info.origin.position.z = px, py, pz
         o = info.origin.orientation
         o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        msg.data = occupancy(rgba, self.sim.blocked).tobytes()
+        msg.data = occupancy(rgba, self.loop.sim.blocked).tobytes()
         return msg
 
 
@@ -99,8 +98,8 @@ class WallsInput:
     ----------
     node
         The node the subscription belongs to.
-    sim
-        The simulation whose walls it sets.
+    loop
+        The frame loop, whose simulation (the one running now) is given the walls.
     refusals, counters
         Where refusals go; the node's counters (walls_received, walls_applied, walls_replaced).
     world
@@ -111,9 +110,9 @@ class WallsInput:
         Called after the walls changed (the frames show them).
     """
 
-    def __init__(self, node, sim: Simulation, refusals: Refusals, counters: dict[str, int],
+    def __init__(self, node, loop: FrameLoop, refusals: Refusals, counters: dict[str, int],
                  world: Callable[[], World], param: Callable[[str], Any], changed: Callable[[], None]) -> None:
-        self.sim, self.refusals, self.counters, self.world, self.param = sim, refusals, counters, world, param
+        self.loop, self.refusals, self.counters, self.world, self.param = loop, refusals, counters, world, param
         self.changed = changed
         self.loader = Loader(counters, replaced="walls_replaced")
         self.last: Grid | None = None
@@ -148,10 +147,23 @@ class WallsInput:
         if done is None:
             return
         _, mask, reason = done
+        self._set(mask, reason)
+
+    def place_now(self) -> None:
+        """The last map onto the canvas as it lies now, at once, on this thread (a new scene's
+        canvas: its first step has the walls); one waiting or under way is dropped."""
+        if self.last is not None:
+            self.loader.drop()
+            try:
+                self._set(grid_mask(self.last, self.world(), self.param("wall_threshold")), "")
+            except ValueError as exc:
+                self._set(None, str(exc))
+
+    def _set(self, mask: np.ndarray | None, reason: str) -> None:
         try:
             if mask is None:
                 raise ValueError(reason)
-            self.sim.set_walls(np.asarray(mask))
+            self.loop.sim.set_walls(np.asarray(mask))
         except ValueError as exc:    # (walls that leave no room for the sand they cover)
             return self.refusals.refuse("walls", str(exc))
         self.counters["walls_applied"] += 1

@@ -1,0 +1,150 @@
+"""The live ``scene`` parameter: a running node switches to another scene between two ticks, and
+the new scene's frames are bit for bit those of a fresh start of it; a bad scene is refused with
+the reason a start gives and the old one runs on; the parameters the scene gives follow it (the
+command line's values kept); while the new scene's CPU step compiles, the old one goes on."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParamMsg  # noqa: E402
+from rcl_interfaces.srv import ListParameters, SetParametersAtomically  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from pixelsand_ros.images import resolve_image  # noqa: E402
+from pixelsand_ros.scenes import SceneRunner, load_scene  # noqa: E402
+from pixelsand_ros.simulation import Simulation  # noqa: E402
+from ..ros_harness import (first_frame, get_parameter, image_array, parameter_value, set_parameter,  # noqa: E402
+                           stats)
+
+#: three shipped scenes of different canvases, features and timelines
+SCENES = ("colorsort", "hourglass", "fireworks")
+#: a walk through every ordered pair of SCENES, starting at the first
+WALK = ("hourglass", "fireworks", "colorsort", "fireworks", "hourglass", "colorsort")
+FRAMES = 4
+RATE = 30.0
+
+
+def fresh_start(name: str, frames: int) -> np.ndarray:
+    """The canvas of a fresh start of scene ``name`` after ``frames`` frames stepped by hand
+    (~/step: a frame of 1/rate s, every step of it), made with the library."""
+    scene = load_scene(name)
+    cfg = scene.config
+    with Simulation(cfg) as sim:
+        sim.load_image(resolve_image(scene.image, cfg.width, cfg.height, cfg.seed, 8192 * 8192))
+        runner = SceneRunner(scene, sim)
+        for _ in range(frames):
+            runner.advance(1.0 / RATE, 1.0, 16)
+        return sim.read_image()
+
+
+def _wait_running(c, node: str, scene: str, timeout: float = 60.0) -> dict:
+    """The first ~/stats that says ``scene`` runs and no switch is under way."""
+    def running():
+        return c.received["stats"] and (lambda v: v["scene"] == scene and v["scene_next"] == "")(
+            stats(c.received["stats"][-1][1]))
+    c.wait_for(running, timeout, f"scene {scene} to run")
+    return stats(c.received["stats"][-1][1])
+
+
+def _stepped(c, node: str, frames: int) -> np.ndarray:
+    """The frame published after ``frames`` frames stepped by hand (the node is paused)."""
+    for _ in range(frames):
+        c.received["image"].clear()
+        assert c.call(Trigger, f"{node}/step", Trigger.Request()).success
+        c.wait_for(lambda: c.received["image"], 10, "the stepped frame")
+    return image_array(c.received["image"][-1][1])
+
+
+def test_a_switch_between_shipped_scenes_is_a_fresh_start_of_the_new_one():
+    """Every ordered pair of three scenes: after the switch the node runs the new scene on its own
+    canvas, and its frames are byte for byte a fresh start's of that scene with the same seed."""
+    with first_frame(f"scene:={SCENES[0]}", f"rate:={RATE}", name="switcher") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/switcher/stats", "stats")
+        assert c.call(SetBool, "/switcher/pause", SetBool.Request(data=True)).success
+        for changes, scene in enumerate(WALK, start=1):
+            assert set_parameter(c, "/switcher", "scene", scene) == (True, "")
+            assert get_parameter(c, "/switcher", "scene") == scene
+            figures = _wait_running(c, "/switcher", scene)
+            assert figures["scene_changes"] == changes and figures["paused"] == 1
+            cfg = load_scene(scene).config
+            assert (get_parameter(c, "/switcher", "width"), get_parameter(c, "/switcher", "height")) == \
+                (cfg.width, cfg.height)
+            frame = _stepped(c, "/switcher", FRAMES)
+            assert frame.shape == (cfg.height, cfg.width, 4)
+            assert np.array_equal(frame, fresh_start(scene, FRAMES)), f"{scene} after the switch"
+        assert stats(c.received["stats"][-1][1])["errors"] == 0
+
+
+def test_a_bad_scene_is_refused_with_the_reason_a_start_gives_and_the_old_one_runs_on(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("canvas: {width: 64, height: 48}\nemitters:\n  - {rect: [0.5, 0.0, 0.4, 1.0], rate: 10}\n")
+    with first_frame("scene:=fireworks", name="steady") as (_, c, first):
+        c.subscribe(DiagnosticStatus, "/steady/stats", "stats")
+        for scene, says in (("fireworx", "unknown scene 'fireworx'"), (str(tmp_path / "none.yaml"), "does not exist"),
+                            (str(bad), "emitters[0]")):
+            ok, reason = set_parameter(c, "/steady", "scene", scene)
+            assert not ok and says in reason, reason
+        atomic = c.call(SetParametersAtomically, "/steady/set_parameters_atomically",
+                        SetParametersAtomically.Request(parameters=[
+                            ParamMsg(name="scene", value=parameter_value("colorsort")),
+                            ParamMsg(name="gravity", value=parameter_value([0.0, 10.0]))])).result
+        assert not atomic.successful and "set it alone" in atomic.reason and "gravity" in atomic.reason
+        assert get_parameter(c, "/steady", "scene") == "fireworks"
+        c.received["image"].clear()
+        c.wait_for(lambda: len(c.received["image"]) >= 3, 10, "frames of the old scene")
+        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (first.width, first.height)
+        figures = _wait_running(c, "/steady", "fireworks")
+        assert figures["scene_changes"] == 0 and figures["errors"] == 0
+
+
+def test_the_parameters_follow_the_scene_and_the_command_line_stays(tmp_path):
+    """A switch sets what the new scene gives (its canvas, its settings, its elements' parameters);
+    values given on the command line still apply, a value set live since goes back to the scene's."""
+    pour = tmp_path / "pour.yaml"
+    pour.write_text("canvas: {width: 80, height: 60}\nimage: builtin:empty\ngravity: [0, 200]\nseed: 11\n"
+                    "emitters:\n  - {name: pour, rect: [0.4, 0.0, 0.6, 0.2], rate: 300}\n")
+    with first_frame("scene:=fireworks", "seed:=5", "rate:=20.0", name="follows") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/follows/stats", "stats")
+        assert set_parameter(c, "/follows", "gravity", [0.0, -50.0]) == (True, "")
+        old_elements = {n for n in c.call(ListParameters, "/follows/list_parameters",
+                                          ListParameters.Request()).result.names if n.startswith("explosions.")}
+        assert old_elements
+        assert set_parameter(c, "/follows", "scene", str(pour)) == (True, "")
+        _wait_running(c, "/follows", str(pour))
+        assert (get_parameter(c, "/follows", "width"), get_parameter(c, "/follows", "height")) == (80, 60)
+        assert get_parameter(c, "/follows", "seed") == 5 and get_parameter(c, "/follows", "rate") == 20.0
+        assert list(get_parameter(c, "/follows", "gravity")) == [0.0, 200.0]
+        names = set(c.call(ListParameters, "/follows/list_parameters", ListParameters.Request()).result.names)
+        assert "emitters.pour.rate" in names and not names & old_elements
+        assert get_parameter(c, "/follows", "emitters.pour.rate") == 300.0
+        assert set_parameter(c, "/follows", "emitters.pour.rate", 50.0) == (True, "")
+        c.received["image"].clear()
+        c.wait_for(lambda: c.received["image"], 10, "a frame of the new scene")
+        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (80, 60)
+
+
+@pytest.mark.slow
+def test_the_old_scene_runs_on_while_the_new_one_compiles(tmp_path, monkeypatch):
+    """No compiled code cached: after the request the old scene's frames go on coming (the node
+    says which scene it is making ready) until the new scene's CPU step is compiled; then the
+    node runs the new scene, on the CPU backend. Nothing here depends on how long that takes."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    with first_frame("scene:=hourglass", name="coldswitch") as (_, c, first):
+        c.subscribe(DiagnosticStatus, "/coldswitch/stats", "stats")
+        assert set_parameter(c, "/coldswitch", "scene", "fireworks") == (True, "")
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["scene_next"] == "fireworks",
+                   15, "the switch under way")
+        c.received["image"].clear()
+        c.wait_for(lambda: len(c.received["image"]) >= 5 or stats(c.received["stats"][-1][1])["scene_next"] == "",
+                   60, "frames while the new scene compiles")
+        pending = [m for _, m in c.received["image"]]
+        figures = _wait_running(c, "/coldswitch", "fireworks", timeout=400)
+        assert len(pending) >= 5 and all((m.width, m.height) == (first.width, first.height) for m in pending)
+        assert figures["scene_changes"] == 1 and c.received["stats"][-1][1].hardware_id == "cpu"
+        c.received["image"].clear()
+        c.wait_for(lambda: c.received["image"], 10, "a frame of the new scene")
+        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (320, 240)
