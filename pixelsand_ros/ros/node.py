@@ -44,7 +44,6 @@ from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
 from .. import scene_elements
-from ..handover import Preparation
 from ..scenes import Scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
@@ -499,7 +498,9 @@ class PixelSandNode(Node):
 
     def _plan_switch(self, name: str) -> SceneSwitch:
         """A switch to scene ``name`` as a fresh start of it with this node's command line would run
-        it, checked (ValueError with the reason a start gives) and its backend being made ready."""
+        it, checked (ValueError with the reason a start gives), and made on a thread: what takes
+        long (decoding its image, making its backend) is off the executor, so frames go on; what
+        fails there is refused when it would be taken (_take_switch)."""
         scene = load_scene(name)
         values = {n: v for n, v in defaults(scene).items() if n in SCENE_GIVEN}
         values.update({n: given.value for n, given in self._given.items() if n in values})
@@ -511,8 +512,7 @@ class PixelSandNode(Node):
         for n in scene_elements.parameters(scene).keys() & self._given.keys():
             scene = scene_elements.with_parameter(scene, n, self._as_declared(self._given[n]).value)
         scene = self._as_run(scene, values)
-        initial = self._decode_image_param(values["image"], scene.config)
-        return SceneSwitch(name, scene, values, initial, Preparation(scene.config))
+        return SceneSwitch(name, scene, values, lambda: self._decode_image_param(values["image"], scene.config))
 
     def _start_switch(self) -> None:
         """After a `scene` request: make its scene ready while this one runs (or give up the one
@@ -521,8 +521,8 @@ class PixelSandNode(Node):
             self._switch.cancel()
         self._switch, self._planned = self._planned, None
         if self._switch is not None:
-            self.get_logger().info(f"pixelsand: switching to scene {self._switch.name}" + (
-                "" if self._switch.ready() else "; its CPU step compiles, the scene that runs goes on until then"))
+            self.get_logger().info(f"pixelsand: switching to scene {self._switch.name}: the scene that runs goes on "
+                                   "until it is ready (its image decoded, its CPU step compiled or loaded)")
 
     def _take_switch(self) -> None:
         """Between two ticks: go on with the scene made ready, on its own simulation; the walls of
@@ -550,8 +550,8 @@ class PixelSandNode(Node):
         self.inputs.update_gravity()
         self._show_walls()
         self.counters["scene_changes"] += 1
-        self.get_logger().info(f"pixelsand: now running scene {switch.name}: {sim.width}x{sim.height} on "
-                               f"{backend_label(sim)} ({sim.backend_reason})")
+        self.get_logger().info(f"pixelsand: now running scene {switch.name} ({switch.seconds:.1f} s after the "
+                               f"request): {sim.width}x{sim.height} on {backend_label(sim)} ({sim.backend_reason})")
 
     def _set_by_node(self, params: list[Parameter], elements: bool = False) -> None:
         """Set parameters (read-only ones too) as the running scene has them, announced on

@@ -148,3 +148,57 @@ def test_the_old_scene_runs_on_while_the_new_one_compiles(tmp_path, monkeypatch)
         c.received["image"].clear()
         c.wait_for(lambda: c.received["image"], 10, "a frame of the new scene")
         assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (320, 240)
+
+
+def test_the_walls_of_the_map_and_the_bodies_stand_on_the_new_canvas(tmp_path):
+    """In the robot's world a switch keeps the world: the ~/walls map is resampled onto the new
+    canvas before its first step, and the bodies stand where they stood."""
+    from geometry_msgs.msg import Point32, PolygonStamped
+    from nav_msgs.msg import OccupancyGrid
+    from pixelsand_ros.ros.world_topics import LATCHED
+    from pixelsand_ros.walls import grid, grid_mask
+    from pixelsand_ros.world import World
+    from ..ros_harness import Client, start_node, stop_node
+    from sensor_msgs.msg import Image
+    color = (200, 10, 20, 255)
+    for name, (w, h) in (("small", (64, 48)), ("big", (80, 60))):
+        (tmp_path / f"{name}.yaml").write_text(f"canvas: {{width: {w}, height: {h}}}\nimage: builtin:empty\n")
+    proc = start_node(f"scene:={tmp_path / 'small.yaml'}", "world_frame:=map", "resolution:=0.1", "bodies:=[rover]",
+                      "body_timeout:=3600.0", f"wall_color:=[{', '.join(map(str, color))}]", name="worldly")
+    c = Client()
+    try:
+        c.subscribe(Image, "/worldly/image", "image")
+        c.subscribe(DiagnosticStatus, "/worldly/stats", "stats")
+        c.wait_for(lambda: c.received["image"], 30, "a frame")
+        cells = np.zeros((30, 40), np.int8)    # 0.2 m cells over 8 × 6 m
+        cells[4, 2:38] = 100
+        msg = OccupancyGrid()
+        msg.header.frame_id = "map"
+        msg.info.height, msg.info.width = cells.shape
+        msg.info.resolution, msg.info.origin.orientation.w = 0.2, 1.0
+        msg.data = cells.reshape(-1).tolist()
+        walls = c.node.create_publisher(OccupancyGrid, "/worldly/walls", LATCHED)
+        walls.publish(msg)
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["walls_applied"] >= 1, 20,
+                   "the walls")
+        rover = PolygonStamped()    # (pixels: an empty frame_id)
+        rover.polygon.points = [Point32(x=x, y=y) for x, y in ((10.0, 10.0), (20.0, 10.0), (20.0, 18.0), (10.0, 18.0))]
+        c.node.create_publisher(PolygonStamped, "/worldly/bodies/rover", 10).publish(rover)
+        c.wait_for(lambda: stats(c.received["stats"][-1][1])["bodies"] == 1, 20, "the rover")
+        assert set_parameter(c, "/worldly", "scene", str(tmp_path / "big.yaml")) == (True, "")
+        _wait_running(c, "/worldly", str(tmp_path / "big.yaml"))
+        c.received["image"].clear()
+        c.wait_for(lambda: c.received["image"], 10, "a frame of the new scene")
+        frame = image_array(c.received["image"][-1][1])
+        g = grid(msg.data, 40, 30, 0.2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        expected = grid_mask(g, World("map", 0.1, (0.0, 0.0, 0.0), 80, 60))
+        rows, cols = np.mgrid[0:60, 0:80]
+        body = (cols + 0.5 > 10) & (cols + 0.5 < 20) & (rows + 0.5 > 10) & (rows + 0.5 < 18)
+        drawn = (frame == color).all(axis=2)
+        assert frame.shape == (60, 80, 4) and expected.any()
+        assert np.array_equal(drawn, expected | body)
+        assert stats(c.received["stats"][-1][1])["bodies"] == 1
+    finally:
+        c.close()
+        status, _, out = stop_node(proc)
+        assert status == 0, out

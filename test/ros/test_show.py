@@ -72,3 +72,21 @@ def test_no_node_no_show(tmp_path):
     show.write_text("events: [{at: 0, pause: true}]\n")
     done = _play(show, "/nobody_here", "--wait", "1")
     assert done.returncode == 1 and "no node /nobody_here" in done.stderr, done.stderr
+
+
+def test_a_show_switches_the_scene_and_sets_the_new_scenes_elements(tmp_path):
+    """A `scene` event waits until the node runs the new scene, so the events after it find the new
+    scene's element parameters (the old scene has none of that name)."""
+    pour = tmp_path / "pour.yaml"
+    pour.write_text("canvas: {width: 48, height: 40}\nimage: builtin:empty\n"
+                    "emitters:\n  - {name: pour, rect: [0.4, 0.0, 0.6, 0.2], rate: 300}\n")
+    show = tmp_path / "switch.yaml"
+    show.write_text(f"events:\n  - {{at: 0.0, scene: {pour}}}\n  - {{at: 0.1, set: {{emitters.pour.rate: 42.0}}}}\n")
+    with first_frame("scene:=fireworks", name="switchshow") as (proc, c, _):
+        c.subscribe(DiagnosticStatus, "/switchshow/stats", "stats")
+        done = _play(show, "/switchshow")
+        assert done.returncode == 0, done.stderr
+        c.wait_for(lambda: _stats(c)["scene"] == str(pour), 10, "the new scene in ~/stats")   # (after those queued)
+        assert _stats(c)["scene_changes"] == 1
+        assert get_parameter(c, "/switchshow", "emitters.pour.rate") == 42.0
+        assert proc.poll() is None
