@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .backends.interface import Box, window
+from .backends.interface import Box
 from .model import speed_to_codes
 from .validate import COORD_LIMIT, shown
 from .walls import place
@@ -163,6 +163,7 @@ class Bodies:
         self.items: dict[str, Body] = {}
         self._covers: dict[str, tuple[np.ndarray, Box]] = {}    # each body's pixels now (rasterise)
         self._solid = walls.copy()      # the walls and the bodies' pixels, kept up to date box by box
+        self.changes = 0                # how often that mask changed (its readers redraw it on a change)
 
     def footprints(self) -> dict[str, np.ndarray]:
         return {name: body.now.copy() for name, body in self.items.items()}
@@ -180,6 +181,7 @@ class Bodies:
         """Make the walls-and-bodies mask right again in ``box`` (everywhere: None)."""
         h, w = self.walls.shape
         x0, y0, x1, y1 = box or (0, 0, w, h)
+        self.changes += 1
         self._solid[y0:y1, x0:x1] = self.walls[y0:y1, x0:x1]
         for cover, (cx0, cy0, cx1, cy1) in self._covers.values():
             ox0, oy0, ox1, oy1 = max(x0, cx0), max(y0, cy0), min(x1, cx1), min(y1, cy1)

@@ -246,6 +246,12 @@ class Simulation:
         """The walls and the bodies' pixels now, HxW bool (None without the wall rule)."""
         return None if self._bodies is None else self._bodies.solid.copy()
 
+    @property
+    def blocked_changes(self) -> int:
+        """How often :attr:`blocked` has changed since construction (a body that came, went or moved
+        to other pixels, walls set): a display redraws it when this changes. 0 without the wall rule."""
+        return 0 if self._bodies is None else self._bodies.changes
+
     def set_body(self, name: str, footprint, seconds: float = 0.0) -> int:
         """Put body ``name`` at ``footprint`` or move it there.
 

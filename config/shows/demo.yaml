@@ -12,3 +12,4 @@ events:
   - {at: 9.0, pause: false}
   - {at: 10.0, reset: true}
   - {at: 10.5, set: {explosions.explosion0.enabled: true}}
+  - {at: 12.0, scene: fireworks}                  # switch scenes live; waits until the node runs it

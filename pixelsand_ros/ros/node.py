@@ -230,8 +230,6 @@ class PixelSandNode(Node):
         if self.bodies_input is not None:
             self.bodies_input.apply()
         failed = self.loop.tick(now.nanoseconds * 1e-9)
-        if self.bodies_input is not None:
-            self._follow_bodies()
         if self.sim.backend_name != self._backend_seen:    # the CPU step compiled: the state went over to it
             self._backend_seen = self.sim.backend_name
             self.get_logger().info(f"pixelsand: now on {backend_label(self.sim)} ({self.sim.backend_reason})")
@@ -255,6 +253,7 @@ class PixelSandNode(Node):
         stamp (a load or reset published during a tick, stamped when it happened, comes before
         that tick's own frame), 1 ns after it: stamps increase on every topic. A clock that goes
         back further (a bag played again under use_sim_time) is followed."""
+        self._follow_bodies()    # (those of ~/bodies and those the scene drives, where they are now)
         ns = now.nanoseconds
         if self._last_stamp - CLOCK_JUMP_NS < ns <= self._last_stamp:
             ns = self._last_stamp + 1
@@ -277,12 +276,12 @@ class PixelSandNode(Node):
 
     def _show_walls(self) -> None:
         """Draw the walls and the bodies where they stand now on ~/image from the next frame."""
-        self._bodies_shown = {name: fp.tobytes() for name, fp in self.sim.bodies.items()}
+        self._blocked_shown = self.sim.blocked_changes
         self.frames.set_walls(self.sim.blocked, self.p("wall_color"))
 
     def _follow_bodies(self) -> None:
-        """After a tick: bodies that moved (or came, or went) are drawn where they are now."""
-        if {name: fp.tobytes() for name, fp in self.sim.bodies.items()} != self._bodies_shown:
+        """After a tick: bodies that moved to other pixels (or came, or went) are drawn where they are now."""
+        if self.sim.blocked_changes != self._blocked_shown:
             self._show_walls()
 
     def _loaded(self) -> None:

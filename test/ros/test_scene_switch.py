@@ -28,9 +28,10 @@ FRAMES = 4
 RATE = 30.0
 
 
-def fresh_start(name: str, frames: int) -> np.ndarray:
+def fresh_start(name: str, frames: int, blocked: bool = False) -> np.ndarray:
     """The canvas of a fresh start of scene ``name`` after ``frames`` frames stepped by hand
-    (~/step: a frame of 1/rate s, every step of it), made with the library."""
+    (~/step: a frame of 1/rate s, every step of it), made with the library; with ``blocked``, its
+    walls and bodies' pixels instead."""
     scene = load_scene(name)
     cfg = scene.config
     with Simulation(cfg) as sim:
@@ -38,7 +39,7 @@ def fresh_start(name: str, frames: int) -> np.ndarray:
         runner = SceneRunner(scene, sim)
         for _ in range(frames):
             runner.advance(1.0 / RATE, 1.0, 16)
-        return sim.read_image()
+        return sim.blocked if blocked else sim.read_image()
 
 
 def _wait_running(c, node: str, scene: str, timeout: float = 60.0) -> dict:
@@ -77,6 +78,24 @@ def test_a_switch_between_shipped_scenes_is_a_fresh_start_of_the_new_one():
             assert frame.shape == (cfg.height, cfg.width, 4)
             assert np.array_equal(frame, fresh_start(scene, FRAMES)), f"{scene} after the switch"
         assert stats(c.received["stats"][-1][1])["errors"] == 0
+
+
+def test_the_bodies_a_scene_drives_are_drawn_where_they_are():
+    """The sandbox's rover drives through the sand: each stepped frame shows it (in wall_color)
+    where the scene has driven it by then, as a fresh start of the scene does."""
+    color = (200, 10, 20, 255)
+    with first_frame("scene:=fireworks", f"rate:={RATE}", f"wall_color:=[{', '.join(map(str, color))}]",
+                     name="driver") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/driver/stats", "stats")
+        assert c.call(SetBool, "/driver/pause", SetBool.Request(data=True)).success
+        assert set_parameter(c, "/driver", "scene", "sandbox") == (True, "")
+        _wait_running(c, "/driver", "sandbox")
+        shown = []
+        for frames in (30, 30):
+            drawn = (_stepped(c, "/driver", frames) == color).all(axis=2)
+            shown.append(drawn)
+            assert np.array_equal(drawn, fresh_start("sandbox", 30 * len(shown), blocked=True))
+        assert not np.array_equal(*shown), "the rover did not move"
 
 
 def test_a_bad_scene_is_refused_with_the_reason_a_start_gives_and_the_old_one_runs_on(tmp_path):
