@@ -288,8 +288,9 @@ class GLBackend:
     def _color(self) -> moderngl.Texture:
         return self._textures["color"]
 
-    def _run(self, pass_: Pass) -> None:
-        pass_.program.run(*self._groups)
+    def _run(self, pass_: Pass, groups: tuple[int, int] | None = None) -> None:
+        """Dispatch a pass over the canvas (or over ``groups`` work groups) and wait for its writes."""
+        pass_.program.run(*(groups or self._groups))
         self.ctx.memory_barrier()
 
     # -- state in and out ----------------------------------------------------
@@ -418,8 +419,7 @@ class GLBackend:
         self._set("delete_map", "u_scan_order", self.pingpong.last_scan)
         self._set("delete_map", "u_origin", (x0, y0))
         pass_.bind(intent=self._intent(1), src=self._delete_map)
-        pass_.program.run(-(-(x1 - x0) // LOCAL_SIZE[0]), -(-(y1 - y0) // LOCAL_SIZE[1]))   # (the box only)
-        self.ctx.memory_barrier()
+        self._run(pass_, (-(-(x1 - x0) // LOCAL_SIZE[0]), -(-(y1 - y0) // LOCAL_SIZE[1])))   # (the box only)
         return self._read(self._delete_map, np.uint8, 1, box)[..., 0].copy()
 
     def _export(self, kind: str) -> moderngl.Texture:
