@@ -110,6 +110,21 @@ class Handover:
         self.backend = compilation.backend
         self.compiled_after = compilation.seconds
 
+    def rebuild(self, config: SimConfig, prepared: Preparation | None = None) -> None:
+        """Go on on a backend built for ``config`` (the one ``prepared`` made ready, else one of the
+        kind that runs, made now) from the state the running one reached, bit for bit. A compile
+        under way was for the old configuration: one for the new one takes its place."""
+        if prepared is not None:
+            self.choice, self.running, backend = prepared.take()
+        else:
+            backend = backends.make(config, self.running)
+        backend.import_state(self.backend.export_state())
+        self.backend.close()
+        self.backend = backend
+        if self.compilation is not None:
+            self.compilation.cancel()
+            self.compilation = backends.compile_in_background(config) if self.running != self.choice else None
+
     def close(self) -> None:
         """Cancel a compile under way and release the backend."""
         if self.compilation is not None:

@@ -102,6 +102,8 @@ class Scene:
     #: an image whose opaque pixels are walls (a PNG path or builtin:NAME; config.walls is then on)
     walls: str | None = None
     bodies: tuple["SceneBody", ...] = field(default=())
+    #: its forces by name, in the order of ``config.forces`` (one each)
+    named_forces: tuple["SceneForce", ...] = field(default=())
 
     def initial_image(self) -> np.ndarray:
         return resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
@@ -114,6 +116,15 @@ class Scene:
 
     def with_config(self, **changes) -> "Scene":
         return replace(self, config=replace(self.config, **changes))
+
+
+@dataclass(frozen=True)
+class SceneForce:
+    """A scene's force by name: the scene-file entry it is read from (``parse_force`` reads it),
+    its file paths as the scene reads them."""
+
+    name: str
+    entry: dict = field(hash=False)
 
 
 # -- the schema -------------------------------------------------------------------
@@ -162,7 +173,8 @@ FOLLOW_STALE_S = 1.0
 #: firings of one timed explosion in one stretch of steps at most; more (a long frame) are dropped
 MAX_FIRINGS_PER_FRAME = 8
 #: keys every force entry takes; each kind adds its own (its class's SCENE_KEYS)
-FORCE_COMMON_KEYS = {"kind": "string", "region": "mapping", "start": "number", "duration": "number"}
+FORCE_COMMON_KEYS = {"name": "string", "enabled": "bool", "kind": "string", "region": "mapping", "start": "number",
+                     "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
 _EMITTER = {"name": "string", "rect": "list", "rate": "number", "colors": "list", "speed": "pair",
             "start": "number", "stop": "number", "enabled": "bool", "follow": "string"}
@@ -212,7 +224,8 @@ def parse_scene(data: Any, source: str) -> Scene:
         bodies = _bodies(data.get("driven_bodies", []))
         explosions = _named("explosions", [parse_explosion(i, e) for i, e in enumerate(data.get("explosions", []))])
         emitters = _named("emitters", [parse_emitter(i, e) for i, e in enumerate(data.get("emitters", []))])
-        forces = tuple(_force(i, f) for i, f in enumerate(data.get("forces", [])))
+        forces = tuple(parse_force(i, f) for i, f in enumerate(data.get("forces", [])))
+        named_forces = _named("forces", [SceneForce(f.get("name", ""), dict(f)) for f in data.get("forces", [])])
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
     fields = {name: value for name, path in CONFIG_KEYS.items() if (value := _at(data, path)) is not None}
@@ -225,7 +238,8 @@ def parse_scene(data: Any, source: str) -> Scene:
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
-                 explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies)
+                 explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies,
+                 named_forces=named_forces)
 
 
 def check_with_config(cfg: SimConfig, emitters, explosions) -> None:
@@ -268,7 +282,10 @@ def _at(data: dict, path: tuple[str, ...]) -> Any:
     return data
 
 
-def _force(i: int, f: Any) -> Any:
+def parse_force(i: int, f: Any) -> Any:
+    """The force of scene-file entry ``forces[i]``; SceneError saying where and what is accepted.
+    One with ``enabled: false`` is built in all the same (so it can be enabled while it runs) but
+    never acts."""
     where = f"forces[{i}]"
     _check_kind(where, f, "mapping")
     kind = f.get("kind")
@@ -288,9 +305,10 @@ def _force(i: int, f: Any) -> Any:
         reg = Region(tuple(region.get("rect", (0.0, 0.0, 1.0, 1.0))), tuple(region.get("rate", (0.0,) * 4)))
         life = {"region": reg, "start": check_finite(f"{kind} start", f.get("start", 0.0)),
                 "duration": None if f.get("duration") is None else check_finite(f"{kind} duration", f["duration"])}
-        return cls.from_scene(f, life)
+        force = cls.from_scene(f, life)
     except (ValueError, TypeError) as exc:
         raise SceneError(f"{where}: {exc}") from None
+    return force if f.get("enabled", True) else replace(force, start=MAX_SCENE_TIME, duration=0.0)
 
 
 @dataclass(frozen=True)
@@ -438,7 +456,9 @@ def load_scene_file(path: str | Path) -> Scene:
         scene = replace(scene, image=os.path.join(folder, scene.image))
     if scene.walls is not None and not scene.walls.startswith("builtin:"):
         scene = replace(scene, walls=os.path.join(folder, scene.walls))
-    scene = scene.with_config(forces=tuple(f.relative_to(folder) for f in scene.config.forces))
+    forces = tuple(f.relative_to(folder) for f in scene.config.forces)
+    scene = replace(scene.with_config(forces=forces), named_forces=tuple(   # (an entry read again reads the same files)
+        replace(named, entry={**named.entry, **force.files()}) for named, force in zip(scene.named_forces, forces)))
     _check_files(scene, shown_path(path))
     return scene
 

@@ -19,6 +19,7 @@ from .bodies import MAX_BODIES, Bodies, check_polygon
 from .backends import Explosion
 from .backends.gl.context import GLUnavailableError  # (without making a context)
 from .config import SimConfig, settings
+from .forces import same_build
 from .handover import Handover, Preparation
 from .model import speed_color
 from .timeline import Timeline
@@ -164,6 +165,37 @@ class Simulation:
 
     def set_bounce(self, factor: float) -> None:
         self.configure(bounce=factor)
+
+    def set_forces(self, forces: Sequence, prepared: Preparation | None = None) -> None:
+        """Change the forces' settings while running: the same kinds in the same order (a scene's
+        named forces, retuned). Where the backend built for the old ones runs the new ones as well
+        (:meth:`builds_anew` False: only their per-step records differ) that is all; otherwise
+        the backend is built anew and takes the state over, bit for bit (``prepared``: a
+        Preparation of the configuration with these forces, made while this one ran; without
+        it the new backend is made now, which for a CPU step not cached yet means compiling).
+        ValueError, and nothing changes, for forces that are not such a change."""
+        config = self._forces_changed(forces)
+        if prepared is not None and prepared.config.forces != config.forces:
+            raise ValueError("prepared was made for other forces")
+        if prepared is not None or self.builds_anew(config.forces):
+            self._handover.rebuild(config, prepared)
+        self._config = config
+        self._timeline.set_forces(config)
+
+    def builds_anew(self, forces: Sequence) -> bool:
+        """Whether :meth:`set_forces` with these forces builds the backend anew (other GLSL
+        defines, a compiled CPU step of another variant or other static field layers)."""
+        config = self._forces_changed(forces)
+        return not same_build(self._config.forces, config.forces, self.width, self.height, self._config.seed)
+
+    def _forces_changed(self, forces: Sequence) -> SimConfig:
+        forces = tuple(forces) if isinstance(forces, (list, tuple)) else forces
+        config = replace(self._config, forces=forces)    # (SimConfig checks them)
+        kinds = [f.kind for f in self._config.forces]
+        if [f.kind for f in config.forces] != kinds:
+            raise ValueError(f"set_forces takes forces of the kinds the simulation has, in its order ({kinds}); "
+                             f"got {[f.kind for f in config.forces]}: another set of forces is another simulation")
+        return config
 
     def prepare(self) -> None:
         """Compile now what the first steps, explosions and stamps would compile on first use (GL

@@ -29,6 +29,10 @@ class Timeline:
         self.pending: list[Explosion] = []      # explosions for the next step
         self._families = active_families(config.forces)
 
+    def set_forces(self, config: SimConfig) -> None:
+        """The configuration's forces changed (their kinds and order kept): records from them now on."""
+        self._families = active_families(config.forces)
+
     def restart(self) -> None:
         """After a load: no explosion queued, no carry (the step count goes on)."""
         self.pending.clear()

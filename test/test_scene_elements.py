@@ -135,3 +135,58 @@ def test_an_emitter_following_a_moving_pose_keeps_its_rate_and_places_inside_the
         assert speed == pytest.approx((100 - 150 * s, 150 * c))
     assert [t < at <= t + 1 / 30 + 1e-9 for (t, _), at in zip(blasts, (0.5, 1.5, 2.5))] == [True] * 3
     assert all(x == pytest.approx(40 + 100 * t, abs=1e-6) for t, (x, _) in blasts[:3])
+
+
+FORCES = ("canvas: {width: 48, height: 40}\nimage: builtin:pour\nseed: 2\n"
+          "forces:\n  - {name: wind, kind: accelerate, vector: [90, 0], region: {rect: [0.0, 0.0, 0.5, 1.0]}}\n"
+          "  - {kind: vortex, strength: 200, center: [0.5, 0.5], radius: 0.3}\n")
+
+
+@pytest.fixture
+def forced(tmp_path):
+    (tmp_path / "f.yaml").write_text(FORCES)
+    return load_scene_file(tmp_path / "f.yaml").with_config(backend="numpy")
+
+
+def _run_forces(scene, frames: int) -> bytes:
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        for _ in range(frames):
+            runner.advance(1 / 30)
+        return sim.read_image().tobytes()
+
+
+def test_forces_are_named_and_each_field_is_a_parameter(forced):
+    params = scene_elements.parameters(forced)
+    assert [f.name for f in forced.named_forces] == ["wind", "force1"]
+    assert params["forces.wind.vector"][1] == [90.0, 0.0] and params["forces.wind.region"][1] == [0.0, 0.0, 0.5, 1.0]
+    assert params["forces.force1.radius"][1] == 0.3 and params["forces.force1.enabled"][1] is True
+    assert "forces.wind.angle" not in params     # (a vector is given: no angle to set)
+    changed = scene_elements.with_parameter(forced, "forces.force1.strength", 50.0)
+    assert changed.config.forces[1].strength == 50.0 and changed.config.forces[0] == forced.config.forces[0]
+    assert scene_elements.parameters(changed)["forces.force1.strength"][1] == 50.0
+    for name, value, says in (("forces.force1.radius", -1.0, "radius"), ("forces.gust.strength", 1.0, "no force 'gust'"),
+                              ("forces.wind.radius", 1.0, "accelerate force has no 'radius'"),
+                              ("forces.wind.region", [0.5, 0.0, 0.5, 1.0], "x0 < x1")):
+        with pytest.raises(ValueError, match=says):
+            scene_elements.with_parameter(forced, name, value)
+
+
+def test_a_disabled_force_is_built_in_but_never_acts(forced, tmp_path):
+    off = scene_elements.with_parameter(forced, "forces.wind.enabled", False)
+    assert [f.kind for f in off.config.forces] == ["accelerate", "vortex"]
+    (tmp_path / "none.yaml").write_text(FORCES.replace("  - {name: wind, kind: accelerate, vector: [90, 0], "
+                                                       "region: {rect: [0.0, 0.0, 0.5, 1.0]}}\n", ""))
+    without = load_scene_file(tmp_path / "none.yaml").with_config(backend="numpy")
+    assert _run_forces(off, 20) == _run_forces(without, 20) != _run_forces(forced, 20)
+    on = scene_elements.with_parameter(off, "forces.wind.enabled", True)
+    assert on.config.forces == forced.config.forces
+
+
+def test_force_names_are_names_and_unique(tmp_path):
+    for entry, says in (("{name: a, kind: pin}\n  - {name: a, kind: pin}", "forces\\[1\\].name"),
+                        ("{name: 1x, kind: pin}", "letters, digits")):
+        (tmp_path / "bad.yaml").write_text(f"canvas: {{width: 16, height: 16}}\nforces:\n  - {entry}\n")
+        with pytest.raises(SceneError, match=says):
+            load_scene_file(tmp_path / "bad.yaml")

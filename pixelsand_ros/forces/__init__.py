@@ -16,6 +16,8 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+import numpy as np
+
 from ..validate import shown
 from .base import NO_REGION, PHASES, Family, Region, StepClock, Timed
 from .collect import nearest_target
@@ -50,6 +52,21 @@ def active_families(forces) -> list[tuple[Family, list]]:
     return [(family, members) for family in FAMILIES if (members := family.members(forces))]
 
 
+def same_build(old, new, width: int, height: int, seed: int) -> bool:
+    """Whether a backend built for forces ``old`` runs forces ``new`` as one built for them would:
+    the same kinds in the same order, the same GLSL defines and coin, the same static field
+    layers; then only their per-step records differ (the simulation makes those each step)."""
+    if [f.kind for f in old] != [f.kind for f in new]:
+        return False
+    for (family, a), (_, b) in zip(active_families(old), active_families(new)):
+        if family.defines(a) != family.defines(b) or family.uses_coin(a) != family.uses_coin(b):
+            return False
+        if family.layered and any(not np.array_equal(x, y) for x, y in zip(
+                family.field_layers(a, width, height, seed), family.field_layers(b, width, height, seed))):
+            return False
+    return True
+
+
 def limits() -> str:
     """How many forces of each kind (and family) a configuration may hold, in words."""
     parts = [f"{kind} up to {cls.MAX_COUNT}" for kind, cls in KINDS.items()]
@@ -72,5 +89,5 @@ def check_forces(forces) -> None:
 
 
 __all__ = ["Family", "FAMILIES", "KINDS", "NO_REGION", "PHASES", "Region", "StepClock", "Timed",
-           "active_families", "check_forces", "field_ticks", "gradient_noise", "limits", "nearest_target",
+           "active_families", "check_forces", "field_ticks", "same_build", "gradient_noise", "limits", "nearest_target",
            *(cls.__name__ for cls in KINDS.values())]

@@ -44,6 +44,7 @@ from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
 from ..scenes import load_scene
 from .. import scene_elements
+from ..handover import Preparation
 from ..scenes import Scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
@@ -73,7 +74,7 @@ COUNTERS = ("frames", "idle_frames", "readback_image", "readback_speed", "readba
             "ticks_cut", "compressed_frames", "compressed_skipped", "compressed_bytes", "images_loaded",
             "images_replaced", "ticks_while_loading", "imu_received", "walls_received", "walls_applied",
             "walls_replaced", "footprints_received", "footprints_replaced", "bodies_timed_out", "poses_received",
-            "scene_changes", *LOST.values())
+            "scene_changes", "forces_rebuilt", *LOST.values())
 _ROS_TYPES = {"double": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
               "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "double[]": ParameterType.PARAMETER_DOUBLE_ARRAY, "string[]": ParameterType.PARAMETER_STRING_ARRAY,
@@ -106,8 +107,8 @@ class Figures:
     """What the reporter reads of the running node (reporting.Source)."""
 
     def __init__(self, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int],
-                 scenes: Callable[[], tuple[str, str]]) -> None:
-        self.loop, self.frames, self.counters, self.scenes = loop, frames, counters, scenes
+                 scenes: Callable[[], tuple[str, str]], retuning: Callable[[], bool]) -> None:
+        self.loop, self.frames, self.counters, self.scenes, self.retuning = loop, frames, counters, scenes, retuning
 
     @property
     def sim(self) -> Simulation:
@@ -152,7 +153,8 @@ class Figures:
     def figures(self) -> dict[str, Any]:
         gravity = self.sim.config.gravity
         running, next_scene = self.scenes()
-        return {"scene": running, "scene_next": next_scene, **self.counters, "threads": self.sim.threads,
+        return {"scene": running, "scene_next": next_scene, "forces_pending": int(self.retuning()),
+                **self.counters, "threads": self.sim.threads,
                 "compiling": int(self.sim.compiling),
                 "gravity_x": gravity[0], "gravity_y": gravity[1], **self.loop.values()}
 
@@ -179,6 +181,7 @@ class PixelSandNode(Node):
         self._switch: SceneSwitch | None = None    # the scene being made ready to run next
         self._planned: SceneSwitch | None = None   # the one a parameter request checked, for its apply
         self._switching = False    # the node sets the scene's parameters itself: no callback checks them
+        self._retuning: tuple[tuple, Preparation] | None = None    # forces waiting for a backend built for them
         self._declare_parameters()
         scene_image = self.scene.image
         self.sim = self._make_simulation()
@@ -203,7 +206,8 @@ class PixelSandNode(Node):
             if self.p("bodies") else None
         self.followers = Followers(self, self.loop, self.refusals, self.counters, self.world)
         self._show_walls()
-        self.reporter = Reporter(self, Figures(self.loop, self.frames, self.counters, self._scenes), self.p)
+        self.reporter = Reporter(self, Figures(self.loop, self.frames, self.counters, self._scenes,
+                                                      lambda: self._retuning is not None), self.p)
         self._backend_seen = self.sim.backend_name
         self.timer = None
         self._make_timer()
@@ -224,6 +228,8 @@ class PixelSandNode(Node):
         now = self.get_clock().now()
         if self._switch is not None and self._switch.ready():
             self._take_switch()
+        if self._retuning is not None:
+            self._take_retuned()
         self.inputs.before_tick()
         if self.walls_input is not None:
             self.walls_input.apply()
@@ -486,9 +492,34 @@ class PixelSandNode(Node):
             elif name in self.elements:    # (the scene with the request's changes: _validate_parameters)
                 self.loop.runner.scene = self._next_scene
                 self.followers.update()
+                self._retune_forces(self._next_scene.config.forces)
             elif name == "image" and value != self.loop.image_spec:    # (decoded by _validate_parameters)
                 spec, image = self._decoded
                 self.loop.loader.submit(f"image:{spec}", lambda image=image: image)
+
+    def _retune_forces(self, forces: tuple) -> None:
+        """Give the simulation the scene's forces as they are set now: at once where its backend
+        runs them as built, else once a backend built for them is ready (compiled in the
+        background where need be; the old forces act until then)."""
+        if self._retuning is not None:
+            self._retuning[1].cancel()
+            self._retuning = None
+        if forces == self.sim.config.forces:
+            return
+        if not self.sim.builds_anew(forces):
+            self.sim.set_forces(forces)
+        else:
+            self._retuning = (forces, Preparation(replace(self.sim.config, forces=forces)))
+            self.get_logger().info("pixelsand: the forces set need a backend built anew: the ones before act until "
+                                   "it is ready")
+
+    def _take_retuned(self) -> None:
+        """Between two ticks: the forces waiting for their backend go over to it once it is ready."""
+        forces, prepared = self._retuning
+        if prepared.done():
+            self._retuning = None
+            self.sim.set_forces(forces, prepared)
+            self.counters["forces_rebuilt"] += 1
 
     # -- scene switches ----------------------------------------------------------------
     def _scenes(self) -> tuple[str, str]:
@@ -527,6 +558,9 @@ class PixelSandNode(Node):
         """Between two ticks: go on with the scene made ready, on its own simulation; the walls of
         ~/walls and the bodies stand on it as they stood on the old one."""
         switch, self._switch = self._switch, None
+        if self._retuning is not None:    # (forces of the old scene)
+            self._retuning[1].cancel()
+            self._retuning = None
         try:
             sim = switch.simulation()
         except (ValueError, GLUnavailableError) as exc:
@@ -573,6 +607,8 @@ class PixelSandNode(Node):
         for switch in (self._switch, self._planned):
             if switch is not None:
                 switch.cancel()
+        if self._retuning is not None:
+            self._retuning[1].cancel()
         for part in ("frames", "loop", "walls_input"):
             if getattr(self, part, None) is not None:
                 getattr(self, part).close()

@@ -31,10 +31,12 @@ def _prose(docstring: str) -> str:
 def force_reference() -> str:
     """Every force kind in the order the step runs them: what it does (its docstring) and its keys."""
     parts = [f"Keys every force takes: {', '.join(f'`{k}`' for k in FORCE_COMMON_KEYS if k != 'kind')} "
-             "(a rectangle in fractions of the canvas whose edges may move at `rate` per second, clamped "
-             "to the canvas; from `start` for `duration` simulated seconds: absent, forever; 0, one "
-             "step). Within a step the forces run phase by phase (set, multiply, then gravity, add, then "
-             "hold), each phase in the order listed here."]
+             "(`name`: unique among the scene's forces, unnamed ones are `force0`, `force1`, … by place, the "
+             "node's parameters `forces.NAME.FIELD`; `enabled: false`: built in, so it can be switched on "
+             "while running, but it never acts; `region`: a rectangle in fractions of the canvas whose edges "
+             "may move at `rate` per second, clamped to the canvas; from `start` for `duration` simulated "
+             "seconds: absent, forever; 0, one step). Within a step the forces run phase by phase (set, "
+             "multiply, then gravity, add, then hold), each phase in the order listed here."]
     for family in FAMILIES:
         for cls in family.kinds:
             keys = ", ".join(f"`{key}` ({_TYPE_WORDS.get(kind, kind)})" for key, kind in cls.SCENE_KEYS.items())

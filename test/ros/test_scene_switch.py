@@ -221,3 +221,48 @@ def test_the_walls_of_the_map_and_the_bodies_stand_on_the_new_canvas(tmp_path):
         c.close()
         status, _, out = stop_node(proc)
         assert status == 0, out
+
+
+
+def _fresh_retuned(name: str, before: int, forces: tuple, after: int) -> np.ndarray:
+    """fresh_start for ``before`` frames, then ``after`` more with the scene's forces set to ``forces``."""
+    scene = load_scene(name)
+    cfg = scene.config
+    with Simulation(cfg) as sim:
+        sim.load_image(resolve_image(scene.image, cfg.width, cfg.height, cfg.seed, 8192 * 8192))
+        runner = SceneRunner(scene, sim)
+        for frame in range(before + after):
+            if frame == before:
+                sim.set_forces(forces)
+            runner.advance(1.0 / RATE, 1.0, 16)
+        return sim.read_image()
+
+
+def test_a_scenes_forces_are_parameters_by_name_set_live():
+    """forces.NAME.FIELD: listed with the scene's forces, refused with the scene file's reason, set
+    live (one that changes what the backend is built with waits for a backend built for it, the
+    old forces acting until then), and set back before a step, as if never changed."""
+    from pixelsand_ros import scene_elements
+    with first_frame("scene:=fireworks", f"rate:={RATE}", name="forceful") as (_, c, _):
+        c.subscribe(DiagnosticStatus, "/forceful/stats", "stats")
+        assert c.call(SetBool, "/forceful/pause", SetBool.Request(data=True)).success
+        assert set_parameter(c, "/forceful", "scene", "colorsort") == (True, "")
+        _wait_running(c, "/forceful", "colorsort")
+        names = set(c.call(ListParameters, "/forceful/list_parameters", ListParameters.Request()).result.names)
+        assert {"forces.force0.strength", "forces.force0.jitter", "forces.force0.enabled",
+                "forces.force0.region"} <= names
+        ok, reason = set_parameter(c, "/forceful", "forces.force0.jitter", -1.0)
+        assert not ok and "jitter must be in [0, 10]" in reason, reason
+        assert set_parameter(c, "/forceful", "forces.force0.strength", 5.0) == (True, "")
+        assert set_parameter(c, "/forceful", "forces.force0.strength", 60.0) == (True, "")   # back: unchanged
+        assert np.array_equal(_stepped(c, "/forceful", 2), fresh_start("colorsort", 2))
+        assert set_parameter(c, "/forceful", "forces.force0.jitter", 0.0) == (True, "")     # another build
+        assert set_parameter(c, "/forceful", "forces.force0.strength", 90) == (True, "")    # (an integer: taken)
+        c.wait_for(lambda: c.received["stats"] and stats(c.received["stats"][-1][1])["forces_rebuilt"] == 1, 300,
+                   "the backend built for the new forces")
+        assert stats(c.received["stats"][-1][1])["forces_pending"] == 0
+        frame = _stepped(c, "/forceful", 3)
+    scene = load_scene("colorsort")
+    for name, value in (("forces.force0.jitter", 0.0), ("forces.force0.strength", 90.0)):
+        scene = scene_elements.with_parameter(scene, name, value)
+    assert np.array_equal(frame, _fresh_retuned("colorsort", 2, scene.config.forces, 3))
