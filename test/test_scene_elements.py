@@ -17,10 +17,15 @@ SCENE = ("canvas: {width: 64, height: 48}\nimage: builtin:empty\nseed: 3\n"
          "explosions:\n  - {name: boom, at: 0.5, x: 0.5, y: 0.9, strength: 600, radius: 0.2, every: 0.5}\n")
 
 
+def _loaded(folder, text: str, name: str = "s.yaml"):
+    """The scene of ``text``, read from a file, on the numpy reference."""
+    (folder / name).write_text(text)
+    return load_scene_file(folder / name).with_config(backend="numpy")
+
+
 @pytest.fixture
 def scene(tmp_path):
-    (tmp_path / "s.yaml").write_text(SCENE)
-    return load_scene_file(tmp_path / "s.yaml").with_config(backend="numpy")
+    return _loaded(tmp_path, SCENE)
 
 
 def _run(scene, frames: int, change=None) -> tuple[bytes, int, int]:
@@ -144,17 +149,7 @@ FORCES = ("canvas: {width: 48, height: 40}\nimage: builtin:pour\nseed: 2\n"
 
 @pytest.fixture
 def forced(tmp_path):
-    (tmp_path / "f.yaml").write_text(FORCES)
-    return load_scene_file(tmp_path / "f.yaml").with_config(backend="numpy")
-
-
-def _run_forces(scene, frames: int) -> bytes:
-    with Simulation(scene.config) as sim:
-        sim.load_image(scene.initial_image())
-        runner = SceneRunner(scene, sim)
-        for _ in range(frames):
-            runner.advance(1 / 30)
-        return sim.read_image().tobytes()
+    return _loaded(tmp_path, FORCES)
 
 
 def test_forces_are_named_and_each_field_is_a_parameter(forced):
@@ -176,10 +171,9 @@ def test_forces_are_named_and_each_field_is_a_parameter(forced):
 def test_a_disabled_force_is_built_in_but_never_acts(forced, tmp_path):
     off = scene_elements.with_parameter(forced, "forces.wind.enabled", False)
     assert [f.kind for f in off.config.forces] == ["accelerate", "vortex"]
-    (tmp_path / "none.yaml").write_text(FORCES.replace("  - {name: wind, kind: accelerate, vector: [90, 0], "
-                                                       "region: {rect: [0.0, 0.0, 0.5, 1.0]}}\n", ""))
-    without = load_scene_file(tmp_path / "none.yaml").with_config(backend="numpy")
-    assert _run_forces(off, 20) == _run_forces(without, 20) != _run_forces(forced, 20)
+    without = _loaded(tmp_path, FORCES.replace("  - {name: wind, kind: accelerate, vector: [90, 0], "
+                                               "region: {rect: [0.0, 0.0, 0.5, 1.0]}}\n", ""), "none.yaml")
+    assert _run(off, 20)[0] == _run(without, 20)[0] != _run(forced, 20)[0]
     on = scene_elements.with_parameter(off, "forces.wind.enabled", True)
     assert on.config.forces == forced.config.forces
 
