@@ -18,13 +18,13 @@ from ..scenes import Scene
 from ..simulation import Simulation
 
 
-#: the nice value of the thread that makes a switch (and of those it starts): below the frames'
+#: the nice value of the thread that decodes and loads a switch's scene: below the frames'
 SWITCH_NICE = 10
 
 
 def _lower_priority() -> None:
     """Let this thread have the CPU only where the frames leave it (Linux: each thread has its own
-    nice value, and the threads it starts take it over); elsewhere it runs as it is."""
+    nice value, and the threads and processes it starts take it over); elsewhere it runs as it is."""
     try:
         os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), SWITCH_NICE)
     except (AttributeError, OSError):
@@ -68,10 +68,12 @@ class SceneSwitch:
         return not self._thread.is_alive()
 
     def _make(self, decode: Callable[[], np.ndarray]) -> None:
-        _lower_priority()
         try:
-            self.initial = decode()
+            # (first: its compile's child takes this thread's priority, and starved below a running
+            # scene on GL a cold compile took 329 s instead of some 40)
             self._preparation = Preparation(self.scene.config)    # (ValueError where it would not fit)
+            _lower_priority()
+            self.initial = decode()
             if self._cancelled:    # (cancel came before there was a compile to stop)
                 self._preparation.cancel()
             elif self._preparation.choice.name != "gl":    # (a GL context belongs to the taker's thread)
