@@ -301,10 +301,7 @@ class PixelSandNode(Node):
 
     # -- parameters ------------------------------------------------------------
     def p(self, name: str) -> Any:
-        try:
-            return self.get_parameter(name).value
-        except ParameterUninitializedException:    # (a list declared by its type, given no value: _declare)
-            return []
+        return self.get_parameter(name).value
 
     def _declare_parameters(self) -> None:
         # `-p rate:=30` arrives as an integer; take it as the double it means
@@ -360,10 +357,13 @@ class PixelSandNode(Node):
 
     def _declare(self, name: str, value: Any) -> None:
         """Declare a parameter at its default. An empty list says nothing of its items' type (rclpy
-        would take it for bytes): such a parameter is declared by its type, and is [] (:meth:`p`)
-        unless the command line gives it a value."""
+        would take it for bytes): such a parameter is declared by its type and, unless the command
+        line gave it a value, then given the empty list of that type (a parameter with no value
+        would fail every get_parameters request that names it, `ros2 param dump`'s included)."""
         if value == [] and PARAMS[name].type == "string[]":
-            self.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor(PARAMS[name]))
+            declared = self.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor(PARAMS[name]))
+            if declared.type_ == Parameter.Type.NOT_SET:
+                self._set_by_node([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
         else:
             self.declare_parameter(name, value, descriptor(PARAMS[name]))
 

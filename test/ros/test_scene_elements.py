@@ -98,3 +98,35 @@ def test_an_emitter_follows_a_pose_topic_set_live(scene_file):
         pose.header.frame_id = "odom"
         pub.publish(pose)
         c.wait_for(lambda: stats(c.received["stats"][-1][1])["refused"] >= 1, 10, "the pose in odom refused")
+
+
+def test_a_dump_of_the_parameters_restores_the_elements_at_a_new_start(scene_file, tmp_path):
+    """What `ros2 param dump` writes (every parameter, dotted names nested) given to a new start
+    with --params-file gives it the same element values, forces' too."""
+    import yaml
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+    forced = tmp_path / "forced.yaml"
+    forced.write_text(SCENE + "forces:\n  - {name: wind, kind: accelerate, vector: [40, 0]}\n")
+    changes = {"emitters.pour.rate": 123.0, "explosions.boom.enabled": False, "forces.wind.vector": [0.0, -80.0],
+               "forces.wind.region": [0.0, 0.0, 0.5, 0.5]}
+    with first_frame(f"scene:={forced}", name="dumped") as (_, c, _):
+        for name, value in changes.items():
+            assert set_parameter(c, "/dumped", name, value) == (True, ""), name
+        names = list(c.call(ListParameters, "/dumped/list_parameters", ListParameters.Request()).result.names)
+        values = c.call(GetParameters, "/dumped/get_parameters", GetParameters.Request(names=names)).values
+        assert len(values) == len(names)    # (one parameter with no value failed them all: bodies did)
+    tree: dict = {}
+    for name, value in zip(names, values):    # (as ros2 param dump nests them)
+        *path, leaf = name.split(".")
+        node = tree
+        for part in path:
+            node = node.setdefault(part, {})
+        value = parameter_value_to_python(value)
+        node[leaf] = list(value) if not isinstance(value, (str, bool, int, float)) else value
+    dump = tmp_path / "dump.yaml"
+    dump.write_text(yaml.safe_dump({"/restored": {"ros__parameters": tree}}))
+    with first_frame(name="restored", extra_args=("--params-file", str(dump))) as (_, c, _):
+        for name, value in changes.items():
+            got = get_parameter(c, "/restored", name)
+            assert (list(got) if isinstance(value, list) else got) == value, name
