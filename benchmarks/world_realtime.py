@@ -67,7 +67,7 @@ def in_world(client: Client, seconds: float) -> dict:
     client.wait_for(lambda: client.received["stats"] and stats(client.received["stats"][-1][1])["walls_applied"] >= 1,
                     60, "the map applied")
     client.received["stats"].clear()
-    t, clock = 0.0, client.node.get_clock()
+    clock = client.node.get_clock()
     timer_state = {"t": 0.0}
 
     def drive():
