@@ -21,10 +21,17 @@ class Preparation:
 
     def __init__(self, config: SimConfig) -> None:
         self.config = config
-        self.choice = backends.choose(config)
-        backends.check_memory(config, [self.choice])
+        self.choice = self.check_room(config)
         self.compilation = (backends.compile_in_background(config, in_child=not backends.compiled_ready(config))
                             if self.choice.name == "cpu" else None)
+
+    @staticmethod
+    def check_room(config: SimConfig) -> backends.Choice:
+        """The backend a Preparation of ``config`` makes, or ValueError where it would not fit in
+        memory beside what runs now (what the constructor checks first)."""
+        choice = backends.choose(config)
+        backends.check_memory(config, [choice])
+        return choice
 
     def done(self) -> bool:
         """Whether :meth:`take` would wait for nothing (but, for GL, the making of the backend)."""

@@ -453,6 +453,14 @@ class PixelSandNode(Node):
             except ValueError as exc:    # (an element's reason names it already)
                 return SetParametersResult(successful=False, reason=str(exc) if param.name in self.elements
                                            else f"{param.name}: {exc}")
+        forces = scene.config.forces
+        pending = None if self._retuning is None else self._retuning[0]
+        self._next_builds_anew = forces not in (self.sim.config.forces, pending) and self.sim.builds_anew(forces)
+        if self._next_builds_anew:    # (a second backend of this canvas, for a moment)
+            try:
+                Preparation.check_room(replace(self.sim.config, forces=forces))
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=f"forces: {exc}")
         for param in params:    # (last: it starts work, which nothing after it may refuse)
             if param.name == "scene":
                 try:
@@ -492,21 +500,24 @@ class PixelSandNode(Node):
             elif name in self.elements:    # (the scene with the request's changes: _validate_parameters)
                 self.loop.runner.scene = self._next_scene
                 self.followers.update()
-                self._retune_forces(self._next_scene.config.forces)
+                self._retune_forces(self._next_scene.config.forces, self._next_builds_anew)
             elif name == "image" and value != self.loop.image_spec:    # (decoded by _validate_parameters)
                 spec, image = self._decoded
                 self.loop.loader.submit(f"image:{spec}", lambda image=image: image)
 
-    def _retune_forces(self, forces: tuple) -> None:
+    def _retune_forces(self, forces: tuple, builds_anew: bool) -> None:
         """Give the simulation the scene's forces as they are set now: at once where its backend
-        runs them as built, else once a backend built for them is ready (compiled in the
-        background where need be; the old forces act until then)."""
+        runs them as built, else (``builds_anew``, as the request's check found) once a backend
+        built for them is ready (compiled in the background where need be; the old forces act
+        until then)."""
         if self._retuning is not None:
+            if self._retuning[0] == forces:    # (already on its way: another element was set)
+                return
             self._retuning[1].cancel()
             self._retuning = None
         if forces == self.sim.config.forces:
             return
-        if not self.sim.builds_anew(forces):
+        if not builds_anew:
             self.sim.set_forces(forces)
         else:
             self._retuning = (forces, Preparation(replace(self.sim.config, forces=forces)))

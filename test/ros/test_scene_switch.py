@@ -120,6 +120,29 @@ def test_a_bad_scene_is_refused_with_the_reason_a_start_gives_and_the_old_one_ru
         assert figures["scene_changes"] == 0 and figures["errors"] == 0
 
 
+def test_a_scene_whose_image_will_not_decode_is_refused_when_it_would_be_taken(tmp_path):
+    """A truncated PNG passes the header check before the reply; its decode on the making thread
+    fails, and then the switch is refused with the reason (counted), `scene` goes back to the scene
+    that runs, and that one runs on."""
+    import io
+    from PIL import Image
+    buf = io.BytesIO()
+    Image.fromarray(np.random.default_rng(1).integers(0, 255, (40, 60, 4), np.uint8)).save(buf, "PNG")
+    (tmp_path / "broken.png").write_bytes(buf.getvalue()[:len(buf.getvalue()) // 2])
+    (tmp_path / "broken.yaml").write_text("canvas: {width: 64, height: 48}\nimage: broken.png\n")
+    with first_frame("scene:=fireworks", name="broken") as (_, c, first):
+        c.subscribe(DiagnosticStatus, "/broken/stats", "stats")
+        refused = _wait_running(c, "/broken", "fireworks")["refused"]
+        assert set_parameter(c, "/broken", "scene", str(tmp_path / "broken.yaml")) == (True, "")
+        c.wait_for(lambda: stats(c.received["stats"][-1][1])["refused"] > refused, 30, "the refusal")
+        figures = _wait_running(c, "/broken", "fireworks")
+        assert figures["scene_changes"] == 0 and figures["errors"] == 0
+        assert get_parameter(c, "/broken", "scene") == "fireworks"
+        c.received["image"].clear()
+        c.wait_for(lambda: len(c.received["image"]) >= 3, 10, "frames of the old scene")
+        assert (c.received["image"][-1][1].width, c.received["image"][-1][1].height) == (first.width, first.height)
+
+
 def test_the_parameters_follow_the_scene_and_the_command_line_stays(tmp_path):
     """A switch sets what the new scene gives (its canvas, its settings, its elements' parameters);
     values given on the command line still apply, a value set live since goes back to the scene's."""
