@@ -8,6 +8,11 @@ from .backends import Backend
 from .config import SimConfig
 
 
+def _not_compiled(running: str, error: str) -> backends.Choice:
+    """The backend that goes on where the CPU step failed to compile, saying why."""
+    return backends.Choice(running, f"the CPU step did not compile ({error})")
+
+
 class Preparation:
     """The backend of a configuration made ready while another simulation goes on running (a scene
     switch), for ``Simulation(config, prepared=...)``, which then starts on it at once.
@@ -47,7 +52,7 @@ class Preparation:
         if compilation.backend is not None:
             return self.choice, self.choice, compilation.backend
         ready = backends.fallback(self.config)
-        running = backends.Choice(ready.name, f"the CPU step did not compile ({compilation.error})")
+        running = _not_compiled(ready.name, compilation.error)
         return running, running, backends.make(self.config, ready)
 
     def cancel(self) -> None:
@@ -109,12 +114,9 @@ class Handover:
             return
         compilation, self.compilation = self.compilation, None
         if compilation.backend is None:
-            self.running = backends.Choice(self.running.name, f"the CPU step did not compile ({compilation.error})")
-            self.choice = self.running
+            self.running = self.choice = _not_compiled(self.running.name, compilation.error)
             return
-        compilation.backend.import_state(self.backend.export_state())
-        self.backend.close()
-        self.backend = compilation.backend
+        self._go_on_on(compilation.backend)
         self.compiled_after = compilation.seconds
 
     def rebuild(self, config: SimConfig, prepared: Preparation | None = None) -> None:
@@ -125,12 +127,16 @@ class Handover:
             self.choice, self.running, backend = prepared.take()
         else:
             backend = backends.make(config, self.running)
-        backend.import_state(self.backend.export_state())
-        self.backend.close()
-        self.backend = backend
+        self._go_on_on(backend)
         if self.compilation is not None:
             self.compilation.cancel()
             self.compilation = backends.compile_in_background(config) if self.running != self.choice else None
+
+    def _go_on_on(self, backend: Backend) -> None:
+        """Hand the state over to ``backend``, bit for bit, and run on it from now on."""
+        backend.import_state(self.backend.export_state())
+        self.backend.close()
+        self.backend = backend
 
     def close(self) -> None:
         """Cancel a compile under way and release the backend."""

@@ -139,9 +139,7 @@ def with_parameter(scene: Scene, name: str, value: Any) -> Scene:
     if index is None:
         raise ValueError(f"{name}: the scene has no {kind[:-1]} {shown(element_name)}; its {kind}: "
                          f"{', '.join(e.name for e in elements) or 'none'}")
-    entry = _entry(elements[index])
-    if not isinstance(value, (str, bool, int, float)) and hasattr(value, "__len__"):
-        value = list(value)    # (rclpy gives arrays as array.array)
+    entry, value = _entry(elements[index]), _as_list(value)
     if field == "colors":
         flat = list(value) if isinstance(value, (list, tuple)) else None
         value = [flat[:3], flat[3:]] if flat is not None and len(flat) == 6 else value
@@ -155,9 +153,19 @@ def with_parameter(scene: Scene, name: str, value: Any) -> Scene:
         changed = replace(scene, **{kind: tuple(elements)})
         check_with_config(changed.config, changed.emitters, changed.explosions)
     except SceneError as exc:
-        reason = str(exc).replace(f"{kind}[{index}].", "").replace(f"{kind}[{index}]: ", "")
-        raise ValueError(f"{name}: {reason.split(': ', 1)[-1] if reason.startswith(field + ': ') else reason}") from None
+        raise _refused(name, field, exc, f"{kind}[{index}]") from None
     return changed
+
+
+def _as_list(value: Any) -> Any:
+    """A parameter's value, an array as a list (rclpy gives arrays as array.array)."""
+    return list(value) if not isinstance(value, (str, bool, int, float)) and hasattr(value, "__len__") else value
+
+
+def _refused(name: str, field: str, exc: ValueError, where: str) -> ValueError:
+    """The scene file's reason for refusing an entry, said of the parameter ``name``."""
+    reason = str(exc).replace(f"{where}.", "").replace(f"{where}: ", "")
+    return ValueError(f"{name}: {reason.split(': ', 1)[-1] if reason.startswith(field + ': ') else reason}")
 
 
 def _with_force(scene: Scene, name: str, force_name: str, field: str, value: Any) -> Scene:
@@ -171,9 +179,7 @@ def _with_force(scene: Scene, name: str, force_name: str, field: str, value: Any
     if field not in force_fields(kind):
         raise ValueError(f"{name}: a {kind} force has no {shown(field)}; its parameters: "
                          f"{', '.join(force_fields(kind))}")
-    entry = dict(scene.named_forces[index].entry)
-    if not isinstance(value, (str, bool, int, float)) and hasattr(value, "__len__"):
-        value = list(value)    # (rclpy gives arrays as array.array)
+    entry, value = dict(scene.named_forces[index].entry), _as_list(value)
     if field == "region":
         entry["region"] = {**entry.get("region", {}), "rect": value}
     else:
@@ -185,5 +191,4 @@ def _with_force(scene: Scene, name: str, force_name: str, field: str, value: Any
             scene.named_forces[index + 1:]
         return replace(scene.with_config(forces=forces), named_forces=named)
     except ValueError as exc:    # (SceneError, and SimConfig's own checks)
-        reason = str(exc).replace(f"forces[{index}].", "").replace(f"forces[{index}]: ", "")
-        raise ValueError(f"{name}: {reason}") from None
+        raise _refused(name, field, exc, f"forces[{index}]") from None

@@ -177,7 +177,7 @@ class Simulation:
         config = self._forces_changed(forces)
         if prepared is not None and prepared.config.forces != config.forces:
             raise ValueError("prepared was made for other forces")
-        if prepared is not None or self.builds_anew(config.forces):
+        if prepared is not None or not self._same_build(config):
             self._handover.rebuild(config, prepared)
         self._config = config
         self._timeline.set_forces(config)
@@ -185,8 +185,10 @@ class Simulation:
     def builds_anew(self, forces: Sequence) -> bool:
         """Whether :meth:`set_forces` with these forces builds the backend anew (other GLSL
         defines, a compiled CPU step of another variant or other static field layers)."""
-        config = self._forces_changed(forces)
-        return not same_build(self._config.forces, config.forces, self.width, self.height, self._config.seed)
+        return not self._same_build(self._forces_changed(forces))
+
+    def _same_build(self, config: SimConfig) -> bool:
+        return same_build(self._config.forces, config.forces, self.width, self.height, self._config.seed)
 
     def _forces_changed(self, forces: Sequence) -> SimConfig:
         forces = tuple(forces) if isinstance(forces, (list, tuple)) else forces

@@ -61,7 +61,7 @@ def same_build(old, new, width: int, height: int, seed: int) -> bool:
     for (family, a), (_, b) in zip(active_families(old), active_families(new)):
         if family.defines(a) != family.defines(b) or family.uses_coin(a) != family.uses_coin(b):
             return False
-        if family.layered and any(not np.array_equal(x, y) for x, y in zip(
+        if family.layered and a != b and any(not np.array_equal(x, y) for x, y in zip(
                 family.field_layers(a, width, height, seed), family.field_layers(b, width, height, seed))):
             return False
     return True

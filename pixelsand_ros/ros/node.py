@@ -42,10 +42,9 @@ from ..compile_cache import CACHE
 from ..config import Setting
 from ..images import BUILTINS, image_file_size, resolve_image
 from ..resources import share_dir
-from ..scenes import load_scene
 from .. import scene_elements
 from ..handover import Preparation
-from ..scenes import Scene
+from ..scenes import Scene, load_scene
 from ..simulation import GLUnavailableError, SimConfig, Simulation
 from ..validate import shown
 from ..world import World
@@ -107,8 +106,8 @@ class Figures:
     """What the reporter reads of the running node (reporting.Source)."""
 
     def __init__(self, loop: FrameLoop, frames: FramePublisher, counters: dict[str, int],
-                 scenes: Callable[[], tuple[str, str]], retuning: Callable[[], bool]) -> None:
-        self.loop, self.frames, self.counters, self.scenes, self.retuning = loop, frames, counters, scenes, retuning
+                 changing: Callable[[], dict[str, Any]]) -> None:
+        self.loop, self.frames, self.counters, self.changing = loop, frames, counters, changing
 
     @property
     def sim(self) -> Simulation:
@@ -152,9 +151,7 @@ class Figures:
 
     def figures(self) -> dict[str, Any]:
         gravity = self.sim.config.gravity
-        running, next_scene = self.scenes()
-        return {"scene": running, "scene_next": next_scene, "forces_pending": int(self.retuning()),
-                **self.counters, "threads": self.sim.threads,
+        return {**self.changing(), **self.counters, "threads": self.sim.threads,
                 "compiling": int(self.sim.compiling),
                 "gravity_x": gravity[0], "gravity_y": gravity[1], **self.loop.values()}
 
@@ -200,14 +197,13 @@ class PixelSandNode(Node):
         self.frames = FramePublisher(self, self.loop, qos, self.counters, self.p)
         self.world_topics = WorldPublisher(self, self.loop, qos, self.counters, self.world) if self.world() else None
         self.inputs = Inputs(self, self.loop, self.refusals, self.p, self.publish, self.world)
-        self.walls_input = WallsInput(self, self.loop, self.refusals, self.counters, self.world, self.p,
-                                      self._show_walls) if self.world() else None
+        self.walls_input = WallsInput(self, self.loop, self.refusals, self.counters, self.world, self.p) \
+            if self.world() else None
         self.bodies_input = BodiesInput(self, self.loop, self.refusals, self.counters, self.world, self.p) \
             if self.p("bodies") else None
         self.followers = Followers(self, self.loop, self.refusals, self.counters, self.world)
         self._show_walls()
-        self.reporter = Reporter(self, Figures(self.loop, self.frames, self.counters, self._scenes,
-                                                      lambda: self._retuning is not None), self.p)
+        self.reporter = Reporter(self, Figures(self.loop, self.frames, self.counters, self._changing), self.p)
         self._backend_seen = self.sim.backend_name
         self.timer = None
         self._make_timer()
@@ -259,7 +255,7 @@ class PixelSandNode(Node):
         stamp (a load or reset published during a tick, stamped when it happened, comes before
         that tick's own frame), 1 ns after it: stamps increase on every topic. A clock that goes
         back further (a bag played again under use_sim_time) is followed."""
-        self._follow_bodies()    # (those of ~/bodies and those the scene drives, where they are now)
+        self._follow_blocked()
         ns = now.nanoseconds
         if self._last_stamp - CLOCK_JUMP_NS < ns <= self._last_stamp:
             ns = self._last_stamp + 1
@@ -285,8 +281,9 @@ class PixelSandNode(Node):
         self._blocked_shown = self.sim.blocked_changes
         self.frames.set_walls(self.sim.blocked, self.p("wall_color"))
 
-    def _follow_bodies(self) -> None:
-        """After a tick: bodies that moved to other pixels (or came, or went) are drawn where they are now."""
+    def _follow_blocked(self) -> None:
+        """Before a publish: walls set and bodies that moved to other pixels (or came, or went:
+        those of ~/bodies and those the scene drives) are drawn where they are now."""
         if self.sim.blocked_changes != self._blocked_shown:
             self._show_walls()
 
@@ -455,7 +452,8 @@ class PixelSandNode(Node):
                                            else f"{param.name}: {exc}")
         forces = scene.config.forces
         pending = None if self._retuning is None else self._retuning[0]
-        self._next_builds_anew = forces not in (self.sim.config.forces, pending) and self.sim.builds_anew(forces)
+        self._next_builds_anew = bool(names & self.elements.keys()) and forces not in (self.sim.config.forces, pending) \
+            and self.sim.builds_anew(forces)
         if self._next_builds_anew:    # (a second backend of this canvas, for a moment)
             try:
                 Preparation.check_room(replace(self.sim.config, forces=forces))
@@ -510,11 +508,9 @@ class PixelSandNode(Node):
         runs them as built, else (``builds_anew``, as the request's check found) once a backend
         built for them is ready (compiled in the background where need be; the old forces act
         until then)."""
-        if self._retuning is not None:
-            if self._retuning[0] == forces:    # (already on its way: another element was set)
-                return
-            self._retuning[1].cancel()
-            self._retuning = None
+        if self._retuning is not None and self._retuning[0] == forces:    # (on its way: another element was set)
+            return
+        self._drop_retuning()
         if forces == self.sim.config.forces:
             return
         if not builds_anew:
@@ -523,6 +519,12 @@ class PixelSandNode(Node):
             self._retuning = (forces, Preparation(replace(self.sim.config, forces=forces)))
             self.get_logger().info("pixelsand: the forces set need a backend built anew: the ones before act until "
                                    "it is ready")
+
+    def _drop_retuning(self) -> None:
+        """Give up forces waiting for their backend (its compile is stopped)."""
+        if self._retuning is not None:
+            self._retuning[1].cancel()
+            self._retuning = None
 
     def _take_retuned(self) -> None:
         """Between two ticks: the forces waiting for their backend go over to it once it is ready."""
@@ -533,9 +535,11 @@ class PixelSandNode(Node):
             self.counters["forces_rebuilt"] += 1
 
     # -- scene switches ----------------------------------------------------------------
-    def _scenes(self) -> tuple[str, str]:
-        """(the scene that runs, the one being made ready to run next or "")."""
-        return self._running_scene, "" if self._switch is None else self._switch.name
+    def _changing(self) -> dict[str, Any]:
+        """For ~/stats: the scene that runs, the one being made ready to run next (or ""), and
+        whether forces wait for a backend built for them."""
+        return {"scene": self._running_scene, "scene_next": "" if self._switch is None else self._switch.name,
+                "forces_pending": int(self._retuning is not None)}
 
     def _plan_switch(self, name: str) -> SceneSwitch:
         """A switch to scene ``name`` as a fresh start of it with this node's command line would run
@@ -569,9 +573,7 @@ class PixelSandNode(Node):
         """Between two ticks: go on with the scene made ready, on its own simulation; the walls of
         ~/walls and the bodies stand on it as they stood on the old one."""
         switch, self._switch = self._switch, None
-        if self._retuning is not None:    # (forces of the old scene)
-            self._retuning[1].cancel()
-            self._retuning = None
+        self._drop_retuning()    # (forces of the old scene)
         try:
             sim = switch.simulation()
         except (ValueError, GLUnavailableError) as exc:
@@ -618,8 +620,7 @@ class PixelSandNode(Node):
         for switch in (self._switch, self._planned):
             if switch is not None:
                 switch.cancel()
-        if self._retuning is not None:
-            self._retuning[1].cancel()
+        self._drop_retuning()
         for part in ("frames", "loop", "walls_input"):
             if getattr(self, part, None) is not None:
                 getattr(self, part).close()

@@ -106,14 +106,11 @@ class WallsInput:
         Where the canvas lies (the map is resampled onto it).
     param
         The node's parameters by name (wall_threshold).
-    changed
-        Called after the walls changed (the frames show them).
     """
 
     def __init__(self, node, loop: FrameLoop, refusals: Refusals, counters: dict[str, int],
-                 world: Callable[[], World], param: Callable[[str], Any], changed: Callable[[], None]) -> None:
+                 world: Callable[[], World], param: Callable[[str], Any]) -> None:
         self.loop, self.refusals, self.counters, self.world, self.param = loop, refusals, counters, world, param
-        self.changed = changed
         self.loader = Loader(counters, replaced="walls_replaced")
         self.last: Grid | None = None
         subscribe(node, OccupancyGrid, "~/walls", self._on_walls, LATCHED, counters)
@@ -166,8 +163,7 @@ class WallsInput:
             self.loop.sim.set_walls(np.asarray(mask))
         except ValueError as exc:    # (walls that leave no room for the sand they cover)
             return self.refusals.refuse("walls", str(exc))
-        self.counters["walls_applied"] += 1
-        self.changed()
+        self.counters["walls_applied"] += 1    # (the frames show them: Simulation.blocked_changes)
 
     def close(self) -> None:
         self.loader.close()
