@@ -50,7 +50,9 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
     ``inner``: called from compiled code only, so no Python wrapper is made for it (for a
     function of large records, boxing and unboxing them is most of what it costs to compile).
     ``inline``: inner, and inlined where it is called (a call that passes arrays counts their
-    references; a small function called per row would pay more for that than for its work).
+    references, and passing large records costs more than a short row's work). LLVM inlines it
+    (``forceinline``): numba types and lowers it once, where inlining it into numba's own IR (its
+    ``inline="always"``) typed it again in every caller, and took twice as long to compile.
     ``parallel``: its ``prange`` loops run on numba's threads.
     ``counted=False``: views it makes of the arrays it is given count no references (numba's
     runtime is off in it: it cannot allocate). A view counts its parent's references atomically,
@@ -61,7 +63,7 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
         return fn
     inner = inner or inline
     return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
-                             inline="always" if inline else "never", parallel=parallel, _nrt=counted)(fn))
+                             forceinline=inline, parallel=parallel, _nrt=counted)(fn))
 
 
 # -- rules every precision shares --------------------------------------------------------------------

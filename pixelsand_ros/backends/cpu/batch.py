@@ -59,7 +59,9 @@ def sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, 
     """Step k's sweep of every band on numba's threads; the particles that left."""
     gone = 0
     for b in prange(band_rows.shape[0] - 1):
-        gone += sweep_band(band_rows[b], band_rows[b + 1], b, k, src, dst, forced, held, maps, rings, steps, prec,
+        # (b is int64 where numba types this loop and uint64 in the parallel loop it makes of it: as
+        # it is, sweep_band would be compiled twice, 13 s each on these machines)
+        gone += sweep_band(band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps, rings, steps, prec,
                            rules, cells, busy)
     return gone
 
