@@ -3,9 +3,10 @@
 For each step of the batch :func:`run_batch` applies its explosions, makes the cell masks
 (cells.py), runs the force phase (forcing.py) and then the sweep (sweep.py) of every band of
 rows on numba's threads (:func:`sweep_bands`: the end of a parallel loop is the barrier between
-the phases), and balances the bands for the next step. A call unpacks its records once, so the
-hand-off to compiled code, which costs as much as a small canvas's step, is paid once a batch;
-and the threads are handed work once a phase, a few microseconds. (numba's parallel loops take
+the phases; a canvas of one band is swept in the calling thread), and balances the bands for the
+next step. A call unpacks its records once, so the hand-off to compiled code, which costs as much
+as a small canvas's step, is paid once a batch; and the threads are handed work once a phase, a
+few microseconds. (numba's parallel loops take
 no tuple, not even one made by swapping two records: the loop over steps is a plain function,
 and each parallel phase one of its own.)
 
@@ -59,10 +60,10 @@ def sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, 
     """Step k's sweep of every band on numba's threads; the particles that left."""
     gone = 0
     for b in prange(band_rows.shape[0] - 1):
-        # (b is int64 where numba types this loop and uint64 in the parallel loop it makes of it: as
-        # it is, sweep_band would be compiled twice, 13 s each on these machines)
-        gone += sweep_band(band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps, rings, steps, prec,
-                           rules, cells, busy)
+        # (b is int64 where numba types this loop but uint64 in the parallel loop made of it: as it is,
+        # sweep_band would be compiled for both, 13 s each here)
+        gone += sweep_band(band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps, rings,
+                           steps, prec, rules, cells, busy)
     return gone
 
 
@@ -83,8 +84,12 @@ def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, s
             continue
         if not rules.gravity_in_sweep:    # a force phase: every band's, before any band's sweep reads it
             force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
-        gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells,
-                            cells.busy[1 - side])
+        busy = cells.busy[1 - side]
+        if band_rows.shape[0] == 2:    # one band (a small canvas): no hand-off to the threads, a fifth of its step
+            gone += sweep_band(band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings, steps,
+                               prec, rules, cells, busy)
+        else:
+            gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy)
         ran += 1
         side = 1 - side
         src, dst = dst, src
