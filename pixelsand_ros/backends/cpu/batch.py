@@ -72,7 +72,8 @@ def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, s
               batch):
     """Run the batch's steps from ``src`` (the other buffer of the pair: ``dst``); returns (the side
     it ends on: 1 if on ``dst``, the steps that ran, the particles that left through open sides)."""
-    ran, gone, e, side = 0, 0, 0, 0
+    ran, gone = 0, 0
+    e, side = np.int64(0), np.int64(0)    # (not literal 0s: what they are passed to is compiled once)
     for k in range(steps.scan.shape[0]):
         blasts = batch.explosions
         while e < blasts.step.shape[0] and blasts.step[e] == k:
