@@ -57,7 +57,11 @@ def balance(band_rows, cost):
 
 @jit(parallel=True)
 def sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
-    """Step k's sweep of every band on numba's threads; the particles that left."""
+    """Step k's sweep of every band on numba's threads (of one band in this thread: a small canvas's
+    step costs a fifth less without the hand-off); the particles that left."""
+    if band_rows.shape[0] == 2:
+        return sweep_band(band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings, steps,
+                          prec, rules, cells, busy)
     gone = 0
     for b in prange(band_rows.shape[0] - 1):
         # (b is int64 where numba types this loop but uint64 in the parallel loop made of it: as it is,
@@ -85,12 +89,8 @@ def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, s
             continue
         if not rules.gravity_in_sweep:    # a force phase: every band's, before any band's sweep reads it
             force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
-        busy = cells.busy[1 - side]
-        if band_rows.shape[0] == 2:    # one band (a small canvas): no hand-off to the threads, a fifth of its step
-            gone += sweep_band(band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings, steps,
-                               prec, rules, cells, busy)
-        else:
-            gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy)
+        gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells,
+                            cells.busy[1 - side])
         ran += 1
         side = 1 - side
         src, dst = dst, src
