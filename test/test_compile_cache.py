@@ -26,9 +26,13 @@ def _run(env: dict) -> tuple[list, str]:
     return json.loads(done.stdout), done.stderr
 
 
+#: what a file damaged to garbage holds
+GARBAGE = b"\x80\x04garbage" * 8
+
+
 def _damage(path: Path, how: str) -> None:
     data = path.read_bytes()
-    path.write_bytes({"truncated": data[:len(data) // 2], "garbage": b"\x80\x04garbage" * 8, "empty": b""}[how])
+    path.write_bytes({"truncated": data[:len(data) // 2], "garbage": GARBAGE, "empty": b""}[how])
 
 
 @pytest.mark.parametrize("kind", ["index", "data"])
@@ -72,4 +76,6 @@ def test_a_start_on_a_damaged_cache_compiles_in_the_background_as_a_cold_one(tmp
     backend, compiling = json.loads(done.stdout)
     assert compiling and backend != "cpu", done.stdout
     assert "damaged compile cache file" in done.stderr
-    assert not list(tmp_path.rglob("*.nbi")) and not list(tmp_path.rglob("ready-*"))
+    # every damaged index removed (the background compile may have written some anew before the close ended it)
+    assert not [f for f in tmp_path.rglob("*.nbi") if f.read_bytes() == GARBAGE]
+    assert not list(tmp_path.rglob("ready-*"))
