@@ -6,9 +6,8 @@ rows on numba's threads (:func:`sweep_bands`: the end of a parallel loop is the 
 the phases; a canvas of one band is swept in the calling thread), and balances the bands for the
 next step. A call unpacks its records once, so the hand-off to compiled code, which costs as much
 as a small canvas's step, is paid once a batch; and the threads are handed work once a phase, a
-few microseconds. (numba's parallel loops take
-no tuple, not even one made by swapping two records: the loop over steps is a plain function,
-and each parallel phase one of its own.)
+few microseconds. (numba's parallel loops take no tuple, not even one made by swapping two
+records: the loop over steps is a plain function, and each parallel phase one of its own.)
 
 The state is a ping-pong pair (``buffers``): a step reads ``buffers[side]`` and writes the
 other; a step that can change nothing (every cell settled, in both buffers) is left out and
