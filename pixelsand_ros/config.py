@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable
 
 from .forces import check_forces
-from .model import BORDER_CODES, StepConstants, step_constants
+from .model import BORDER_CODES, REPOSE_RANGE, StepConstants, step_constants
 from .validate import (GRAVITY_LIMIT, MAX_PIXELS, MAX_SIDE, MAX_SPEED_RANGE, check_bool, check_choice, check_int,
                        check_range, check_vector, show_number, shown)
 
@@ -118,6 +118,13 @@ def check_borders(name: str, value) -> tuple[str, str, str, str]:
     return kinds  # type: ignore[return-value]
 
 
+def _repose_angle(name: str, value: float) -> float:
+    if value != 0.0 and not REPOSE_RANGE[0] <= value <= REPOSE_RANGE[1]:
+        raise ValueError(f"{name} must be 0 (off) or in [{show_number(REPOSE_RANGE[0])}, "
+                         f"{show_number(REPOSE_RANGE[1])}] deg, got {show_number(value)}")
+    return value
+
+
 def _gravity(name: str, value) -> tuple[float, float]:
     return check_vector(name, value, GRAVITY_LIMIT)
 
@@ -174,6 +181,16 @@ class SimConfig:
                                     "supports take every speed it is given. Resting particles are solid, so a "
                                     "settled pile is a fixed point until something pushes it; explosions wake what "
                                     "they push; particles a force holds (the hold phase) rest.")
+    repose_angle: float = setting(
+        0.0, "double", "the sand's angle of repose: heaps, slopes and walls shed sand steeper than it; 0 = off "
+        "(sliding alone: 45° for sand that arrives slowly)", "deg", live=False, bounds=(0.0, REPOSE_RANGE[1]), check=_repose_angle,
+        constraint=f"0 (off) or at least {show_number(REPOSE_RANGE[0])}; needs sliding",
+        scene="repose_angle",
+        details="A particle whose move along an axis is blocked, with both moves 45° off it blocked too, steps "
+                "sideways (the side first by the sliding coin) where the surface beside it falls away more "
+                "steeply than the angle within model.REPOSE_WINDOW pixels; the supports and walls do not hold "
+                "such a particle, so it does not rest. Only the occupancy is read (model.repose_depths), so the "
+                "rule is the same integers on every backend.")
     walls: bool = setting(False, "bool", "the wall rule: cells set as walls block sand", live=False, param=False,
                           details="Compiles in the rule for walls inside the canvas (Simulation.set_walls, a "
                                   "scene's walls: image, the node's ~/walls map); a scene with walls: sets it. A "
@@ -195,6 +212,9 @@ class SimConfig:
         if self.width * self.height > MAX_PIXELS:
             raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {self.width * self.height}")
         check_forces(self.forces)
+        if self.repose_angle and not self.sliding:
+            raise ValueError(f"repose_angle {show_number(self.repose_angle)} needs sliding: true (the angle is "
+                             "the one sliding sand settles at); set sliding or repose_angle 0")
 
     @property
     def step_constants(self) -> StepConstants:

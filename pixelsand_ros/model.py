@@ -8,6 +8,7 @@ speed/move encoding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -24,6 +25,22 @@ RING: tuple[tuple[int, int], ...] = (
 #: neighbouring direction, k + SLIDE_TURN first where the pixel's coin (pixel_coin) is 1 and
 #: k - SLIDE_TURN first where it is 0 (for a move down: the down-right diagonal first on a 1).
 SLIDE_TURN = -1
+
+#: The angle of repose (SimConfig.repose_angle): the degrees it takes, and how far sideways (px) a
+#: particle looks for the surface falling away (the angle's resolution is about 1/REPOSE_WINDOW).
+REPOSE_RANGE = (15.0, 45.0)
+REPOSE_WINDOW = 16
+
+
+def repose_depths(angle: float) -> tuple[int, ...]:
+    """For the angle of repose ``angle`` (degrees), one depth d_j for each j = 2 .. REPOSE_WINDOW:
+    a particle whose move along an axis is blocked steps sideways where, j pixels to that side with
+    the row between free, the pixel d_j deeper along the move is free too (the surface falls there
+    by more than d_j = floor(j·tan(angle)) + 1, steeper than the angle). j = 1 is the 45° slide's
+    own pixel. Integers worked out once here, so every backend applies the same rule."""
+    slope = math.tan(math.radians(angle))
+    return tuple(math.floor(j * slope + 1e-9) + 1 for j in range(2, REPOSE_WINDOW + 1))
+
 
 #: Intent / delete-signal codes besides a ring index 0..7.
 NONE = 8      # no move (or a move blocked by a wall)

@@ -54,15 +54,40 @@ bool squeezed(ivec2 p, ivec2 d) { return d.x != 0 && d.y != 0 && wall_at(p + ive
 
 #ifdef SLIDING
 
-// whether the move d from p finds its pixel free: on the canvas, empty at the start of the previous
-// step (the reference's _slide says why), no wall and not between two (the reference's _open)
-bool open_step(ivec2 p, ivec2 d) {
-    ivec2 q = p + d;
+// whether pixel q is on the canvas, empty at the start of the previous step (the reference's _slide
+// says why) and no wall (the reference's _free)
+bool free_at(ivec2 q) {
 #ifdef WALLS
-    if (wall_at(q) || squeezed(p, d)) return false;
+    if (wall_at(q)) return false;
 #endif
     return inside(q) && imageLoad(PREV_CODES, q).r == 0u;
 }
+
+// whether the move d from p finds its pixel free and does not pass between two walls (the reference's _open)
+bool open_step(ivec2 p, ivec2 d) {
+#ifdef WALLS
+    if (squeezed(p, d)) return false;
+#endif
+    return free_at(p + d);
+}
+
+#ifdef REPOSE    // the angle of repose (model.repose_depths): REPOSE_DEPTHS, REPOSE_COUNT come as defines
+const int REPOSE_DEPTH[REPOSE_COUNT] = REPOSE_DEPTHS;
+
+// whether a particle at p whose move along the axis RING[k] is blocked steps sideways to
+// RING[k + 2 side]: that pixel and the row beyond it free up to some j, and the pixel
+// REPOSE_DEPTH[j - 2] deeper along the move free too (the reference's _sheds)
+bool sheds(ivec2 p, uint k, int side) {
+    ivec2 down = RING[k], across = RING[uint(int(k) + 2 * side) & 7u];
+    if (!free_at(p + across)) return false;
+    for (int i = 0; i < REPOSE_COUNT; ++i) {
+        ivec2 q = p + (i + 2) * across;
+        if (!free_at(q)) return false;
+        if (free_at(q + REPOSE_DEPTH[i] * down)) return true;
+    }
+    return false;
+}
+#endif
 
 // granular sliding: a unit move in ring direction k blocked by a particle turns by 45° to a free
 // neighbouring direction, k + SLIDE_TURN first where the coin is 1, k - SLIDE_TURN first where it is 0
@@ -73,16 +98,31 @@ uint slide(ivec2 p, ivec2 step, uint code) {
         uint k = uint(int(code) + (i == 0 ? turn : -turn)) & 7u;
         if (open_step(p, RING[k])) return k;
     }
+#ifdef REPOSE
+    if ((code & 1u) == 0u) {    // neither: sideways, in the same order
+        for (int i = 0; i < 2; ++i) {
+            int side = i == 0 ? turn : -turn;
+            if (sheds(p, code, side)) return uint(int(code) + 2 * side) & 7u;
+        }
+    }
+#endif
     return code;
 }
 #endif
 
 #ifdef SLIDING
-// whether a move 45° off the unit axis step d from p is open: then a wall or a resting particle at
-// p + d leaves the speed component into it, and the move is blocked and slides
+// whether a particle moving along the unit axis step d from p would slide if p + d blocked it (a
+// move 45° off it is open, or it sheds sideways): then a wall or a resting particle at p + d leaves
+// the speed component into it, and the move is blocked and slides (the reference's _slides_off)
 bool slides_off(ivec2 p, ivec2 d) {
     ivec2 across = ivec2(d.y, d.x);
-    return open_step(p, d + across) || open_step(p, d - across);
+    if (open_step(p, d + across) || open_step(p, d - across)) return true;
+#ifdef REPOSE
+    uint k = MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
+    return sheds(p, k, 1) || sheds(p, k, -1);
+#else
+    return false;
+#endif
 }
 #else
 bool slides_off(ivec2 p, ivec2 d) { return false; }

@@ -38,10 +38,31 @@ bool busy_tile(ivec2 q) {
 bool unsettled(uint code) { return code != 0u && (code & REST_BIT) == 0u; }
 bool unsettled_at(ivec2 q) { return unsettled(imageLoad(u_codes, q).r) || unsettled(imageLoad(u_codes_last, q).r); }
 
+#ifdef REACH_TILES_X
+// A step that reads farther than a pixel (settling.reach: the angle of repose) runs a tile when any
+// tile within REACH_TILES_X across and REACH_TILES_Y down was stamped busy by either of the last
+// two resolve passes: a particle unsettled in the codes of the last step or of the next within the
+// reach, as the ring finds it below.
+bool busy_lately(ivec2 q) {
+    return all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles))
+        && u_generation - busy_tiles[q.y * u_tiles.x + q.x] <= 1u;
+}
+
+bool near_busy(ivec2 t) {
+    bool near = false;
+    for (int dy = -REACH_TILES_Y; dy <= REACH_TILES_Y; ++dy)
+        for (int dx = -REACH_TILES_X; dx <= REACH_TILES_X; ++dx) near = near || busy_lately(t + ivec2(dx, dy));
+    return near;
+}
+#endif
+
 void main() {
     int i = int(gl_GlobalInvocationID.x);
     if (i >= u_tiles.x * u_tiles.y) return;
     ivec2 t = ivec2(i % u_tiles.x, i / u_tiles.x);
+#ifdef REACH_TILES_X
+    bool reason = near_busy(t);
+#else
     bool busy = busy_tile(t);
     bool near = false;
     for (int dy = -1; dy <= 1; ++dy)
@@ -61,6 +82,7 @@ void main() {
         edge = edge || unsettled_at(q);
     }
     bool reason = busy || edge;
+#endif
     bool run = reason || recent[i] != 0u || (u_uniform && held[i] != 0u);
     recent[i] = uint(reason);
     held[i] = u_uniform ? 0u : uint(held[i] != 0u || run);

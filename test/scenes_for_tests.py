@@ -139,9 +139,22 @@ def walled_heap(w=64, h=48, **config) -> Case:
                 explosions={120: [(w * 0.3, h * 0.45, 700.0, 12.0)]}, walls=wall_cells(w, h))
 
 
+def reposing_pile(w=64, h=40, angle=25.0) -> Case:
+    """resting_pile with an angle of repose, under gravity a little off "down" (its steps sideways
+    go both ways), blown up and settling again."""
+    case = resting_pile(w, h)
+    return replace(case, name="reposing_pile", config={**case.config, "repose_angle": angle, "gravity": (-70.0, 290.0)})
+
+
+def walled_reposing_heap(w=64, h=48) -> Case:
+    """walled_heap with an angle of repose: its walls shed what is steeper than it."""
+    return replace(walled_heap(w, h, repose_angle=33.0), name="walled_reposing_heap")
+
+
 INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
-                   borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap()]
+                   borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap(),
+                   reposing_pile(), walled_reposing_heap()]
 
 
 class InvariantChecker:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import SimConfig
-from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, scan_ring
+from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, repose_depths, scan_ring
 from .canvas import ArrayCanvas, explosion_box
 from .interface import Explosion, StepBatch, StepParams
 
@@ -44,6 +44,7 @@ class NumpyBackend(ArrayCanvas):
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
+        self.depths = repose_depths(cfg.repose_angle) if cfg.repose_angle else ()
 
     # -- the step ----------------------------------------------------------
     def run(self, steps: StepBatch) -> None:
@@ -123,8 +124,35 @@ class NumpyBackend(ArrayCanvas):
     def _open(self, dx: int, dy: int) -> np.ndarray:
         """Where a move (dx, dy) finds its pixel free for sliding and the supports: on the canvas,
         empty at the start of the previous step, no wall, and not squeezed between two walls."""
-        free = ~self.prev_filled if self.walls is None else ~(self.prev_filled | self.walls)
-        return neighbour(free, dx, dy, False) & ~self._squeezed(dx, dy)
+        return neighbour(self._free(), dx, dy, False) & ~self._squeezed(dx, dy)
+
+    def _free(self) -> np.ndarray:
+        """The pixels empty at the start of the previous step and no wall (what sliding reads)."""
+        return ~self.prev_filled if self.walls is None else ~(self.prev_filled | self.walls)
+
+    def _sheds(self, k: int, side: int) -> np.ndarray:
+        """The angle of repose (model.repose_depths): where a particle whose move along the axis
+        RING[k] is blocked steps sideways to RING[k + 2·side] (side ±1): its pixel and the row
+        beyond it free up to some j, and the pixel d_j deeper along the move free too. False
+        without the rule, or for a diagonal move."""
+        if not self.depths or k % 2:
+            return np.False_
+        free = self._free()
+        (dx, dy), (sx, sy) = RING[k], RING[(k + 2 * side) % 8]
+        path = neighbour(free, sx, sy, False)
+        sheds = np.zeros_like(path)
+        for j, depth in enumerate(self.depths, start=2):
+            path &= neighbour(free, j * sx, j * sy, False)
+            sheds |= path & neighbour(free, j * sx + depth * dx, j * sy + depth * dy, False)
+        return sheds
+
+    def _slides_off(self, dx: int, dy: int) -> np.ndarray:
+        """Where a particle moving along the unit axis step (dx, dy) would slide if the pixel there
+        blocked it: a move 45° off it is open, or (the angle of repose) it sheds sideways. A wall
+        or a resting particle there does not take the speed component into it."""
+        k = RING.index((dx, dy))
+        return (self._open(dx + dy, dy + dx) | self._open(dx - dy, dy - dx)
+                | self._sheds(k, 1) | self._sheds(k, -1))
 
     def _wall_cells(self, vx, vy, pushed):
         """Walls inside the canvas: a speed component into a wall cell next to the particle is
@@ -138,7 +166,7 @@ class NumpyBackend(ArrayCanvas):
                 dx, dy = axis[0] * sign, axis[1] * sign
                 hit = moving & neighbour(self.walls, dx, dy, False)
                 if self.cfg.sliding:
-                    hit &= ~self._open(dx + dy, dy + dx) & ~self._open(dx - dy, dy - dx)
+                    hit &= ~self._slides_off(dx, dy)
                 hit_any |= hit
             taken.append(hit_any)
         wall_x, wall_y = taken
@@ -157,7 +185,7 @@ class NumpyBackend(ArrayCanvas):
                 dx, dy = axis[0] * sign, axis[1] * sign
                 held = moving & neighbour(solid, dx, dy, False)
                 if self.cfg.sliding:    # (off the canvas is not open, as in _slide)
-                    held &= ~self._open(dx + dy, dy + dx) & ~self._open(dx - dy, dy - dx)
+                    held &= ~self._slides_off(dx, dy)
                 held_any |= held
             supported.append(held_any)
         sup_x, sup_y = supported
@@ -232,6 +260,13 @@ class NumpyBackend(ArrayCanvas):
             free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
             free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])
             result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
+            if k % 2 == 0 and self.depths:    # neither: the angle of repose may step it sideways, in the same order
+                stuck = blocked & ~free_first & ~free_second
+                ahead, behind = self._sheds(k, 1), self._sheds(k, -1)
+                sheds_first = np.where(turn == 1, ahead, behind)
+                sheds_second = np.where(turn == 1, behind, ahead)
+                result = np.where(stuck & sheds_first, (k + 2 * turn) % 8,
+                                  np.where(stuck & sheds_second, (k - 2 * turn) % 8, result))
         return result
 
     def _move(self, p: StepParams, filled, intent, vx, vy):

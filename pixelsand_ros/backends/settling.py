@@ -15,13 +15,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..config import SimConfig
 from ..forces import FAMILIES
+from ..model import REPOSE_WINDOW
 from .interface import StepBatch, StepParams
 
 FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
 #: pixels around a particle that is not resting that a step may change (its pushes reach one, the
 #: supports it reads another)
 REACH = 2
+
+
+def reach(cfg: SimConfig) -> int:
+    """:data:`REACH` for a configuration: with an angle of repose, a resting particle reads the
+    occupancy up to REPOSE_WINDOW pixels sideways and the last depth (at most one more) along its
+    move, which a particle a pixel beyond may change."""
+    return REPOSE_WINDOW + 2 if cfg.repose_angle else REACH
 
 
 def forces_key(p: StepParams) -> tuple[tuple, tuple]:

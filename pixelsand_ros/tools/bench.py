@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -385,6 +386,38 @@ def fixed_cost(steps: int = 2000, dense_steps: int = 20, repeats: int = 5, backe
     share = float(np.median([x / y for x, y in pairs]))
     return {"backend": backend, "small_us": round(1e6 * small_s, 2), "dense_512_us": round(1e6 * big_s, 1),
             "share": round(share, 4), "target": 0.01, "met": share <= 0.01}
+
+
+#: the angle of repose's rule may cost at most this share of a dense 512² step (issue #29)
+REPOSE_TARGET = 0.15
+
+
+def repose_cost(side: int = 512, steps: int = 20, repeats: int = 7, angle: float = 30.0, backend: str = "cpu",
+                threads: int = 0) -> dict:
+    """What the angle of repose (SimConfig.repose_angle) adds to a step, against the same rules without
+    it (sliding, the rest rule), timed in turns in this process, on two workloads: the dense scene
+    (every grain moving, side²) and a block of sand collapsing into a heap (most of its grains
+    blocked on a slope, where the rule looks sideways)."""
+    dense_image, dense_speed = dense_moving(side, side, 240.0)
+    block = np.zeros((side, side), bool)
+    block[side // 4:, side * 3 // 8: side * 5 // 8] = True
+    workloads = {"dense": (dense_image, dense_speed, 3),
+                 "collapsing block": (sand(side, side, np.random.default_rng(1), block), None, side // 2)}
+    out = {"backend": backend, "size": f"{side}x{side}", "angle_deg": angle, "target": REPOSE_TARGET}
+    for name, (image, speed, warmup) in workloads.items():
+        base = SimConfig(width=side, height=side, seed=1, backend=backend, sliding=True, resting=True,
+                         threads=threads)
+        with Simulation(base) as plain, Simulation(replace(base, repose_angle=angle)) as reposing:
+            for sim in (plain, reposing):
+                sim.load_image(image, speed)
+                sim.step(warmup)
+            pairs = [(1 / _median_rate(reposing, steps, 1), 1 / _median_rate(plain, steps, 1)) for _ in range(repeats)]
+        extra = float(np.median([x / y for x, y in pairs])) - 1.0
+        out[name] = {"plain_ms": round(1e3 * float(np.median([y for _, y in pairs])), 3),
+                     "repose_ms": round(1e3 * float(np.median([x for x, _ in pairs])), 3),
+                     "extra_share": round(extra, 4)}
+    out["met"] = out["dense"]["extra_share"] <= REPOSE_TARGET
+    return out
 
 
 def idle_vs_full(side: int, steps: int, repeats: int, backend: str = "gl") -> dict:

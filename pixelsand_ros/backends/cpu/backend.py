@@ -23,7 +23,8 @@ from ...config import SimConfig
 from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
-from ..settling import forces_keys, leaves_settled, neutral, settled_under
+from ...model import repose_depths
+from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under
 from . import batch as B
 from . import cells as C
 from . import forcing as F
@@ -85,7 +86,9 @@ class CompiledBackend(ArrayCanvas):
         # a configuration with no force family has no force phase: the sweep adds gravity itself
         self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
                              holding=any("hold" in family.phases for family, _ in self.families),
-                             walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool))
+                             walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool),
+                             reposing=bool(cfg.repose_angle),
+                             depths=np.array(repose_depths(cfg.repose_angle) if cfg.repose_angle else (), np.int64))
         #: each family's static fields stacked (its pack's layers; none but a layered family's)
         self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}
@@ -101,7 +104,7 @@ class CompiledBackend(ArrayCanvas):
         self.rest_out, self.filled_out = np.zeros_like(self.prev_rest), np.zeros_like(self.prev_filled)
         self.cost = np.zeros(h, np.int64)
         #: what a step runs, copies or leaves out (cells.py); busy[0] goes with the current state
-        self.cells = C.make_cells(w, h)
+        self.cells = C.make_cells(w, h, reach(cfg))
         self._settled_under = None
         self.set_threads(threads)
 
@@ -148,7 +151,7 @@ class CompiledBackend(ArrayCanvas):
         return super().memory_bytes() + sum(a.nbytes for a in (
             self.color_out, self.vel_out, self.move_out, self.rest_out, self.filled_out, self.prev_filled,
             self.prev_rest, self.columns, self.counts, self.forced, self.held, *self._layers.values(),
-            *self.rings, *self.cells))
+            *self.rings, *(a for a in self.cells if isinstance(a, np.ndarray))))
 
     def run(self, steps: StepBatch) -> None:
         """The batch in one compiled call (batch.py); ``idle`` if it left every step out."""

@@ -1,7 +1,7 @@
 """Which pixels a step of the compiled CPU backend runs, copies or leaves out.
 
 The canvas is cut into cells of one row by :data:`CHUNK` pixels. A cell can change only near a
-particle that is not resting (settling.py has the rule: :data:`~..settling.REACH` pixels and
+particle that is not resting (settling.py has the rule: :func:`~..settling.reach` pixels and
 rows around one, or any forces a settled region depends on changing). Each row keeps its cells
 as a bitset (``uint64`` words, bit c of word i: cell 64·i + c), so that the masks of a whole
 canvas are a few words a row and a step's masks cost next to nothing to make:
@@ -30,7 +30,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from ...compiled import jit
 from ..settling import REACH
 
-#: pixels across a cell; at least the reach, so that one cell either side covers it
+#: pixels across a cell; at least the usual reach, so that one cell either side covers it
 CHUNK = 4
 assert CHUNK >= REACH
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
@@ -47,6 +47,8 @@ class Cells(NamedTuple):
     ran: np.ndarray           # cells the last step ran
     held_still: np.ndarray    # cells run since the last step with a nonzero uniform force
     valid: np.ndarray         # N: the bits of a row's words that are cells of the canvas
+    rows: int                 # the reach (settling.reach): rows up and down a busy cell's reasons cover
+    across: int               # and cells either side (at most 63)
 
 
 def words_per_row(width: int) -> int:
@@ -58,14 +60,16 @@ def cells_per_row(width: int) -> int:
     return -(-width // CHUNK)
 
 
-def make_cells(width: int, height: int) -> Cells:
+def make_cells(width: int, height: int, reach: int = REACH) -> Cells:
+    """The masks of a width x height canvas for a step whose reach (settling.reach) is ``reach`` px."""
     n = words_per_row(width)
     valid = np.zeros(n, np.uint64)
     for c in range(cells_per_row(width)):
         valid[c // 64] |= np.uint64(1) << np.uint64(c % 64)
     full = np.broadcast_to(valid, (height, n)).copy()
     return Cells(full.copy(), np.zeros_like(full), np.stack([full.copy(), np.zeros_like(full)]),
-                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid)
+                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid, reach,
+                 -(-reach // CHUNK))
 
 
 def touch_all(cells: Cells) -> None:
@@ -86,15 +90,18 @@ def mark(busy, x0, y0, x1, y1):
 
 
 @jit(inner=True)
-def _dilated_row(busy, y, i, valid):
-    """Row y's word i of the busy cells, one cell either side, REACH rows up and down."""
+def _dilated_row(busy, y, i, valid, rows, across):
+    """Row y's word i of the busy cells, ``across`` cells either side, ``rows`` rows up and down."""
     h, n = busy.shape
     out = np.uint64(0)
-    for r in range(max(0, y - REACH), min(h, y + REACH + 1)):
+    for r in range(max(0, y - rows), min(h, y + rows + 1)):
         m = busy[r, i]
-        left = busy[r, i - 1] >> np.uint64(63) if i > 0 else np.uint64(0)
-        right = busy[r, i + 1] << np.uint64(63) if i + 1 < n else np.uint64(0)
-        out |= m | (m << np.uint64(1)) | left | (m >> np.uint64(1)) | right
+        before = busy[r, i - 1] if i > 0 else np.uint64(0)
+        after = busy[r, i + 1] if i + 1 < n else np.uint64(0)
+        out |= m
+        for c in range(1, across + 1):
+            s, back = np.uint64(c), np.uint64(64 - c)
+            out |= (m << s) | (before >> back) | (m >> s) | (after << back)
     return out & valid[i]
 
 
@@ -115,7 +122,7 @@ def next_masks(cells, side, steady, uniform, skipping):
                 run[y, i], copy[y, i] = valid[i], np.uint64(0)
                 anything = True
                 continue
-            reason = _dilated_row(busy, y, i, valid) if steady else valid[i]
+            reason = _dilated_row(busy, y, i, valid, cells.rows, cells.across) if steady else valid[i]
             r = reason | now[y, i] | before[y, i] | (held[y, i] if uniform else np.uint64(0))
             held[y, i] = held[y, i] & ~r if uniform else held[y, i] | r
             copy[y, i] = ran[y, i] & ~r

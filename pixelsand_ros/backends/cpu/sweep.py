@@ -137,6 +137,8 @@ class Rules(NamedTuple):
     holding: bool             # a force may hold particles: the force phase marked them in ``held``
     walled: bool              # the wall rule (SimConfig.walls)
     walls: np.ndarray         # HxW bool: the wall cells (1x1, never read, without the wall rule)
+    reposing: bool            # the angle of repose (SimConfig.repose_angle)
+    depths: np.ndarray        # int64: model.repose_depths (empty without it)
 
 
 @jit(inner=True)
@@ -161,30 +163,67 @@ def borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce):
 
 
 @jit(inline=True, counted=False)
-def open_step(filled, walls, walled, x, y, dx, dy):
-    """Whether the move (dx, dy) from (x, y) finds its pixel free for sliding and the supports: on
-    the canvas, empty at the start of the previous step, no wall, and not between two wall cells
-    (a diagonal whose pixels beside it on both axes are walls): the reference's ``_open``."""
+def free_at(filled, walls, walled, tx, ty):
+    """Whether pixel (tx, ty) is on the canvas, empty at the start of the previous step and no
+    wall: the reference's ``_free``."""
     h, w = filled.shape
-    tx, ty = x + dx, y + dy
     if tx < 0 or tx >= w or ty < 0 or ty >= h or filled[ty, tx]:
         return False
-    return not (walled and (walls[ty, tx] or (dx != 0 and dy != 0 and walls[y, tx] and walls[ty, x])))
+    return not (walled and walls[ty, tx])
 
 
 @jit(inline=True, counted=False)
-def wall_takes(walls, filled, x, y, dx, dy, sliding):
+def open_step(filled, walls, walled, x, y, dx, dy):
+    """Whether the move (dx, dy) from (x, y) finds its pixel free for sliding and the supports: free
+    (:func:`free_at`) and not between two wall cells (a diagonal whose pixels beside it on both
+    axes are walls): the reference's ``_open``."""
+    if not free_at(filled, walls, walled, x + dx, y + dy):
+        return False
+    return not (walled and dx != 0 and dy != 0 and walls[y, x + dx] and walls[y + dy, x])
+
+
+@jit(inline=True, counted=False)
+def sheds(filled, walls, walled, depths, x, y, k, side):
+    """The angle of repose: whether a particle at (x, y) whose move along the axis RING[k] is
+    blocked steps sideways to RING[k + 2·side]: the reference's ``_sheds``."""
+    c = (k + 2 * side) & 7
+    dx, dy, sx, sy = RX[k], RY[k], RX[c], RY[c]
+    if not free_at(filled, walls, walled, x + sx, y + sy):
+        return False
+    for i in range(depths.shape[0]):
+        j, depth = i + 2, depths[i]
+        if not free_at(filled, walls, walled, x + j * sx, y + j * sy):
+            return False
+        if free_at(filled, walls, walled, x + j * sx + depth * dx, y + j * sy + depth * dy):
+            return True
+    return False
+
+
+@jit(inline=True, counted=False)
+def slides_off(filled, walls, walled, rules, x, y, dx, dy):
+    """Whether a particle moving along the unit axis step (dx, dy) would slide if the pixel there
+    blocked it (a move 45° off it is open, or it sheds sideways), so that a wall or a resting
+    particle there leaves the speed component into it: the reference's ``_slides_off``."""
+    if open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y, dx - dy,
+                                                                              dy - dx):
+        return True
+    if not rules.reposing:
+        return False
+    k = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
+    return sheds(filled, walls, walled, rules.depths, x, y, k, 1) or sheds(filled, walls, walled, rules.depths, x,
+                                                                           y, k, -1)
+
+
+@jit(inline=True, counted=False)
+def wall_takes(filled, rules, x, y, dx, dy):
     """Whether a wall cell at (x + dx, y + dy) (d a unit axis step) takes the speed component into
-    it: the reference's ``_wall_cells``. With sliding, not where a move 45° off d is open."""
+    it: the reference's ``_wall_cells``. With sliding, not where the particle slides off it."""
+    walls = rules.walls
     h, w = walls.shape
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    if sliding:
-        for s in (1, -1):
-            if open_step(filled, walls, True, x, y, dx + s * dy, dy + s * dx):
-                return False
-    return True
+    return not (rules.sliding and slides_off(filled, walls, True, rules, x, y, dx, dy))
 
 
 @jit(inner=True, counted=False)
@@ -279,26 +318,23 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
         if walled:
-            wall_x = vx != 0 and wall_takes(walls, filled_in, x, y, 1 if vx > 0 else -1, 0, sliding)
-            wall_y = vy != 0 and wall_takes(walls, filled_in, x, y, 0, 1 if vy > 0 else -1, sliding)
+            wall_x = vx != 0 and wall_takes(filled_in, rules, x, y, 1 if vx > 0 else -1, 0)
+            wall_y = vy != 0 and wall_takes(filled_in, rules, x, y, 0, 1 if vy > 0 else -1)
             pushed = pushed or wall_x or wall_y
             if wall_x:    # as a closed border takes it (the same signed zero)
                 vx = reflect(prec, F32(0), vx)
             if wall_y:
                 vy = reflect(prec, F32(0), vy)
         if resting:    # the support: what points into a particle that rested last step is taken,
-            # where sliding would find neither direction 45° off it free either (off the canvas
-            # counts as full)
+            # where sliding would not slide off it (off the canvas counts as full)
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or (not open_step(filled_in, walls, walled, x, y, 1, dy)
-                                                     and not open_step(filled_in, walls, walled, x, y, -1, dy))
+                    sup_y = sup_y or not sliding or not slides_off(filled_in, walls, walled, rules, x, y, 0, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or (not open_step(filled_in, walls, walled, x, y, dx, 1)
-                                                     and not open_step(filled_in, walls, walled, x, y, dx, -1))
+                    sup_x = sup_x or not sliding or not slides_off(filled_in, walls, walled, rules, x, y, dx, 0)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
@@ -329,11 +365,17 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
         if sliding and code < 8 and not open_step(filled_in, walls, walled, x, y, ix, iy):
             turn = SLIDE_TURN if pixel_coin(x, y, salt) == 1 else -SLIDE_TURN    # blocked: 45° off, by a coin
+            blocked = code
             for t in (turn, -turn):
-                c = (code + t) & 7
+                c = (blocked + t) & 7
                 if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]):
                     code = c
                     break
+            if code == blocked and rules.reposing and blocked % 2 == 0:    # sideways, in the same order
+                for t in (turn, -turn):
+                    if sheds(filled_in, walls, walled, rules.depths, x, y, blocked, t):
+                        code = (blocked + 2 * t) & 7
+                        break
         if walled and code < 8:    # into a wall, or between two: blocked
             dx, dy = RX[code], RY[code]
             if walls[y + dy, x + dx] or (dx != 0 and dy != 0 and walls[y, x + dx] and walls[y + dy, x]):

@@ -24,9 +24,10 @@ from ...config import SimConfig
 from ...forces import active_families
 from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
-from ..settling import forces_keys, leaves_settled, neutral, settled_under
+from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under
 from .context import create_context
 from .passes import Pass
+from .shaders import repose_defines
 
 LOCAL_SIZE = (16, 8)
 MAX_EXPLOSIONS = 16          # per dispatch of the explosion pass
@@ -150,7 +151,7 @@ class GLBackend:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.rgba8, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
-                   "WALLS": self.cfg.walls,
+                   "WALLS": self.cfg.walls, **repose_defines(self.cfg.repose_angle),
                    "PIXEL_COIN": self.cfg.sliding or any(family.uses_coin(members) for family, members in self._families)}
         for family, members in self._families:
             defines.update(family.defines(members))
@@ -160,8 +161,11 @@ class GLBackend:
     def _init_tiles(self) -> None:
         n = self._groups[0] * self._groups[1]
         self._n_tiles = n
-        self._tile_prog = Pass(self.ctx, "tiles", {"LOCAL_X": 64, "LOCAL_Y": 1, "TILE_X": LOCAL_SIZE[0],
-                                                   "TILE_Y": LOCAL_SIZE[1]})
+        defines = {"LOCAL_X": 64, "LOCAL_Y": 1, "TILE_X": LOCAL_SIZE[0], "TILE_Y": LOCAL_SIZE[1]}
+        if reach(self.cfg) > REACH:    # tiles within the reach, not a ring of pixels
+            defines.update(REACH_TILES_X=-(-reach(self.cfg) // LOCAL_SIZE[0]),
+                           REACH_TILES_Y=-(-reach(self.cfg) // LOCAL_SIZE[1]))
+        self._tile_prog = Pass(self.ctx, "tiles", defines)
         self._tile_prog.program["u_tiles"].value = self._groups
         self._busy = self.ctx.buffer(reserve=4 * n)
         self._recent = self.ctx.buffer(reserve=4 * n)

@@ -72,6 +72,16 @@ def _model_constants() -> str:
 MODEL_CONSTANTS = _model_constants()
 
 
+def repose_defines(angle: float) -> dict[str, object]:
+    """The defines of the angle of repose (SimConfig.repose_angle; 0: none): its depths
+    (model.repose_depths) as a GLSL array."""
+    if not angle:
+        return {}
+    depths = model.repose_depths(angle)
+    return {"REPOSE": True, "REPOSE_COUNT": len(depths),
+            "REPOSE_DEPTHS": f"int[{len(depths)}](" + ", ".join(str(d) for d in depths) + ")"}
+
+
 def _call(family, phase: str) -> str:
     """The statement in next_intent (p, c, v, held in scope) that runs a family's phase."""
     function = f"{family.name}_{phase}"
