@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..config import SimConfig
+from ..model import REPOSE_RANGE
 from ..validate import MAX_SPEED_RANGE
 from .invariants import INVARIANTS, InvariantMonitor, unique_colours
 from ..simulation import Simulation
@@ -32,6 +33,7 @@ class StabilityCase:
     quick_steps: int
     speed: Callable[[int, int], np.ndarray] | None = None
     explosions: dict[int, list] = field(default_factory=dict)   # step → [(x, y, strength, radius)]
+    gravity_at: dict[int, tuple] = field(default_factory=dict)  # step → the gravity from then on (configure)
     check_every: int = 1
     frame: float | None = None            # run through advance(frame) instead of step(): the catch-up cap
     quick: bool = True                    # part of the fast subset
@@ -103,6 +105,11 @@ def _drift(px_per_step, max_speed):
 
 NO_GRAVITY = {"gravity": (0.0, 0.0)}
 
+
+def _quarter_turn(i: int) -> tuple[float, float]:
+    """Gravity of 300 px/s² turned by i quarter turns from "down"."""
+    return ((0.0, 300.0), (300.0, 0.0), (0.0, -300.0), (-300.0, 0.0))[i % 4]
+
 CASES: list[StabilityCase] = [
     # -- stiff ---------------------------------------------------------------------
     StabilityCase("gravity 1e6, max_speed 50", "stiff", "20 000 px/s of gravity per step against a 50 px/s bound",
@@ -133,6 +140,18 @@ CASES: list[StabilityCase] = [
     StabilityCase("rest rule, blast into settling sand", "stiff", "strength 1e5 px/s into a pile coming to rest",
                   {"width": 64, "height": 48, "sliding": True, "resting": True}, _dense, 400, 80,
                   explosions={40: [(32.0, 40.0, 1e5, 30.0)]}),
+    StabilityCase("repose 15°, blast into settling sand", "stiff", "the shallowest angle of repose, a heap "
+                  "blown up while it slumps", {"width": 96, "height": 48, "sliding": True, "resting": True,
+                                               "repose_angle": REPOSE_RANGE[0]}, _dense, 600, 120,
+                  explosions={60: [(48.0, 40.0, 1e5, 30.0)]}),
+    StabilityCase("repose 45°, gravity 1e6", "stiff", "the steepest angle of repose under 20 000 px/s of gravity "
+                  "per step, bound 50", {"width": 64, "height": 64, "max_speed": 50.0, "gravity": (0.0, 1e6),
+                                         "sliding": True, "resting": True, "repose_angle": REPOSE_RANGE[1]},
+                  _dense, 300, 60),
+    StabilityCase("repose 30°, gravity turned every 0.1 s", "stiff", "a heap slumping at 30° while gravity "
+                  "turns a quarter every 24 steps", {"width": 64, "height": 64, "sliding": True, "resting": True,
+                                                      "repose_angle": 30.0}, _dense, 480, 120,
+                  gravity_at={24 * i: _quarter_turn(i) for i in range(20)}),
     StabilityCase("frame 100x too long", "stiff", "a 3.3 s frame at max_substeps_per_frame 16: capped, time dropped",
                   {"width": 64, "height": 48, "sliding": True}, _dense, 16, 16, frame=100 / 30),
     # -- extreme -----------------------------------------------------------------
@@ -182,6 +201,8 @@ REFUSED = [
     ("NaN gravity", {"gravity": (math.nan, 0.0)}, "gravity"),
     ("transfer ratio 1.5", {"transfer_ratio": 1.5}, "transfer_ratio"),
     ("bounce 2", {"bounce": 2.0}, "bounce"),
+    ("repose angle 10°", {"sliding": True, "repose_angle": 10.0}, "repose_angle"),
+    ("repose angle without sliding", {"repose_angle": 30.0}, "needs sliding"),
 ]
 
 
@@ -224,9 +245,11 @@ def run_case(case: StabilityCase, quick: bool = False) -> Outcome:
             while done < steps:
                 for e in case.explosions.get(done, []):
                     sim.explode(*e)
-                # up to the next check or explosion in one call, so the steps run as one batch
+                if done in case.gravity_at:
+                    sim.configure(gravity=case.gravity_at[done])
+                # up to the next check, explosion or change of gravity in one call, so the steps run as one batch
                 chunk = min(case.check_every - done % case.check_every, steps - done,
-                            min((k - done for k in case.explosions if k > done), default=steps))
+                            min((k - done for k in (*case.explosions, *case.gravity_at) if k > done), default=steps))
                 sim.step(chunk)
                 done += chunk
                 if done % case.check_every == 0 or done == steps:
