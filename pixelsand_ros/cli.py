@@ -236,11 +236,12 @@ def _progress_bar(enabled: bool, unit: str = "case"):
 
 
 def _accuracy(args: argparse.Namespace) -> dict:
-    from .tools import accuracy, isotropy, reports
+    from .tools import accuracy, granular, isotropy, reports
     results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
                              progress=_progress_bar(not args.json))
     iso = isotropy.measure(quick=args.quick, backends=args.backends)
-    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot, isotropy=iso)
+    gran = granular.measure(quick=args.quick)
+    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot, isotropy=iso, granular=gran)
     return {"summary": summary, "results": [r.row() for r in results]}
 
 

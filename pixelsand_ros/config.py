@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable
 
 from .forces import check_forces
+from .materials import check_materials
 from .model import BORDER_CODES, REPOSE_RANGE, StepConstants, step_constants
 from .validate import (GRAVITY_LIMIT, MAX_PIXELS, MAX_SIDE, MAX_SPEED_RANGE, check_bool, check_choice, check_int,
                        check_range, check_vector, show_number, shown)
@@ -205,6 +206,8 @@ class SimConfig:
                                       "nothing to do is left out whole. Off is for measuring what it saves.")
     #: forces beyond gravity and explosions (pixelsand_ros.forces): only the kinds listed are compiled in
     forces: tuple = ()
+    #: sands of other angles of repose beside the base sand's (pixelsand_ros.materials.Material)
+    materials: tuple = ()
 
     def __post_init__(self) -> None:
         for name, spec in settings().items():    # frozen: normalise in place once
@@ -212,6 +215,7 @@ class SimConfig:
         if self.width * self.height > MAX_PIXELS:
             raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {self.width * self.height}")
         check_forces(self.forces)
+        check_materials(self.materials, self.repose_angle)
         if self.repose_angle and not self.sliding:
             raise ValueError(f"repose_angle {show_number(self.repose_angle)} needs sliding: true (the angle is "
                              "the one sliding sand settles at); set sliding or repose_angle 0")
@@ -225,7 +229,10 @@ class SimConfig:
 #: what the SimConfig docstring says of its fields that are no settings
 _OTHER_FIELDS = {"forces": ("tuple", "Forces beyond gravity and explosions (:mod:`pixelsand_ros.forces`); only the "
                             "kinds listed are compiled in, each kind up to its own limit "
-                            "(``pixelsand_ros.forces.limits()``), applied in the order given within a kind.")}
+                            "(``pixelsand_ros.forces.limits()``), applied in the order given within a kind."),
+                 "materials": ("tuple", "Up to three sands with angles of repose of their own beside the base sand's "
+                               "``repose_angle`` (:class:`pixelsand_ros.materials.Material`); a particle carries "
+                               "its material in its alpha.")}
 
 
 def _document(cls: type) -> None:

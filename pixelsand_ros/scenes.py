@@ -19,6 +19,7 @@ from .forces import KINDS, Region
 from .images import image_file_size, resolve_image
 from .resources import config_path
 from .bodies import MAX_BODIES, check_polygon
+from .materials import Material, alpha as material_alpha
 from .walls import mask_from_image
 from .validate import (MAX_SPEED_RANGE, STRENGTH_LIMIT, check_finite, check_path, check_range, check_vector, is_int,
                        is_number, show_number, shown, shown_path)
@@ -76,6 +77,7 @@ class Emitter:
     name: str = ""              # (unique among the scene's emitters; the parser names unnamed ones)
     enabled: bool = True
     follow: str = ""            # a pose topic its rect follows (the node's; "": where rect puts it)
+    material: str = ""          # what it places is of this material (materials.py; "": by colour)
 
     def pixels(self, width: int, height: int) -> tuple[int, int, int, int]:
         x0, y0, x1, y1 = self.rect
@@ -104,9 +106,23 @@ class Scene:
     bodies: tuple["SceneBody", ...] = field(default=())
     #: its forces by name, in the order of ``config.forces`` (one each)
     named_forces: tuple["SceneForce", ...] = field(default=())
+    #: per entry of ``config.materials``: the rect (fractions of the canvas) of the initial image that
+    #: is of it, or None
+    material_regions: tuple = field(default=())
 
     def initial_image(self) -> np.ndarray:
-        return resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
+        """The image the scene starts from, each region's sand marked with its material."""
+        image = resolve_image(self.image, self.config.width, self.config.height, self.config.seed)
+        for index, rect in enumerate(self.material_regions, start=1):
+            if rect is not None:
+                x0, y0, x1, y1 = _rect_pixels(rect, self.config.width, self.config.height)
+                window = image[y0:y1, x0:x1, 3]
+                window[window > 0] = material_alpha(index)
+        return image
+
+    def material_index(self, name: str) -> int:
+        """The index (materials.alpha) of the material ``name``; 0, the base sand, for ""."""
+        return 0 if not name else 1 + [m.name for m in self.config.materials].index(name)
 
     def wall_mask(self) -> np.ndarray | None:
         """The walls, HxW bool, or None where the scene has none."""
@@ -134,7 +150,8 @@ class SceneError(ValueError):
 
 #: a scene file's own keys (the configuration's come from its settings): key → kind
 _SCENE_KEYS = {"name": "string", "image": "string", "walls": "string", "explosions": "list", "emitters": "list",
-               "forces": "list", "driven_bodies": "list"}
+               "forces": "list", "driven_bodies": "list", "materials": "list"}
+_MATERIAL = {"name": "string", "repose_angle": "number", "colors": "list", "region": "list"}
 _BODY = {"name": "string", "footprint": "list", "path": "list"}
 #: the kind of a scene value that sets a setting of this (parameter) type
 _KIND_OF_TYPE = {"int": "int", "double": "number", "string": "string", "bool": "bool", "double[]": "pair",
@@ -177,7 +194,7 @@ FORCE_COMMON_KEYS = {"name": "string", "enabled": "bool", "kind": "string", "reg
                      "duration": "number"}
 _REGION = {"rect": "list", "rate": "list"}
 _EMITTER = {"name": "string", "rect": "list", "rate": "number", "colors": "list", "speed": "pair",
-            "start": "number", "stop": "number", "enabled": "bool", "follow": "string"}
+            "start": "number", "stop": "number", "enabled": "bool", "follow": "string", "material": "string"}
 _KINDS = {"string": "a string", "mapping": "a mapping", "number": "a number", "int": "an integer",
           "bool": "true or false", "pair": "a list of two numbers [x, y]", "list": "a list",
           "borders": "one border kind or a list of four (left, right, top, bottom)"}
@@ -226,11 +243,18 @@ def parse_scene(data: Any, source: str) -> Scene:
         emitters = _named("emitters", [parse_emitter(i, e) for i, e in enumerate(data.get("emitters", []))])
         forces = tuple(parse_force(i, f) for i, f in enumerate(data.get("forces", [])))
         named_forces = _named("forces", [SceneForce(f.get("name", ""), dict(f)) for f in data.get("forces", [])])
+        materials = [parse_material(i, m) for i, m in enumerate(data.get("materials", []))]
+        names = [m.name for m, _ in materials]
+        for i, e in enumerate(emitters):
+            if e.material and e.material not in names:
+                raise SceneError(f"emitters[{i}].material: {shown(e.material)} is not one of the scene's materials "
+                                 f"({', '.join(names) or 'none listed'})")
     except SceneError as exc:
         raise SceneError(f"{source}: {exc}") from None
     fields = {name: value for name, path in CONFIG_KEYS.items() if (value := _at(data, path)) is not None}
     try:
-        cfg = SimConfig(**fields, forces=forces, walls="walls" in data or bool(bodies))
+        cfg = SimConfig(**fields, forces=forces, walls="walls" in data or bool(bodies),
+                        materials=tuple(m for m, _ in materials))
     except ValueError as exc:   # SimConfig names the field; say which file
         raise SceneError(f"{source}: {exc}") from None
     try:
@@ -239,7 +263,7 @@ def parse_scene(data: Any, source: str) -> Scene:
         raise SceneError(f"{source}: {exc}") from None
     return Scene(name=data.get("name", Path(source).stem), config=cfg, image=data.get("image", "builtin:pour"),
                  explosions=explosions, emitters=emitters, walls=data.get("walls"), bodies=bodies,
-                 named_forces=named_forces)
+                 named_forces=named_forces, material_regions=tuple(r for _, r in materials))
 
 
 def check_with_config(cfg: SimConfig, emitters, explosions) -> None:
@@ -366,6 +390,42 @@ def _checked(where: str, check, *args):
         raise SceneError(str(exc)) from None
 
 
+def _rect_pixels(rect, width: int, height: int) -> tuple[int, int, int, int]:
+    x0, y0, x1, y1 = rect
+    return int(x0 * width), int(y0 * height), int(round(x1 * width)), int(round(y1 * height))
+
+
+def _fractions_rect(where: str, rect: Any) -> tuple[float, float, float, float]:
+    if (not isinstance(rect, list) or len(rect) != 4 or not all(is_number(v) and 0 <= v <= 1 for v in rect)
+            or rect[0] >= rect[2] or rect[1] >= rect[3]):
+        raise SceneError(f"{where}: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
+                         f"got {shown(rect)}")
+    return tuple(float(v) for v in rect)
+
+
+def parse_material(i: int, m: Any) -> tuple[Material, tuple | None]:
+    """The ``i``-th material of a scene file (parsed YAML) and its region; SceneError saying what is
+    wrong."""
+    where = f"materials[{i}]"
+    _check_kind(where, m, "mapping")
+    _check_keys(where, m, _MATERIAL)
+    if "name" not in m or "repose_angle" not in m or not ("colors" in m or "region" in m):
+        raise SceneError(f"{where}: needs name, repose_angle (degrees) and colors [[r, g, b], [r, g, b]] "
+                         "(the box of its colours) or region [x0, y0, x1, y1] (fractions of the initial image)")
+    if not _ELEMENT_NAME.fullmatch(m["name"]):
+        raise SceneError(f"{where}.name: letters, digits and _, not starting with a digit, got {shown(m['name'])}")
+    colors = m.get("colors")
+    if colors is not None and (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
+            is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
+        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {shown(colors)}")
+    region = _fractions_rect(f"{where}.region", m["region"]) if "region" in m else None
+    try:
+        material = Material(m["name"], m["repose_angle"], None if colors is None else tuple(tuple(c) for c in colors))
+    except ValueError as exc:
+        raise SceneError(f"{where}: {exc}") from None
+    return material, region
+
+
 def parse_emitter(i: int, e: Any) -> Emitter:
     """The ``i``-th emitter of a scene file (parsed YAML); SceneError saying what is wrong."""
     where = f"emitters[{i}]"
@@ -392,7 +452,8 @@ def parse_emitter(i: int, e: Any) -> Emitter:
             raise SceneError(f"{where}: stop must come after start, got start {show_number(start)}, "
                              f"stop {show_number(stop)}")
     return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop,
-                   e.get("name", ""), e.get("enabled", True), _topic(f"{where}.follow", e.get("follow", "")))
+                   e.get("name", ""), e.get("enabled", True), _topic(f"{where}.follow", e.get("follow", "")),
+                   e.get("material", ""))
 
 
 def parse_explosion(i: int, e: Any) -> TimedExplosion:
@@ -600,7 +661,7 @@ class SceneRunner:
             rgb = np.rint(a + rng.random((len(xs), 1)) * (b - a)).astype(np.uint8)
             patch = np.zeros((y1 - y0, x1 - x0, 4), np.uint8)
             patch[ys - y0, xs - x0, :3] = rgb
-            patch[ys - y0, xs - x0, 3] = 255
+            patch[ys - y0, xs - x0, 3] = material_alpha(self.scene.material_index(e.material))
             self.emitted += self.sim.stamp(patch, x0, y0, speed)
 
     def _turned(self, rng, n: int, width: int, height: int, speed, pose: Pose, t: float):

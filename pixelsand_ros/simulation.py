@@ -21,6 +21,7 @@ from .backends.gl.context import GLUnavailableError  # (without making a context
 from .config import SimConfig, settings
 from .forces import same_build
 from .handover import Handover, Preparation
+from .materials import classify
 from .model import speed_color
 from .timeline import Timeline
 from .validate import check_finite, check_int, check_range, is_int, shown
@@ -207,7 +208,8 @@ class Simulation:
 
     # -- state in --------------------------------------------------------------
     def load_image(self, rgba: np.ndarray, speed: np.ndarray | None = None) -> None:
-        """Reset the canvas to an image: HxWx4 uint8, row 0 on top, alpha>0 = particle.
+        """Reset the canvas to an image: HxWx4 uint8, row 0 on top, alpha>0 = particle (with
+        materials, its alpha is set to mark each particle's: materials.classify).
 
         Parameters
         ----------
@@ -220,7 +222,7 @@ class Simulation:
         """
         self.check_load(rgba)
         speed = arguments.check_speed(speed, rgba, self._config.max_speed)
-        self._backend.load(rgba, speed)
+        self._backend.load(classify(rgba, self._config.materials), speed)
         self._timeline.restart()
         self._place_walls(self._walls)
 
@@ -342,7 +344,7 @@ class Simulation:
         x, y, velocity = arguments.check_stamp(rgba, x, y, speed, self._config.max_speed)
         if self._walls is not None:
             rgba = walls.off_walls(rgba, x, y, self._blocked())
-        return self._backend.stamp(rgba, x, y, velocity)
+        return self._backend.stamp(classify(rgba, self._config.materials), x, y, velocity)
 
     # -- stepping --------------------------------------------------------------
     def step(self, n: int = 1) -> None:

@@ -71,27 +71,38 @@ bool open_step(ivec2 p, ivec2 d) {
     return free_at(p + d);
 }
 
-#ifdef REPOSE    // the angle of repose (model.repose_depths): REPOSE_DEPTHS, REPOSE_COUNT come as defines
-const int REPOSE_DEPTH[REPOSE_COUNT] = REPOSE_DEPTHS;
+#ifdef REPOSE    // the angle of repose (model.repose_depths): REPOSE_DEPTHS (REPOSE_COUNT a material,
+// REPOSE_MATERIALS rows: materials.depth_table) come as defines
+const int REPOSE_DEPTH[REPOSE_MATERIALS * REPOSE_COUNT] = REPOSE_DEPTHS;
 
-// whether a particle at p whose move along the axis RING[k] is blocked steps sideways to
-// RING[k + 2 side]: that pixel and the row beyond it free up to some j, and the pixel
-// REPOSE_DEPTH[j - 2] deeper along the move free too (the reference's _sheds)
-bool sheds(ivec2 p, uint k, int side) {
+// whether a particle of material m at p whose move along the axis RING[k] is blocked steps sideways
+// to RING[k + 2 side]: that pixel and the row beyond it free up to some j, and the pixel
+// REPOSE_DEPTH[m][j - 2] deeper along the move free too (the reference's _sheds)
+bool sheds(ivec2 p, uint k, int side, int m) {
     ivec2 down = RING[k], across = RING[uint(int(k) + 2 * side) & 7u];
     if (!free_at(p + across)) return false;
     for (int i = 0; i < REPOSE_COUNT; ++i) {
         ivec2 q = p + (i + 2) * across;
         if (!free_at(q)) return false;
-        if (free_at(q + REPOSE_DEPTH[i] * down)) return true;
+        if (free_at(q + REPOSE_DEPTH[m * REPOSE_COUNT + i] * down)) return true;
     }
     return false;
 }
 #endif
 
+// a particle's material from its alpha (materials.indices): 0, the base sand, without materials
+int material(uvec4 c) {
+#ifdef REPOSE
+    int m = 255 - int(c.a);
+    return m < REPOSE_MATERIALS ? m : 0;
+#else
+    return 0;
+#endif
+}
+
 // granular sliding: a unit move in ring direction k blocked by a particle turns by 45° to a free
 // neighbouring direction, k + SLIDE_TURN first where the coin is 1, k - SLIDE_TURN first where it is 0
-uint slide(ivec2 p, ivec2 step, uint code) {
+uint slide(ivec2 p, ivec2 step, uint code, int m) {
     if (code >= 8u || open_step(p, step)) return code;
     int turn = pixel_coin(p) == 1 ? SLIDE_TURN : -SLIDE_TURN;
     for (int i = 0; i < 2; ++i) {
@@ -102,7 +113,7 @@ uint slide(ivec2 p, ivec2 step, uint code) {
     if ((code & 1u) == 0u) {    // neither: sideways, in the same order
         for (int i = 0; i < 2; ++i) {
             int side = i == 0 ? turn : -turn;
-            if (sheds(p, code, side)) return uint(int(code) + 2 * side) & 7u;
+            if (sheds(p, code, side, m)) return uint(int(code) + 2 * side) & 7u;
         }
     }
 #endif
@@ -114,24 +125,24 @@ uint slide(ivec2 p, ivec2 step, uint code) {
 // whether a particle moving along the unit axis step d from p would slide if p + d blocked it (a
 // move 45° off it is open, or it sheds sideways): then a wall or a resting particle at p + d leaves
 // the speed component into it, and the move is blocked and slides (the reference's _slides_off)
-bool slides_off(ivec2 p, ivec2 d) {
+bool slides_off(ivec2 p, ivec2 d, int m) {
     ivec2 across = ivec2(d.y, d.x);
     if (open_step(p, d + across) || open_step(p, d - across)) return true;
 #ifdef REPOSE
     uint k = MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
-    return sheds(p, k, 1) || sheds(p, k, -1);
+    return sheds(p, k, 1, m) || sheds(p, k, -1, m);
 #else
     return false;
 #endif
 }
 #else
-bool slides_off(ivec2 p, ivec2 d) { return false; }
+bool slides_off(ivec2 p, ivec2 d, int m) { return false; }
 #endif
 
 #ifdef WALLS
 // whether a wall cell at p + d (d a unit axis step) takes the speed component into it, as a closed
 // border does (with sliding, not where the move slides off it)
-bool wall_takes(ivec2 p, ivec2 d) { return wall_at(p + d) && !slides_off(p, d); }
+bool wall_takes(ivec2 p, ivec2 d, int m) { return wall_at(p + d) && !slides_off(p, d, m); }
 #endif
 
 #ifdef REST
@@ -154,7 +165,7 @@ bool rested_before(ivec2 q) { return !u_fresh && (imageLoad(PREV_CODES, q).r & R
 
 // whether the particle that rested last step at p + d (d a unit axis step) takes the speed
 // component into it: with sliding, only where the move does not slide off it
-bool supported(ivec2 p, ivec2 d) { return rested_before(p + d) && !slides_off(p, d); }
+bool supported(ivec2 p, ivec2 d, int m) { return rested_before(p + d) && !slides_off(p, d, m); }
 #endif
 
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
@@ -166,20 +177,21 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     FORCES_MULTIPLY
     v = v + u_gravity;
     FORCES_ADD
+    int m = material(c);     // (the angle of repose's row)
     bool pushed = false;     // a closed border, a wall cell or (REST) a resting particle took a speed component
     v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);
     v.x = wall(v.x, p.x == u_size.x - 1 && v.x > SCALAR(0), u_borders.y, pushed);
     v.y = wall(v.y, p.y == 0 && v.y < SCALAR(0), u_borders.z, pushed);
     v.y = wall(v.y, p.y == u_size.y - 1 && v.y > SCALAR(0), u_borders.w, pushed);
 #ifdef WALLS
-    bool wall_x = v.x != SCALAR(0) && wall_takes(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
-    bool wall_y = v.y != SCALAR(0) && wall_takes(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
+    bool wall_x = v.x != SCALAR(0) && wall_takes(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0), m);
+    bool wall_y = v.y != SCALAR(0) && wall_takes(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1), m);
     if (wall_x) { v.x = reflect_speed(v.x, 0.0); pushed = true; }    // as a closed border (the same signed zero)
     if (wall_y) { v.y = reflect_speed(v.y, 0.0); pushed = true; }
 #endif
 #ifdef REST
-    bool sup_y = v.y != SCALAR(0) && supported(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1));
-    bool sup_x = v.x != SCALAR(0) && supported(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0));
+    bool sup_y = v.y != SCALAR(0) && supported(p, ivec2(0, v.y > SCALAR(0) ? 1 : -1), m);
+    bool sup_x = v.x != SCALAR(0) && supported(p, ivec2(v.x > SCALAR(0) ? 1 : -1, 0), m);
     if (sup_y) { v.y = SCALAR(0); pushed = true; }
     if (sup_x) { v.x = SCALAR(0); pushed = true; }
 #endif
@@ -212,7 +224,7 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
         }
     }
 #ifdef SLIDING
-    code = slide(p, step, code);
+    code = slide(p, step, code, m);
 #endif
 #ifdef WALLS
     if (code < 8u && (wall_at(p + RING[code]) || squeezed(p, RING[code]))) code = NONE;    // (it did not slide)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from pixelsand_ros.materials import Material
 from pixelsand_ros.tools.invariants import InvariantMonitor, unique_colours
 from pixelsand_ros.simulation import SimConfig, Simulation
 
@@ -151,10 +152,18 @@ def walled_reposing_heap(w=64, h=48) -> Case:
     return replace(walled_heap(w, h, repose_angle=33.0), name="walled_reposing_heap")
 
 
+def mixed_materials_pile(w=64, h=40) -> Case:
+    """reposing_pile of two materials of opposite angles mixed at random (by colour: about half the
+    colours unique_colours gives are in the box), 15° and 45°."""
+    gravel = Material("gravel", 45.0, ((0, 0, 0), (255, 255, 127)))
+    case = reposing_pile(w, h, angle=15.0)
+    return replace(case, name="mixed_materials_pile", config={**case.config, "materials": (gravel,)})
+
+
 INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
                    borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap(),
-                   reposing_pile(), walled_reposing_heap()]
+                   reposing_pile(), walled_reposing_heap(), mixed_materials_pile()]
 
 
 class InvariantChecker:

@@ -1,14 +1,16 @@
 """The angle of repose (SimConfig.repose_angle): heaps, poured or released at once, under gravity
 turned every way, settle at the setting; walls steeper than it shed sand and shallower ones hold it;
-bad settings are refused. (The three backends' agreement on it: test/backends/test_agreement.py's
+materials of other angles pile side by side; bad settings are refused. (The three backends' agreement on it: test/backends/test_agreement.py's
 reposing cases.)"""
 
 import numpy as np
 import pytest
 
 from pixelsand_ros.config import SimConfig
+from pixelsand_ros.materials import Material, classify
 from pixelsand_ros.model import REPOSE_WINDOW, repose_depths
-from pixelsand_ros.scenes import parse_scene
+from pixelsand_ros.scenes import SceneRunner, parse_scene
+from pixelsand_ros.simulation import Simulation
 from pixelsand_ros.tools import granular
 
 pytestmark = pytest.mark.needs_numba
@@ -79,3 +81,94 @@ def test_a_wall_steeper_than_the_angle_sheds_sand_and_a_shallower_one_holds_it(a
     assert granular.ramp(angle, angle - 6.0, seed=0) > 0.95
     # without the rule, sand clings to a wall of any slope up to 45°
     assert granular.ramp(0.0, min(angle + 6.0, 42.0), seed=0) > 0.95
+
+
+def test_the_beverloo_fit_recovers_a_known_law():
+    widths = np.array([3.0, 4.0, 6.0, 8.0, 12.0])
+    fit = granular.beverloo_fit(widths, 40.0 * (widths - 1.2) ** 1.5)
+    assert fit["exponent"] == pytest.approx(1.5, abs=0.01) and fit["k"] == pytest.approx(1.2, abs=0.05)
+    assert fit["stderr"] < 0.01
+
+
+def test_a_silo_counts_every_grain_it_lets_through():
+    out = granular.silo(6, seconds=6.0)
+    passed = np.array(out["passed"])
+    assert (np.diff(passed) >= 0).all() and 0 < passed[-1] <= out["grains"]
+    assert out["early_flow_per_s"] > 0
+
+
+# -- materials ---------------------------------------------------------------------------------
+GRAVEL = Material("gravel", 40.0, ((90, 90, 90), (120, 120, 120)))
+
+
+def test_a_particle_is_of_the_first_material_whose_colours_hold_it_and_keeps_a_mark_it_has():
+    dust = Material("dust", 20.0, ((0, 0, 0), (255, 255, 255)))
+    rgba = np.array([[[100, 100, 100, 255], [200, 10, 10, 255], [100, 100, 100, 0], [5, 5, 5, 253]]], np.uint8)
+    out = classify(rgba, (GRAVEL, dust))
+    assert out[0, :, 3].tolist() == [254, 253, 0, 253]    # gravel, dust, empty, already dust
+    assert (out[..., :3] == rgba[..., :3]).all()
+    assert classify(rgba, ()) is rgba
+    assert classify(np.array([[[1, 2, 3, 128]]], np.uint8), (GRAVEL,))[0, 0, 3] == 255   # not a mark: the base sand
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"repose_angle": 0.0}, "materials need repose_angle"),
+    ({"materials": (GRAVEL,) * 2}, "distinct"),
+    ({"materials": tuple(Material(f"m{i}", 30.0) for i in range(4))}, "at most 3"),
+    ({"materials": ("gravel",)}, "Material entries"),
+])
+def test_bad_materials_are_refused(changes, words):
+    with pytest.raises(ValueError, match=words):
+        SimConfig(**{"sliding": True, "repose_angle": 30.0, "materials": (GRAVEL,), **changes})
+
+
+@pytest.mark.parametrize("angle, colors", [(50.0, None), (30.0, ((0, 0, 0),)), (30.0, ((0, 0, 0), (0, 0, 256)))])
+def test_a_bad_material_is_refused(angle, colors):
+    with pytest.raises(ValueError, match="material 'x'"):
+        Material("x", angle, colors)
+
+
+def _two_heaps() -> dict:
+    return {"name": "m", "canvas": {"width": 240, "height": 120}, "sliding": True, "resting": True,
+            "repose_angle": 20, "image": "builtin:empty",
+            "materials": [{"name": "gravel", "repose_angle": 40, "colors": [[90, 90, 90], [120, 120, 120]]}],
+            "emitters": [{"rect": [0.24, 0.02, 0.26, 0.04], "rate": 200, "stop": 5,
+                          "colors": [[230, 200, 150], [240, 210, 160]]},
+                         {"rect": [0.74, 0.02, 0.76, 0.04], "rate": 200, "stop": 5,
+                          "colors": [[100, 100, 100], [110, 110, 110]]}]}
+
+
+def test_sand_and_gravel_pile_side_by_side_each_at_its_own_angle():
+    scene = parse_scene(_two_heaps(), "two heaps").with_config(backend="cpu")
+    with Simulation(scene.config) as sim:
+        sim.load_image(scene.initial_image())
+        runner = SceneRunner(scene, sim)
+        for _ in range(30 * 25):
+            runner.advance(1 / 30)
+        image = sim.read_image()
+    filled = image[..., 3] > 0
+    assert set(np.unique(image[filled][:, 3])) == {254, 255}
+    assert (image[:, 120:][filled[:, 120:]][:, 3] == 254).all()    # what the gravel emitter placed is gravel
+    for half, angle in ((filled[:, :120], 20.0), (filled[:, 120:], 40.0)):
+        left, right = granular.flank_angles(half)
+        assert abs(left - angle) <= TOLERANCE and abs(right - angle) <= TOLERANCE, (angle, left, right)
+
+
+def test_a_scene_region_and_an_emitter_name_a_material():
+    data = {**_two_heaps(), "image": "builtin:heap"}
+    data["materials"] = [{"name": "snow", "repose_angle": 25, "region": [0.0, 0.0, 0.5, 1.0]}]
+    data["emitters"] = [{"rect": [0.7, 0.0, 0.8, 0.1], "rate": 100, "material": "snow"}]
+    scene = parse_scene(data, "regions").with_config(backend="cpu")
+    image = scene.initial_image()
+    filled = image[..., 3] > 0
+    assert (image[:, :120][filled[:, :120]][:, 3] == 254).all() and (image[:, 120:][filled[:, 120:]][:, 3] == 255).all()
+    with Simulation(scene.config) as sim:
+        sim.load_image(np.zeros_like(image))
+        SceneRunner(scene, sim).advance(0.5)
+        placed = sim.read_image()
+    assert (placed[placed[..., 3] > 0][:, 3] == 254).all() and (placed[..., 3] > 0).any()
+    data["emitters"][0]["material"] = "gravel"
+    with pytest.raises(ValueError, match="emitters\\[0\\].material: 'gravel' is not one of the scene's materials"):
+        parse_scene(data, "regions")
+    with pytest.raises(ValueError, match="materials\\[0\\]: needs name, repose_angle"):
+        parse_scene({**data, "materials": [{"name": "snow", "repose_angle": 25}]}, "regions")

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import SimConfig
-from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, repose_depths, scan_ring
+from ..materials import depth_table, indices as material_indices
+from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, scan_ring
 from .canvas import ArrayCanvas, explosion_box
 from .interface import Explosion, StepBatch, StepParams
 
@@ -44,7 +45,7 @@ class NumpyBackend(ArrayCanvas):
         # pixel centres, float32, as the shaders compute them
         self.xc = (np.arange(w, dtype=np.float32) + F32(0.5))[None, :]
         self.yc = (np.arange(h, dtype=np.float32) + F32(0.5))[:, None]
-        self.depths = repose_depths(cfg.repose_angle) if cfg.repose_angle else ()
+        self.depths = depth_table(cfg.repose_angle, cfg.materials)    # a row per material
 
     # -- the step ----------------------------------------------------------
     def run(self, steps: StepBatch) -> None:
@@ -131,19 +132,23 @@ class NumpyBackend(ArrayCanvas):
         return ~self.prev_filled if self.walls is None else ~(self.prev_filled | self.walls)
 
     def _sheds(self, k: int, side: int) -> np.ndarray:
-        """The angle of repose (model.repose_depths): where a particle whose move along the axis
-        RING[k] is blocked steps sideways to RING[k + 2·side] (side ±1): its pixel and the row
-        beyond it free up to some j, and the pixel d_j deeper along the move free too. False
-        without the rule, or for a diagonal move."""
-        if not self.depths or k % 2:
+        """The angle of repose (model.repose_depths, a row per material): where a particle whose move
+        along the axis RING[k] is blocked steps sideways to RING[k + 2·side] (side ±1): its pixel
+        and the row beyond it free up to some j, and the pixel d_j (of the particle's material)
+        deeper along the move free too. False without the rule, or for a diagonal move."""
+        if not len(self.depths) or k % 2:
             return np.False_
         free = self._free()
         (dx, dy), (sx, sy) = RING[k], RING[(k + 2 * side) % 8]
-        path = neighbour(free, sx, sy, False)
-        sheds = np.zeros_like(path)
-        for j, depth in enumerate(self.depths, start=2):
-            path &= neighbour(free, j * sx, j * sy, False)
-            sheds |= path & neighbour(free, j * sx + depth * dx, j * sy + depth * dy, False)
+        material = material_indices(self.color[..., 3], len(self.depths))
+        sheds = np.zeros(free.shape, bool)
+        for m, depths in enumerate(self.depths):
+            path = neighbour(free, sx, sy, False)
+            mine = np.zeros_like(path)
+            for j, depth in enumerate(depths, start=2):
+                path &= neighbour(free, j * sx, j * sy, False)
+                mine |= path & neighbour(free, j * sx + depth * dx, j * sy + depth * dy, False)
+            sheds |= mine & (material == m)
         return sheds
 
     def _slides_off(self, dx: int, dy: int) -> np.ndarray:
@@ -260,7 +265,7 @@ class NumpyBackend(ArrayCanvas):
             free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
             free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])
             result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
-            if k % 2 == 0 and self.depths:    # neither: the angle of repose may step it sideways, in the same order
+            if k % 2 == 0 and len(self.depths):    # neither: the angle of repose may step it sideways, in the same order
                 stuck = blocked & ~free_first & ~free_second
                 ahead, behind = self._sheds(k, 1), self._sheds(k, -1)
                 sheds_first = np.where(turn == 1, ahead, behind)

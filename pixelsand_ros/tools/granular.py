@@ -6,15 +6,20 @@
 - ``ramp``: a wall sloped at a given angle with a layer of sand on it: how much of the sand it sheds;
 - ``flank_angles``: the two flanks' slopes of a heap (straight-line fits to its free surface).
 
-The tests bound them by the setting (±2°); the accuracy report will show them.
+- ``silo``: a flat-bottomed bin emptying through an orifice, and ``beverloo_fit``, the exponent of
+  its flow against the orifice width (Beverloo's law: 1.5 in 2D).
+
+The tests bound the angles by the setting (±2°); ``pixelsand accuracy`` reports all of them.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
+from ..images import sand
 from ..scenes import Emitter, Scene, SceneRunner
 from ..simulation import SimConfig, Simulation
 
@@ -128,3 +133,127 @@ def flank_angles(heap: np.ndarray) -> tuple[float, float]:
             continue
         out.append(math.degrees(math.atan(abs(np.polyfit(x[on_flank], heights[on_flank], 1)[0]))))
     return out[0], out[1]
+
+
+# -- the accuracy report's figures ---------------------------------------------------------------
+ANGLES = (20.0, 30.0, 40.0)
+RAMP_OFFSET = 6.0             # degrees: the ramps are this much steeper and shallower than the angle
+SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-bottomed bin above an open side)
+SILO_FILL = (30, 120)         # rows of the bin filled with sand
+SILO_WIDTHS = (3, 4, 6, 8, 12)   # orifice widths, px (a grain is 1 px)
+SILO_CHUNK = 60               # steps between two counts of what has passed (a quarter of a second)
+
+
+def _estimate(values) -> dict:
+    values = np.asarray(values, np.float64)
+    stderr = float(values.std(ddof=1) / math.sqrt(len(values))) if len(values) > 1 else 0.0
+    return {"mean": round(float(values.mean()), 3), "stderr": round(stderr, 3), "samples": len(values)}
+
+
+def _timed(function, *args) -> tuple[object, float]:
+    start = time.perf_counter()
+    out = function(*args)
+    return out, time.perf_counter() - start
+
+
+def heap_figures(angle: float, seeds: int) -> dict:
+    """For one angle: both flanks of poured and released heaps (every flank of every seed one sample)
+    and the ramps' held shares, with the wall time a heap takes."""
+    out = {"angle_deg": angle}
+    for name, make in (("poured", poured_heap), ("released", block_heap)):
+        runs = [_timed(make, angle, seed) for seed in range(seeds)]
+        out[name] = {**_estimate([a for heap, _ in runs for a in flank_angles(heap)]),
+                     "seconds": round(float(np.median([t for _, t in runs])), 2)}
+    out["turned"] = _estimate([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
+    out["ramp_steeper_held"] = _estimate([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
+    out["ramp_shallower_held"] = _estimate([ramp(angle, angle - RAMP_OFFSET, s) for s in range(min(seeds, 3))])
+    return out
+
+
+def silo(width: int, angle: float = 30.0, seconds: float = 60.0, backend: str = "cpu") -> dict:
+    """A flat-bottomed bin of sand emptying through an orifice ``width`` px wide in its floor (walls)
+    onto an open bottom side: what has passed after each SILO_CHUNK steps, the mean flow (grains/s)
+    between 10 % and 90 % emptied, and how far the flow over each second of that stretch strays
+    from the mean (the largest |rate − mean| / mean); and the early flow, between 10 % and 30 %
+    emptied (what the orifice lets through while the bin above it is full)."""
+    w, h, floor = SILO
+    walls = np.zeros((h, w), bool)
+    walls[floor:floor + 2] = True
+    walls[floor:floor + 2, w // 2 - width // 2: w // 2 - width // 2 + width] = False
+    fill = np.zeros((h, w), bool)
+    fill[SILO_FILL[0]:SILO_FILL[1], 1:w - 1] = True
+    cfg = SimConfig(width=w, height=h, seed=1, backend=backend, sliding=True, resting=True, gravity=(0.0, GRAVITY),
+                    repose_angle=angle, walls=True, borders=("closed", "closed", "closed", "open"))
+    with Simulation(cfg) as sim:
+        sim.load_image(sand(h, w, np.random.default_rng(0), fill))
+        sim.set_walls(walls)
+        total = int(fill.sum())
+        passed = []
+        for _ in range(int(seconds * cfg.max_speed / SILO_CHUNK)):
+            sim.step(SILO_CHUNK)
+            passed.append(total - int((sim.read_image()[:floor, :, 3] > 0).sum()))
+            if passed[-1] >= 0.9 * total:
+                break
+    chunk_s = SILO_CHUNK / cfg.max_speed
+    t = chunk_s * np.arange(1, len(passed) + 1)
+    share = np.array(passed) / total
+    window = (share >= 0.1) & (share <= 0.9)
+    per_second = max(1, round(1 / chunk_s))
+    rates = np.diff(np.array(passed)[window][::per_second]) / (per_second * chunk_s)
+    mean = float(rates.mean()) if len(rates) else float("nan")
+    early = (share >= 0.1) & (share <= 0.3)
+    first = float(np.polyfit(t[early], share[early] * total, 1)[0]) if early.sum() >= 2 else float("nan")
+    return {"width_px": width, "grains": total, "time_s": [round(float(x), 3) for x in t],
+            "passed": passed, "flow_per_s": round(mean, 1), "early_flow_per_s": round(first, 1),
+            "flow_spread": round(float(np.abs(rates - mean).max() / mean), 3) if len(rates) else None,
+            "emptied_90_s": round(float(t[share >= 0.9][0]), 2) if (share >= 0.9).any() else None}
+
+
+def beverloo_fit(widths, flows) -> dict:
+    """Flow = C·(W − k)^b fitted to the orifice widths W (px, a grain being 1 px): for each k on a
+    grid over [0, 2] px the straight-line fit of log flow on log(W − k); the k with the least residual, and b with
+    its standard error (Beverloo's law in 2D: b = 1.5)."""
+    widths, flows = np.asarray(widths, np.float64), np.asarray(flows, np.float64)
+    best = None
+    for k in np.arange(0.0, min(2.0, widths.min() - 0.5) + 1e-9, 0.05):
+        x, y = np.log(widths - k), np.log(flows)
+        (b, c), residual, *_ = np.polyfit(x, y, 1, full=True)
+        residual = float(residual[0]) if len(residual) else 0.0
+        if best is None or residual < best[0]:
+            best = (residual, k, b, x, y)
+    residual, k, b, x, y = best
+    stderr = math.sqrt(residual / (len(x) - 2) / float(((x - x.mean()) ** 2).sum())) if len(x) > 2 else float("nan")
+    return {"exponent": round(float(b), 3), "stderr": round(stderr, 3), "k": round(float(k), 2), "law": 1.5}
+
+
+def measure(quick: bool = False) -> dict:
+    """Every granular figure, for the accuracy report."""
+    seeds = 2 if quick else 8
+    widths = SILO_WIDTHS[::2] if quick else SILO_WIDTHS
+    silos = [silo(w, seconds=30.0 if quick else 90.0) for w in widths]
+    return {"heaps": [heap_figures(a, seeds) for a in ANGLES], "silo_angle_deg": 30.0, "silos": silos,
+            "beverloo": beverloo_fit([s["width_px"] for s in silos], [s["early_flow_per_s"] for s in silos])}
+
+
+def plot(figures: dict, path) -> None:
+    """Measured angle against the setting, and the silos' discharge over time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    angles = [h["angle_deg"] for h in figures["heaps"]]
+    left.plot([15, 45], [15, 45], color="0.7", lw=1, label="setting")
+    for name, marker in (("poured", "o"), ("released", "s"), ("turned", "^")):
+        left.errorbar(angles, [h[name]["mean"] for h in figures["heaps"]],
+                      yerr=[h[name]["stderr"] for h in figures["heaps"]], fmt=marker, capsize=3, label=name)
+    left.set(xlabel="repose_angle (deg)", ylabel="measured flank slope (deg)", title="Angle of repose")
+    left.legend()
+    for s in figures["silos"]:
+        right.plot(s["time_s"], np.array(s["passed"]) / s["grains"], label=f"orifice {s['width_px']} px")
+    right.set(xlabel="simulated time (s)", ylabel="share of the sand through",
+              title=f"Silo discharge (repose {figures['silo_angle_deg']:g}°)", ylim=(0, 1))
+    right.axhspan(0.1, 0.9, color="0.93")
+    right.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import accuracy as A
+from . import granular as G
 from . import stability as S
 from ..backends import automatic
 
@@ -16,14 +17,20 @@ REGENERATE_ACCURACY = "pixelsand accuracy --out docs"
 REGENERATE_STABILITY = "pixelsand stability --out docs"
 
 
-def write_accuracy(results: list[A.Result], out: Path, plot: bool = True, isotropy: dict | None = None) -> dict:
+def write_accuracy(results: list[A.Result], out: Path, plot: bool = True, isotropy: dict | None = None,
+                   granular: dict | None = None) -> dict:
     """Write out/accuracy/{results.json,results.md,error_vs_time.png} and out/ACCURACY.md
-    (with ``isotropy``, :func:`pixelsand_ros.isotropy.measure`'s figures, a section on them)."""
+    (with ``isotropy``, :func:`pixelsand_ros.isotropy.measure`'s figures, a section on them; with
+    ``granular``, :func:`pixelsand_ros.tools.granular.measure`'s, a section and granular.png)."""
     folder = out / "accuracy"
     folder.mkdir(parents=True, exist_ok=True)
     summary = accuracy_summary(results)
     if isotropy is not None:
         summary["isotropy"] = isotropy
+    if granular is not None:
+        summary["granular"] = granular
+        if plot:
+            G.plot(granular, folder / "granular.png")
     (folder / "results.json").write_text(json.dumps({"summary": summary,
                                                      "results": [r.row() for r in results]}, indent=1))
     cases = list(dict.fromkeys(r.case for r in results))
@@ -83,6 +90,8 @@ def _accuracy_page(results, summary, tables, plot: bool) -> str:
         lines.append(f"| {name} | {A._fmt(c['position_error_1s_px'])} | {A._fmt(c['velocity_error_rms'])} |")
     if "isotropy" in summary:
         lines += _isotropy_section(summary["isotropy"])
+    if "granular" in summary:
+        lines += _granular_section(summary["granular"], plot)
     lines += ["", "## Which setting to pick", ""]
     lines += _guidance(results)
     lines += ["", "## Pareto fronts", ""]
@@ -118,6 +127,49 @@ def _isotropy_section(iso: dict) -> list[str]:
                   "slope turned |", "| --- | --- | --- | --- | --- |"]
         lines += [f"| {t['turn_deg']}° | {est(t['height_diff_px'])} | {est(t['two_seeds_height_diff_px'])} | "
                   f"{t['slope_down_deg']:.1f}° | {t['slope_turned_deg']:.1f}° |" for t in iso["turned_heaps"]]
+    return lines
+
+
+def _granular_section(g: dict, plot: bool) -> list[str]:
+    def est(e: dict, digits: int = 1) -> str:
+        return f"{e['mean']:.{digits}f} ± {e['stderr']:.{digits}f}"
+    lines = ["", "## Granular behaviour", "",
+             "The angle of repose (`repose_angle`) against the setting, and a silo's discharge against "
+             "Beverloo's law (`pixelsand_ros/tools/granular.py`, CPU backend, a canvas of "
+             f"{G.SIZE}×{G.SIZE} px, gravity {G.GRAVITY:g} px/s², each run stepped until nothing moves; ± is one "
+             "standard error over every flank of every seed). Poured: 1200 grains from a point 4 px wide; "
+             "released: a block of 1200 grains let go at once; turned: the block under gravity turned by "
+             f"90°, 180° and 270°, turned back; ramps: the share of a 3 px layer a wall {G.RAMP_OFFSET:g}° "
+             "steeper or shallower than the angle keeps (0: all shed, 1: all held).", "",
+             "| setting | poured | released | turned | ramp steeper: held | ramp shallower: held | "
+             "wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {h['angle_deg']:g}° | {est(h['poured'])}° | {est(h['released'])}° | {est(h['turned'])}° | "
+              f"{est(h['ramp_steeper_held'], 2)} | {est(h['ramp_shallower_held'], 2)} | "
+              f"{h['poured']['seconds']:.1f} s poured, {h['released']['seconds']:.1f} s released |"
+              for h in g["heaps"]]
+    fit = g["beverloo"]
+    lines += ["", f"Silo: a flat-bottomed bin {G.SILO[0]} px wide holding about {g['silos'][0]['grains']} grains "
+                  f"(repose {g['silo_angle_deg']:g}°) emptying through an orifice in its floor; early flow is "
+                  "the rate between 10 % and 30 % emptied, flow the mean between 10 % and 90 %, spread the "
+                  "largest departure of a second's flow from that mean. Beverloo's law wants a flow constant "
+                  "while the bin empties and growing as (W − k·d)^1.5 with the width W (d = 1 px). Fitted "
+                  f"exponent of the early flow: **{fit['exponent']:.2f} ± {fit['stderr']:.2f}** "
+                  f"(k = {fit['k']:.2f} px, fitted in [0, 2]), against {fit['law']:g}.", "",
+              "| orifice | early flow (grains/s) | flow (grains/s) | spread | 90 % through after |",
+              "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {s['width_px']} px | {s['early_flow_per_s']:.0f} | {s['flow_per_s']:.0f} | "
+              f"±{100 * s['flow_spread']:.0f} % | "
+              + (f"{s['emptied_90_s']:.1f} s |" if s["emptied_90_s"] is not None else "not within the run |")
+              for s in g["silos"]]
+    lines += ["", "What this shows: the setting holds (heaps settle within 2° of it however the sand arrives "
+                  "and whichever way gravity points); the discharge does not follow the law yet. While the bin "
+                  "is full the flow grows with the orifice, but more slowly than the law; once the sand right "
+                  "above the orifice has gone, the rest comes down the slopes of the funnel it leaves and the "
+                  "flow falls, because packed sand drains by vacancies climbing it (a particle moves only into "
+                  "a pixel empty at the start of the step, and a blocked move is dropped), not as a dilated bulk "
+                  "through the orifice's free-fall arch."]
+    if plot:
+        lines += ["", "![angle of repose and silo discharge](accuracy/granular.png)"]
     return lines
 
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.config import PRECISIONS
-from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, reposing_pile,
-                              resting_pile, run_case, streams, wall_at_max_speed, walled_heap, walled_reposing_heap)
+from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, mixed_materials_pile,
+                              reposing_pile, resting_pile, run_case, streams, wall_at_max_speed, walled_heap,
+                              walled_reposing_heap)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
@@ -18,7 +19,8 @@ from ..marks import fast_only
 # (a test parametrized over backends needs what its backend needs, conftest.py; the others say so)
 CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open"), walled_heap(),
-         replace(walled_heap(sliding=False), name="walled_heap_unsliding"), reposing_pile(), walled_reposing_heap()]
+         replace(walled_heap(sliding=False), name="walled_heap_unsliding"), reposing_pile(), walled_reposing_heap(),
+         mixed_materials_pile()]
 
 
 def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> None:
@@ -38,7 +40,7 @@ def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> N
 
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", fast_only(CASES, {"dense_pile", "exploded_box", "borders_bounce", "walled_heap", "reposing_pile",
-                                           "walled_reposing_heap"}, key=lambda c: c.name),
+                                           "walled_reposing_heap", "mixed_materials_pile"}, key=lambda c: c.name),
                          ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", ["gl", "cpu"])
 def test_backend_matches_reference(case, precision, backend, closing):

@@ -23,7 +23,7 @@ from ...config import SimConfig
 from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
-from ...model import repose_depths
+from ...materials import depth_table
 from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under
 from . import batch as B
 from . import cells as C
@@ -87,8 +87,7 @@ class CompiledBackend(ArrayCanvas):
         self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
                              holding=any("hold" in family.phases for family, _ in self.families),
                              walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool),
-                             reposing=bool(cfg.repose_angle),
-                             depths=np.array(repose_depths(cfg.repose_angle) if cfg.repose_angle else (), np.int64))
+                             reposing=bool(cfg.repose_angle), depths=depth_table(cfg.repose_angle, cfg.materials))
         #: each family's static fields stacked (its pack's layers; none but a layered family's)
         self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}

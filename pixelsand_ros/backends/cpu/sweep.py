@@ -138,7 +138,7 @@ class Rules(NamedTuple):
     walled: bool              # the wall rule (SimConfig.walls)
     walls: np.ndarray         # HxW bool: the wall cells (1x1, never read, without the wall rule)
     reposing: bool            # the angle of repose (SimConfig.repose_angle)
-    depths: np.ndarray        # int64: model.repose_depths (empty without it)
+    depths: np.ndarray        # MxK int64: model.repose_depths of each material (materials.depth_table)
 
 
 @jit(inner=True)
@@ -183,15 +183,15 @@ def open_step(filled, walls, walled, x, y, dx, dy):
 
 
 @jit(inline=True, counted=False)
-def sheds(filled, walls, walled, depths, x, y, k, side):
-    """The angle of repose: whether a particle at (x, y) whose move along the axis RING[k] is
-    blocked steps sideways to RING[k + 2·side]: the reference's ``_sheds``."""
+def sheds(filled, walls, walled, depths, m, x, y, k, side):
+    """The angle of repose: whether a particle of material m at (x, y) whose move along the axis
+    RING[k] is blocked steps sideways to RING[k + 2·side]: the reference's ``_sheds``."""
     c = (k + 2 * side) & 7
     dx, dy, sx, sy = RX[k], RY[k], RX[c], RY[c]
     if not free_at(filled, walls, walled, x + sx, y + sy):
         return False
-    for i in range(depths.shape[0]):
-        j, depth = i + 2, depths[i]
+    for i in range(depths.shape[1]):
+        j, depth = i + 2, depths[m, i]
         if not free_at(filled, walls, walled, x + j * sx, y + j * sy):
             return False
         if free_at(filled, walls, walled, x + j * sx + depth * dx, y + j * sy + depth * dy):
@@ -200,8 +200,8 @@ def sheds(filled, walls, walled, depths, x, y, k, side):
 
 
 @jit(inline=True, counted=False)
-def slides_off(filled, walls, walled, rules, x, y, dx, dy):
-    """Whether a particle moving along the unit axis step (dx, dy) would slide if the pixel there
+def slides_off(filled, walls, walled, rules, m, x, y, dx, dy):
+    """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if the pixel there
     blocked it (a move 45° off it is open, or it sheds sideways), so that a wall or a resting
     particle there leaves the speed component into it: the reference's ``_slides_off``."""
     if open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y, dx - dy,
@@ -210,12 +210,12 @@ def slides_off(filled, walls, walled, rules, x, y, dx, dy):
     if not rules.reposing:
         return False
     k = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
-    return sheds(filled, walls, walled, rules.depths, x, y, k, 1) or sheds(filled, walls, walled, rules.depths, x,
-                                                                           y, k, -1)
+    return sheds(filled, walls, walled, rules.depths, m, x, y, k, 1) or sheds(filled, walls, walled, rules.depths,
+                                                                              m, x, y, k, -1)
 
 
 @jit(inline=True, counted=False)
-def wall_takes(filled, rules, x, y, dx, dy):
+def wall_takes(filled, rules, m, x, y, dx, dy):
     """Whether a wall cell at (x + dx, y + dy) (d a unit axis step) takes the speed component into
     it: the reference's ``_wall_cells``. With sliding, not where the particle slides off it."""
     walls = rules.walls
@@ -223,7 +223,7 @@ def wall_takes(filled, rules, x, y, dx, dy):
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    return not (rules.sliding and slides_off(filled, walls, True, rules, x, y, dx, dy))
+    return not (rules.sliding and slides_off(filled, walls, True, rules, m, x, y, dx, dy))
 
 
 @jit(inner=True, counted=False)
@@ -314,12 +314,16 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         else:
             vx, vy = forced[y, x, 0], forced[y, x, 1]
         mvx, mvy = move[y, x, 0], move[y, x, 1]
+        m = 0    # its material (materials.indices): a row of rules.depths
+        if rules.reposing:
+            m = 255 - np.int64((here[x] >> ALPHA_SHIFT) & np.uint32(255))
+            m = m if m < rules.depths.shape[0] else 0
         pushed = False
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
         if walled:
-            wall_x = vx != 0 and wall_takes(filled_in, rules, x, y, 1 if vx > 0 else -1, 0)
-            wall_y = vy != 0 and wall_takes(filled_in, rules, x, y, 0, 1 if vy > 0 else -1)
+            wall_x = vx != 0 and wall_takes(filled_in, rules, m, x, y, 1 if vx > 0 else -1, 0)
+            wall_y = vy != 0 and wall_takes(filled_in, rules, m, x, y, 0, 1 if vy > 0 else -1)
             pushed = pushed or wall_x or wall_y
             if wall_x:    # as a closed border takes it (the same signed zero)
                 vx = reflect(prec, F32(0), vx)
@@ -330,11 +334,11 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or not slides_off(filled_in, walls, walled, rules, x, y, 0, dy)
+                    sup_y = sup_y or not sliding or not slides_off(filled_in, walls, walled, rules, m, x, y, 0, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or not slides_off(filled_in, walls, walled, rules, x, y, dx, 0)
+                    sup_x = sup_x or not sliding or not slides_off(filled_in, walls, walled, rules, m, x, y, dx, 0)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
@@ -373,7 +377,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
                     break
             if code == blocked and rules.reposing and blocked % 2 == 0:    # sideways, in the same order
                 for t in (turn, -turn):
-                    if sheds(filled_in, walls, walled, rules.depths, x, y, blocked, t):
+                    if sheds(filled_in, walls, walled, rules.depths, m, x, y, blocked, t):
                         code = (blocked + 2 * t) & 7
                         break
         if walled and code < 8:    # into a wall, or between two: blocked

@@ -151,7 +151,7 @@ class GLBackend:
         defines = {"LOCAL_X": LOCAL_SIZE[0], "LOCAL_Y": LOCAL_SIZE[1],
                    "PRECISION_RGBA8": self.rgba8, "MAX_EXPLOSIONS": MAX_EXPLOSIONS,
                    "SLIDING": self.cfg.sliding, "REST": self.cfg.resting, "TILED": self.tiled, "FUSED": fused,
-                   "WALLS": self.cfg.walls, **repose_defines(self.cfg.repose_angle),
+                   "WALLS": self.cfg.walls, **repose_defines(self.cfg.repose_angle, self.cfg.materials),
                    "PIXEL_COIN": self.cfg.sliding or any(family.uses_coin(members) for family, members in self._families)}
         for family, members in self._families:
             defines.update(family.defines(members))

@@ -17,6 +17,7 @@ from typing import Mapping, Sequence
 
 from ... import model
 from ...forces import PHASES
+from ...materials import depth_table
 from ...resources import shader_path
 
 GLSL_VERSION = "#version 430\n"
@@ -72,14 +73,14 @@ def _model_constants() -> str:
 MODEL_CONSTANTS = _model_constants()
 
 
-def repose_defines(angle: float) -> dict[str, object]:
-    """The defines of the angle of repose (SimConfig.repose_angle; 0: none): its depths
-    (model.repose_depths) as a GLSL array."""
-    if not angle:
+def repose_defines(angle: float, materials: tuple = ()) -> dict[str, object]:
+    """The defines of the angle of repose (SimConfig.repose_angle; 0: none): the depths of each
+    material (materials.depth_table) as a GLSL array, row after row."""
+    table = depth_table(angle, materials)
+    if not table.size:
         return {}
-    depths = model.repose_depths(angle)
-    return {"REPOSE": True, "REPOSE_COUNT": len(depths),
-            "REPOSE_DEPTHS": f"int[{len(depths)}](" + ", ".join(str(d) for d in depths) + ")"}
+    return {"REPOSE": True, "REPOSE_COUNT": table.shape[1], "REPOSE_MATERIALS": table.shape[0],
+            "REPOSE_DEPTHS": f"int[{table.size}](" + ", ".join(str(d) for d in table.ravel()) + ")"}
 
 
 def _call(family, phase: str) -> str:
