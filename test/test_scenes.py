@@ -16,8 +16,9 @@ def test_builtin_scenes_are_shipped():
 
 @pytest.mark.slow
 def test_hourglass_runs_through_the_neck_and_back_when_turned():
-    """The pinned glass never moves; sand runs from the upper bulb to the lower
-    one, and back while the accelerate force turns the glass over (16-32 s)."""
+    """The pinned glass never moves; all the sand (99 %) runs from the upper bulb to the lower one
+    before the accelerate force turns the glass over (40-80 s), and back while it does: with the
+    angle of repose none clings to the glass."""
     from pixelsand_ros.images import GLASS_RGB
     scene = load_scene("hourglass").with_config(width=90, height=135)
     with Simulation(scene.config) as sim:
@@ -32,13 +33,13 @@ def test_hourglass_runs_through_the_neck_and_back_when_turned():
 
         glass0, lower0 = glass_and_lower_share()
         shares = []
-        for until in (15.5, 31.5):
+        for until in (39.5, 79.5):
             while sim.sim_time < until:
                 runner.advance(0.25)
             glass, lower = glass_and_lower_share()
             assert np.array_equal(glass, glass0)
             shares.append(lower)
-    assert lower0 == 0 and shares[0] > 0.9 and shares[1] < 0.1, shares
+    assert lower0 == 0 and shares[0] >= 0.99 and shares[1] <= 0.01, shares
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
