@@ -172,3 +172,23 @@ def test_a_scene_region_and_an_emitter_name_a_material():
         parse_scene(data, "regions")
     with pytest.raises(ValueError, match="materials\\[0\\]: needs name, repose_angle"):
         parse_scene({**data, "materials": [{"name": "snow", "repose_angle": 25}]}, "regions")
+
+
+@pytest.mark.parametrize("angle", ANGLES)
+def test_a_heap_left_by_an_explosion_settles_at_the_angle(angle):
+    left, right = granular.flank_angles(granular.blasted_heap(angle, seed=0))
+    assert abs(left - angle) <= TOLERANCE and abs(right - angle) <= TOLERANCE, (left, right)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("angle", ANGLES)
+def test_turned_heaps_differ_by_no_more_than_two_seeds_do(angle):
+    """isotropy.turned_heaps's check at each angle (issue #29: within 2x the seed-to-seed difference,
+    which is small here, about 0.03 px a column: so the bound is on the means within two standard
+    errors of their difference)."""
+    diffs = granular.turned_differences(angle, seeds=4)
+    seeds = diffs["two_seeds_px"]
+    for turn in ("turn_90_px", "turn_180_px", "turn_270_px"):
+        turned = diffs[turn]
+        slack = 2 * np.hypot(turned["stderr"], 2 * seeds["stderr"])
+        assert turned["mean"] - 2 * seeds["mean"] <= slack, (turn, diffs)

@@ -3,6 +3,8 @@
 - ``block_heap``: a block of sand released at once on a floor, under gravity turned by a multiple
   of 90°, stepped until nothing moves and turned back so that it lies on the floor;
 - ``poured_heap``: sand poured from a point (an emitter a few pixels wide) onto a floor;
+- ``blasted_heap``: the released heap after an explosion in its flank;
+- ``turned_differences``: isotropy's turned-gravity check at an angle of repose;
 - ``ramp``: a wall sloped at a given angle with a layer of sand on it: how much of the sand it sheds;
 - ``flank_angles``: the two flanks' slopes of a heap (straight-line fits to its free surface).
 
@@ -84,6 +86,33 @@ def poured_heap(angle: float, seed: int, grains: int = 1200, backend: str = "cpu
     return filled
 
 
+def blasted_heap(angle: float, seed: int, backend: str = "cpu") -> np.ndarray:
+    """The released block's heap blown up in its left flank (strength 1500 px/s, radius 30 px) once
+    it has settled, stepped until nothing moves again: HxW bool."""
+    x0, x1, y0, y1 = BLOCK
+    image = np.zeros((SIZE, SIZE, 4), np.uint8)
+    image[y0:y1, x0:x1] = (200, 180, 120, 255)
+    with Simulation(config(angle, seed, backend)) as sim:
+        sim.load_image(image)
+        settle(sim)
+        sim.explode(x0 - 10.0, SIZE - 4.0, 1500.0, 30.0)
+        settle(sim)
+        return sim.read_image()[..., 3] > 0
+
+
+def turned_differences(angle: float, seeds: int) -> dict:
+    """isotropy.turned_heaps at an angle of repose: per quarter turn, the mean |column height
+    difference| between the released block's heap under turned gravity (turned back) and under
+    gravity down, seed for seed, against the same between two seeds under gravity down (what chance
+    alone makes), px."""
+    down = [column_heights(block_heap(angle, s)) for s in range(2 * seeds)]
+    out = {"two_seeds_px": _estimate([np.abs(a - b).mean() for a, b in zip(down[:seeds], down[seeds:])])}
+    for q in (1, 2, 3):
+        turned = [column_heights(block_heap(angle, s, q)) for s in range(seeds)]
+        out[f"turn_{90 * q}_px"] = _estimate([np.abs(a - b).mean() for a, b in zip(turned, down[:seeds])])
+    return out
+
+
 def ramp_walls(slope_deg: float) -> np.ndarray:
     """A wall rising from the floor at ``slope_deg`` to the right side, filled below: HxW bool."""
     x = np.arange(SIZE)[None, :]
@@ -119,14 +148,19 @@ def column_heights(heap: np.ndarray) -> np.ndarray:
 
 
 def flank_angles(heap: np.ndarray) -> tuple[float, float]:
-    """The left and right flanks' slopes of a heap lying on the floor, degrees: straight-line fits
-    to the free surface where it lies between 20 % and 80 % of the peak, outside the peak."""
+    """The left and right flanks' slopes of the highest heap lying on the floor, degrees:
+    straight-line fits to the free surface where it lies between 20 % and 80 % of the peak, from
+    the summit down to where it first falls below 20 % (sand thrown farther is another heap)."""
     heights = column_heights(heap)
     peak = heights.max()
     x = np.arange(len(heights))
     summit = np.flatnonzero(heights >= 0.8 * peak)
+    top = int(np.argmax(heights))
+    low = np.flatnonzero(heights < 0.2 * peak)
+    start = low[low < top].max(initial=-1)
+    end = low[low > top].min(initial=len(heights))
     out = []
-    for side in (x < summit[0], x > summit[-1]):
+    for side in ((x > start) & (x < summit[0]), (x > summit[-1]) & (x < end)):
         on_flank = side & (heights >= 0.2 * peak) & (heights <= 0.8 * peak)
         if on_flank.sum() < 2:
             out.append(90.0)
@@ -160,11 +194,12 @@ def heap_figures(angle: float, seeds: int) -> dict:
     """For one angle: both flanks of poured and released heaps (every flank of every seed one sample)
     and the ramps' held shares, with the wall time a heap takes."""
     out = {"angle_deg": angle}
-    for name, make in (("poured", poured_heap), ("released", block_heap)):
+    for name, make in (("poured", poured_heap), ("released", block_heap), ("blasted", blasted_heap)):
         runs = [_timed(make, angle, seed) for seed in range(seeds)]
         out[name] = {**_estimate([a for heap, _ in runs for a in flank_angles(heap)]),
                      "seconds": round(float(np.median([t for _, t in runs])), 2)}
     out["turned"] = _estimate([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
+    out["turned_differences"] = turned_differences(angle, max(2, seeds // 2))
     out["ramp_steeper_held"] = _estimate([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
     out["ramp_shallower_held"] = _estimate([ramp(angle, angle - RAMP_OFFSET, s) for s in range(min(seeds, 3))])
     return out
@@ -243,7 +278,7 @@ def plot(figures: dict, path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     angles = [h["angle_deg"] for h in figures["heaps"]]
     left.plot([15, 45], [15, 45], color="0.7", lw=1, label="setting")
-    for name, marker in (("poured", "o"), ("released", "s"), ("turned", "^")):
+    for name, marker in (("poured", "o"), ("released", "s"), ("blasted", "D"), ("turned", "^")):
         left.errorbar(angles, [h[name]["mean"] for h in figures["heaps"]],
                       yerr=[h[name]["stderr"] for h in figures["heaps"]], fmt=marker, capsize=3, label=name)
     left.set(xlabel="repose_angle (deg)", ylabel="measured flank slope (deg)", title="Angle of repose")

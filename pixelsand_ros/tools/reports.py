@@ -138,15 +138,22 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
              "Beverloo's law (`pixelsand_ros/tools/granular.py`, CPU backend, a canvas of "
              f"{G.SIZE}×{G.SIZE} px, gravity {G.GRAVITY:g} px/s², each run stepped until nothing moves; ± is one "
              "standard error over every flank of every seed). Poured: 1200 grains from a point 4 px wide; "
-             "released: a block of 1200 grains let go at once; turned: the block under gravity turned by "
-             f"90°, 180° and 270°, turned back; ramps: the share of a 3 px layer a wall {G.RAMP_OFFSET:g}° "
-             "steeper or shallower than the angle keeps (0: all shed, 1: all held).", "",
-             "| setting | poured | released | turned | ramp steeper: held | ramp shallower: held | "
-             "wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- |"]
-    lines += [f"| {h['angle_deg']:g}° | {est(h['poured'])}° | {est(h['released'])}° | {est(h['turned'])}° | "
-              f"{est(h['ramp_steeper_held'], 2)} | {est(h['ramp_shallower_held'], 2)} | "
+             "released: a block of 1200 grains let go at once; blasted: that heap blown up in its flank "
+             "and settled again; turned: the block under gravity turned by 90°, 180° and 270°, turned back; "
+             f"ramps: the share of a 3 px layer a wall {G.RAMP_OFFSET:g}° steeper or shallower than the angle "
+             "keeps (0: all shed, 1: all held).", "",
+             "| setting | poured | released | blasted | turned | ramp steeper: held | ramp shallower: held | "
+             "wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {h['angle_deg']:g}° | {est(h['poured'])}° | {est(h['released'])}° | {est(h['blasted'])}° | "
+              f"{est(h['turned'])}° | {est(h['ramp_steeper_held'], 2)} | {est(h['ramp_shallower_held'], 2)} | "
               f"{h['poured']['seconds']:.1f} s poured, {h['released']['seconds']:.1f} s released |"
               for h in g["heaps"]]
+    lines += ["", "Turned gravity, as `isotropy.turned_heaps` checks it: the mean |column height difference| "
+                  "between the heap under turned gravity (turned back) and under gravity down, seed for seed, "
+                  "against the same between two seeds down (px):", "",
+              "| setting | two seeds down | 90° | 180° | 270° |", "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {h['angle_deg']:g}° | " + " | ".join(est(h["turned_differences"][k], 2) for k in (
+        "two_seeds_px", "turn_90_px", "turn_180_px", "turn_270_px")) + " |" for h in g["heaps"]]
     fit = g["beverloo"]
     lines += ["", f"Silo: a flat-bottomed bin {G.SILO[0]} px wide holding about {g['silos'][0]['grains']} grains "
                   f"(repose {g['silo_angle_deg']:g}°) emptying through an orifice in its floor; early flow is "

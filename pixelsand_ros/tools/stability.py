@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..config import SimConfig
+from ..materials import Material
 from ..model import REPOSE_RANGE
 from ..validate import MAX_SPEED_RANGE
 from .invariants import INVARIANTS, InvariantMonitor, unique_colours
@@ -148,6 +149,11 @@ CASES: list[StabilityCase] = [
                   "per step, bound 50", {"width": 64, "height": 64, "max_speed": 50.0, "gravity": (0.0, 1e6),
                                          "sliding": True, "resting": True, "repose_angle": REPOSE_RANGE[1]},
                   _dense, 300, 60),
+    StabilityCase("materials of opposite angles mixed", "stiff", "sand at 15° and gravel at 45° mixed at random "
+                  "in one pile, blown up while it slumps",
+                  {"width": 96, "height": 48, "sliding": True, "resting": True, "repose_angle": REPOSE_RANGE[0],
+                   "materials": (Material("gravel", REPOSE_RANGE[1], ((0, 0, 0), (255, 255, 127))),)},
+                  _dense, 600, 120, explosions={60: [(48.0, 40.0, 3000.0, 20.0)]}),
     StabilityCase("repose 30°, gravity turned every 0.1 s", "stiff", "a heap slumping at 30° while gravity "
                   "turns a quarter every 24 steps", {"width": 64, "height": 64, "sliding": True, "resting": True,
                                                       "repose_angle": 30.0}, _dense, 480, 120,
