@@ -177,8 +177,8 @@ def _bench(args: argparse.Namespace) -> dict:
 
 
 def _sparse_tables(args: argparse.Namespace, say: Callable[..., None]) -> dict:
-    """The CPU backend's cost on sparse workloads at 1920x1080 and its fixed cost a step, each in
-    its own process."""
+    """The CPU backend's cost on sparse workloads at 1920x1080, its fixed cost a step and what the
+    angle of repose adds to a step, each in its own process."""
     from .tools import bench
     fixed = bench.in_own_process("fixed_cost", threads=args.threads)
     say(f"fixed cost: a 32x32 step {fixed['small_us']} us, {fixed['share']:.2%} of a dense 512x512 step "
@@ -190,7 +190,10 @@ def _sparse_tables(args: argparse.Namespace, say: Callable[..., None]) -> dict:
         say(f"sparse {r['size']} {workload}: a step costs {r['cost_share']:.3f} of a dense one ({r['sparse_ms']} vs "
             f"{r['dense_ms']} ms); pixels within 2 px of unsettled sand {r['pixel_share']:.3f}; "
             f"target <= {r['target']:.3f} {'met' if r['met'] else 'NOT met'}")
-    return {"fixed_cost": fixed, "sparse_cpu": sparse}
+    repose = bench.in_own_process("repose_cost", threads=args.threads)
+    say(f"angle of repose: a dense 512x512 step costs {repose['dense']['extra_share']:.1%} more with it "
+        f"(target <= {repose['target']:.0%}), a collapsing block {repose['collapsing block']['extra_share']:.1%}")
+    return {"fixed_cost": fixed, "sparse_cpu": sparse, "repose_cost": repose}
 
 
 # -- warm -------------------------------------------------------------------------
@@ -320,7 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--plot", metavar="PNG", help="with --scaling: write the scaling plot here")
     bench.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     bench.add_argument("--no-sparse", dest="sparse", action="store_false",
-                       help="leave out the CPU backend's sparse table (1920x1080) and its fixed cost a step")
+                       help="leave out the CPU backend's sparse table (1920x1080), its fixed cost a step and the "
+                            "angle of repose's cost")
 
     acc = sub.add_parser("accuracy", help="error against run time on cases with exact answers")
     acc.add_argument("--out", default="docs", help="writes OUT/ACCURACY.md and OUT/accuracy/ (default: %(default)s)")

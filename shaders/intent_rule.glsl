@@ -90,16 +90,6 @@ bool sheds(ivec2 p, uint k, int side, int m) {
 }
 #endif
 
-// a particle's material from its alpha (materials.indices): 0, the base sand, without materials
-int material(uvec4 c) {
-#ifdef REPOSE
-    int m = 255 - int(c.a);
-    return m < REPOSE_MATERIALS ? m : 0;
-#else
-    return 0;
-#endif
-}
-
 // granular sliding: a unit move in ring direction k blocked by a particle turns by 45° to a free
 // neighbouring direction, k + SLIDE_TURN first where the coin is 1, k - SLIDE_TURN first where it is 0
 uint slide(ivec2 p, ivec2 step, uint code, int m) {
@@ -167,6 +157,16 @@ bool rested_before(ivec2 q) { return !u_fresh && (imageLoad(PREV_CODES, q).r & R
 // component into it: with sliding, only where the move does not slide off it
 bool supported(ivec2 p, ivec2 d, int m) { return rested_before(p + d) && !slides_off(p, d, m); }
 #endif
+
+// a particle's material from its alpha (materials.indices): 0, the base sand, without materials
+int material(uvec4 c) {
+#ifdef REPOSE
+    int m = 255 - int(c.a);
+    return m < REPOSE_MATERIALS ? m : 0;
+#else
+    return 0;
+#endif
+}
 
 // Applies phases 1-3 to particle p of colour c with state s (speed, move);
 // returns its intent code as the intent texture stores it (code +

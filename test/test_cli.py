@@ -76,6 +76,18 @@ def test_sparse_bench_reports_its_cost_share_against_the_target(workload):
     assert out["target"] == pytest.approx(1.5 * out["pixel_share"] + 0.05, abs=1e-3)
 
 
+@pytest.mark.needs_numba
+def test_repose_bench_reports_the_extra_share_against_the_target():
+    """bench's angle-of-repose cost (at 512² in `pixelsand bench`) on a small canvas, in this process."""
+    from pixelsand_ros.tools import bench
+    out = bench.repose_cost(side=64, steps=4, repeats=1)
+    assert out["target"] == bench.REPOSE_TARGET and out["met"] == (out["dense"]["extra_share"] <= 0.15)
+    for workload in ("dense", "collapsing block"):
+        assert out[workload]["plain_ms"] > 0 and out[workload]["repose_ms"] > 0
+        assert out[workload]["extra_share"] == pytest.approx(
+            out[workload]["repose_ms"] / out[workload]["plain_ms"] - 1, abs=0.5)    # (a median of ratios)
+
+
 def test_bad_scene_is_one_clear_line():
     res = pixelsand("render", "--scene", "nope", "--frames", "1")
     assert res.returncode == 1
