@@ -185,13 +185,14 @@ class SimConfig:
     repose_angle: float = setting(
         0.0, "double", "the sand's angle of repose: heaps, slopes and walls shed sand steeper than it; 0 = off "
         "(sliding alone: 45° for sand that arrives slowly)", "deg", live=False, bounds=(0.0, REPOSE_RANGE[1]), check=_repose_angle,
-        constraint=f"0 (off) or at least {show_number(REPOSE_RANGE[0])}; needs sliding",
+        constraint=f"0 (off) or at least {show_number(REPOSE_RANGE[0])}; needs sliding and resting",
         scene="repose_angle",
         details="A particle whose move along an axis is blocked, with both moves 45° off it blocked too, steps "
                 "sideways (the side first by the sliding coin) where the surface beside it falls away more "
                 "steeply than the angle within model.REPOSE_WINDOW pixels; the supports and walls do not hold "
-                "such a particle, so it does not rest. Only the occupancy is read (model.repose_depths), so the "
-                "rule is the same integers on every backend.")
+                "such a particle, nor one that a pixel 45° off its move would not hold (empty, or a particle "
+                "that is not resting: sand beside flowing sand flows), so it does not rest. Only occupancy and "
+                "rest flags are read (model.repose_depths), so the rule is the same integers on every backend.")
     walls: bool = setting(False, "bool", "the wall rule: cells set as walls block sand", live=False, param=False,
                           details="Compiles in the rule for walls inside the canvas (Simulation.set_walls, a "
                                   "scene's walls: image, the node's ~/walls map); a scene with walls: sets it. A "
@@ -216,9 +217,9 @@ class SimConfig:
             raise ValueError(f"width*height must be at most {MAX_PIXELS}, got {self.width * self.height}")
         check_forces(self.forces)
         check_materials(self.materials, self.repose_angle)
-        if self.repose_angle and not self.sliding:
-            raise ValueError(f"repose_angle {show_number(self.repose_angle)} needs sliding: true (the angle is "
-                             "the one sliding sand settles at); set sliding or repose_angle 0")
+        if self.repose_angle and not (self.sliding and self.resting):
+            raise ValueError(f"repose_angle {show_number(self.repose_angle)} needs sliding: true and resting: true "
+                             "(the angle is the one sliding sand comes to rest at); set both or repose_angle 0")
 
     @property
     def step_constants(self) -> StepConstants:

@@ -111,18 +111,33 @@ uint slide(ivec2 p, ivec2 step, uint code, int m) {
 }
 #endif
 
+#ifdef REPOSE
+// whether the pixel of the move d from p would not hold a particle: on the canvas, no wall, not
+// between two, and no particle that rested in the previous step there (the reference's _unheld;
+// the angle of repose needs the rest rule, so rested_before is there)
+bool rested_before(ivec2 q);
+bool unheld(ivec2 p, ivec2 d) {
+    ivec2 q = p + d;
+#ifdef WALLS
+    if (wall_at(q) || squeezed(p, d)) return false;
+#endif
+    return inside(q) && !rested_before(q);
+}
+#endif
+
 #ifdef SLIDING
 // whether a particle moving along the unit axis step d from p would slide if p + d blocked it (a
-// move 45° off it is open, or it sheds sideways): then a wall or a resting particle at p + d leaves
-// the speed component into it, and the move is blocked and slides (the reference's _slides_off)
+// move 45° off it is open, with the angle of repose one that would not hold it, or it sheds
+// sideways): then a wall or a resting particle at p + d leaves the speed component into it, and the
+// move is blocked and slides (the reference's _slides_off)
 bool slides_off(ivec2 p, ivec2 d, int m) {
     ivec2 across = ivec2(d.y, d.x);
-    if (open_step(p, d + across) || open_step(p, d - across)) return true;
 #ifdef REPOSE
+    if (unheld(p, d + across) || unheld(p, d - across)) return true;
     uint k = MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
     return sheds(p, k, 1, m) || sheds(p, k, -1, m);
 #else
-    return false;
+    return open_step(p, d + across) || open_step(p, d - across);
 #endif
 }
 #else

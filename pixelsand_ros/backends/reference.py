@@ -151,12 +151,22 @@ class NumpyBackend(ArrayCanvas):
             sheds |= mine & (material == m)
         return sheds
 
+    def _unheld(self, dx: int, dy: int) -> np.ndarray:
+        """Where the pixel of a move (dx, dy) would not hold a particle (the angle of repose): on the
+        canvas, no wall, not between two, and no particle that rested in the previous step there
+        (empty, or sand that flows)."""
+        solid = self.prev_rest if self.walls is None else self.prev_rest | self.walls
+        return neighbour(~solid, dx, dy, False) & ~self._squeezed(dx, dy)
+
     def _slides_off(self, dx: int, dy: int) -> np.ndarray:
         """Where a particle moving along the unit axis step (dx, dy) would slide if the pixel there
-        blocked it: a move 45° off it is open, or (the angle of repose) it sheds sideways. A wall
-        or a resting particle there does not take the speed component into it."""
+        blocked it: a move 45° off it is open (with the angle of repose: would not hold it), or it
+        sheds sideways. A wall or a resting particle there does not take the speed component into
+        it."""
+        if not len(self.depths):
+            return self._open(dx + dy, dy + dx) | self._open(dx - dy, dy - dx)
         k = RING.index((dx, dy))
-        return (self._open(dx + dy, dy + dx) | self._open(dx - dy, dy - dx)
+        return (self._unheld(dx + dy, dy + dx) | self._unheld(dx - dy, dy - dx)
                 | self._sheds(k, 1) | self._sheds(k, -1))
 
     def _wall_cells(self, vx, vy, pushed):

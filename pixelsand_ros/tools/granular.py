@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -176,6 +177,7 @@ SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-botto
 SILO_FILL = (30, 120)         # rows of the bin filled with sand
 SILO_WIDTHS = (3, 4, 6, 8, 12)   # orifice widths, px (a grain is 1 px)
 SILO_CHUNK = 60               # steps between two counts of what has passed (a quarter of a second)
+INITIAL_SECONDS = 5           # the hourglass's initial flow: its mean over these first seconds
 
 
 def _estimate(values) -> dict:
@@ -267,7 +269,8 @@ def measure(quick: bool = False) -> dict:
     widths = SILO_WIDTHS[::2] if quick else SILO_WIDTHS
     silos = [silo(w, seconds=30.0 if quick else 90.0) for w in widths]
     return {"heaps": [heap_figures(a, seeds) for a in ANGLES], "silo_angle_deg": 30.0, "silos": silos,
-            "beverloo": beverloo_fit([s["width_px"] for s in silos], [s["early_flow_per_s"] for s in silos])}
+            "beverloo": beverloo_fit([s["width_px"] for s in silos], [s["early_flow_per_s"] for s in silos]),
+            "hourglass": hourglass()}
 
 
 def plot(figures: dict, path) -> None:
@@ -285,10 +288,52 @@ def plot(figures: dict, path) -> None:
     left.legend()
     for s in figures["silos"]:
         right.plot(s["time_s"], np.array(s["passed"]) / s["grains"], label=f"orifice {s['width_px']} px")
+    glass = figures["hourglass"]
+    right.plot(np.arange(1, len(glass["through"]) + 1), np.array(glass["through"]) / glass["grains"], "k--",
+               label="the hourglass (its turn taken out)")
     right.set(xlabel="simulated time (s)", ylabel="share of the sand through",
-              title=f"Silo discharge (repose {figures['silo_angle_deg']:g}°)", ylim=(0, 1))
+              title=f"Discharge (silo: repose {figures['silo_angle_deg']:g}°)", ylim=(0, 1))
     right.axhspan(0.1, 0.9, color="0.93")
     right.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def hourglass(seconds: float = 60.0, backend: str = "cpu") -> dict:
+    """The shipped hourglass with its turn taken out (its pin force alone): its sand below the neck
+    after each second; the flow (grains/s) over each second between 10 % and 90 % through (and
+    75 %), its largest departure from their mean; the time to 99 % through against the time the
+    flow of the first INITIAL_SECONDS would take (issue #29: at most 1.2 times)."""
+    from ..images import GLASS_RGB
+    from ..scenes import load_scene
+    scene = load_scene("hourglass")
+    pins = tuple(f for f in scene.config.forces if type(f).__name__ == "Pin")
+    scene = replace(scene, named_forces=scene.named_forces[:len(pins)],
+                    config=replace(scene.config, forces=pins, backend=backend))
+    image = scene.initial_image()
+    glass = (image[..., :3] == GLASS_RGB).all(-1) & (image[..., 3] > 0)
+    neck = image.shape[0] // 2
+    total = int(((image[..., 3] > 0) & ~glass)[:neck].sum())
+    through = []
+    with Simulation(scene.config) as sim:
+        sim.load_image(image)
+        runner = SceneRunner(scene, sim)
+        while runner.scene_time < seconds and (not through or through[-1] < total):
+            for _ in range(10):
+                runner.advance(0.1)
+            sand = (sim.read_image()[..., 3] > 0) & ~glass
+            through.append(int(sand[neck:].sum()))
+    share = np.array(through) / total
+    flows = np.diff(np.concatenate([[0], through]))
+    spreads = {}
+    for top in (0.75, 0.9):    # (the flow over the seconds ending between 10 % and ``top`` through)
+        window = (share >= 0.1) & (share <= top)
+        spreads[top] = (float(flows[window].mean()), float(np.abs(flows[window] - flows[window].mean()).max()
+                                                           / flows[window].mean()))
+    initial = float(np.mean(flows[:INITIAL_SECONDS]))
+    done = np.flatnonzero(share >= 0.99)
+    return {"grains": total, "through": through, "flow_per_s": round(spreads[0.9][0], 1),
+            "flow_spread": round(spreads[0.9][1], 3), "flow_spread_to_75": round(spreads[0.75][1], 3),
+            "initial_flow_per_s": round(initial, 1), "time_99_s": float(done[0] + 1) if done.size else None,
+            "time_at_initial_flow_s": round(total / initial, 1)}

@@ -168,13 +168,23 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
               f"±{100 * s['flow_spread']:.0f} % | "
               + (f"{s['emptied_90_s']:.1f} s |" if s["emptied_90_s"] is not None else "not within the run |")
               for s in g["silos"]]
-    lines += ["", "What this shows: the setting holds (heaps settle within 2° of it however the sand arrives "
-                  "and whichever way gravity points); the discharge does not follow the law yet. While the bin "
-                  "is full the flow grows with the orifice, but more slowly than the law; once the sand right "
-                  "above the orifice has gone, the rest comes down the slopes of the funnel it leaves and the "
-                  "flow falls, because packed sand drains by vacancies climbing it (a particle moves only into "
-                  "a pixel empty at the start of the step, and a blocked move is dropped), not as a dilated bulk "
-                  "through the orifice's free-fall arch."]
+    glass = g["hourglass"]
+    lines += ["", f"The shipped hourglass (repose 32°) with its turn taken out: {glass['grains']} grains, "
+                  f"{glass['initial_flow_per_s']:.0f} grains/s over its first {G.INITIAL_SECONDS} s; 99 % through "
+                  f"after {glass['time_99_s']:g} s against {glass['time_at_initial_flow_s']:g} s at that flow "
+                  f"(≤ 1.2 × asked); the flow over each second stays within ±{100 * glass['flow_spread_to_75']:.0f} % "
+                  f"of its mean between 10 % and 75 % through, ±{100 * glass['flow_spread']:.0f} % up to 90 % (±5 % "
+                  "asked: the last grains come off the glass more slowly). Before the angle of repose it ran "
+                  "285 grains/s for 9 s, then 150 at 14 s and 35 at 60 s, with 2 % still above.", "",
+              "What this shows: the setting holds where sand comes to rest slowly (poured, released, turned, "
+              "on walls: within 2°); a heap left by an explosion settles 0.5-3° below it, because sand that "
+              "lands moving flows on and flowing sand does not hold the sand beside it. A funnel-shaped glass "
+              "empties at a steady rate until three quarters are through. A flat-bottomed bin does not follow Beverloo's law: while it is full "
+              "its flow grows with the orifice, more slowly than the law; once the sand right above the "
+              "orifice has gone, the rest comes down the slopes of the funnel it leaves, more slowly, because "
+              "packed sand drains by vacancies climbing it (a particle moves only into a pixel empty at the "
+              "start of the step, and a blocked move is dropped), not as a dilated bulk through the orifice's "
+              "free-fall arch."]
     if plot:
         lines += ["", "![angle of repose and silo discharge](accuracy/granular.png)"]
     return lines

@@ -207,8 +207,8 @@ REFUSED = [
     ("NaN gravity", {"gravity": (math.nan, 0.0)}, "gravity"),
     ("transfer ratio 1.5", {"transfer_ratio": 1.5}, "transfer_ratio"),
     ("bounce 2", {"bounce": 2.0}, "bounce"),
-    ("repose angle 10°", {"sliding": True, "repose_angle": 10.0}, "repose_angle"),
-    ("repose angle without sliding", {"repose_angle": 30.0}, "needs sliding"),
+    ("repose angle 10°", {"sliding": True, "resting": True, "repose_angle": 10.0}, "repose_angle"),
+    ("repose angle without sliding", {"resting": True, "repose_angle": 30.0}, "needs sliding"),
 ]
 
 

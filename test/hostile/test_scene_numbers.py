@@ -31,14 +31,14 @@ BAD_SCENES = [
     ("emitters: [{rect: [0, 0, 0.5, 0.5], rate: 10, start: 2, stop: 1}]", "stop must come after start"),
     ("explosions: [" + ", ".join(["{at: 1, x: 0.5, y: 0.5, strength: 1, radius: 0.1}"] * 65) + "]",
      "at most 64 entries"),
-    ("sliding: true\nrepose_angle: .nan", "repose_angle"),
-    ("sliding: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: .inf, colors: [[0, 0, 0], [9, 9, 9]]}]",
+    ("sliding: true\nresting: true\nrepose_angle: .nan", "repose_angle"),
+    ("sliding: true\nresting: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: .inf, colors: [[0, 0, 0], [9, 9, 9]]}]",
      "materials[0]: material 'g': repose_angle"),
-    ("sliding: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: 40, region: [0.5, 0, .nan, 1]}]",
+    ("sliding: true\nresting: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: 40, region: [0.5, 0, .nan, 1]}]",
      "materials[0].region"),
-    ("sliding: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: 40, colors: [[0, 0, 0], [9, 9, 1.0e30]]}]",
+    ("sliding: true\nresting: true\nrepose_angle: 30\nmaterials: [{name: g, repose_angle: 40, colors: [[0, 0, 0], [9, 9, 1.0e30]]}]",
      "materials[0].colors"),
-    ("sliding: true\nrepose_angle: 30\nmaterials: [" + ", ".join(
+    ("sliding: true\nresting: true\nrepose_angle: 30\nmaterials: [" + ", ".join(
         f"{{name: m{i}, repose_angle: 40, region: [0, 0, 1, 1]}}" for i in range(4)) + "]", "at most 3 materials"),
 ]
 

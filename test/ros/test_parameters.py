@@ -89,8 +89,8 @@ def test_scene_keys_that_name_parameters_accept_the_same_values():
 
     def scene(key, value):
         data = {"canvas": {key: value}} if key in _CANVAS else {key: value}
-        if key == "repose_angle":    # (it needs sliding)
-            data["sliding"] = True
+        if key == "repose_angle":    # (it needs sliding and the rest rule)
+            data.update(sliding=True, resting=True)
         return parse_scene(data, "s.yaml")
     for key in schema:
         bounds = PARAMS[key].bounds

@@ -200,22 +200,25 @@ def sheds(filled, walls, walled, depths, m, x, y, k, side):
 
 
 @jit(inline=True, counted=False)
-def slides_off(filled, walls, walled, rules, m, x, y, dx, dy):
-    """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if the pixel there
-    blocked it (a move 45° off it is open, or it sheds sideways), so that a wall or a resting
-    particle there leaves the speed component into it: the reference's ``_slides_off``."""
-    if open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y, dx - dy,
-                                                                              dy - dx):
-        return True
+def slides_off(filled, rest, walls, walled, rules, m, x, y, dx, dy):
+    """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if
+    the pixel there blocked it (a move 45° off it is open; with the angle of repose, a pixel 45° off
+    it would not hold it: no wall and no particle that rested in the previous step, ``rest``; or it
+    sheds sideways), so that a wall or a resting particle there leaves the speed component into
+    it: the reference's ``_slides_off`` (and ``_unheld``)."""
     if not rules.reposing:
-        return False
+        return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
+                                                                                     dx - dy, dy - dx)
+    if open_step(rest, walls, walled, x, y, dx + dy, dy + dx) or open_step(rest, walls, walled, x, y, dx - dy,
+                                                                          dy - dx):
+        return True
     k = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
     return sheds(filled, walls, walled, rules.depths, m, x, y, k, 1) or sheds(filled, walls, walled, rules.depths,
                                                                               m, x, y, k, -1)
 
 
 @jit(inline=True, counted=False)
-def wall_takes(filled, rules, m, x, y, dx, dy):
+def wall_takes(filled, rest, rules, m, x, y, dx, dy):
     """Whether a wall cell at (x + dx, y + dy) (d a unit axis step) takes the speed component into
     it: the reference's ``_wall_cells``. With sliding, not where the particle slides off it."""
     walls = rules.walls
@@ -223,7 +226,7 @@ def wall_takes(filled, rules, m, x, y, dx, dy):
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    return not (rules.sliding and slides_off(filled, walls, True, rules, m, x, y, dx, dy))
+    return not (rules.sliding and slides_off(filled, rest, walls, True, rules, m, x, y, dx, dy))
 
 
 @jit(inner=True, counted=False)
@@ -322,8 +325,8 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
         if walled:
-            wall_x = vx != 0 and wall_takes(filled_in, rules, m, x, y, 1 if vx > 0 else -1, 0)
-            wall_y = vy != 0 and wall_takes(filled_in, rules, m, x, y, 0, 1 if vy > 0 else -1)
+            wall_x = vx != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 1 if vx > 0 else -1, 0)
+            wall_y = vy != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 0, 1 if vy > 0 else -1)
             pushed = pushed or wall_x or wall_y
             if wall_x:    # as a closed border takes it (the same signed zero)
                 vx = reflect(prec, F32(0), vx)
@@ -334,11 +337,11 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or not slides_off(filled_in, walls, walled, rules, m, x, y, 0, dy)
+                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y, 0, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or not slides_off(filled_in, walls, walled, rules, m, x, y, dx, 0)
+                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y, dx, 0)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
