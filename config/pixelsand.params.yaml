@@ -35,7 +35,7 @@
     sliding: true
     # the rest rule: settled sand rests until pushed and costs nothing; read-only: fixed at start
     resting: true
-    # the sand's angle of repose: heaps, slopes and walls shed sand steeper than it; 0 = off (sliding alone: 45° for sand that arrives slowly); [0, 45] deg; 0 (off) or at least 15; needs sliding; read-only: fixed at start
+    # the sand's angle of repose: heaps, slopes and walls shed sand steeper than it; 0 = off (sliding alone: 45° for sand that arrives slowly); [0, 45] deg; 0 (off) or at least 15; needs sliding and resting; read-only: fixed at start
     repose_angle: 0.0
     # frames per second; [0.1, 240] Hz
     rate: 30.0
