@@ -1,10 +1,12 @@
 """Scene files: every built-in one loads and runs; bad ones are refused with
 the file, the key path and what is accepted."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from pixelsand_ros.scenes import SceneError, SceneRunner, builtin_scenes, load_scene, load_scene_file
+from pixelsand_ros.scenes import SceneError, SceneRunner, builtin_scenes, load_scene, load_scene_file, parse_scene
 from pixelsand_ros.config import BACKENDS
 from pixelsand_ros.simulation import Simulation
 from .marks import fast_only
@@ -221,3 +223,15 @@ def test_bad_bodies_in_a_scene_say_where_and_what(tmp_path, bodies, says):
     (tmp_path / "s.yaml").write_text(f"driven_bodies: {bodies}\n")
     with pytest.raises(SceneError, match=says):
         load_scene_file(tmp_path / "s.yaml")
+
+
+@pytest.mark.parametrize("doc, opening", [("README.md", "# my_scene.yaml\n"), ("docs/SCENES.md", "name: my-scene\n")])
+def test_the_docs_scene_examples_parse(doc, opening):
+    """The scene files the README and docs/SCENES.md show are scenes the parser takes."""
+    import re
+    from pixelsand_ros.yaml12 import read_yaml
+    text = (Path(__file__).resolve().parents[1] / doc).read_text()
+    example = re.search("```yaml\n" + re.escape(opening) + "(.*?)```", text, re.S)
+    assert example, f"no scene example in {doc}"
+    scene = parse_scene(read_yaml(opening + example.group(1)), doc)
+    assert scene.config.repose_angle == 32.0 and scene.config.sliding and scene.config.resting
