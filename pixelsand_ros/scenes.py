@@ -396,6 +396,7 @@ def _rect_pixels(rect, width: int, height: int) -> tuple[int, int, int, int]:
 
 
 def _fractions_rect(where: str, rect: Any) -> tuple[float, float, float, float]:
+    """A rectangle in fractions of the canvas, [x0, y0, x1, y1] with x0 < x1 and y0 < y1 in [0, 1]."""
     if (not isinstance(rect, list) or len(rect) != 4 or not all(is_number(v) and 0 <= v <= 1 for v in rect)
             or rect[0] >= rect[2] or rect[1] >= rect[3]):
         raise SceneError(f"{where}: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
@@ -433,11 +434,7 @@ def parse_emitter(i: int, e: Any) -> Emitter:
     _check_keys(where, e, _EMITTER)
     if "rect" not in e or "rate" not in e:
         raise SceneError(f"{where}: needs rect [x0, y0, x1, y1] (fractions of the canvas) and rate (particles/s)")
-    rect = e["rect"]
-    if (len(rect) != 4 or not all(is_number(v) and 0 <= v <= 1
-                                  for v in rect) or rect[0] >= rect[2] or rect[1] >= rect[3]):
-        raise SceneError(f"{where}.rect: must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1, "
-                         f"got {shown(rect)}")
+    rect = _fractions_rect(f"{where}.rect", e["rect"])
     rate = _checked(f"{where}.rate", check_range, e["rate"], 0.0, MAX_EMITTER_RATE)
     colors = e.get("colors", [list(c) for c in Emitter.colors])
     if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
@@ -451,7 +448,7 @@ def parse_emitter(i: int, e: Any) -> Emitter:
         if stop <= start:
             raise SceneError(f"{where}: stop must come after start, got start {show_number(start)}, "
                              f"stop {show_number(stop)}")
-    return Emitter(tuple(float(v) for v in rect), rate, tuple(tuple(c) for c in colors), speed, start, stop,
+    return Emitter(rect, rate, tuple(tuple(c) for c in colors), speed, start, stop,
                    e.get("name", ""), e.get("enabled", True), _topic(f"{where}.follow", e.get("follow", "")),
                    e.get("material", ""))
 
