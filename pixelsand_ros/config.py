@@ -184,7 +184,8 @@ class SimConfig:
                                     "they push; particles a force holds (the hold phase) rest.")
     repose_angle: float = setting(
         0.0, "double", "the sand's angle of repose: heaps, slopes and walls shed sand steeper than it; 0 = off "
-        "(sliding alone: 45° for sand that arrives slowly)", "deg", live=False, bounds=(0.0, REPOSE_RANGE[1]), check=_repose_angle,
+        "(sliding alone: 45° for sand that arrives slowly)", "deg", live=False,
+        bounds=(0.0, REPOSE_RANGE[1]), check=_repose_angle,
         constraint=f"0 (off) or at least {show_number(REPOSE_RANGE[0])}; needs sliding and resting",
         scene="repose_angle",
         details="A particle whose move along an axis is blocked, with both moves 45° off it blocked too, steps "
@@ -203,8 +204,9 @@ class SimConfig:
                               param=False,
                               details="GL and CPU backends: run the step only where a particle that is not resting "
                                       "is near (GL: tiles of 16x8 px; CPU: cells of 4 px of a row, within two "
-                                      "pixels), so with resting a settled pile costs nothing, and a step with "
-                                      "nothing to do is left out whole. Off is for measuring what it saves.")
+                                      "pixels, 18 with an angle of repose), so with resting a settled pile costs "
+                                      "nothing, and a step with nothing to do is left out whole. Off is for "
+                                      "measuring what it saves.")
     #: forces beyond gravity and explosions (pixelsand_ros.forces): only the kinds listed are compiled in
     forces: tuple = ()
     #: sands of other angles of repose beside the base sand's (pixelsand_ros.materials.Material)

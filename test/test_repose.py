@@ -1,7 +1,7 @@
 """The angle of repose (SimConfig.repose_angle): heaps, poured or released at once, under gravity
 turned every way, settle at the setting; walls steeper than it shed sand and shallower ones hold it;
-materials of other angles pile side by side; bad settings are refused. (The three backends' agreement on it: test/backends/test_agreement.py's
-reposing cases.)"""
+materials of other angles pile side by side; bad settings are refused. (The three backends'
+agreement on it: test/backends/test_agreement.py's reposing cases.)"""
 
 import numpy as np
 import pytest

@@ -275,7 +275,7 @@ class NumpyBackend(ArrayCanvas):
             free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
             free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])
             result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
-            if k % 2 == 0 and len(self.depths):    # neither: the angle of repose may step it sideways, in the same order
+            if k % 2 == 0 and len(self.depths):    # neither: the angle of repose may step it sideways (same order)
                 stuck = blocked & ~free_first & ~free_second
                 ahead, behind = self._sheds(k, 1), self._sheds(k, -1)
                 sheds_first = np.where(turn == 1, ahead, behind)

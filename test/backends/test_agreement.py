@@ -39,8 +39,9 @@ def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> N
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("case", fast_only(CASES, {"dense_pile", "exploded_box", "borders_bounce", "walled_heap", "reposing_pile",
-                                           "walled_reposing_heap", "mixed_materials_pile"}, key=lambda c: c.name),
+@pytest.mark.parametrize("case", fast_only(CASES, {"dense_pile", "exploded_box", "borders_bounce", "walled_heap",
+                                                  "reposing_pile", "walled_reposing_heap", "mixed_materials_pile"},
+                                           key=lambda c: c.name),
                          ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", ["gl", "cpu"])
 def test_backend_matches_reference(case, precision, backend, closing):
@@ -74,7 +75,8 @@ SKIPPING = ["gl", "cpu"]
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("case", fast_only(INVARIANT_CASES, {"resting_pile", "exploded_box", "reposing_pile"}, key=lambda c: c.name),
+@pytest.mark.parametrize("case", fast_only(INVARIANT_CASES, {"resting_pile", "exploded_box", "reposing_pile"},
+                                           key=lambda c: c.name),
                          ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", SKIPPING)
 def test_skipping_never_changes_the_result(case, precision, backend, closing):

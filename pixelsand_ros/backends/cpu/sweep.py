@@ -337,11 +337,13 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y, 0, dy)
+                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
+                                                                   0, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y, dx, 0)
+                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
+                                                                   dx, 0)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
