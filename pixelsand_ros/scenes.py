@@ -404,6 +404,14 @@ def _fractions_rect(where: str, rect: Any) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in rect)
 
 
+def _check_rgb_ends(where: str, colors: Any) -> list:
+    """Two RGB ends [[r, g, b], [r, g, b]], 0-255 (an emitter's colours, a material's box)."""
+    if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
+            is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
+        raise SceneError(f"{where}: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {shown(colors)}")
+    return colors
+
+
 def parse_material(i: int, m: Any) -> tuple[Material, tuple | None]:
     """The ``i``-th material of a scene file (parsed YAML) and its region; SceneError saying what is
     wrong."""
@@ -416,9 +424,8 @@ def parse_material(i: int, m: Any) -> tuple[Material, tuple | None]:
     if not _ELEMENT_NAME.fullmatch(m["name"]):
         raise SceneError(f"{where}.name: letters, digits and _, not starting with a digit, got {shown(m['name'])}")
     colors = m.get("colors")
-    if colors is not None and (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
-            is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
-        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {shown(colors)}")
+    if colors is not None:
+        _check_rgb_ends(f"{where}.colors", colors)
     region = _fractions_rect(f"{where}.region", m["region"]) if "region" in m else None
     try:
         material = Material(m["name"], m["repose_angle"], None if colors is None else tuple(tuple(c) for c in colors))
@@ -436,10 +443,7 @@ def parse_emitter(i: int, e: Any) -> Emitter:
         raise SceneError(f"{where}: needs rect [x0, y0, x1, y1] (fractions of the canvas) and rate (particles/s)")
     rect = _fractions_rect(f"{where}.rect", e["rect"])
     rate = _checked(f"{where}.rate", check_range, e["rate"], 0.0, MAX_EMITTER_RATE)
-    colors = e.get("colors", [list(c) for c in Emitter.colors])
-    if (len(colors) != 2 or not all(isinstance(c, list) and len(c) == 3 and all(
-            is_int(v) and 0 <= v <= 255 for v in c) for c in colors)):
-        raise SceneError(f"{where}.colors: must be two RGB ends [[r, g, b], [r, g, b]], 0-255, got {shown(colors)}")
+    colors = _check_rgb_ends(f"{where}.colors", e.get("colors", [list(c) for c in Emitter.colors]))
     speed = _checked(f"{where}.speed", check_vector, e.get("speed", (0.0, 0.0)), MAX_SPEED_RANGE[1])
     start = _checked(f"{where}.start", check_range, e.get("start", 0.0), 0.0, MAX_SCENE_TIME)
     stop = e.get("stop")

@@ -58,6 +58,7 @@ class NumpyBackend(ArrayCanvas):
             self._step(p)
 
     def _step(self, p: StepParams) -> None:
+        self._shed = {}    # _sheds of this step, by (k, side): the walls, the supports and the slide ask alike
         filled = self.color[..., 3] > 0
         (v0x, v0y), (vx, vy), rest = self._forces(p, filled)
         mx, my, intent = self._intent(p, filled, v0x, v0y, vx, vy, rest)
@@ -138,6 +139,12 @@ class NumpyBackend(ArrayCanvas):
         deeper along the move free too. False without the rule, or for a diagonal move."""
         if not len(self.depths) or k % 2:
             return np.False_
+        if (k, side) not in self._shed:
+            self._shed[k, side] = self._sheds_now(k, side)
+        return self._shed[k, side]
+
+    def _sheds_now(self, k: int, side: int) -> np.ndarray:
+        """:meth:`_sheds`, worked out."""
         free = self._free()
         (dx, dy), (sx, sy) = RING[k], RING[(k + 2 * side) % 8]
         material = material_indices(self.color[..., 3], len(self.depths))

@@ -25,6 +25,7 @@ import numpy as np
 from ..images import sand
 from ..scenes import Emitter, Scene, SceneRunner
 from ..simulation import SimConfig, Simulation
+from .isotropy import block_image, estimate, turned
 
 SIZE = 160                 # px: the square canvas of the heaps
 BLOCK = (68, 92, 108, 158)  # x0, x1, y0, y1 of the block released, px (1200 grains), in the "down" frame
@@ -58,12 +59,7 @@ def settle(sim: Simulation, before=None) -> int:
 def block_heap(angle: float, seed: int, quarter_turns: int = 0, backend: str = "cpu") -> np.ndarray:
     """The heap BLOCK makes under gravity turned by ``quarter_turns`` × 90° (counter-clockwise on
     screen: 1 points to +x), turned back so that it lies on the floor: HxW bool."""
-    x0, x1, y0, y1 = BLOCK
-    down = np.zeros((SIZE, SIZE, 4), np.uint8)
-    down[y0:y1, x0:x1] = (200, 180, 120, 255)
-    image = np.ascontiguousarray(np.rot90(down, quarter_turns))
-    turn = math.pi / 2 - quarter_turns * math.pi / 2
-    gravity = (round(GRAVITY * math.cos(turn), 6), round(GRAVITY * math.sin(turn), 6))
+    image, gravity = turned(block_image(SIZE, BLOCK), quarter_turns, GRAVITY)
     with Simulation(config(angle, seed, backend, gravity)) as sim:
         sim.load_image(image)
         settle(sim)
@@ -90,13 +86,10 @@ def poured_heap(angle: float, seed: int, grains: int = 1200, backend: str = "cpu
 def blasted_heap(angle: float, seed: int, backend: str = "cpu") -> np.ndarray:
     """The released block's heap blown up in its left flank (strength 1500 px/s, radius 30 px) once
     it has settled, stepped until nothing moves again: HxW bool."""
-    x0, x1, y0, y1 = BLOCK
-    image = np.zeros((SIZE, SIZE, 4), np.uint8)
-    image[y0:y1, x0:x1] = (200, 180, 120, 255)
     with Simulation(config(angle, seed, backend)) as sim:
-        sim.load_image(image)
+        sim.load_image(block_image(SIZE, BLOCK))
         settle(sim)
-        sim.explode(x0 - 10.0, SIZE - 4.0, 1500.0, 30.0)
+        sim.explode(BLOCK[0] - 10.0, SIZE - 4.0, 1500.0, 30.0)
         settle(sim)
         return sim.read_image()[..., 3] > 0
 
@@ -107,10 +100,10 @@ def turned_differences(angle: float, seeds: int) -> dict:
     gravity down, seed for seed, against the same between two seeds under gravity down (what chance
     alone makes), px."""
     down = [column_heights(block_heap(angle, s)) for s in range(2 * seeds)]
-    out = {"two_seeds_px": _estimate([np.abs(a - b).mean() for a, b in zip(down[:seeds], down[seeds:])])}
+    out = {"two_seeds_px": _estimate_row([np.abs(a - b).mean() for a, b in zip(down[:seeds], down[seeds:])])}
     for q in (1, 2, 3):
-        turned = [column_heights(block_heap(angle, s, q)) for s in range(seeds)]
-        out[f"turn_{90 * q}_px"] = _estimate([np.abs(a - b).mean() for a, b in zip(turned, down[:seeds])])
+        heaps = [column_heights(block_heap(angle, s, q)) for s in range(seeds)]
+        out[f"turn_{90 * q}_px"] = _estimate_row([np.abs(a - b).mean() for a, b in zip(heaps, down[:seeds])])
     return out
 
 
@@ -180,10 +173,8 @@ SILO_CHUNK = 60               # steps between two counts of what has passed (a q
 INITIAL_SECONDS = 5           # the hourglass's initial flow: its mean over these first seconds
 
 
-def _estimate(values) -> dict:
-    values = np.asarray(values, np.float64)
-    stderr = float(values.std(ddof=1) / math.sqrt(len(values))) if len(values) > 1 else 0.0
-    return {"mean": round(float(values.mean()), 3), "stderr": round(stderr, 3), "samples": len(values)}
+def _estimate_row(values) -> dict:
+    return estimate(values).row()
 
 
 def _timed(function, *args) -> tuple[object, float]:
@@ -198,12 +189,12 @@ def heap_figures(angle: float, seeds: int) -> dict:
     out = {"angle_deg": angle}
     for name, make in (("poured", poured_heap), ("released", block_heap), ("blasted", blasted_heap)):
         runs = [_timed(make, angle, seed) for seed in range(seeds)]
-        out[name] = {**_estimate([a for heap, _ in runs for a in flank_angles(heap)]),
+        out[name] = {**_estimate_row([a for heap, _ in runs for a in flank_angles(heap)]),
                      "seconds": round(float(np.median([t for _, t in runs])), 2)}
-    out["turned"] = _estimate([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
+    out["turned"] = _estimate_row([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
     out["turned_differences"] = turned_differences(angle, max(2, seeds // 2))
-    out["ramp_steeper_held"] = _estimate([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
-    out["ramp_shallower_held"] = _estimate([ramp(angle, angle - RAMP_OFFSET, s) for s in range(min(seeds, 3))])
+    out["ramp_steeper_held"] = _estimate_row([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
+    out["ramp_shallower_held"] = _estimate_row([ramp(angle, angle - RAMP_OFFSET, s) for s in range(min(seeds, 3))])
     return out
 
 

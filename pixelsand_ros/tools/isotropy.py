@@ -47,7 +47,7 @@ class Estimate:
         return {"mean": round(self.mean, 4), "stderr": round(self.stderr, 4), "samples": self.samples}
 
 
-def _estimate(values) -> Estimate:
+def estimate(values) -> Estimate:
     return Estimate(float(np.mean(values)), float(np.std(values, ddof=1) / math.sqrt(len(values))), len(values))
 
 
@@ -84,7 +84,7 @@ def heap_offsets(seeds: int, backend: str = "gl") -> list[float]:
 
 
 def heap_offset(seeds: int, backend: str = "gl") -> Estimate:
-    return _estimate(heap_offsets(seeds, backend))
+    return estimate(heap_offsets(seeds, backend))
 
 
 def lattice_closeness(noise: np.ndarray, cell: float) -> float:
@@ -103,7 +103,7 @@ def lattice_closeness(noise: np.ndarray, cell: float) -> float:
 
 def dune_lattice_closeness(seeds: int = 8) -> Estimate:
     """lattice_closeness of the dune scene's noise wind (320x240, cell 40) over seeds."""
-    return _estimate([lattice_closeness(NoiseWind(260.0, cell=40, seed=s).noise(320, 240), 40)
+    return estimate([lattice_closeness(NoiseWind(260.0, cell=40, seed=s).noise(320, 240), 40)
                       for s in range(seeds)])
 
 
@@ -113,19 +113,31 @@ TURN_GRAVITY = 300.0         # px/s²
 TURN_STEPS = 2400
 
 
+def block_image(size: int, block: tuple[int, int, int, int]) -> np.ndarray:
+    """A size² canvas with sand in ``block`` (x0, x1, y0, y1, px)."""
+    x0, x1, y0, y1 = block
+    image = np.zeros((size, size, 4), np.uint8)
+    image[y0:y1, x0:x1] = (200, 180, 120, 255)
+    return image
+
+
+def turned(down: np.ndarray, quarter_turns: int, magnitude: float, diagonal: bool = False):
+    """``down`` (a picture whose gravity points down) and gravity of ``magnitude`` px/s², both turned
+    by ``quarter_turns`` × 90° counter-clockwise on screen (1 points gravity to +x), gravity a
+    further 45° back toward "down" with ``diagonal``: (image, gravity)."""
+    # np.rot90 turns the picture counter-clockwise as stored (row 0 on top): "down" (+y) goes to +x
+    image = np.ascontiguousarray(np.rot90(down, quarter_turns))
+    angle = math.pi / 2 - quarter_turns * math.pi / 2 - (math.pi / 4 if diagonal else 0.0)
+    return image, (round(magnitude * math.cos(angle), 6), round(magnitude * math.sin(angle), 6))
+
+
 def turned_heap(seed: int, quarter_turns: int = 0, backend: str = "cpu", diagonal: bool = False) -> np.ndarray:
     """The heap a block makes under gravity turned by ``quarter_turns`` × 90° (counter-clockwise on
     screen: 1 points to +x), with sliding and the rest rule, turned back so that it lies on the
     floor: HxW bool. ``diagonal``: gravity at 45° between "down" and the quarter turn's direction
     (the heap is then left as it lies)."""
     n = TURN_SIZE
-    x0, x1, y0, y1 = TURN_BLOCK
-    down = np.zeros((n, n, 4), np.uint8)
-    down[y0:y1, x0:x1] = (200, 180, 120, 255)
-    # np.rot90 turns the picture counter-clockwise as stored (row 0 on top): "down" (+y) goes to +x
-    image = np.ascontiguousarray(np.rot90(down, quarter_turns))
-    angle = math.pi / 2 - quarter_turns * math.pi / 2 - (math.pi / 4 if diagonal else 0.0)
-    gravity = (round(TURN_GRAVITY * math.cos(angle), 6), round(TURN_GRAVITY * math.sin(angle), 6))
+    image, gravity = turned(block_image(n, TURN_BLOCK), quarter_turns, TURN_GRAVITY, diagonal)
     with Simulation(SimConfig(width=n, height=n, seed=seed, backend=backend, sliding=True, resting=True,
                               gravity=gravity)) as sim:
         sim.load_image(image)
@@ -161,11 +173,11 @@ def turned_heaps(seeds: int = 8, turns=(1, 2, 3), backend: str = "cpu") -> list[
     down with seeds ``seeds``..2·``seeds``-1 give the two-seed differences."""
     down = [column_heights(turned_heap(s, 0, backend)) for s in range(2 * seeds)]
     mine, others = down[:seeds], down[seeds:]
-    seed_diff = _estimate([np.abs(a - b).mean() for a, b in zip(mine, others)])
+    seed_diff = estimate([np.abs(a - b).mean() for a, b in zip(mine, others)])
     out = []
     for q in turns:
         turned = [column_heights(turned_heap(s, q, backend)) for s in range(seeds)]
-        out.append(TurnedHeaps(q, _estimate([np.abs(a - b).mean() for a, b in zip(turned, mine)]), seed_diff,
+        out.append(TurnedHeaps(q, estimate([np.abs(a - b).mean() for a, b in zip(turned, mine)]), seed_diff,
                                slope_degrees(np.mean(mine, axis=0)), slope_degrees(np.mean(turned, axis=0))))
     return out
 
