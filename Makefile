@@ -41,7 +41,7 @@ bench: $(STAMP)
 	$(VENV)/bin/pixelsand bench
 
 ## the README's scene pictures: three frames of each built-in scene, first to last
-SCENE_SECONDS := fireworks=5 fountain=6 colorsort=12 dune=10 logo=8 hourglass=30 display=12 original=12 sandbox=11
+SCENE_SECONDS := fireworks=5 fountain=6 colorsort=12 dune=10 logo=8 hourglass=40 display=12 original=12 sandbox=11
 scene-images: $(STAMP)
 	for pair in $(SCENE_SECONDS); do name=$${pair%%=*}; secs=$${pair#*=}; \
 	  $(VENV)/bin/pixelsand render --scene $$name --fps 10 --frames $$((secs * 10)) --sheet 3 \

@@ -19,7 +19,7 @@ def test_builtin_scenes_are_shipped():
 @pytest.mark.slow
 def test_hourglass_runs_through_the_neck_and_back_when_turned():
     """The pinned glass never moves; all the sand (99 %) runs from the upper bulb to the lower one
-    before the accelerate force turns the glass over (30-60 s), and back while it does: with the
+    before the accelerate force turns the glass over (40-80 s), and back while it does: with the
     angle of repose none clings to the glass."""
     from pixelsand_ros.images import GLASS_RGB
     scene = load_scene("hourglass").with_config(width=90, height=135)
@@ -35,7 +35,7 @@ def test_hourglass_runs_through_the_neck_and_back_when_turned():
 
         glass0, lower0 = glass_and_lower_share()
         shares = []
-        for until in (29.5, 59.5):
+        for until in (39.5, 79.5):
             while sim.sim_time < until:
                 runner.advance(0.25)
             glass, lower = glass_and_lower_share()

@@ -1,10 +1,11 @@
 # Hourglass: sand runs through the neck of a glass drawn in particles. A pin
 # force holds every particle of the glass colour still, so the glass is an
 # obstacle the sand piles against and slides along. Its angle of repose, 32°,
-# is shallower than the glass anywhere, so none clings to it and it runs at a
-# steady rate: all of it is through the neck (99 % after about 26 s) before, at
-# 30 s, an accelerate force of twice gravity upward turns the glass over for
-# 30 s, and the sand runs back. Keys: see README ("Scene files").
+# is shallower than the glass anywhere, so none clings to it, and its neck is
+# narrow enough that it runs at a steady rate until it is empty (about 190
+# grains/s): all of it is through the neck (99 % after about 35 s) before, at
+# 40 s, an accelerate force of twice gravity upward turns the glass over for
+# 40 s, and the sand runs back. Keys: see README ("Scene files").
 name: hourglass
 canvas: {width: 180, height: 270}
 precision: float
@@ -18,4 +19,4 @@ seed: 3
 image: builtin:hourglass
 forces:
   - {kind: pin, color: [150, 200, 235]}
-  - {kind: accelerate, vector: [0.0, -800.0], start: 30.0, duration: 30.0}
+  - {kind: accelerate, vector: [0.0, -800.0], start: 40.0, duration: 40.0}

@@ -133,7 +133,9 @@ def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
     y, x = np.mgrid[0:h, 0:w]
     cy, cx = (h - 1) / 2, (w - 1) / 2
     u = (y - cy) / (h * 0.46)                       # -1 at the top cap, 1 at the bottom one
-    neck = max(1.5, w * 0.018)
+    # a neck 4 px wide at 180 px: narrow enough that the sand left on the glass near the end
+    # still feeds it as fast as it lets sand through, so the flow stays steady until it is empty
+    neck = max(1.5, w * 0.012)
     # walls steeper than 45° everywhere (sand slides down them), upright at the neck and the caps
     half = neck + (w * 0.4 - neck) * np.sin(np.pi / 2 * np.clip(np.abs(u), 0, 1)) ** 2
     inside = (np.abs(u) < 1) & (np.abs(x - cx) < half)
