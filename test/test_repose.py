@@ -84,6 +84,16 @@ def test_a_wall_steeper_than_the_angle_sheds_sand_and_a_shallower_one_holds_it(a
     assert granular.ramp(0.0, min(angle + 6.0, 42.0), seed=0) > 0.95
 
 
+@pytest.mark.parametrize("angle", ANGLES)
+def test_a_layer_a_steeper_wall_sheds_piles_against_it_at_the_angle(angle):
+    for seed in range(2):
+        heap, walls = granular.shed_heap(angle, seed)
+        assert abs(granular.shed_angle(heap, walls) - angle) <= TOLERANCE, seed
+        # it has come off the wall's face: the layer reached 110 px up, the tallest pile (40°) 62 px
+        left_high = int(heap[: heap.shape[0] - 70].sum())
+        assert left_high <= 0.01 * heap.sum(), (seed, left_high)
+
+
 def test_the_beverloo_fit_recovers_a_known_law():
     widths = np.array([3.0, 4.0, 6.0, 8.0, 12.0])
     fit = granular.beverloo_fit(widths, 40.0 * (widths - 1.2) ** 1.5)
@@ -188,12 +198,13 @@ def test_a_heap_left_by_an_explosion_settles_at_the_angle_or_a_little_below(angl
         assert angle - BLASTED_BELOW <= flank <= angle + TOLERANCE, (left, right)
 
 
+@pytest.mark.slow
 def test_the_hourglass_runs_at_a_steady_rate_until_it_is_empty():
     """issue #29: with its turn taken out, 99 % through within 1.2 times what its initial flow
-    would take; the flow within ±5 % between 10 % and 75 % through (to 90 %: not met, ±27 %)."""
-    out = granular.hourglass(seconds=40.0)
+    would take; the flow over each second within ±5 % of its mean between 10 % and 90 % through."""
+    out = granular.hourglass(seconds=45.0)
     assert out["time_99_s"] is not None and out["time_99_s"] <= 1.2 * out["time_at_initial_flow_s"], out
-    assert out["flow_spread_to_75"] <= 0.05, out
+    assert out["flow_spread"] <= 0.05, out
 
 
 @pytest.mark.slow

@@ -107,11 +107,12 @@ def turned_differences(angle: float, seeds: int) -> dict:
     return out
 
 
-def ramp_walls(slope_deg: float) -> np.ndarray:
-    """A wall rising from the floor at ``slope_deg`` to the right side, filled below: HxW bool."""
+def ramp_walls(slope_deg: float, foot: int = 0) -> np.ndarray:
+    """A wall rising at ``slope_deg`` from the floor at column ``foot`` to the right side, filled
+    below: HxW bool."""
     x = np.arange(SIZE)[None, :]
     y = np.arange(SIZE)[:, None]
-    surface = SIZE - 1 - np.floor(x * math.tan(math.radians(slope_deg)))
+    surface = SIZE - 1 - np.floor((x - foot) * math.tan(math.radians(slope_deg)))
     return y >= np.maximum(surface, SIZE // 4)
 
 
@@ -131,6 +132,37 @@ def ramp(angle: float, slope_deg: float, seed: int, depth: int = 3, backend: str
         settle(sim)
         stayed = sim.read_image()[..., 3] > 0
     return float((stayed & layer).sum() / layer.sum())
+
+
+def shed_heap(angle: float, seed: int, backend: str = "cpu") -> tuple[np.ndarray, np.ndarray]:
+    """A layer of sand (WALL_LAYER) laid on the face of a wall WALL_STEEPER steeper than ``angle``,
+    let go: the wall sheds it, and it piles against the wall's foot. The settled sand and the wall:
+    HxW bool each."""
+    walls = ramp_walls(min(angle + WALL_STEEPER, 70.0), foot=WALL_FOOT)
+    thick, top = WALL_LAYER
+    face = np.where(walls.any(axis=1), np.argmax(walls, axis=1), 0)[:, None]   # a row's first wall column
+    x = np.arange(SIZE)[None, :]
+    layer = (x < face) & (x >= face - thick) & (SIZE - np.arange(SIZE)[:, None] <= top)
+    image = np.zeros((SIZE, SIZE, 4), np.uint8)
+    image[layer] = (200, 180, 120, 255)
+    with Simulation(config(angle, seed, backend, walls=True)) as sim:
+        sim.load_image(image)
+        sim.set_walls(walls)
+        settle(sim)
+        return sim.read_image()[..., 3] > 0, walls
+
+
+def shed_angle(heap: np.ndarray, walls: np.ndarray, kept: int = 3) -> float:
+    """The slope of the sand a wall shed, degrees: a straight-line fit to its free surface between
+    20 % and 80 % of its height where it meets the wall, over the columns where it lies more than
+    ``kept`` px deep on the wall or the floor (the wall's steps may keep a grain or two)."""
+    heights = column_heights(heap | walls)
+    pile = heights - column_heights(walls) > kept
+    contact = int(np.flatnonzero(pile).max())
+    peak = heights[contact]
+    x = np.arange(len(heights))
+    on = pile & (x <= contact) & (heights >= 0.2 * peak) & (heights <= 0.8 * peak)
+    return math.degrees(math.atan(abs(np.polyfit(x[on], heights[on], 1)[0])))
 
 
 def column_heights(heap: np.ndarray) -> np.ndarray:
@@ -166,6 +198,9 @@ def flank_angles(heap: np.ndarray) -> tuple[float, float]:
 # -- the accuracy report's figures ---------------------------------------------------------------
 ANGLES = (20.0, 30.0, 40.0)
 RAMP_OFFSET = 6.0             # degrees: the ramps are this much steeper and shallower than the angle
+WALL_STEEPER = 20.0           # degrees: the wall that sheds a layer laid on it is this much steeper
+WALL_FOOT = 70                # px: the column it rises from
+WALL_LAYER = (12, 110)        # px: the layer laid on its face, its thickness across and how high it reaches
 SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-bottomed bin above an open side)
 SILO_FILL = (30, 120)         # rows of the bin filled with sand
 SILO_WIDTHS = (3, 4, 6, 8, 12)   # orifice widths, px (a grain is 1 px)
@@ -184,13 +219,15 @@ def _timed(function, *args) -> tuple[object, float]:
 
 
 def heap_figures(angle: float, seeds: int) -> dict:
-    """For one angle: both flanks of poured and released heaps (every flank of every seed one sample)
-    and the ramps' held shares, with the wall time a heap takes."""
+    """For one angle: both flanks of poured, released and blasted heaps (every flank of every seed
+    one sample), the slope of what a steeper wall sheds, the turned heaps, and the ramps' held
+    shares, with the wall time a heap takes."""
     out = {"angle_deg": angle}
     for name, make in (("poured", poured_heap), ("released", block_heap), ("blasted", blasted_heap)):
         runs = [_timed(make, angle, seed) for seed in range(seeds)]
         out[name] = {**_estimate_row([a for heap, _ in runs for a in flank_angles(heap)]),
                      "seconds": round(float(np.median([t for _, t in runs])), 2)}
+    out["shed"] = _estimate_row([shed_angle(*shed_heap(angle, seed)) for seed in range(seeds)])
     out["turned"] = _estimate_row([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
     out["turned_differences"] = turned_differences(angle, max(2, seeds // 2))
     out["ramp_steeper_held"] = _estimate_row([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
@@ -272,7 +309,8 @@ def plot(figures: dict, path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     angles = [h["angle_deg"] for h in figures["heaps"]]
     left.plot([15, 45], [15, 45], color="0.7", lw=1, label="setting")
-    for name, marker in (("poured", "o"), ("released", "s"), ("blasted", "D"), ("turned", "^")):
+    for name, marker in (("poured", "o"), ("released", "s"), ("blasted", "D"), ("turned", "^"),
+                         ("shed", "v")):
         left.errorbar(angles, [h[name]["mean"] for h in figures["heaps"]],
                       yerr=[h[name]["stderr"] for h in figures["heaps"]], fmt=marker, capsize=3, label=name)
     left.set(xlabel="repose_angle (deg)", ylabel="measured flank slope (deg)", title="Angle of repose")

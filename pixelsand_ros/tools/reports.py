@@ -139,13 +139,15 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
              f"{G.SIZE}×{G.SIZE} px, gravity {G.GRAVITY:g} px/s², each run stepped until nothing moves; ± is one "
              "standard error over every flank of every seed). Poured: 1200 grains from a point 4 px wide; "
              "released: a block of 1200 grains let go at once; blasted: that heap blown up in its flank "
-             "and settled again; turned: the block under gravity turned by 90°, 180° and 270°, turned back; "
+             "and settled again; shed from a wall: a layer 12 px thick laid on the face of a wall "
+             f"{G.WALL_STEEPER:g}° steeper than the angle, let go, its slope where it piles against the wall "
+             "(one sample a seed); turned: the block under gravity turned by 90°, 180° and 270°, turned back; "
              f"ramps: the share of a 3 px layer a wall {G.RAMP_OFFSET:g}° steeper or shallower than the angle "
              "keeps (0: all shed, 1: all held).", "",
-             "| setting | poured | released | blasted | turned | ramp steeper: held | ramp shallower: held | "
-             "wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| setting | poured | released | blasted | shed from a wall | turned | ramp steeper: held | "
+             "ramp shallower: held | wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     lines += [f"| {h['angle_deg']:g}° | {est(h['poured'])}° | {est(h['released'])}° | {est(h['blasted'])}° | "
-              f"{est(h['turned'])}° | {est(h['ramp_steeper_held'], 2)} | {est(h['ramp_shallower_held'], 2)} | "
+              f"{est(h['shed'])}° | {est(h['turned'])}° | {est(h['ramp_steeper_held'], 2)} | {est(h['ramp_shallower_held'], 2)} | "
               f"{h['poured']['seconds']:.1f} s poured, {h['released']['seconds']:.1f} s released |"
               for h in g["heaps"]]
     lines += ["", "Turned gravity, as `isotropy.turned_heaps` checks it: the mean |column height difference| "
@@ -173,14 +175,15 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
                   f"{glass['initial_flow_per_s']:.0f} grains/s over its first {G.INITIAL_SECONDS} s; 99 % through "
                   f"after {glass['time_99_s']:g} s against {glass['time_at_initial_flow_s']:g} s at that flow "
                   "(≤ 1.2 × asked); the flow over each second stays within "
-                  f"±{100 * glass['flow_spread_to_75']:.0f} % "
-                  f"of its mean between 10 % and 75 % through, ±{100 * glass['flow_spread']:.0f} % up to 90 % (±5 % "
-                  "asked: the last grains come off the glass more slowly). Before the angle of repose it ran "
-                  "285 grains/s for 9 s, then 150 at 14 s and 35 at 60 s, with 2 % still above.", "",
+                  f"±{100 * glass['flow_spread']:.0f} % of its mean between 10 % and 90 % through (±5 % asked; "
+                  f"±{100 * glass['flow_spread_to_75']:.0f} % to 75 %). Before the angle of repose (and with a "
+                  "6 px neck) it ran 285 grains/s for 9 s, then 150 at 14 s and 35 at 60 s, with 2 % still above.", "",
               "What this shows: the setting holds where sand comes to rest slowly (poured, released, turned, "
               "on walls: within 2°); a heap left by an explosion settles 0.5-3° below it, because sand that "
               "lands moving flows on and flowing sand does not hold the sand beside it. A funnel-shaped glass "
-              "empties at a steady rate until three quarters are through. A flat-bottomed bin does not follow "
+              "empties at a steady rate to the end if its neck lets through no more than the sand "
+              "left on its walls brings down at the end (the shipped glass's neck is 4 px wide: at 6 px it "
+              "ran 270 grains/s but fell to 200 from 85 % through). A flat-bottomed bin does not follow "
               "Beverloo's law: while it is full "
               "its flow grows with the orifice, more slowly than the law; once the sand right above the "
               "orifice has gone, the rest comes down the slopes of the funnel it leaves, more slowly, because "
