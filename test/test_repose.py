@@ -94,6 +94,14 @@ def test_a_layer_a_steeper_wall_sheds_piles_against_it_at_the_angle(angle):
         assert left_high <= 0.01 * heap.sum(), (seed, left_high)
 
 
+def test_the_tilted_heap_measure_turns_back_what_it_turned():
+    """granular.tilted_heap, which the report uses to show gravity off the grid's axes, measures a
+    heap under gravity along an axis (turned 0°, and 90° as a quarter turn) as block_heap does."""
+    for tilt in (0.0, 90.0):
+        left, right = granular.flank_angles(granular.tilted_heap(30.0, 0, tilt))
+        assert abs(left - 30.0) <= TOLERANCE and abs(right - 30.0) <= TOLERANCE, (tilt, left, right)
+
+
 def test_the_beverloo_fit_recovers_a_known_law():
     widths = np.array([3.0, 4.0, 6.0, 8.0, 12.0])
     fit = granular.beverloo_fit(widths, 40.0 * (widths - 1.2) ** 1.5)

@@ -94,6 +94,25 @@ def blasted_heap(angle: float, seed: int, backend: str = "cpu") -> np.ndarray:
         return sim.read_image()[..., 3] > 0
 
 
+def tilted_heap(angle: float, seed: int, tilt_deg: float, backend: str = "cpu") -> np.ndarray:
+    """A block of 1200 grains released onto a wall floor perpendicular to gravity, gravity turned
+    ``tilt_deg`` off "down" toward +x (not a multiple of 90°: off the grid's axes), the settled heap
+    turned back so that gravity points down, cut at the floor: bool, rows above the floor."""
+    from scipy import ndimage
+    n, tilt = TILT_SIZE, math.radians(tilt_deg)
+    y, x = np.mgrid[0:n, 0:n] + 0.5 - n / 2
+    along, across = x * math.sin(tilt) + y * math.cos(tilt), x * math.cos(tilt) - y * math.sin(tilt)
+    floor = along >= 60
+    block = (along >= -20) & (along < 30) & (np.abs(across) < 12)
+    gravity = (GRAVITY * math.sin(tilt), GRAVITY * math.cos(tilt))
+    filled = settled_among(floor, block, replace(config(angle, seed, backend, gravity, walls=True), width=n, height=n))
+
+    def back(mask):
+        return ndimage.rotate(mask.astype(np.uint8), -tilt_deg, reshape=False, order=0) > 0
+    floor_row = int(np.median(np.argmax(back(floor)[:, n // 2 - 40:n // 2 + 40], axis=0)))
+    return back(filled)[:floor_row]
+
+
 def turned_differences(angle: float, seeds: int) -> dict:
     """isotropy.turned_heaps at an angle of repose: per quarter turn, the mean |column height
     difference| between the released block's heap under turned gravity (turned back) and under
@@ -124,14 +143,20 @@ def ramp(angle: float, slope_deg: float, seed: int, depth: int = 3, backend: str
     below[-depth:] = True
     layer = below & ~walls
     layer[:, : SIZE // 8] = False    # (the foot: sand there has nowhere to go)
-    image = np.zeros((SIZE, SIZE, 4), np.uint8)
-    image[layer] = (200, 180, 120, 255)
-    with Simulation(config(angle, seed, backend, walls=True)) as sim:
+    stayed = settled_among(walls, layer, config(angle, seed, backend, walls=True))
+    return float((stayed & layer).sum() / layer.sum())
+
+
+def settled_among(walls: np.ndarray, sand_cells: np.ndarray, cfg: SimConfig) -> np.ndarray:
+    """Sand on ``sand_cells`` let go among ``walls`` (HxW bool each) under ``cfg``, stepped until
+    nothing moves: the cells it fills then."""
+    image = np.zeros(sand_cells.shape + (4,), np.uint8)
+    image[sand_cells] = (200, 180, 120, 255)
+    with Simulation(cfg) as sim:
         sim.load_image(image)
         sim.set_walls(walls)
         settle(sim)
-        stayed = sim.read_image()[..., 3] > 0
-    return float((stayed & layer).sum() / layer.sum())
+        return sim.read_image()[..., 3] > 0
 
 
 def shed_heap(angle: float, seed: int, backend: str = "cpu") -> tuple[np.ndarray, np.ndarray]:
@@ -143,13 +168,7 @@ def shed_heap(angle: float, seed: int, backend: str = "cpu") -> tuple[np.ndarray
     face = np.where(walls.any(axis=1), np.argmax(walls, axis=1), 0)[:, None]   # a row's first wall column
     x = np.arange(SIZE)[None, :]
     layer = (x < face) & (x >= face - thick) & (SIZE - np.arange(SIZE)[:, None] <= top)
-    image = np.zeros((SIZE, SIZE, 4), np.uint8)
-    image[layer] = (200, 180, 120, 255)
-    with Simulation(config(angle, seed, backend, walls=True)) as sim:
-        sim.load_image(image)
-        sim.set_walls(walls)
-        settle(sim)
-        return sim.read_image()[..., 3] > 0, walls
+    return settled_among(walls, layer, config(angle, seed, backend, walls=True)), walls
 
 
 def shed_angle(heap: np.ndarray, walls: np.ndarray, kept: int = 3) -> float:
@@ -171,6 +190,13 @@ def column_heights(heap: np.ndarray) -> np.ndarray:
     filled = heap.any(axis=0)
     tops = np.argmax(heap, axis=0)
     return np.where(filled, h - tops, 0).astype(np.float64)
+
+
+def mean_slope(heap: np.ndarray) -> float:
+    """A heap's mean slope, degrees: its peak height over half its base (the columns holding sand);
+    unlike :func:`flank_angles` it measures a heap that has run out flat too."""
+    heights = column_heights(heap)
+    return math.degrees(math.atan(heights.max() / max(1.0, np.count_nonzero(heights) / 2)))
 
 
 def flank_angles(heap: np.ndarray) -> tuple[float, float]:
@@ -201,6 +227,9 @@ RAMP_OFFSET = 6.0             # degrees: the ramps are this much steeper and sha
 WALL_STEEPER = 20.0           # degrees: the wall that sheds a layer laid on it is this much steeper
 WALL_FOOT = 70                # px: the column it rises from
 WALL_LAYER = (12, 110)        # px: the layer laid on its face, its thickness across and how high it reaches
+TILTS = (0.0, 30.0, 45.0)     # degrees: gravity turned this far off the grid's axes (the tilted heaps)
+TILT_SIZE = 240               # px: their square canvas (room for a heap on a floor across it)
+TILT_SEEDS = 2                # seeds a tilt (what they show does not need more)
 SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-bottomed bin above an open side)
 SILO_FILL = (30, 120)         # rows of the bin filled with sand
 SILO_WIDTHS = (3, 4, 6, 8, 12)   # orifice widths, px (a grain is 1 px)
@@ -228,6 +257,8 @@ def heap_figures(angle: float, seeds: int) -> dict:
         out[name] = {**_estimate_row([a for heap, _ in runs for a in flank_angles(heap)]),
                      "seconds": round(float(np.median([t for _, t in runs])), 2)}
     out["shed"] = _estimate_row([shed_angle(*shed_heap(angle, seed)) for seed in range(seeds)])
+    out["tilted"] = {f"{t:g}": _estimate_row([mean_slope(tilted_heap(angle, s, t)) for s in range(TILT_SEEDS)])
+                     for t in TILTS}
     out["turned"] = _estimate_row([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
     out["turned_differences"] = turned_differences(angle, max(2, seeds // 2))
     out["ramp_steeper_held"] = _estimate_row([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])
