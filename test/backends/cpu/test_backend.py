@@ -35,6 +35,37 @@ def test_threads_are_the_cores_it_may_use_unless_given():
         SimConfig(threads=-1)
 
 
+#: starts numba's threads the way a step does (a parallel loop), and says which layer runs them
+START_THREADS = """
+import pixelsand_ros.backends.cpu
+import numba
+@numba.njit(parallel=True)
+def total(n):
+    s = 0
+    for i in numba.prange(n):
+        s += i
+    return s
+total(1000)
+print(numba.threading_layer())
+"""
+
+
+@pytest.mark.parametrize("given", [None, "ACTIVE"])
+def test_the_worker_threads_sleep_between_parallel_loops_unless_the_user_says(given):
+    """libgomp's workers spin after each loop by default, taking a core from the processes beside
+    the node (docs/PERFORMANCE.md): the backend asks them to sleep, and a policy the user set stands.
+    OMP_DISPLAY_ENV makes libgomp print what it took (left unset, it also says PASSIVE, but spins
+    300000 times first: its spin count is the test)."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env.update(OMP_DISPLAY_ENV="verbose", **({"OMP_WAIT_POLICY": given} if given else {}))
+    run = subprocess.run([sys.executable, "-c", START_THREADS], env=env, capture_output=True, text=True,
+                         timeout=300, check=True)
+    layer = run.stdout.split()[-1]
+    # (only OpenMP has the policy; numba takes TBB first where it is installed, which has none)
+    took = "OMP_WAIT_POLICY = 'ACTIVE'" if given else "GOMP_SPINCOUNT = '0'"
+    assert layer != "omp" or took in run.stderr, run.stderr
+
+
 #: where the forces are among run_batch's arguments
 FORCES_ARGUMENT = list(inspect.signature(batch.run_batch.py_func).parameters).index("forces")
 
