@@ -21,6 +21,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from scipy import ndimage
 
 from ..images import sand
 from ..scenes import Emitter, Scene, SceneRunner
@@ -98,7 +99,6 @@ def tilted_heap(angle: float, seed: int, tilt_deg: float, backend: str = "cpu") 
     """A block of 1200 grains released onto a wall floor perpendicular to gravity, gravity turned
     ``tilt_deg`` off "down" toward +x (not a multiple of 90°: off the grid's axes), the settled heap
     turned back so that gravity points down, cut at the floor: bool, rows above the floor."""
-    from scipy import ndimage
     n, tilt = TILT_SIZE, math.radians(tilt_deg)
     y, x = np.mgrid[0:n, 0:n] + 0.5 - n / 2
     along, across = x * math.sin(tilt) + y * math.cos(tilt), x * math.cos(tilt) - y * math.sin(tilt)
@@ -165,7 +165,7 @@ def shed_heap(angle: float, seed: int, backend: str = "cpu") -> tuple[np.ndarray
     HxW bool each."""
     walls = ramp_walls(min(angle + WALL_STEEPER, 70.0), foot=WALL_FOOT)
     thick, top = WALL_LAYER
-    face = np.where(walls.any(axis=1), np.argmax(walls, axis=1), 0)[:, None]   # a row's first wall column
+    face = np.argmax(walls, axis=1)[:, None]    # a row's first wall column (0 in a row without one)
     x = np.arange(SIZE)[None, :]
     layer = (x < face) & (x >= face - thick) & (SIZE - np.arange(SIZE)[:, None] <= top)
     return settled_among(walls, layer, config(angle, seed, backend, walls=True)), walls
