@@ -83,18 +83,17 @@ def _collinear_overlap(a, b, c, d) -> np.ndarray:
 def rasterise(polygon: np.ndarray, width: int, height: int) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """The pixels a polygon covers: (mask of its box, the box x0, y0, x1, y1 on the canvas, end
     exclusive; empty where it lies off the canvas)."""
-    x0 = max(0, int(math.floor(polygon[:, 0].min())))
-    x1 = min(width, int(math.ceil(polygon[:, 0].max())) + 1)
-    y0 = max(0, int(math.floor(polygon[:, 1].min())))
-    y1 = min(height, int(math.ceil(polygon[:, 1].max())) + 1)
+    (lo_x, lo_y), (hi_x, hi_y) = polygon.min(axis=0).tolist(), polygon.max(axis=0).tolist()
+    x0, x1 = max(0, math.floor(lo_x)), min(width, math.ceil(hi_x) + 1)
+    y0, y1 = max(0, math.floor(lo_y)), min(height, math.ceil(hi_y) + 1)
     if x0 >= x1 or y0 >= y1:
         return np.zeros((0, 0), bool), (0, 0, 0, 0)
     xs = np.arange(x0, x1) + 0.5
     ys = (np.arange(y0, y1) + 0.5)[:, None]
-    a, b = polygon, np.roll(polygon, -1, axis=0)
     inside = np.zeros((y1 - y0, x1 - x0), bool)
-    for (ax, ay), (bx, by) in zip(a, b):    # even-odd: an edge crossing the row right of the centre flips it
-        if ay == by:
+    points = polygon.tolist()    # (a loop over a few vertices: Python floats cost less than numpy scalars)
+    for (ax, ay), (bx, by) in zip(points, points[1:] + points[:1]):
+        if ay == by:    # even-odd: an edge crossing the row right of the centre flips it
             continue
         spans = (ys >= min(ay, by)) & (ys < max(ay, by))
         cross = ax + (ys - ay) * (bx - ax) / (by - ay)
@@ -164,6 +163,7 @@ class Bodies:
         self._covers: dict[str, tuple[np.ndarray, Box]] = {}    # each body's pixels now (rasterise)
         self._solid = walls.copy()      # the walls and the bodies' pixels, kept up to date box by box
         self.changes = 0                # how often that mask changed (its readers redraw it on a change)
+        self.wall_changes = 0           # how often the static walls were set (walls_changed)
 
     def footprints(self) -> dict[str, np.ndarray]:
         return {name: body.now.copy() for name, body in self.items.items()}
@@ -175,7 +175,16 @@ class Bodies:
 
     def walls_changed(self) -> None:
         """The static walls were set anew (in place): the mask follows them everywhere."""
+        self.wall_changes += 1
         self._refresh(None)
+
+    def pixels(self) -> np.ndarray:
+        """Flat indices (row-major on the canvas) of the bodies' pixels now; a pixel two bodies
+        cover is listed twice."""
+        width = self.walls.shape[1]
+        parts = [(ys + y0) * width + xs + x0
+                 for cover, (x0, y0, _, _) in self._covers.values() for ys, xs in [np.nonzero(cover)]]
+        return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
     def _refresh(self, box: Box | None) -> None:
         """Make the walls-and-bodies mask right again in ``box`` (everywhere: None)."""

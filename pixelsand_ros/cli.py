@@ -48,10 +48,8 @@ def _render(args: argparse.Namespace) -> dict:
         for _ in range(args.frames):
             runner.advance(1.0 / args.fps)
             shown = lines.apply(sim.read_image())
-            blocked = sim.blocked
-            if blocked is not None:    # walls and bodies as the node draws walls (wall_color's default)
-                walls.set(blocked, WALL_COLOR)
-                walls.apply(shown)
+            walls.follow(sim, WALL_COLOR)    # walls and bodies as the node draws them (wall_color's default)
+            walls.apply(shown)
             if recorder is not None:
                 recorder.write(sim.sim_time, shown, sim.read_speed())
             else:

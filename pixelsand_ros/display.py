@@ -32,24 +32,44 @@ class SpeedLines:
         return self._shown
 
 
+#: no cells to draw
+_NO_CELLS = np.zeros(0, np.int64)
+
 #: what walls are drawn in unless told otherwise (the node's wall_color default)
 WALL_COLOR = (110, 112, 128, 255)
 
 
 class WallPaint:
-    """Walls drawn into a shown frame in one RGBA colour (alpha 0: not drawn). The walls are no
+    """Walls and bodies drawn into a shown frame in one RGBA colour (alpha 0: not drawn). They are no
     particles: the canvas has nothing there, and this is the only place they are seen."""
 
     def __init__(self) -> None:
-        self.cells = np.zeros(0, np.int64)     # flat indices of the wall cells
+        self.walls = self.bodies = _NO_CELLS    # flat indices of the cells drawn
         self.word = np.uint32(0)
+        self._drawn: tuple | None = None        # (simulation's id, its walls_changes, blocked_changes, colour)
 
-    def set(self, walls: np.ndarray | None, color) -> None:
-        """The walls (HxW bool, or None) and their colour (r, g, b, a, each 0-255)."""
-        self.cells = np.zeros(0, np.int64) if walls is None or color[3] == 0 else np.flatnonzero(walls)
-        self.word = np.frombuffer(bytes(int(c) for c in color), np.uint32)[0]
+    def follow(self, sim, color) -> bool:
+        """Draw what ``sim`` (a Simulation) blocks now, its walls and its bodies where they stand, in
+        ``color`` (r, g, b, a, each 0-255); whether what is drawn changed. The walls' cells are found
+        again only when the walls were set, so a body that moves costs only its own pixels."""
+        color = tuple(int(c) for c in color)
+        drawn = (id(sim), sim.walls_changes, sim.blocked_changes, color)
+        if drawn == self._drawn:
+            return False
+        if self._drawn is None or drawn[:2] != self._drawn[:2] or color != self._drawn[3]:
+            walls = sim.walls
+            self.walls = _NO_CELLS if walls is None or color[3] == 0 else np.flatnonzero(walls)
+        self.bodies = _NO_CELLS if color[3] == 0 else sim.body_pixels()
+        self.word = np.frombuffer(bytes(color), np.uint32)[0]
+        self._drawn = drawn
+        return True
+
+    def forget(self) -> None:
+        """Work everything out again at the next :meth:`follow` (another simulation runs)."""
+        self._drawn = None
 
     def apply(self, frame) -> None:
         """Draw them into an RGBA8 frame in place: an HxWx4 uint8 array or its bytes (a message's data)."""
-        if self.cells.size:
-            np.frombuffer(frame, np.uint32).reshape(-1)[self.cells] = self.word
+        for cells in (self.walls, self.bodies):
+            if cells.size:
+                np.frombuffer(frame, np.uint32).reshape(-1)[cells] = self.word

@@ -288,6 +288,17 @@ class Simulation:
         to other pixels, walls set): a display redraws it when this changes. 0 without the wall rule."""
         return 0 if self._bodies is None else self._bodies.changes
 
+    @property
+    def walls_changes(self) -> int:
+        """How often the walls (not the bodies) have been set since construction: a display finds the
+        cells of :attr:`walls` again only when this changes. 0 without the wall rule."""
+        return 0 if self._bodies is None else self._bodies.wall_changes
+
+    def body_pixels(self) -> np.ndarray:
+        """Flat indices (row-major, y * width + x) of the pixels the bodies cover now, int64 (a pixel
+        two bodies cover, twice); empty without bodies."""
+        return np.zeros(0, np.int64) if self._bodies is None else self._bodies.pixels()
+
     def set_body(self, name: str, footprint, seconds: float = 0.0) -> int:
         """Put body ``name`` at ``footprint`` or move it there.
 

@@ -174,15 +174,16 @@ def displace(state: State, mask: np.ndarray, speed=(0, 0), ahead=None) -> tuple[
     y0, x0 = window[0].start, window[1].start
     src = tuple(a + o for a, o in zip(np.unravel_index(sources, on_wall[window].shape), (y0, x0)))
     dst = tuple(a + o for a, o in zip(np.unravel_index(targets, on_wall[window].shape), (y0, x0)))
-    speed_to = speed
-    color, speed, move = state.color.copy(), state.speed.copy(), state.move.copy()
+    color, speed_now, move = state.color.copy(), state.speed.copy(), state.move.copy()
     filled_before, rest_before = state.filled_before.copy(), state.rest_before.copy()
-    color[dst] = color[src]
-    speed[dst], move[dst] = np.asarray(speed_to, speed.dtype), 0
+    # the wall cells cleared: those that hold anything (an empty cell is all zeros once a step has run;
+    # by indices, which costs a fraction of a masked assignment over the whole state)
+    held = np.nonzero(mask & (filled | filled_before | rest_before))
+    color[held], speed_now[held], move[held], filled_before[held], rest_before[held] = 0, 0, 0, False, False
+    color[dst] = state.color[src]
+    speed_now[dst], move[dst] = np.asarray(speed, speed_now.dtype), 0
     filled_before[dst], rest_before[dst] = True, False
-    color[mask], speed[mask], move[mask] = 0, 0, 0
-    filled_before[mask], rest_before[mask] = False, False
-    return replace(state, color=color, speed=speed, move=move, filled_before=filled_before,
+    return replace(state, color=color, speed=speed_now, move=move, filled_before=filled_before,
                    rest_before=rest_before), n
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.bodies import MAX_BODIES, MAX_VERTICES, check_polygon, rasterise
+from pixelsand_ros.display import WallPaint
 from pixelsand_ros.simulation import SimConfig, Simulation
 from pixelsand_ros.tools.invariants import unique_colours
 
@@ -95,6 +96,32 @@ def test_a_body_that_appears_over_sand_moves_it_off_at_rest(closing):
     assert not sim.blocked.any() and sim.bodies == {}
     sim.step(200)
     assert sim.particle_count() == count
+
+
+def test_the_shown_walls_follow_the_bodies_and_only_they_are_found_again_as_they_move(closing):
+    """display.WallPaint draws what Simulation.blocked holds, every step a body moves; the walls' cells
+    are found again only when the walls are set (a moving body costs its own pixels, not the canvas's)."""
+    sim = closing(_heap("numpy"))
+    walls = np.zeros((H, W), bool)
+    walls[H - 20:, W - 3:] = True
+    sim.set_walls(walls)
+    paint, color = WallPaint(), (7, 8, 9, 255)
+
+    def drawn() -> np.ndarray:
+        frame = np.zeros((H, W, 4), np.uint8)
+        paint.apply(frame)
+        return (frame == color).all(axis=-1)
+    assert paint.follow(sim, color) and (drawn() == sim.blocked).all()
+    wall_cells = paint.walls
+    moved = 0
+    for _ in range(4):
+        _drive(sim, 40.0, steps=60)
+        moved += paint.follow(sim, color)
+        assert (drawn() == sim.blocked).all() and paint.walls is wall_cells
+    assert moved == 4 and not paint.follow(sim, color), "redrawn though nothing changed"
+    sim.set_walls(np.zeros((H, W), bool))
+    assert paint.follow(sim, color) and (drawn() == sim.blocked).all() and paint.walls.size == 0
+    assert paint.follow(sim, (0, 0, 0, 0)) and not drawn().any()
 
 
 def test_bodies_are_refused_without_the_wall_rule_beyond_the_limit_and_by_unknown_name(closing):

@@ -255,7 +255,7 @@ class PixelSandNode(Node):
         stamp (a load or reset published during a tick, stamped when it happened, comes before
         that tick's own frame), 1 ns after it: stamps increase on every topic. A clock that goes
         back further (a bag played again under use_sim_time) is followed."""
-        self._follow_blocked()
+        self._show_walls()
         ns = now.nanoseconds
         if self._last_stamp - CLOCK_JUMP_NS < ns <= self._last_stamp:
             ns = self._last_stamp + 1
@@ -277,15 +277,10 @@ class PixelSandNode(Node):
         return self._world
 
     def _show_walls(self) -> None:
-        """Draw the walls and the bodies where they stand now on ~/image from the next frame."""
-        self._blocked_shown = self.sim.blocked_changes
-        self.frames.set_walls(self.sim.blocked, self.p("wall_color"))
-
-    def _follow_blocked(self) -> None:
-        """Before a publish: walls set and bodies that moved to other pixels (or came, or went:
-        those of ~/bodies and those the scene drives) are drawn where they are now."""
-        if self.sim.blocked_changes != self._blocked_shown:
-            self._show_walls()
+        """Draw the walls and the bodies where they stand now on ~/image from the next frame (before a
+        publish: walls set and bodies that moved to other pixels, came or went, those of ~/bodies and
+        those the scene drives; nothing to do where none did)."""
+        self.frames.follow_walls(self.p("wall_color"))
 
     def _loaded(self) -> None:
         self.frames.reset()

@@ -102,10 +102,11 @@ class FramePublisher:
     def set_speed_lines(self, fade: float) -> None:
         self.lines = SpeedLines(fade)
 
-    def set_walls(self, walls: np.ndarray | None, color) -> None:
-        """Show these walls (HxW bool, or None) in ``color`` (RGBA) on ~/image from the next frame."""
-        self.walls.set(walls, color)
-        self._current.clear()
+    def follow_walls(self, color) -> None:
+        """Show the walls and bodies where the simulation has them now, in ``color`` (RGBA), on ~/image
+        from the next frame (display.WallPaint.follow: nothing to do where they did not change)."""
+        if self.walls.follow(self.loop.sim, color):
+            self._current.clear()
 
     def reset(self) -> None:
         """The canvas started again: no trails of what was before."""
@@ -115,6 +116,7 @@ class FramePublisher:
         """The loop runs another simulation (a scene switch, perhaps another canvas size): nothing
         of the old one is shown or reused."""
         self.reset()
+        self.walls.forget()
         self._messages.clear()
         self._current.clear()
 
