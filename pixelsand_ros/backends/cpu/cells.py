@@ -47,6 +47,7 @@ class Cells(NamedTuple):
     ran: np.ndarray           # cells the last step ran
     held_still: np.ndarray    # cells run since the last step with a nonzero uniform force
     valid: np.ndarray         # N: the bits of a row's words that are cells of the canvas
+    spread: np.ndarray        # scratch: the busy cells spread across (next_masks)
     rows: int                 # the reach (settling.reach): rows up and down a busy cell's reasons cover
     across: int               # and cells either side (at most 63)
 
@@ -68,8 +69,8 @@ def make_cells(width: int, height: int, reach: int = REACH) -> Cells:
         valid[c // 64] |= np.uint64(1) << np.uint64(c % 64)
     full = np.broadcast_to(valid, (height, n)).copy()
     return Cells(full.copy(), np.zeros_like(full), np.stack([full.copy(), np.zeros_like(full)]),
-                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid, reach,
-                 -(-reach // CHUNK))
+                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid, np.zeros_like(full),
+                 reach, -(-reach // CHUNK))
 
 
 def touch_all(cells: Cells) -> None:
@@ -89,20 +90,22 @@ def mark(busy, x0, y0, x1, y1):
             busy[y, c >> 6] |= np.uint64(1) << np.uint64(c & 63)
 
 
-@jit(inner=True)
-def _dilated_row(busy, y, i, valid, rows, across):
-    """Row y's word i of the busy cells, ``across`` cells either side, ``rows`` rows up and down."""
+@jit(inner=True, counted=False)
+def _spread_across(busy, spread, across):
+    """Each row's busy cells and ``across`` cells either side of them, into ``spread``: the dilation's
+    first half (its second, up and down, is an OR over rows; apart, the two cost a few operations a
+    word instead of a few for every row of the reach)."""
     h, n = busy.shape
-    out = np.uint64(0)
-    for r in range(max(0, y - rows), min(h, y + rows + 1)):
-        m = busy[r, i]
-        before = busy[r, i - 1] if i > 0 else np.uint64(0)
-        after = busy[r, i + 1] if i + 1 < n else np.uint64(0)
-        out |= m
-        for c in range(1, across + 1):
-            s, back = np.uint64(c), np.uint64(64 - c)
-            out |= (m << s) | (before >> back) | (m >> s) | (after << back)
-    return out & valid[i]
+    for y in range(h):
+        for i in range(n):
+            m = busy[y, i]
+            before = busy[y, i - 1] if i > 0 else np.uint64(0)
+            after = busy[y, i + 1] if i + 1 < n else np.uint64(0)
+            out = m
+            for c in range(1, across + 1):
+                s, back = np.uint64(c), np.uint64(64 - c)
+                out |= (m << s) | (before >> back) | (m >> s) | (after << back)
+            spread[y, i] = out
 
 
 @jit(inner=True, counted=False)
@@ -115,6 +118,9 @@ def next_masks(cells, side, steady, uniform, skipping):
         cells.valid
     now, before = cells.reasons[0], cells.reasons[1]
     h, n = run.shape
+    rows, spread = cells.rows, cells.spread
+    if skipping and steady:
+        _spread_across(busy, spread, cells.across)
     anything = False
     for y in range(h):
         for i in range(n):
@@ -122,7 +128,12 @@ def next_masks(cells, side, steady, uniform, skipping):
                 run[y, i], copy[y, i] = valid[i], np.uint64(0)
                 anything = True
                 continue
-            reason = _dilated_row(busy, y, i, valid, cells.rows, cells.across) if steady else valid[i]
+            reason = valid[i]
+            if steady:    # the busy cells spread across, then ``rows`` rows up and down
+                reason = np.uint64(0)
+                for r in range(max(0, y - rows), min(h, y + rows + 1)):
+                    reason |= spread[r, i]
+                reason &= valid[i]
             r = reason | now[y, i] | before[y, i] | (held[y, i] if uniform else np.uint64(0))
             held[y, i] = held[y, i] & ~r if uniform else held[y, i] | r
             copy[y, i] = ran[y, i] & ~r
