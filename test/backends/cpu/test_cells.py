@@ -43,3 +43,31 @@ def test_a_falling_column_runs_the_cells_near_it_not_its_rows():
             assert rows > 0.6                                                  # it crosses most rows ...
             assert sim.active_fraction() <= 1.5 * unsettled_share(sim) + 2 * CHUNK / w    # ... runs its pixels
         assert np.array_equal(sim.read_image()[-20:, :80], floor_far)
+
+
+def _cell_bits(words: np.ndarray, cells: int) -> np.ndarray:
+    """HxN uint64 bitsets as HxC bool (bit c of word i: cell 64·i + c)."""
+    return np.unpackbits(words.view(np.uint8), axis=1, bitorder="little")[:, :cells].astype(bool)
+
+
+@pytest.mark.parametrize("repose_angle", [0.0, 30.0])
+def test_a_step_runs_the_cells_within_reach_of_the_busy_ones(repose_angle):
+    """The masks' dilation (cells.next_masks): the cells a step is run for are its busy cells spread
+    ``across`` cells either side and ``rows`` rows up and down (2 rows; 18 with an angle of repose),
+    the edges clipped, as scipy's binary dilation spreads them."""
+    from scipy import ndimage
+    from pixelsand_ros.backends.cpu.cells import cells_per_row
+    from pixelsand_ros.tools.bench import falling_stream
+    w, h = 200, 96
+    cfg = SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True, repose_angle=repose_angle)
+    with Simulation(cfg) as sim:
+        sim.load_image(falling_stream(w, h, share=0.05, ground=0.3))
+        sim.step(int(h * 0.3) + 60)
+        cells = sim._backend.cells
+        n = cells_per_row(w)
+        for _ in range(3):
+            busy = _cell_bits(cells.busy[0], n)
+            sim.step(1)
+            reach = np.ones((2 * cells.rows + 1, 2 * cells.across + 1), bool)
+            expected = ndimage.binary_dilation(busy, structure=reach)
+            assert busy.any() and np.array_equal(_cell_bits(cells.reasons[0], n), expected)
