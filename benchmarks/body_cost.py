@@ -6,6 +6,7 @@ targets every 0.1 s (as the benchmark's footprints come at 10 Hz), on the CPU ba
 
 Prints one JSON object: the pose updates (``walls.place`` calls), the milliseconds each took
 (median and mean), the share of the run's wall time they took (the run itself is the baseline), the
+run's wall time and the mean share of the canvas its steps ran (sampled every 0.1 s), the
 particles they moved and a hash of the end state (colour, speed, move) (so that two trees can be checked to agree:
 ``PYTHONPATH=<other tree> .venv/bin/python benchmarks/body_cost.py``, from outside this tree).
 """
@@ -57,13 +58,14 @@ def run(seconds: float) -> dict:
         for name, phase, bottom in BODIES:
             sim.set_body(name, footprint(900 + 600 * math.sin(phase), bottom, sim.height))
         times.clear()
-        started, t = time.perf_counter(), 0.0
+        started, t, active = time.perf_counter(), 0.0, []
         for _ in range(round(seconds * 10)):
             t += 0.1
             for name, phase, bottom in BODIES:
                 x = 900 + 600 * math.sin(0.15 * t + phase)    # up to 90 px/s, as world_realtime drives them
                 sim.set_body(name, footprint(x, bottom, sim.height), seconds=0.1)
             runner.advance(0.1)
+            active.append(sim.active_fraction())
         wall = time.perf_counter() - started
         digest = hashlib.sha256()
         for array in (sim.read_image(), sim.read_speed(), sim.read_move()):
@@ -71,7 +73,8 @@ def run(seconds: float) -> dict:
         return {"simulated_s": seconds, "pose_updates": len(times),
                 "ms_each_median": round(statistics.median(times) * 1e3, 3),
                 "ms_each_mean": round(statistics.fmean(times) * 1e3, 3),
-                "share_of_run": round(sum(times) / wall, 3), "displaced": sim.displaced,
+                "share_of_run": round(sum(times) / wall, 3), "run_s": round(wall, 2),
+                "active_fraction_mean": round(statistics.fmean(active), 4), "displaced": sim.displaced,
                 "state": digest.hexdigest()[:16]}
 
 

@@ -119,9 +119,12 @@ def place(backend: Backend, mask: np.ndarray, box: Box | None = None, speed=(0, 
         return moved
     region, state = _around(backend, mask, box)
     walls = mask[window(region)]
-    state, moved = displace(state, walls, speed, ahead)
-    if moved:
-        backend.import_state(replace(state, walls=walls), region)
+    state, moved, changed = _displaced(state, walls, speed, ahead)
+    if moved:    # (what changed: the sand moved, the cells cleared, and the walls in the box)
+        x0, y0 = region[:2]
+        rows, cols = np.mgrid[box[1] - y0:box[3] - y0, box[0] - x0:box[2] - x0]
+        changed = (np.concatenate([changed[0], rows.reshape(-1)]), np.concatenate([changed[1], cols.reshape(-1)]))
+        backend.import_state(replace(state, walls=walls), region, changed)
     else:
         backend.set_walls(mask, box)
     return moved
@@ -162,11 +165,18 @@ def displace(state: State, mask: np.ndarray, speed=(0, 0), ahead=None) -> tuple[
     others: a moving body pushes sand ahead and aside, never leaves it in its track. The free cells taken are the ones nearest to the covered sand; each particle goes
     to one near it. ValueError, and nothing changes, where there are fewer free cells than
     particles to move."""
+    state, moved, _ = _displaced(state, mask, speed, ahead)
+    return state, moved
+
+
+def _displaced(state: State, mask: np.ndarray, speed, ahead) -> tuple[State, int, tuple | None]:
+    """:func:`displace`, and the pixels where it changed the state (rows, columns; a pixel may come
+    twice; None where it moved nothing)."""
     filled = state.color[..., 3] > 0
     on_wall = filled & mask
     n = int(np.count_nonzero(on_wall))
     if n == 0:
-        return state, 0
+        return state, 0, None
     check_room(filled, mask)
     free = ~filled & ~mask
     window = _window(on_wall, free, n)
@@ -183,8 +193,9 @@ def displace(state: State, mask: np.ndarray, speed=(0, 0), ahead=None) -> tuple[
     color[dst] = state.color[src]
     speed_now[dst], move[dst] = np.asarray(speed, speed_now.dtype), 0
     filled_before[dst], rest_before[dst] = True, False
+    changed = (np.concatenate([held[0], dst[0]]), np.concatenate([held[1], dst[1]]))
     return replace(state, color=color, speed=speed_now, move=move, filled_before=filled_before,
-                   rest_before=rest_before), n
+                   rest_before=rest_before), n, changed
 
 
 def _window(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[slice, slice]:

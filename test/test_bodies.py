@@ -72,6 +72,22 @@ def test_bodies_run_bit_for_bit_as_the_reference(backend, precision, closing):
     assert a.displaced == b.displaced > 0
 
 
+def test_a_pose_update_wakes_only_what_it_changed_on_the_cpu_backend(closing):
+    """walls.place hands the backend the pixels it changed (Backend.import_state's ``changed``): the
+    compiled step then runs the cells of those pixels and of the body's box, not every cell of the
+    state it read around the body, and the result is still the reference's (the test above)."""
+    from pixelsand_ros.backends.cpu.cells import CHUNK
+    sim = closing(_heap("cpu"))
+    sim.set_body("box", [[40, 30], [50, 30], [50, 40], [40, 40]])
+    for _ in range(20):
+        sim.step(30)
+    cells = sim._backend.cells
+    moved = sim.set_body("box", [[41, 30], [51, 30], [51, 40], [41, 40]])    # at once: into the sand
+    woken = int(np.unpackbits(cells.busy[0].view(np.uint8)).sum())
+    box_cells = 12 * (-(-12 // CHUNK) + 1)    # its box (41-52 x 30-41), a cell either side at most
+    assert moved > 0 and 0 < woken <= box_cells + moved
+
+
 def test_the_blade_pushes_the_sand_ahead(closing):
     """Driven to x = 70 through a heap centred at 45, the blade ends with a pile in front of it:
     the sand it covered went ahead and aside (up), not into its track."""

@@ -202,8 +202,9 @@ class ArrayCanvas:
                      self.prev_rest[win].copy(), self.intent[win].astype(np.uint8), self.delete[win].astype(np.uint8),
                      self.gone, None if self.walls is None else self.walls[win].copy())
 
-    def import_state(self, state: State, box: Box | None = None) -> None:
-        """Go on from another backend's state (Backend.export_state) as if it had run here."""
+    def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
+        """Go on from another backend's state (Backend.export_state) as if it had run here (every
+        pixel runs every step here, so ``changed`` says nothing that matters)."""
         win = window(box)
         self.color[win], self.vel[win], self.move[win] = state.color, state.speed, state.move
         self.prev_filled[win], self.prev_rest[win] = state.filled_before, state.rest_before

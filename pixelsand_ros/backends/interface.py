@@ -160,10 +160,12 @@ class Backend(Protocol):
         """The whole state, for another backend to go on from (:meth:`import_state`); with ``box``,
         the state of those pixels only (its arrays the box's size)."""
 
-    def import_state(self, state: State, box: Box | None = None) -> None:
+    def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
         """Go on from ``state`` (another backend's :meth:`export_state`, or one an edit of the
         simulation changed: walls moving sand) as if it had run here; with ``box``, ``state`` is
-        that box's, and the rest stays as it is."""
+        that box's, and the rest stays as it is. ``changed`` (with ``box``: rows and columns in it,
+        two int arrays) lists the pixels whose state differs from the backend's: one that leaves
+        settled sand alone wakes only those; None: any may differ."""
 
     def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
         """The wall cells (SimConfig.walls), HxW bool (with ``box``, only those pixels change);

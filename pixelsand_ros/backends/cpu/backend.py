@@ -178,9 +178,12 @@ class CompiledBackend(ArrayCanvas):
         super().shift(dx, dy)
         C.touch_all(self.cells)
 
-    def import_state(self, state: State, box: Box | None = None) -> None:
+    def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
         super().import_state(state, box)
-        self._touch(box)    # (it knows nothing of which cells have settled)
+        if box is None or changed is None:
+            self._touch(box)    # (it knows nothing of which cells have settled)
+        else:                   # only what differs runs: the rest of both buffers still agrees
+            C.mark_pixels(self.cells.busy[0], changed[0] + box[1], changed[1] + box[0])
 
     def stamp(self, rgba: np.ndarray, x: int, y: int, speed: np.ndarray) -> int:
         placed = super().stamp(rgba, x, y, speed)

@@ -90,6 +90,12 @@ def mark(busy, x0, y0, x1, y1):
             busy[y, c >> 6] |= np.uint64(1) << np.uint64(c & 63)
 
 
+def mark_pixels(busy: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> None:
+    """The cells holding pixels (xs, ys) become busy (from Python: scattered pixels an edit changed)."""
+    cells = np.asarray(xs, np.int64) // CHUNK
+    np.bitwise_or.at(busy, (np.asarray(ys, np.int64), cells >> 6), np.left_shift(np.uint64(1), (cells & 63).astype(np.uint64)))
+
+
 @jit(inner=True, counted=False)
 def _spread_across(busy, spread, across):
     """Each row's busy cells and ``across`` cells either side of them, into ``spread``: the dilation's

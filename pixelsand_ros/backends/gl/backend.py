@@ -319,11 +319,12 @@ class GLBackend:
         self.pingpong.stamped()    # (between calls the intents are due anyway: a batch ends unfused)
         self._changed(box)
 
-    def import_state(self, state: State, box: Box | None = None) -> None:
+    def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
         """Go on from ``state`` (an array backend's, or this one's changed by an edit; with
         ``box``, that box's) as if it had run here: the last step's codes carry its occupancy at the
         start and its rest flags. Right after a load (no last step) the codes of this step stand
-        for both, as the state's occupancy at the start is then its occupancy now."""
+        for both, as the state's occupancy at the start is then its occupancy now. Every tile of
+        ``box`` runs next (``changed`` is not looked at: a tile is coarser than what it would save)."""
         speed, move = np.asarray(state.speed), np.asarray(state.move)
         if self.rgba8:
             packed = (np.concatenate([speed, move], axis=-1) + CODE_OFFSET).astype(np.uint8)
