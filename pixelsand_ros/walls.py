@@ -120,13 +120,9 @@ def place(backend: Backend, mask: np.ndarray, box: Box | None = None, speed=(0, 
     region, state = _around(backend, mask, box)
     walls = mask[window(region)]
     state, moved, changed = _displaced(state, walls, speed, ahead)
-    if moved:    # (what changed: the sand moved, the cells cleared, and the walls in the box)
-        x0, y0 = region[:2]
-        rows, cols = np.mgrid[box[1] - y0:box[3] - y0, box[0] - x0:box[2] - x0]
-        changed = (np.concatenate([changed[0], rows.reshape(-1)]), np.concatenate([changed[1], cols.reshape(-1)]))
-        backend.import_state(replace(state, walls=walls), region, changed)
-    else:
-        backend.set_walls(mask, box)
+    if moved:    # the sand moved and the cells cleared; the walls, which changed in the box only, below
+        backend.import_state(replace(state, walls=None), region, changed)
+    backend.set_walls(mask, box)
     return moved
 
 
