@@ -28,6 +28,7 @@ from ..settling import forces_keys, leaves_settled, neutral, reach, settled_unde
 from . import batch as B
 from . import cells as C
 from . import forcing as F
+from . import kernels as K
 from . import sweep as S
 
 #: bytes a step reads and writes a pixel outside the rings (which stay in cache): colour, speed and
@@ -35,6 +36,8 @@ from . import sweep as S
 BYTES_PER_CELL_STEP = 46
 #: fewest pixels a band of rows gets a thread for
 MIN_BAND_PIXELS = 16384
+#: run_batch's kernels as their types go (kernels.py: rows batch.BANDS and batch.SWEEP)
+KERNELS_SAMPLE = np.zeros((2, 2), np.int64)
 
 
 def sample_batch(cfg: SimConfig) -> StepBatch:
@@ -105,6 +108,7 @@ class CompiledBackend(ArrayCanvas):
         #: what a step runs, copies or leaves out (cells.py); busy[0] goes with the current state
         self.cells = C.make_cells(w, h, reach(cfg))
         self._settled_under = None
+        self._entries = None    # run_batch's kernels, once compiled
         self.set_threads(threads)
 
     def set_walls(self, mask: np.ndarray, box: Box | None = None) -> None:
@@ -155,7 +159,7 @@ class CompiledBackend(ArrayCanvas):
     def run(self, steps: StepBatch) -> None:
         """The batch in one compiled call (batch.py); ``idle`` if it left every step out."""
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
-        side, ran, gone = B.run_batch(*self._calls(steps))
+        side, ran, gone = B.run_batch(self._kernels(), *self._calls(steps))
         self.gone += int(gone)
         if side == 1:
             self._swap()
@@ -207,10 +211,26 @@ class CompiledBackend(ArrayCanvas):
                 self._steps(steps), self.prec, self.rules, self._forces(steps), self.cells, self._batch(steps))
 
     def entry_points(self) -> list[tuple]:
-        """Every compiled function a step of this configuration calls from Python, with the argument
-        types it calls it with."""
-        calls = [(B.run_batch, self._calls(sample_batch(self.cfg)))]    # (it calls the rest)
-        return [(function, tuple(numba.typeof(a) for a in args)) for function, args in calls]
+        """Every compiled function a step of this configuration needs compiled from Python, with the
+        argument types it is compiled for: sweep_bands and the sweep, each on its own (kernels.py),
+        then the batch (which calls the rest)."""
+        calls = self._calls(sample_batch(self.cfg))
+        return [*self._kernel_types(calls),
+                (B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))]
+
+    def _kernel_types(self, calls: tuple) -> list[tuple]:
+        """sweep_bands and the sweep with their argument types, in the order of run_batch's kernels."""
+        src, dst, forced, held, _, _, maps, rings, band_rows, steps, prec, rules, _, cells, _ = calls
+        bands, sweep = B.kernel_types(KERNELS_SAMPLE[B.SWEEP], src, dst, forced, held, maps, rings, band_rows,
+                                      steps, prec, rules, cells)
+        return [(B.sweep_bands, bands), (S.sweep_band, sweep)]
+
+    def _kernels(self) -> np.ndarray:
+        """run_batch's kernels (kernels.py), compiled (or loaded) on first use."""
+        if self._entries is None:
+            kernel_types = self._kernel_types(self._calls(sample_batch(self.cfg)))
+            self._entries = np.stack([K.entry(function, types) for function, types in kernel_types])
+        return self._entries
 
     @staticmethod
     def entry_key(entry_points: list[tuple]) -> str:

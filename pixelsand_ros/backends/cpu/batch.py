@@ -8,6 +8,8 @@ next step. A call unpacks its records once, so the hand-off to compiled code, wh
 as a small canvas's step, is paid once a batch; and the threads are handed work once a phase, a
 few microseconds. (numba's parallel loops take no tuple, not even one made by swapping two
 records: the loop over steps is a plain function, and each parallel phase one of its own.)
+The batch calls the parallel sweep, and that the sweep, through their addresses (kernels.py): each
+is compiled once for a precision, and the batch of each set of forces without their code.
 
 The state is a ping-pong pair (``buffers``): a step reads ``buffers[side]`` and writes the
 other; a step that can change nothing (every cell settled, in both buffers) is left out and
@@ -18,13 +20,18 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numba import prange
 
 from ...compiled import jit
 from .cells import mark, next_masks
 from .forcing import force_phase
-from .sweep import Blasts, explode, sweep_band
+from .kernels import call_at
+from .sweep import Blasts, explode
+
+#: the rows of run_batch's kernels
+BANDS, SWEEP = 0, 1
 
 
 class Batch(NamedTuple):
@@ -54,27 +61,38 @@ def balance(band_rows, cost):
             b += 1
 
 
-@jit(parallel=True)
-def sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
-    """Step k's sweep of every band on numba's threads (of one band in this thread: a small canvas's
-    step costs a fifth less without the hand-off); the particles that left."""
+@jit(inner=True, parallel=True)
+def sweep_bands(sweep, band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
+    """Step k's sweep (``sweep``: sweep.sweep_band's entry, kernels.py) of every band on numba's
+    threads (of one band in this thread: a small canvas's step costs a fifth less without the
+    hand-off); the particles that left."""
     if band_rows.shape[0] == 2:
-        return sweep_band(band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings, steps,
-                          prec, rules, cells, busy)
+        return call_at(sweep, band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings,
+                       steps, prec, rules, cells, busy)
     gone = 0
     for b in prange(band_rows.shape[0] - 1):
-        # (b is int64 where numba types this loop but uint64 in the parallel loop made of it: as it is,
-        # sweep_band would be compiled for both, 13 s each here)
-        gone += sweep_band(band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps, rings,
-                           steps, prec, rules, cells, busy)
+        # (b is int64 where numba types this loop but uint64 in the parallel loop made of it)
+        gone += call_at(sweep, band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps,
+                        rings, steps, prec, rules, cells, busy)
     return gone
 
 
+def kernel_types(sweep, src, dst, forced, held, maps, rings, band_rows, steps, prec, rules, cells) -> tuple:
+    """The numba types run_batch calls sweep_bands with, and those sweep_bands calls the sweep with,
+    for these arguments of theirs."""
+    row, index = numba.typeof(band_rows[0]), numba.types.int64
+    shared = tuple(numba.typeof(a) for a in (src, dst, forced, held, maps, rings, steps, prec, rules, cells,
+                                             cells.busy[0]))
+    return (numba.typeof(sweep), numba.typeof(band_rows), index, *shared), (row, row, index, index, *shared)
+
+
 @jit
-def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, steps, prec, rules, forces, cells,
-              batch):
+def run_batch(kernels, src, dst, forced, held, columns, counts, maps, rings, band_rows, steps, prec, rules, forces,
+              cells, batch):
     """Run the batch's steps from ``src`` (the other buffer of the pair: ``dst``); returns (the side
-    it ends on: 1 if on ``dst``, the steps that ran, the particles that left through open sides)."""
+    it ends on: 1 if on ``dst``, the steps that ran, the particles that left through open sides).
+    ``kernels``: the entries (kernels.py) of sweep_bands and the sweep, rows BANDS and SWEEP, so that
+    the batch of each set of forces is compiled without them."""
     ran, gone = 0, 0
     e, side = np.int64(0), np.int64(0)    # (not literal 0s: what they are passed to is compiled once)
     for k in range(steps.scan.shape[0]):
@@ -88,8 +106,8 @@ def run_batch(src, dst, forced, held, columns, counts, maps, rings, band_rows, s
             continue
         if not rules.gravity_in_sweep:    # a force phase: every band's, before any band's sweep reads it
             force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
-        gone += sweep_bands(band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells,
-                            cells.busy[1 - side])
+        gone += call_at(kernels[BANDS], kernels[SWEEP], band_rows, k, src, dst, forced, held, maps, rings, steps,
+                        prec, rules, cells, cells.busy[1 - side])
         ran += 1
         side = 1 - side
         src, dst = dst, src

@@ -91,25 +91,29 @@ def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
 
 @pytest.mark.slow
 def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_path):
-    """A cold cache compiles the batch once, and every function it calls for one signature (a
+    """A cold cache compiles the batch, and the sweep and its parallel loop that it calls through
+    their addresses (kernels.py), once each, and every function they call for one signature (a
     literal or unsigned argument where another call passes int64 compiles a function again: the
-    sweep's 13 s); a second start loads it all from disk."""
+    sweep's 10 s); a second start loads the three from disk."""
     code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
             "from pixelsand_ros.forces import Accelerate\n"
             "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3, "
             "forces=(Accelerate(vector=(5.0, 0.0)),)))\nsim.step(2)\n"
             "from pixelsand_ros.backends.cpu import batch, cells, sweep\n"
-            "stats = [batch.run_batch.stats]\n"
+            "stats = [f.stats for f in (batch.run_batch, batch.sweep_bands, sweep.sweep_band)]\n"
             "compiled = {f.__name__: len(f.signatures) for f in (sweep.sweep_band, batch.sweep_bands, "
             "cells.next_masks, sweep.explode, sweep.finish_row, sweep.gather_row, sweep.move_row)}\n"
+            "linked = [fn.name for f in (batch.run_batch, batch.sweep_bands) for r in f.overloads.values() "
+            "for fn in r.library.get_defined_functions() if '10sweep_bandB' in fn.name or 'finish_row' in fn.name]\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
-            "sum(sum(s.cache_misses.values()) for s in stats), compiled]))\n")
+            "sum(sum(s.cache_misses.values()) for s in stats), compiled, linked]))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                       check=True).stdout) for _ in range(2)]
-    assert runs[0][:2] == [0, 1]      # the batch (with the passes it calls) compiled, and written to the cache
+    assert runs[0][:2] == [0, 3]      # the batch and its two kernels compiled, and written to the cache
     assert runs[0][2] == dict.fromkeys(runs[0][2], 1)    # each of them once
-    assert runs[1][:2] == [1, 0]      # loaded
+    assert runs[0][3] == []           # the callers' code holds none of the sweep's
+    assert runs[1][:2] == [3, 0]      # loaded
 
 
 def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
