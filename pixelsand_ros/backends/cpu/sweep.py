@@ -213,8 +213,8 @@ def slides_off(filled, rest, walls, walled, rules, m, x, y, dx, dy):
                                                                           dy - dx):
         return True
     k = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
-    return sheds(filled, walls, walled, rules.depths, m, x, y, k, 1) or sheds(filled, walls, walled, rules.depths,
-                                                                              m, x, y, k, -1)
+    return (sheds(filled, walls, walled, rules.depths, m, x, y, k, np.int64(1))
+            or sheds(filled, walls, walled, rules.depths, m, x, y, k, np.int64(-1)))
 
 
 @jit(inline=True, counted=False)
@@ -226,7 +226,7 @@ def wall_takes(filled, rest, rules, m, x, y, dx, dy):
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    return not (rules.sliding and slides_off(filled, rest, walls, True, rules, m, x, y, dx, dy))
+    return not (rules.sliding and slides_off(filled, rest, walls, rules.walled, rules, m, x, y, dx, dy))
 
 
 @jit(inner=True, counted=False)
@@ -309,6 +309,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     left, right, top, bottom = steps.borders[k, 0], steps.borders[k, 1], steps.borders[k, 2], steps.borders[k, 3]
     salt, bounce = steps.salt[k], steps.bounce[k]
     z = zero(prec)
+    zero_i = np.int64(0)    # (not a literal 0: each helper it is passed to is compiled once)
     for j in range(n):    # (the rings' speed and move are read at particles only)
         x = row_grains[j]
         v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
@@ -325,8 +326,8 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
         if walled:
-            wall_x = vx != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 1 if vx > 0 else -1, 0)
-            wall_y = vy != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 0, 1 if vy > 0 else -1)
+            wall_x = vx != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 1 if vx > 0 else -1, zero_i)
+            wall_y = vy != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, zero_i, 1 if vy > 0 else -1)
             pushed = pushed or wall_x or wall_y
             if wall_x:    # as a closed border takes it (the same signed zero)
                 vx = reflect(prec, F32(0), vx)
@@ -338,12 +339,12 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
                     sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
-                                                                   0, dy)
+                                                                   zero_i, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
                     sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
-                                                                   dx, 0)
+                                                                   dx, zero_i)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
