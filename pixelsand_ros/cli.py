@@ -196,27 +196,22 @@ def _sparse_tables(args: argparse.Namespace, say: Callable[..., None]) -> dict:
 
 # -- warm -------------------------------------------------------------------------
 def _warm(args: argparse.Namespace) -> dict:
-    from .backends.cpu.warm import ready, warm
+    from .backends.cpu.warm import warm_all
     from .compile_cache import CACHE
     from .scenes import builtin_scenes
     names = args.scenes.split(",") if args.scenes else builtin_scenes()
-    configs = []
+    configs = {}
     for name in names:
         scene = load_scene(name)
         for precision in (args.precisions.split(",") if args.precisions else [scene.config.precision]):
-            configs.append((f"{scene.name} {precision}", scene.with_config(precision=precision).config))
-    show = _progress_bar(not args.json, unit="configuration")
-    done, compiled = {}, 0
-    for i, (label, cfg) in enumerate(configs):
-        if show:
-            show(i, len(configs), label)
-        was_ready = ready(cfg)
-        seconds = warm(cfg)
-        compiled += not was_ready
-        done[label] = {"seconds": round(seconds, 2), "was_cached": was_ready}
-    if show:
-        show(len(configs), len(configs), "done")
-    return {"cache": CACHE.note, "configurations": done, "compiled": compiled}
+            configs[f"{scene.name} {precision}"] = scene.with_config(precision=precision).config
+    show = _progress_bar(not args.json, unit="part")
+    start = time.perf_counter()
+    was_ready = warm_all(list(configs.values()), progress=(lambda done, total: show(done, total, "compiling"))
+                         if show else None)
+    return {"cache": CACHE.note, "seconds": round(time.perf_counter() - start, 2),
+            "configurations": {label: {"was_cached": ready} for label, ready in zip(configs, was_ready)},
+            "compiled": was_ready.count(False)}
 
 
 # -- reports --------------------------------------------------------------------
@@ -225,9 +220,12 @@ def _progress_bar(enabled: bool, unit: str = "case"):
     if not enabled:
         return None
     from tqdm import tqdm
-    bar = tqdm(file=sys.stderr, unit=unit, dynamic_ncols=True)
+    bars = []    # made at the first call: nothing is drawn for work that never starts
 
     def show(done: int, total: int, label: str) -> None:
+        if not bars:
+            bars.append(tqdm(total=total, file=sys.stderr, unit=unit, dynamic_ncols=True))
+        bar = bars[0]
         bar.total = total
         bar.set_description(label[:40])
         bar.update(done - bar.n)

@@ -24,6 +24,7 @@ process compiles again; :data:`CACHE` says which, once, in words.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import logging
 import os
@@ -31,6 +32,7 @@ import pickle
 import shutil
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -147,6 +149,19 @@ def cached(dispatcher):
     return dispatcher
 
 
+@contextmanager
+def _saving():
+    """Held while a compiled function is written to the cache: numba reads a function's index, adds
+    the new signature and writes it back, so two processes compiling at once (``pixelsand warm``'s
+    children, two nodes starting) would otherwise lose each other's entries."""
+    with open(CACHE.path / "saving.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 def _cache_classes():
     from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
@@ -193,6 +208,10 @@ def _cache_classes():
                 return None
 
         def save_overload(self, sig, data):
+            with _saving():
+                self._save_or_discard(sig, data)
+
+        def _save_or_discard(self, sig, data):
             try:
                 super().save_overload(sig, data)
             except Exception as exc:  # noqa: BLE001 - a damaged index it reads first

@@ -79,3 +79,56 @@ def test_a_start_on_a_damaged_cache_compiles_in_the_background_as_a_cold_one(tmp
     # every damaged index removed (the background compile may have written some anew before the close ended it)
     assert not [f for f in tmp_path.rglob("*.nbi") if f.read_bytes() == GARBAGE]
     assert not list(tmp_path.rglob("ready-*"))
+
+
+#: holds the cache's saving lock while a thread compiles a new signature of a cached function, then
+#: lets it go: the thread must wait to write (and then write) its entry
+LOCKED = ("import fcntl, json, threading, time\nimport numpy as np\n"
+          "from pixelsand_ros.compile_cache import CACHE\nfrom pixelsand_ros.compiled import round_half_away\n"
+          "lock = open(CACHE.path / 'saving.lock', 'a')\nfcntl.flock(lock, fcntl.LOCK_EX)\n"
+          "compiling = threading.Thread(target=round_half_away, args=(np.float64(2.5),))\ncompiling.start()\n"
+          "time.sleep(3.0)\nwaited = compiling.is_alive()\nfcntl.flock(lock, fcntl.LOCK_UN)\ncompiling.join()\n"
+          "print(json.dumps([waited, len(round_half_away.signatures)]))\n")
+
+
+def test_two_processes_writing_the_cache_take_turns(tmp_path):
+    """numba writes a function's index by reading it, adding the new signature and writing it back:
+    two processes at once (``pixelsand warm``'s children, two nodes starting cold) lost each other's
+    entries. A save waits for the cache's lock (and, where the compile ends first, does not write
+    meanwhile: on a busy machine the compile itself may still be running, which also passes)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", LOCKED], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout) == [True, 1]
+    assert any(tmp_path.rglob("*round_half_away*.nbc"))      # written once the lock was let go
+
+
+def _warm_cli(env: dict, scenes: str) -> dict:
+    done = subprocess.run([sys.executable, "-m", "pixelsand_ros.cli", "warm", "--scenes", scenes, "--json"],
+                          env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
+#: starts both configurations on the CPU backend and counts what was compiled rather than loaded
+LOADED = ("import json\nfrom pixelsand_ros.scenes import load_scene\nfrom pixelsand_ros.simulation import Simulation\n"
+          "from pixelsand_ros.backends.cpu import batch, sweep\nfor name in ('default', 'original'):\n"
+          "    with Simulation(load_scene(name).with_config(backend='cpu', width=32, height=24).config) as sim:\n"
+          "        sim.step(1)\n"
+          "stats = [f.stats for f in (batch.run_batch, batch.sweep_bands, sweep.sweep_band)]\n"
+          "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
+          "sum(sum(s.cache_misses.values()) for s in stats)]))\n")
+
+
+@pytest.mark.slow
+def test_warming_in_child_processes_at_once_leaves_every_part_for_the_next_start(tmp_path):
+    """``pixelsand warm`` compiles the kernels of each precision and the batch of each set of forces
+    in child processes at once; what they leave in the cache is all a start needs: the two
+    configurations (float and rgba8) load their three compiled functions each, compiling nothing."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    first = _warm_cli(env, "default,original")
+    assert first["compiled"] == 2 and not any(c["was_cached"] for c in first["configurations"].values())
+    assert _warm_cli(env, "default,original")["compiled"] == 0
+    done = subprocess.run([sys.executable, "-c", LOADED], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout) == [6, 0]

@@ -210,13 +210,15 @@ class CompiledBackend(ArrayCanvas):
         return (src, dst, self.forced, self.held, self.columns, self.counts, maps, self.rings, self.band_rows,
                 self._steps(steps), self.prec, self.rules, self._forces(steps), self.cells, self._batch(steps))
 
-    def entry_points(self) -> list[tuple]:
+    def entry_points(self, part: str | None = None) -> list[tuple]:
         """Every compiled function a step of this configuration needs compiled from Python, with the
         argument types it is compiled for: sweep_bands and the sweep, each on its own (kernels.py),
-        then the batch (which calls the rest)."""
+        then the batch (which calls the rest); ``part`` "kernels" or "batch": those alone (each
+        compiles without the other)."""
         calls = self._calls(sample_batch(self.cfg))
-        return [*self._kernel_types(calls),
-                (B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))]
+        kernels = self._kernel_types(calls)
+        batch = [(B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))]
+        return {"kernels": kernels, "batch": batch, None: kernels + batch}[part]
 
     def _kernel_types(self, calls: tuple) -> list[tuple]:
         """sweep_bands and the sweep with their argument types, in the order of run_batch's kernels."""
@@ -238,10 +240,11 @@ class CompiledBackend(ArrayCanvas):
         text = "\n".join(f"{function.__name__}{signature}" for function, signature in entry_points)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
-    def prepare(self) -> str:
+    def prepare(self, part: str | None = None) -> str:
         """Compile, or load from the disk cache, every compiled function a step of this
-        configuration calls, so that no step waits for numba; returns their :meth:`entry_key`."""
-        entry_points = self.entry_points()
+        configuration calls (or those of ``part``: :meth:`entry_points`), so that no step waits
+        for numba; returns their :meth:`entry_key`."""
+        entry_points = self.entry_points(part)
         for function, signature in entry_points:
             function.compile(signature)
         return self.entry_key(entry_points)

@@ -3,12 +3,13 @@
 numba compiles a configuration's step the first time it runs: seconds, with
 its compiler holding the GIL. :func:`warm` compiles it (or loads it from the
 disk cache) without running a step, and leaves a mark beside the cache, so
-that :func:`ready` can later tell without compiling. :class:`Compilation`
+that :func:`ready` can later tell without compiling; :func:`warm_all` warms
+many, in child processes at once. :class:`Compilation`
 does that in a child process while a simulation runs on another backend,
 then builds the CPU backend on a thread of its own, so that the one taking
 it over (``Simulation``) waits for nothing. ``python -m
 pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
-SimConfig from stdin.
+(SimConfig, part) from stdin.
 """
 
 from __future__ import annotations
@@ -20,8 +21,10 @@ import subprocess
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
+from typing import Callable
 
 from ...compile_cache import CACHE, discard_damaged
 from ...config import SimConfig
@@ -33,6 +36,8 @@ TINY = 8
 LOADING_SWITCH_INTERVAL_S = 0.0005
 #: the child learns its parent's pid from this (to tell that the parent is gone before it starts)
 PARENT_ENV = "PIXELSAND_COMPILE_PARENT"
+#: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points)
+PARTS = ("kernels", "batch")
 
 
 def _tiny(cfg: SimConfig) -> SimConfig:
@@ -52,19 +57,77 @@ def variant_key(cfg: SimConfig) -> str:
         backend.close()
 
 
-def warm(cfg: SimConfig) -> float:
+def warm(cfg: SimConfig, part: str | None = None) -> float:
     """Compile (or load from the disk cache) the CPU step for ``cfg``'s configuration and mark it
-    ready; returns the seconds it took."""
+    ready (or only its ``part``, "kernels" or "batch": CompiledBackend.entry_points, unmarked);
+    returns the seconds it took."""
     start = time.perf_counter()
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
-        key = backend.prepare()
+        key = backend.prepare(part)
     finally:
         backend.close()
+    if part is None:
+        _touch_mark(key)
+    return time.perf_counter() - start
+
+
+def _touch_mark(key: str) -> None:
     mark = _mark(key)
     if mark is not None:
         mark.touch()
-    return time.perf_counter() - start
+
+
+def part_keys(cfg: SimConfig) -> dict[str, str]:
+    """The compiled code each part of ``cfg``'s step needs, as a key per part (compiling nothing):
+    configurations of one precision share their kernels."""
+    backend = CompiledBackend(_tiny(cfg), 1)
+    try:
+        return {part: backend.entry_key(backend.entry_points(part)) for part in PARTS}
+    finally:
+        backend.close()
+
+
+def warm_all(configs: list[SimConfig], workers: int = 0,
+             progress: Callable[[int, int], None] | None = None) -> list[bool]:
+    """Compile (or load) the CPU step of each configuration, its parts in child processes, up to
+    ``workers`` at once (0: one a core), each part that configurations share once; mark each ready.
+    Returns, for each, whether it was ready already. ``progress(done, total)`` is called first and
+    as parts finish. numba compiles on one thread, so on a cold cache this is up to ``workers`` times as fast
+    as warming one after another (the parts do not link each other's code: kernels.py)."""
+    was_ready = [ready(cfg) for cfg in configs]
+    if CACHE.path is None:    # nothing a child compiles would reach this process
+        for cfg in configs:
+            warm(cfg)
+        return was_ready
+    jobs: dict[tuple[str, str], tuple[SimConfig, str]] = {}
+    for cfg in (cfg for cfg, done in zip(configs, was_ready) if not done):
+        for part, key in part_keys(cfg).items():
+            jobs.setdefault((part, key), (cfg, part))
+    ordered = sorted(jobs.values(), key=lambda job: PARTS.index(job[1]))    # the longest, the kernels, first
+    with ThreadPoolExecutor(max(1, workers or os.cpu_count() or 1)) as pool:
+        futures = [pool.submit(compile_in_child, *job) for job in ordered]
+        if progress is not None and ordered:
+            progress(0, len(ordered))
+        for done, future in enumerate(as_completed(futures), 1):
+            future.result()
+            if progress is not None:
+                progress(done, len(ordered))
+    for cfg, done in zip(configs, was_ready):
+        if not done:
+            _touch_mark(variant_key(cfg))
+    return was_ready
+
+
+def compile_in_child(cfg: SimConfig, part: str | None = None) -> None:
+    """Warm ``cfg`` (or its ``part``) in a child process (``python -m`` this module, at a lower
+    priority); raises RuntimeError with the child's last line of error where it failed."""
+    child = subprocess.run([sys.executable, "-m", __name__], input=pickle.dumps((cfg, part)),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                           env={**os.environ, PARENT_ENV: str(os.getpid())})
+    if child.returncode != 0:
+        lines = child.stderr.decode(errors="replace").strip().splitlines()
+        raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
 
 
 def ready(cfg: SimConfig) -> bool:
@@ -136,7 +199,7 @@ class Compilation:
         self._child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                        env={**os.environ, PARENT_ENV: str(os.getpid())})
-        _, err = self._child.communicate(pickle.dumps(self.cfg))
+        _, err = self._child.communicate(pickle.dumps((self.cfg, None)))
         if self._child.returncode != 0 and not self._cancelled:
             lines = err.decode(errors="replace").strip().splitlines()
             raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
@@ -165,13 +228,13 @@ def _end_with_parent(parent: int) -> None:
 
 
 def main() -> int:
-    """The child: warm the configuration pickled on stdin, at a low priority."""
+    """The child: warm the configuration (or its part) pickled on stdin, at a low priority."""
     parent = int(os.environ.get(PARENT_ENV, os.getppid()))
     _end_with_parent(parent)
     # below the node, but not so far that a busy machine starves it: a cold compile takes ~20 s of CPU, and
     # at nice 10 beside two CPU-bound processes it got ~5 % of a core
     os.nice(5)
-    warm(pickle.loads(sys.stdin.buffer.read()))
+    warm(*pickle.loads(sys.stdin.buffer.read()))
     return 0
 
 
