@@ -79,6 +79,8 @@ def main() -> None:
     parser.add_argument("--old-tree", help="a checkout whose node to run instead")
     args = parser.parse_args()
     command = node_command(args.old_tree, args.scene)
+    if args.old_tree:    # (the node's background compile starts children: they must import that tree too)
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (args.old_tree, os.environ.get("PYTHONPATH")) if p)
     result = {"scene": args.scene, "tree": args.old_tree or str(Path(__file__).resolve().parents[1])}
     with tempfile.TemporaryDirectory() as warm_cache:
         fill = [sys.executable, "-m", "pixelsand_ros.cli", "warm", "--scenes", args.scene, "--json"]

@@ -1,6 +1,11 @@
 """The hand-over (handover.py): a simulation that starts on another backend while the CPU step
 compiles goes on on the CPU backend bit for bit."""
 
+import json
+import os
+import subprocess
+import sys
+
 import pytest
 
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
@@ -59,9 +64,9 @@ def test_a_prepared_simulation_starts_on_the_cpu_backend_as_a_fresh_one(monkeypa
     if not cached:
         monkeypatch.setattr(handover.backends, "compiled_ready", lambda cfg: False)
     children = []
-    compile_in_child = warm.Compilation._compile_in_child
-    monkeypatch.setattr(warm.Compilation, "_compile_in_child",
-                        lambda self: children.append(1) or compile_in_child(self))
+    compile_in_children = warm.Compilation._compile_in_children
+    monkeypatch.setattr(warm.Compilation, "_compile_in_children",
+                        lambda self: children.append(1) or compile_in_children(self))
     case = exploded_box(48, 32)
     cfg = SimConfig(width=48, height=32, backend="cpu", seed=3, gravity=(0.0, 90.0))
     running = closing(Simulation(SimConfig(width=16, height=16, backend="numpy")))
@@ -86,10 +91,31 @@ def test_a_preparation_whose_compile_fails_gives_the_ready_backend_and_says_why(
     from pixelsand_ros.backends.cpu import warm
     monkeypatch.setattr(handover.backends, "compiled_ready", lambda cfg: False)
     monkeypatch.setattr(handover.backends, "fallback", lambda cfg: backends.Choice("numpy", "ready at once"))
-    monkeypatch.setattr(warm.Compilation, "_compile_in_child", lambda self: (_ for _ in ()).throw(
+    monkeypatch.setattr(warm.Compilation, "_compile_in_children", lambda self: (_ for _ in ()).throw(
         RuntimeError("compiling in a child process failed: no compiler")))
     cfg = SimConfig(width=24, height=16, backend="cpu")
     sim = closing(Simulation(cfg, prepared=handover.Preparation(cfg)))
     assert sim.backend_name == "numpy" and "did not compile" in sim.backend_reason and "no compiler" in sim.backend_reason
     sim.step(3)
     assert sim.steps == 3
+
+
+#: a cold compile's two children started, then cancelled: are both ended, and no backend given?
+CANCELLED = ("import json, time\nfrom pixelsand_ros.config import SimConfig\n"
+             "from pixelsand_ros.backends.cpu.warm import Compilation, PARTS\n"
+             "compilation = Compilation(SimConfig(width=24, height=16, backend='cpu'))\n"
+             "while len(compilation._children) < len(PARTS):\n    time.sleep(0.05)\n"
+             "running = [child.process.poll() is None for child in compilation._children]\n"
+             "compilation.cancel()\n"
+             "print(json.dumps([running, [child.process.poll() is not None for child in compilation._children], "
+             "compilation.backend is None]))\n")
+
+
+def test_a_cancelled_compile_ends_every_child_it_started(tmp_path):
+    """The background compile runs the step's parts (the kernels, the batch) in a child each at once;
+    cancelling it (a scene switch, a node that stops) ends them all, and gives no backend."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}     # cold: the children are compiling
+    done = subprocess.run([sys.executable, "-c", CANCELLED], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    running, ended, no_backend = json.loads(done.stdout)
+    assert running == [True, True] and ended == [True, True] and no_backend

@@ -19,6 +19,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -120,14 +121,9 @@ def warm_all(configs: list[SimConfig], workers: int = 0,
 
 
 def compile_in_child(cfg: SimConfig, part: str | None = None) -> None:
-    """Warm ``cfg`` (or its ``part``) in a child process (``python -m`` this module, at a lower
-    priority); raises RuntimeError with the child's last line of error where it failed."""
-    child = subprocess.run([sys.executable, "-m", __name__], input=pickle.dumps((cfg, part)),
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                           env={**os.environ, PARENT_ENV: str(os.getpid())})
-    if child.returncode != 0:
-        lines = child.stderr.decode(errors="replace").strip().splitlines()
-        raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
+    """Warm ``cfg`` (or its ``part``) in a child process; raises RuntimeError with the child's last
+    line of error where it failed."""
+    _Child(cfg, part).wait()
 
 
 def ready(cfg: SimConfig) -> bool:
@@ -144,9 +140,40 @@ def ready(cfg: SimConfig) -> bool:
     return True
 
 
+class _Child:
+    """A child process (``python -m`` this module, at a lower priority) warming a configuration's
+    part, its errors kept in a temporary file (a pipe that nobody reads while it waits for another
+    child could fill and stop it)."""
+
+    def __init__(self, cfg: SimConfig, part: str | None) -> None:
+        self._errors = tempfile.TemporaryFile()
+        self.process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                        stdout=subprocess.DEVNULL, stderr=self._errors,
+                                        env={**os.environ, PARENT_ENV: str(os.getpid())})
+        try:
+            self.process.stdin.write(pickle.dumps((cfg, part)))
+            self.process.stdin.close()
+        except BrokenPipeError:     # it ended at once: wait says how
+            pass
+
+    def wait(self) -> None:
+        """Wait for it to end; RuntimeError with its last line of error where it failed."""
+        try:
+            if self.process.wait() != 0:
+                self._errors.seek(0)
+                lines = self._errors.read().decode(errors="replace").strip().splitlines()
+                raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
+        finally:
+            self._errors.close()
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+
+
 class Compilation:
-    """A configuration's CPU backend, made while something else runs: the step compiled in a
-    child process (at a lower priority) into the disk cache, then the backend built and its
+    """A configuration's CPU backend, made while something else runs: the step's parts compiled in
+    child processes at once (at a lower priority) into the disk cache, then the backend built and its
     compiled code loaded on a thread of this process. Where nothing can be cached, the thread
     compiles it here instead (numba's compiler then shares the GIL with the caller). With
     ``in_child`` False (the step is cached already) no child is started: the thread loads it.
@@ -160,7 +187,7 @@ class Compilation:
         self.backend: CompiledBackend | None = None
         self.error = ""
         self.seconds = 0.0
-        self._child: subprocess.Popen | None = None
+        self._children: list[_Child] = []
         self._cancelled = False
         self._started = time.perf_counter()
         self._thread = threading.Thread(target=self._run, name="pixelsand-compile", daemon=True)
@@ -175,7 +202,7 @@ class Compilation:
     def _run(self) -> None:
         try:
             if CACHE.path is not None and self._in_child:
-                self._compile_in_child()
+                self._compile_in_children()
             if not self._cancelled:
                 self.backend = self._load()
         except Exception as exc:  # noqa: BLE001 - reported to the simulation, which goes on without it
@@ -190,25 +217,27 @@ class Compilation:
         sys.setswitchinterval(LOADING_SWITCH_INTERVAL_S)
         try:
             backend = CompiledBackend(self.cfg, self.cfg.threads)
-            backend.prepare()
+            _touch_mark(backend.prepare())    # (the children compiled its parts; together they are ready)
             return backend
         finally:
             sys.setswitchinterval(interval)
 
-    def _compile_in_child(self) -> None:
-        self._child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
-                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                       env={**os.environ, PARENT_ENV: str(os.getpid())})
-        _, err = self._child.communicate(pickle.dumps((self.cfg, None)))
-        if self._child.returncode != 0 and not self._cancelled:
-            lines = err.decode(errors="replace").strip().splitlines()
-            raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
+    def _compile_in_children(self) -> None:
+        """Each part of the step (PARTS) in a child process of its own, at once (a cold start hands
+        over in about the time of the kernels alone)."""
+        self._children = [_Child(self.cfg, part) for part in PARTS]
+        for child in self._children:
+            try:
+                child.wait()
+            except RuntimeError:
+                if not self._cancelled:
+                    raise
 
     def cancel(self) -> None:
         """Stop (a child process still compiling is ended), and give back a backend already made."""
         self._cancelled = True
-        if self._child is not None and self._child.poll() is None:
-            self._child.kill()
+        for child in self._children:
+            child.kill()
         self._thread.join(timeout=5.0)
         if self.backend is not None:
             self.backend.close()
