@@ -122,8 +122,8 @@ LOADED = ("import json\nfrom pixelsand_ros.scenes import load_scene\nfrom pixels
 
 @pytest.mark.slow
 def test_warming_in_child_processes_at_once_leaves_every_part_for_the_next_start(tmp_path):
-    """``pixelsand warm`` compiles the kernels of each precision and the batch of each set of forces
-    in child processes at once; what they leave in the cache is all a start needs: the two
+    """``pixelsand warm`` compiles the sweep of each precision, its parallel loop, and the batch of
+    each set of forces in child processes at once; what they leave in the cache is all a start needs: the two
     configurations (float and rgba8) load their three compiled functions each, compiling nothing."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     first = _warm_cli(env, "default,original")

@@ -112,10 +112,10 @@ CANCELLED = ("import json, time\nfrom pixelsand_ros.config import SimConfig\n"
 
 
 def test_a_cancelled_compile_ends_every_child_it_started(tmp_path):
-    """The background compile runs the step's parts (the kernels, the batch) in a child each at once;
-    cancelling it (a scene switch, a node that stops) ends them all, and gives no backend."""
+    """The background compile runs the step's parts (the sweep, its parallel loop, the batch) in a
+    child each at once; cancelling it (a scene switch, a node that stops) ends them all, and gives no backend."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}     # cold: the children are compiling
     done = subprocess.run([sys.executable, "-c", CANCELLED], env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     running, ended, no_backend = json.loads(done.stdout)
-    assert running == [True, True] and ended == [True, True] and no_backend
+    assert len(running) == 3 and all(running) and all(ended) and no_backend

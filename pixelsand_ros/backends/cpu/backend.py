@@ -213,12 +213,12 @@ class CompiledBackend(ArrayCanvas):
     def entry_points(self, part: str | None = None) -> list[tuple]:
         """Every compiled function a step of this configuration needs compiled from Python, with the
         argument types it is compiled for: sweep_bands and the sweep, each on its own (kernels.py),
-        then the batch (which calls the rest); ``part`` "kernels" or "batch": those alone (each
-        compiles without the other)."""
+        then the batch (which calls the rest); ``part`` "bands", "sweep" or "batch": that one alone
+        (each compiles without the others: warm.PARTS)."""
         calls = self._calls(sample_batch(self.cfg))
-        kernels = self._kernel_types(calls)
-        batch = [(B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))]
-        return {"kernels": kernels, "batch": batch, None: kernels + batch}[part]
+        bands, sweep = self._kernel_types(calls)
+        batch = (B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))
+        return {"bands": [bands], "sweep": [sweep], "batch": [batch], None: [bands, sweep, batch]}[part]
 
     def _kernel_types(self, calls: tuple) -> list[tuple]:
         """sweep_bands and the sweep with their argument types, in the order of run_batch's kernels."""
@@ -230,8 +230,7 @@ class CompiledBackend(ArrayCanvas):
     def _kernels(self) -> np.ndarray:
         """run_batch's kernels (kernels.py), compiled (or loaded) on first use."""
         if self._entries is None:
-            kernel_types = self._kernel_types(self._calls(sample_batch(self.cfg)))
-            self._entries = np.stack([K.entry(function, types) for function, types in kernel_types])
+            self.prepare()
         return self._entries
 
     @staticmethod
@@ -243,10 +242,17 @@ class CompiledBackend(ArrayCanvas):
     def prepare(self, part: str | None = None) -> str:
         """Compile, or load from the disk cache, every compiled function a step of this
         configuration calls (or those of ``part``: :meth:`entry_points`), so that no step waits
-        for numba; returns their :meth:`entry_key`."""
+        for numba; returns their :meth:`entry_key`. The whole step, where this process has not
+        compiled it, is first compiled in child processes, its parts at once, where the disk cache
+        can keep it (warm.compile_ahead): then it is only loaded here."""
         entry_points = self.entry_points(part)
+        if part is None and not all(signature in function.overloads for function, signature in entry_points):
+            from .warm import compile_ahead    # (warm.py builds on this module)
+            compile_ahead(self.cfg)
         for function, signature in entry_points:
             function.compile(signature)
+        if part is None:
+            self._entries = np.stack([K.entry(function, types) for function, types in entry_points[:2]])
         return self.entry_key(entry_points)
 
     @staticmethod

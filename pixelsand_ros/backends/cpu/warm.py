@@ -14,6 +14,7 @@ pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
 
 from __future__ import annotations
 
+import logging
 import os
 import pickle
 import signal
@@ -22,8 +23,9 @@ import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import replace
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable
 
@@ -37,8 +39,14 @@ TINY = 8
 LOADING_SWITCH_INTERVAL_S = 0.0005
 #: the child learns its parent's pid from this (to tell that the parent is gone before it starts)
 PARENT_ENV = "PIXELSAND_COMPILE_PARENT"
-#: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points)
-PARTS = ("kernels", "batch")
+log = logging.getLogger("pixelsand_ros")
+#: how much lower a compiling child runs: below the node, but not so far that a busy machine starves it
+#: (a cold compile takes ~20 s of CPU, and at nice 10 beside two CPU-bound processes it got ~5 % of a core)
+CHILD_NICENESS = 5
+#: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points), the
+#: longest first: the sweep (shared by every configuration of a precision, as is its parallel loop over
+#: bands) and the batch of the configuration's forces
+PARTS = ("sweep", "bands", "batch")
 
 
 def _tiny(cfg: SimConfig) -> SimConfig:
@@ -60,7 +68,7 @@ def variant_key(cfg: SimConfig) -> str:
 
 def warm(cfg: SimConfig, part: str | None = None) -> float:
     """Compile (or load from the disk cache) the CPU step for ``cfg``'s configuration and mark it
-    ready (or only its ``part``, "kernels" or "batch": CompiledBackend.entry_points, unmarked);
+    ready (or only its ``part``, one of PARTS: CompiledBackend.entry_points, unmarked);
     returns the seconds it took."""
     start = time.perf_counter()
     backend = CompiledBackend(_tiny(cfg), 1)
@@ -91,11 +99,12 @@ def part_keys(cfg: SimConfig) -> dict[str, str]:
 
 def warm_all(configs: list[SimConfig], workers: int = 0,
              progress: Callable[[int, int], None] | None = None) -> list[bool]:
-    """Compile (or load) the CPU step of each configuration, its parts in child processes, up to
-    ``workers`` at once (0: one a core), each part that configurations share once; mark each ready.
-    Returns, for each, whether it was ready already. ``progress(done, total)`` is called first and
-    as parts finish. numba compiles on one thread, so on a cold cache this is up to ``workers`` times as fast
-    as warming one after another (the parts do not link each other's code: kernels.py)."""
+    """Compile (or load) the CPU step of each configuration, its parts in ``workers`` child processes
+    (0: one a core) that take them in turn, each part that configurations share once; mark each
+    ready. Returns, for each, whether it was ready already. ``progress(done, total)`` is called
+    first and as parts finish. numba compiles on one thread, so on a cold cache this is up to
+    ``workers`` times as fast as warming one after another (the parts do not link each other's
+    code: kernels.py); a worker that takes several parts imports numba and the package once."""
     was_ready = [ready(cfg) for cfg in configs]
     if CACHE.path is None:    # nothing a child compiles would reach this process
         for cfg in configs:
@@ -105,9 +114,10 @@ def warm_all(configs: list[SimConfig], workers: int = 0,
     for cfg in (cfg for cfg, done in zip(configs, was_ready) if not done):
         for part, key in part_keys(cfg).items():
             jobs.setdefault((part, key), (cfg, part))
-    ordered = sorted(jobs.values(), key=lambda job: PARTS.index(job[1]))    # the longest, the kernels, first
-    with ThreadPoolExecutor(max(1, workers or os.cpu_count() or 1)) as pool:
-        futures = [pool.submit(compile_in_child, *job) for job in ordered]
+    ordered = sorted(jobs.values(), key=lambda job: PARTS.index(job[1]))    # the longest, the sweeps, first
+    with ProcessPoolExecutor(max(1, workers or os.cpu_count() or 1), mp_context=get_context("spawn"),
+                             initializer=os.nice, initargs=(CHILD_NICENESS,)) as pool:
+        futures = [pool.submit(warm, *job) for job in ordered]
         if progress is not None and ordered:
             progress(0, len(ordered))
         for done, future in enumerate(as_completed(futures), 1):
@@ -118,6 +128,24 @@ def warm_all(configs: list[SimConfig], workers: int = 0,
         if not done:
             _touch_mark(variant_key(cfg))
     return was_ready
+
+
+def compile_ahead(cfg: SimConfig) -> None:
+    """Where the disk cache can keep compiled code and ``cfg``'s step is not there yet, compile it
+    in child processes, its parts at once, and mark it ready: the caller then only loads it, in
+    about the time of the sweep alone. Where a child fails (a package this Python's children
+    cannot import, say), this returns and the caller compiles it itself."""
+    if CACHE.path is None or ready(cfg):
+        return
+    with ThreadPoolExecutor(len(PARTS)) as pool:
+        futures = [pool.submit(compile_in_child, cfg, part) for part in PARTS]
+    try:
+        for future in futures:
+            future.result()
+    except (RuntimeError, OSError) as exc:
+        log.info(f"pixelsand: {exc}; compiling in this process instead")
+        return
+    _touch_mark(variant_key(cfg))
 
 
 def compile_in_child(cfg: SimConfig, part: str | None = None) -> None:
@@ -203,6 +231,8 @@ class Compilation:
         try:
             if CACHE.path is not None and self._in_child:
                 self._compile_in_children()
+                if not self._cancelled:
+                    _touch_mark(variant_key(self.cfg))    # (the parts are all there: ready to load)
             if not self._cancelled:
                 self.backend = self._load()
         except Exception as exc:  # noqa: BLE001 - reported to the simulation, which goes on without it
@@ -217,14 +247,14 @@ class Compilation:
         sys.setswitchinterval(LOADING_SWITCH_INTERVAL_S)
         try:
             backend = CompiledBackend(self.cfg, self.cfg.threads)
-            _touch_mark(backend.prepare())    # (the children compiled its parts; together they are ready)
+            backend.prepare()
             return backend
         finally:
             sys.setswitchinterval(interval)
 
     def _compile_in_children(self) -> None:
         """Each part of the step (PARTS) in a child process of its own, at once (a cold start hands
-        over in about the time of the kernels alone)."""
+        over in about the time of the sweep alone)."""
         self._children = [_Child(self.cfg, part) for part in PARTS]
         for child in self._children:
             try:
@@ -260,9 +290,7 @@ def main() -> int:
     """The child: warm the configuration (or its part) pickled on stdin, at a low priority."""
     parent = int(os.environ.get(PARENT_ENV, os.getppid()))
     _end_with_parent(parent)
-    # below the node, but not so far that a busy machine starves it: a cold compile takes ~20 s of CPU, and
-    # at nice 10 beside two CPU-bound processes it got ~5 % of a core
-    os.nice(5)
+    os.nice(CHILD_NICENESS)
     warm(*pickle.loads(sys.stdin.buffer.read()))
     return 0
 

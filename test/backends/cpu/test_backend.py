@@ -94,11 +94,13 @@ def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_pa
     """A cold cache compiles the batch, and the sweep and its parallel loop that it calls through
     their addresses (kernels.py), once each, and every function they call for one signature (a
     literal or unsigned argument where another call passes int64 compiles a function again: the
-    sweep's 10 s); a second start loads the three from disk."""
+    sweep's 10 s); a second start loads the three from disk. (Each part compiled in this process:
+    the whole step, compiled on first use, compiles its parts in child processes.)"""
     code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
-            "from pixelsand_ros.forces import Accelerate\n"
-            "sim = Simulation(SimConfig(width=24, height=16, backend='cpu', seed=3, "
-            "forces=(Accelerate(vector=(5.0, 0.0)),)))\nsim.step(2)\n"
+            "from pixelsand_ros.forces import Accelerate\nfrom pixelsand_ros.backends.cpu.warm import PARTS, warm\n"
+            "cfg = SimConfig(width=24, height=16, backend='cpu', seed=3, forces=(Accelerate(vector=(5.0, 0.0)),))\n"
+            "for part in PARTS:\n    warm(cfg, part)\n"     # (in this process: the whole step compiles in children)
+            "sim = Simulation(cfg)\nsim.step(2)\n"
             "from pixelsand_ros.backends.cpu import batch, cells, sweep\n"
             "stats = [f.stats for f in (batch.run_batch, batch.sweep_bands, sweep.sweep_band)]\n"
             "compiled = {f.__name__: len(f.signatures) for f in (sweep.sweep_band, batch.sweep_bands, "
@@ -114,6 +116,25 @@ def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_pa
     assert runs[0][2] == dict.fromkeys(runs[0][2], 1)    # each of them once
     assert runs[0][3] == []           # the callers' code holds none of the sweep's
     assert runs[1][:2] == [3, 0]      # loaded
+
+
+FIRST_USE = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
+             "from pixelsand_ros.backends.cpu import batch, sweep\nfrom pixelsand_ros.backends.cpu.warm import ready\n"
+             "cfg = SimConfig(width=24, height=16, backend='cpu', seed=3)\nsim = Simulation(cfg)\nsim.step(2)\n"
+             "stats = [f.stats for f in (batch.run_batch, batch.sweep_bands, sweep.sweep_band)]\n"
+             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
+             "sum(sum(s.cache_misses.values()) for s in stats), ready(cfg), sim.particle_count()]))\n")
+
+
+@pytest.mark.slow
+def test_a_first_step_on_a_cold_cache_compiles_in_children_and_loads_what_they_left(tmp_path):
+    """The first step of a configuration that is not cached compiles its parts in child processes at
+    once (warm.compile_ahead): this process compiles nothing, loads the three functions, and the
+    configuration is marked ready for the next start."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", FIRST_USE], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)[:3] == [3, 0, True]
 
 
 def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
