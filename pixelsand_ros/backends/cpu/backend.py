@@ -239,20 +239,27 @@ class CompiledBackend(ArrayCanvas):
         text = "\n".join(f"{function.__name__}{signature}" for function, signature in entry_points)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
-    def prepare(self, part: str | None = None) -> str:
+    def prepare(self) -> str:
         """Compile, or load from the disk cache, every compiled function a step of this
-        configuration calls (or those of ``part``: :meth:`entry_points`), so that no step waits
-        for numba; returns their :meth:`entry_key`. The whole step, where this process has not
-        compiled it, is first compiled in child processes, its parts at once, where the disk cache
-        can keep it (warm.compile_ahead): then it is only loaded here."""
-        entry_points = self.entry_points(part)
-        if part is None and not all(signature in function.overloads for function, signature in entry_points):
+        configuration calls, so that no step waits for numba; returns their :meth:`entry_key`.
+        Where this process has not compiled them, they are first compiled in child processes, the
+        parts at once, where the disk cache can keep them (warm.compile_ahead): then only loaded."""
+        entry_points = self.entry_points()
+        if not all(signature in function.overloads for function, signature in entry_points):
             from .warm import compile_ahead    # (warm.py builds on this module)
             compile_ahead(self.cfg)
+        key = self._compile(entry_points)
+        self._entries = np.stack([K.entry(function, types) for function, types in entry_points[:2]])
+        return key
+
+    def prepare_part(self, part: str) -> str:
+        """Compile, or load, the functions of one part of the step (:meth:`entry_points`) in this
+        process; their :meth:`entry_key`."""
+        return self._compile(self.entry_points(part))
+
+    def _compile(self, entry_points: list[tuple]) -> str:
         for function, signature in entry_points:
             function.compile(signature)
-        if part is None:
-            self._entries = np.stack([K.entry(function, types) for function, types in entry_points[:2]])
         return self.entry_key(entry_points)
 
     @staticmethod

@@ -5,7 +5,7 @@ its compiler holding the GIL. :func:`warm` compiles it (or loads it from the
 disk cache) without running a step, and leaves a mark beside the cache, so
 that :func:`ready` can later tell without compiling; :func:`warm_all` warms
 many, in child processes at once. :class:`Compilation`
-does that in a child process while a simulation runs on another backend,
+does that in child processes while a simulation runs on another backend,
 then builds the CPU backend on a thread of its own, so that the one taking
 it over (``Simulation``) waits for nothing. ``python -m
 pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
@@ -73,7 +73,7 @@ def warm(cfg: SimConfig, part: str | None = None) -> float:
     start = time.perf_counter()
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
-        key = backend.prepare(part)
+        key = backend.prepare() if part is None else backend.prepare_part(part)
     finally:
         backend.close()
     if part is None:
@@ -89,7 +89,7 @@ def _touch_mark(key: str) -> None:
 
 def part_keys(cfg: SimConfig) -> dict[str, str]:
     """The compiled code each part of ``cfg``'s step needs, as a key per part (compiling nothing):
-    configurations of one precision share their kernels."""
+    configurations of one precision share their sweep and its parallel loop."""
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
         return {part: backend.entry_key(backend.entry_points(part)) for part in PARTS}
@@ -260,8 +260,11 @@ class Compilation:
             try:
                 child.wait()
             except RuntimeError:
-                if not self._cancelled:
-                    raise
+                if self._cancelled:
+                    continue
+                for other in self._children:    # (one failed: the rest would be of no use)
+                    other.kill()
+                raise
 
     def cancel(self) -> None:
         """Stop (a child process still compiling is ended), and give back a backend already made."""
