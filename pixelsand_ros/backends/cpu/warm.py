@@ -9,7 +9,7 @@ does that in child processes while a simulation runs on another backend,
 then builds the CPU backend on a thread of its own, so that the one taking
 it over (``Simulation``) waits for nothing. ``python -m
 pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
-(SimConfig, part) from stdin.
+(SimConfig, part, niceness) from stdin.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -137,21 +137,18 @@ def compile_ahead(cfg: SimConfig) -> None:
     cannot import, say), this returns and the caller compiles it itself."""
     if CACHE.path is None or ready(cfg):
         return
-    with ThreadPoolExecutor(len(PARTS)) as pool:
-        futures = [pool.submit(compile_in_child, cfg, part) for part in PARTS]
+    children = []
     try:
-        for future in futures:
-            future.result()
+        for part in PARTS:
+            children.append(_Child(cfg, part, niceness=0))    # (the caller waits for them)
+        for child in children:
+            child.wait()
     except (RuntimeError, OSError) as exc:
+        for child in children:
+            child.kill()
         log.info(f"pixelsand: {exc}; compiling in this process instead")
         return
     _touch_mark(variant_key(cfg))
-
-
-def compile_in_child(cfg: SimConfig, part: str | None = None) -> None:
-    """Warm ``cfg`` (or its ``part``) in a child process; raises RuntimeError with the child's last
-    line of error where it failed."""
-    _Child(cfg, part).wait()
 
 
 def ready(cfg: SimConfig) -> bool:
@@ -169,17 +166,17 @@ def ready(cfg: SimConfig) -> bool:
 
 
 class _Child:
-    """A child process (``python -m`` this module, at a lower priority) warming a configuration's
-    part, its errors kept in a temporary file (a pipe that nobody reads while it waits for another
-    child could fill and stop it)."""
+    """A child process (``python -m`` this module, ``niceness`` below this one) warming a
+    configuration's part, its errors kept in a temporary file (a pipe that nobody reads while it
+    waits for another child could fill and stop it)."""
 
-    def __init__(self, cfg: SimConfig, part: str | None) -> None:
+    def __init__(self, cfg: SimConfig, part: str | None, niceness: int = CHILD_NICENESS) -> None:
         self._errors = tempfile.TemporaryFile()
         self.process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
                                         stdout=subprocess.DEVNULL, stderr=self._errors,
                                         env={**os.environ, PARENT_ENV: str(os.getpid())})
         try:
-            self.process.stdin.write(pickle.dumps((cfg, part)))
+            self.process.stdin.write(pickle.dumps((cfg, part, niceness)))
             self.process.stdin.close()
         except BrokenPipeError:     # it ended at once: wait says how
             pass
@@ -290,11 +287,12 @@ def _end_with_parent(parent: int) -> None:
 
 
 def main() -> int:
-    """The child: warm the configuration (or its part) pickled on stdin, at a low priority."""
+    """The child: warm the configuration (or its part) pickled on stdin, at the niceness given."""
     parent = int(os.environ.get(PARENT_ENV, os.getppid()))
     _end_with_parent(parent)
-    os.nice(CHILD_NICENESS)
-    warm(*pickle.loads(sys.stdin.buffer.read()))
+    cfg, part, niceness = pickle.loads(sys.stdin.buffer.read())
+    os.nice(niceness)
+    warm(cfg, part)
     return 0
 
 

@@ -137,6 +137,17 @@ def test_a_first_step_on_a_cold_cache_compiles_in_children_and_loads_what_they_l
     assert json.loads(done.stdout)[:3] == [3, 0, True]
 
 
+@pytest.mark.slow
+def test_where_the_children_cannot_compile_the_first_step_compiles_in_this_process(tmp_path):
+    """A child that fails (here: a Python that cannot run them) leaves the compile to the process,
+    as before: it compiles the three functions itself and runs."""
+    code = "import sys\nsys.executable = '/bin/false'\n" + FIRST_USE
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)[:2] == [0, 3]       # compiled here, after two steps ran
+
+
 def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
     """run_case's steps and explosions, the steps between two explosions in batches of random sizes."""
     i = 0
