@@ -3,12 +3,11 @@
 numba links everything a compiled function calls into that function's own code, and optimises
 and generates it again there: the sweep, called from the parallel loop over bands and that from
 the batch, was generated six times, and once more for every set of force families the batch was
-compiled for. A function
-compiled on its own for one signature (or loaded from the disk cache) is known by its
-:func:`entry` (its address and a key of its signature, two int64s); the code that calls it
-takes that as an argument and calls it with :func:`call_at`, which checks the key, so a call
-with other argument types than the ones it was compiled for raises instead of running the
-wrong code. (The address is an argument, not a constant, because numba would not cache code
+compiled for. A function compiled on its own for one signature (or loaded from the disk cache)
+is known by its :func:`entry` (its address and a key of its signature, two int64s); the code
+that calls it takes that as an argument and calls it with :func:`call_at`, which checks the key,
+so a call with other argument types than the ones it was compiled for raises instead of running
+the wrong code. (The address is an argument, not a constant, because numba would not cache code
 that holds an address.)
 """
 

@@ -1,0 +1,58 @@
+"""Compiled functions called through their address (kernels.py): the call reaches the function
+with its arguments, inside a parallel loop too, and a call with other argument types than the
+function was compiled for raises instead of running it."""
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba", reason="numba is not installed")
+
+from pixelsand_ros.backends.cpu.kernels import call_at, entry  # noqa: E402
+
+
+@numba.njit(no_cpython_wrapper=True)
+def _add_at(a, i, v):
+    a[i] += v
+    return i
+
+
+@numba.njit
+def _call_one(where, a, i):
+    return call_at(where, a, i, np.float64(2.5))
+
+
+@numba.njit(parallel=True)
+def _call_each(where, a):
+    total = 0
+    for i in numba.prange(a.shape[0]):
+        total += call_at(where, a, np.int64(i), np.float64(1.0))
+    return total
+
+
+@numba.njit
+def _call_with_a_float32(where, a, i):
+    return call_at(where, a, i, np.float32(2.5))
+
+
+def _entry(a: np.ndarray) -> np.ndarray:
+    return entry(_add_at, (numba.typeof(a), numba.types.int64, numba.types.float64))
+
+
+def test_a_call_through_the_address_runs_the_function_with_its_arguments():
+    a = np.zeros(6)
+    where = _entry(a)
+    assert _call_one(where, a, 4) == 4 and a[4] == 2.5
+    assert _call_each(where, a) == sum(range(6))
+    assert a.tolist() == [1.0, 1.0, 1.0, 1.0, 3.5, 1.0]
+
+
+def test_a_call_with_other_argument_types_or_another_key_raises_and_runs_nothing():
+    a = np.zeros(3)
+    where = _entry(a)
+    with pytest.raises(TypeError, match="other argument types"):
+        _call_with_a_float32(where, a, 1)
+    tampered = where.copy()
+    tampered[1] ^= 1
+    with pytest.raises(TypeError, match="other argument types"):
+        _call_one(tampered, a, 1)
+    assert a.tolist() == [0.0, 0.0, 0.0]
