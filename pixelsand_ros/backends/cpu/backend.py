@@ -215,10 +215,16 @@ class CompiledBackend(ArrayCanvas):
         argument types it is compiled for: sweep_bands and the sweep, each on its own (kernels.py),
         then the batch (which calls the rest); ``part`` "bands", "sweep" or "batch": that one alone
         (each compiles without the others: warm.PARTS)."""
+        parts = self.part_entry_points()
+        return [parts[part]] if part else list(parts.values())
+
+    def part_entry_points(self) -> dict[str, tuple]:
+        """Each part of the step (warm.PARTS) as its compiled function with its argument types, in
+        the order of run_batch's kernels, then the batch."""
         calls = self._calls(sample_batch(self.cfg))
         bands, sweep = self._kernel_types(calls)
-        batch = (B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))
-        return {"bands": [bands], "sweep": [sweep], "batch": [batch], None: [bands, sweep, batch]}[part]
+        return {"bands": bands, "sweep": sweep,
+                "batch": (B.run_batch, (numba.typeof(KERNELS_SAMPLE), *(numba.typeof(a) for a in calls)))}
 
     def _kernel_types(self, calls: tuple) -> list[tuple]:
         """sweep_bands and the sweep with their argument types, in the order of run_batch's kernels."""
@@ -248,9 +254,9 @@ class CompiledBackend(ArrayCanvas):
         if not all(signature in function.overloads for function, signature in entry_points):
             from .warm import compile_ahead    # (warm.py builds on this module)
             compile_ahead(self.cfg)
-        key = self._compile(entry_points)
-        self._entries = np.stack([K.entry(function, types) for function, types in entry_points[:2]])
-        return key
+        self._entries = np.stack([K.entry(function, types) for function, types in entry_points[:2]])    # (compiled)
+        self._compile(entry_points[2:])
+        return self.entry_key(entry_points)
 
     def prepare_part(self, part: str) -> str:
         """Compile, or load, the functions of one part of the step (:meth:`entry_points`) in this

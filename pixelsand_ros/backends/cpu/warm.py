@@ -92,7 +92,7 @@ def part_keys(cfg: SimConfig) -> dict[str, str]:
     configurations of one precision share their sweep and its parallel loop."""
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
-        return {part: backend.entry_key(backend.entry_points(part)) for part in PARTS}
+        return {part: backend.entry_key([entry]) for part, entry in backend.part_entry_points().items()}
     finally:
         backend.close()
 
@@ -141,14 +141,24 @@ def compile_ahead(cfg: SimConfig) -> None:
     try:
         for part in PARTS:
             children.append(_Child(cfg, part, niceness=0))    # (the caller waits for them)
-        for child in children:
-            child.wait()
+        _wait_all(children)
     except (RuntimeError, OSError) as exc:
         for child in children:
             child.kill()
         log.info(f"pixelsand: {exc}; compiling in this process instead")
         return
     _touch_mark(variant_key(cfg))
+
+
+def _wait_all(children: list[_Child]) -> None:
+    """Wait for every child; where one fails, end the rest (of no use then) and raise its error."""
+    try:
+        for child in children:
+            child.wait()
+    except RuntimeError:
+        for child in children:
+            child.kill()
+        raise
 
 
 def ready(cfg: SimConfig) -> bool:
@@ -192,8 +202,10 @@ class _Child:
             self._errors.close()
 
     def kill(self) -> None:
+        """End it (and reap it: it is gone once this returns)."""
         if self.process.poll() is None:
             self.process.kill()
+            self.process.wait()
 
 
 class Compilation:
@@ -253,14 +265,10 @@ class Compilation:
         """Each part of the step (PARTS) in a child process of its own, at once (a cold start hands
         over in about the time of the sweep alone)."""
         self._children = [_Child(self.cfg, part) for part in PARTS]
-        for child in self._children:
-            try:
-                child.wait()
-            except RuntimeError:
-                if self._cancelled:
-                    continue
-                for other in self._children:    # (one failed: the rest would be of no use)
-                    other.kill()
+        try:
+            _wait_all(self._children)
+        except RuntimeError:
+            if not self._cancelled:    # (cancelling ends them: that is no failure)
                 raise
 
     def cancel(self) -> None:
