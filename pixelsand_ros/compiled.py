@@ -30,7 +30,10 @@ from .model import COIN_MIX, COIN_SHIFTS, COIN_X, COIN_Y, MOVE_CODES_PER_PX, SPE
 
 try:
     import numba
-    from numba.extending import overload
+    from llvmlite import ir
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic, overload
 except ImportError:     # the GL and numpy backends run without it
     numba = None
 
@@ -100,6 +103,27 @@ def rect(region):
 def in_region(x, y, r):
     """Whether pixel (x, y) lies in the region r = (x0, y0, x1, y1) (a tuple), end exclusive."""
     return r[0] <= x < r[2] and r[1] <= y < r[3]
+
+
+def unlikely(condition: bool) -> bool:
+    """``condition``, marked as seldom true where numba compiles it, so that the code under a branch on
+    it runs only when it is taken: LLVM would otherwise compute it every time and select its result
+    (a square root and a division a particle for the clamp)."""
+    return condition
+
+
+if numba is not None:
+    @intrinsic
+    def _expect_false(typingctx, condition):
+        def codegen(context, builder, signature, args):
+            i1 = ir.IntType(1)
+            expect = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i1, [i1, i1]), "llvm.expect.i1")
+            return builder.call(expect, [args[0], i1(0)])
+        return types.boolean(types.boolean), codegen
+
+    @overload(unlikely, inline="always")    # (inlined in numba's IR: the hint must reach the branch's function)
+    def _unlikely(condition):
+        return lambda condition: _expect_false(condition)
 
 
 # -- the two precisions --------------------------------------------------------------------------------
@@ -199,7 +223,7 @@ reflect = by_precision("reflect", _reflect_f, _reflect_c)
 
 def _clamp_f(prec, vx, vy):
     m2 = vx * vx + vy * vy
-    if m2 > prec.max2:
+    if unlikely(m2 > prec.max2):
         s = prec.target / np.sqrt(m2)
         return vx * s, vy * s
     return vx, vy
@@ -208,7 +232,7 @@ def _clamp_f(prec, vx, vy):
 def _clamp_c(prec, vx, vy):
     fx, fy = F32(vx), F32(vy)
     m2 = fx * fx + fy * fy
-    if m2 > CODE_MAX2:
+    if unlikely(m2 > CODE_MAX2):
         s = F32(SPEED_CODE_MAX) / np.sqrt(m2)
         return np.int32(np.trunc(fx * s)), np.int32(np.trunc(fy * s))
     return np.int32(vx), np.int32(vy)

@@ -46,13 +46,15 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from ...compiled import ALPHA_SHIFT, F32, accumulate, clamp, jit, pixel_coin, push, reflect, slow, transfer, zero
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
-U_CHUNK, U6, U63 = np.uint64(CHUNK), np.uint64(6), np.uint64(63)
+U0, U1, U_CHUNK, U6, U63 = np.uint64(0), np.uint64(1), np.uint64(CHUNK), np.uint64(6), np.uint64(63)
+U8_NONE = np.uint8(NONE)
 #: a particle's cost in a step against an empty pixel's (the rows' cost, for balancing the bands)
 PARTICLE_COST = 5
 RX = np.array([d[0] for d in RING], np.int64)
@@ -284,11 +286,11 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             intent[x] = NONE
     runs = nspans[s, 0] = row_spans(run_cells[y], w, run_spans)
     nspans[s, 1] = row_spans(copy_cells[y], w, copy_spans) if own else 0
-    n = 0
+    n = U0    # (unsigned, as the lists' other counts: an index that cannot be negative is not checked for it)
     for j in range(runs):    # the row's particles, listed without a branch (sand lies at random)
         for x in range(run_spans[j, 0], run_spans[j, 1]):
             row_grains[n] = x
-            n += here[x] >> ALPHA_SHIFT != 0
+            n += np.uint64(here[x] >> ALPHA_SHIFT != 0)
             moved[x] = 0    # set by the gathers of rows y - 1 to y + 1, read by its move
     counts[0, s] = n
     rest_out = dst.rest
@@ -428,7 +430,8 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
     for i in range(8):
         ny = y + RY[i]
         if 0 <= ny < h:
-            dx, opposite, bit = RX[i], (i + 4) & 7, np.uint8(1 << i)
+            # (opposite a byte, as the intents: compared as int64s, the loop ran on 4 pixels a vector, not 32)
+            dx, opposite, bit = RX[i], np.uint8((i + 4) & 7), np.uint8(1 << i)
             for j in range(runs):
                 lo, hi = max(np.int64(run_spans[j, 0]), -dx), min(np.int64(run_spans[j, 1]), w - dx)
                 here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
@@ -436,13 +439,14 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
                     here[x] |= bit * (there[x] == opposite)
     # an empty pixel's source: the first mover in scan order; its particle has moved
     alpha, table = color32[y], SOURCE[steps.scan[k]]
-    n = 0
+    n = U0
     for j in range(runs):
         for x in range(run_spans[j, 0], run_spans[j, 1]):
-            code = NONE if alpha[x] >> ALPHA_SHIFT else table[line[x]]
+            first = table[line[x]]    # (read for every pixel: a branch on sand here mispredicts)
+            code = U8_NONE if alpha[x] >> ALPHA_SHIFT else first
             source[x] = code
             here_arrivals[n] = x
-            n += code < 8
+            n += np.uint64(code < 8)
     counts[1, s] = n
     for j in range(n):
         x = here_arrivals[j]
@@ -460,23 +464,21 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
         for x in range(run_spans[j, 0], run_spans[j, 1]):
             pushed_row[x] = speed_row[x]
     intent, picked, r_pushed, ratio = r_intent[s], rings.picked[b], rings.pushed[b], steps.ratio[k]
-    n, row_grains = 0, rings.grains[b, s]
+    n, row_grains = U0, rings.grains[b, s]
     for j in range(counts[0, s]):
         x = row_grains[j]
         picked[n] = x
-        n += (line[x] != 0) | (intent[x] < 8)
+        n += np.uint64((line[x] != 0) | (intent[x] < 8))
     for j in range(n):
         x = picked[j]
         vx, vy = r_speed[s, x, 0], r_speed[s, x, 1]
-        movers = line[x]
-        i = 0
-        while movers:
-            if movers & 1:
-                nx, ns = x + RX[i], (y + RY[i]) & 3
-                vx = vx + transfer(prec, ratio, r_speed[ns, nx, 0])
-                vy = vy + transfer(prec, ratio, r_speed[ns, nx, 1])
-            movers >>= 1
-            i += 1
+        movers = np.uint64(line[x])
+        while movers:    # the movers in ring order, the lowest bit first (testing each bit mispredicts)
+            i = trailing_zeros(movers)
+            movers &= movers - U1
+            nx, ns = x + RX[i], (y + RY[i]) & 3
+            vx = vx + transfer(prec, ratio, r_speed[ns, nx, 0])
+            vy = vy + transfer(prec, ratio, r_speed[ns, nx, 1])
         code = intent[x]
         # (an intent < 8 stays on the canvas)
         if code < 8 and color32[y + RY[code], x + RX[code]] >> ALPHA_SHIFT != 0:

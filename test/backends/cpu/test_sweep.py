@@ -1,6 +1,11 @@
 """The sweep (backends/cpu/sweep.py) in bands of rows: each band recomputes its neighbours' edge
 rows, so any number of threads gives the same state bit for bit."""
 
+import os
+import re
+import subprocess
+import sys
+
 import pytest
 
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
@@ -28,3 +33,25 @@ def test_threads_never_change_the_result(precision):
             bands.append(sim._backend.bands)
     assert bands == [1, 2, 3]
     assert states[0] == states[1] == states[2]
+
+
+#: compiles the float sweep in a process with an empty cache (numba shows no code it loaded) and
+#: prints its machine code
+SWEEP_CODE = ("from pixelsand_ros.config import SimConfig\nfrom pixelsand_ros.backends.cpu import sweep\n"
+              "from pixelsand_ros.backends.cpu.warm import warm\nfrom pixelsand_ros.simulation import Simulation\n"
+              "cfg = SimConfig(width=24, height=16, backend='cpu', sliding=True, resting=True)\nwarm(cfg, 'sweep')\n"
+              "print(sweep.sweep_band.inspect_asm(sweep.sweep_band.signatures[0]))\n")
+
+
+@pytest.mark.slow
+def test_the_sweep_takes_a_square_root_only_for_a_speed_it_clamps(tmp_path):
+    """In the sweep LLVM computed the clamp's square root and division for every particle and picked
+    the result after the comparison (twice a particle, seldom needed): ``compiled.unlikely`` keeps
+    them behind the branch. Each square root's block holds no comparison."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    code = subprocess.run([sys.executable, "-c", SWEEP_CODE], env=env, capture_output=True, text=True, check=True,
+                          timeout=600).stdout
+    blocks = re.split(r"\n\.?\w+:", code)
+    roots = [b for b in blocks if "sqrtss" in b]
+    assert len(roots) >= 2    # the finish's clamp and the gather's
+    assert not [b for b in roots if "ucomiss" in b.split("sqrtss")[0]]

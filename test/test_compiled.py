@@ -1,0 +1,33 @@
+"""The compiled per-pixel rules' code (compiled.py): what they compute and how numba generates it
+where that decides what a step costs."""
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba", reason="numba is not installed")
+
+from pixelsand_ros.compiled import Floats, clamp, unlikely  # noqa: E402
+
+PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
+
+
+@numba.njit
+def _unlikely(flag):
+    return unlikely(flag)
+
+
+@numba.njit
+def _clamp(prec, vx, vy):
+    return clamp(prec, vx, vy)
+
+
+def test_unlikely_is_the_condition_from_python_and_compiled():
+    assert [unlikely(c) for c in (True, False)] == [True, False]
+    assert [_unlikely(c) for c in (True, False)] == [True, False]
+
+
+def test_the_clamp_scales_a_speed_over_max_speed_to_the_target_and_leaves_the_rest():
+    f32 = np.float32
+    assert _clamp(PREC, f32(3.0), f32(4.0)) == (f32(3.0), f32(4.0))
+    s = PREC.target / np.sqrt(f32(300.0) * f32(300.0) + f32(400.0) * f32(400.0))
+    assert _clamp(PREC, f32(300.0), f32(400.0)) == (f32(300.0) * s, f32(400.0) * s)
