@@ -5,6 +5,8 @@ share.
 - :func:`jit`: numba's ``njit`` (cached on disk, no GIL, numpy's error
   model) where numba is installed, the plain function otherwise (nothing
   calls it then: the CPU backend needs numba).
+- :func:`unlikely`: a condition marked as seldom true, so that what a branch on it guards is
+  computed only when it is taken.
 - The scalar rules every precision shares (:func:`round_half_away`,
   :func:`pixel_coin`, :func:`in_region`). A rule called per pixel takes
   scalars only: a compiled call that passes an array counts its references
