@@ -53,7 +53,7 @@ from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
-U0, U1, U_CHUNK, U6, U63 = np.uint64(0), np.uint64(1), np.uint64(CHUNK), np.uint64(6), np.uint64(63)
+U0, U1, U3, U_CHUNK, U6, U63 = np.uint64(0), np.uint64(1), np.uint64(3), np.uint64(CHUNK), np.uint64(6), np.uint64(63)
 U8_NONE = np.uint8(NONE)
 #: a particle's cost in a step against an empty pixel's (the rows' cost, for balancing the bands)
 PARTICLE_COST = 5
@@ -314,15 +314,16 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     zero_i = np.int64(0)    # (not a literal 0: each helper it is passed to is compiled once)
     for j in range(n):    # (the rings' speed and move are read at particles only)
         x = row_grains[j]
-        v0x, v0y = speed[y, x, 0], speed[y, x, 1]    # before the forces (the integrator's)
+        ux = np.uint64(x)    # (to index with: a signed index is checked for being negative at each access)
+        v0x, v0y = speed[y, ux, 0], speed[y, ux, 1]    # before the forces (the integrator's)
         if gravity:
             vx, vy = v0x + gx, v0y + gy
         else:
-            vx, vy = forced[y, x, 0], forced[y, x, 1]
-        mvx, mvy = move[y, x, 0], move[y, x, 1]
+            vx, vy = forced[y, ux, 0], forced[y, ux, 1]
+        mvx, mvy = move[y, ux, 0], move[y, ux, 1]
         m = 0    # its material (materials.indices): a row of rules.depths
         if rules.reposing:
-            m = 255 - np.int64((here[x] >> ALPHA_SHIFT) & np.uint32(255))
+            m = 255 - np.int64((here[ux] >> ALPHA_SHIFT) & np.uint32(255))
             m = m if m < rules.depths.shape[0] else 0
         pushed = False
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
@@ -353,26 +354,26 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             if sup_y:
                 vy = z
         vx, vy = clamp(prec, vx, vy)
-        rest = holding and held[y, x]
+        rest = holding and held[y, ux]
         if rest:    # after every other force: it never moves, and still blocks
             vx, vy, mvx, mvy = z, z, z, z
         if resting:
-            if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, x] and vx == 0 and vy == 0):
+            if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, ux] and vx == 0 and vy == 0):
                 rest = True
                 vx, vy = z, z
         if own:
-            rest_out[y, x] = rest
-        r_speed[s, x, 0], r_speed[s, x, 1] = vx, vy
+            rest_out[y, ux] = rest
+        r_speed[s, ux, 0], r_speed[s, ux, 1] = vx, vy
         ix, iy = 0, 0
         if not rest:
             ix, mvx = accumulate(prec, mvx, v0x, vx)
             iy, mvy = accumulate(prec, mvy, v0y, vy)
-        r_move[s, x, 0], r_move[s, x, 1] = mvx, mvy
+        r_move[s, ux, 0], r_move[s, ux, 1] = mvx, mvy
         tx, ty = x + ix, y + iy
         if tx < 0 or tx >= w or ty < 0 or ty >= h:    # out: through an open side, or blocked
             blocked = ((tx < 0 and left != OPEN) or (tx >= w and right != OPEN)
                        or (ty < 0 and top != OPEN) or (ty >= h and bottom != OPEN))
-            intent[x] = NONE if blocked else LEAVE
+            intent[ux] = NONE if blocked else LEAVE
             continue
         code = MOVE_INDEX[(iy + 1) * 3 + (ix + 1)]
         if sliding and code < 8 and not open_step(filled_in, walls, walled, x, y, ix, iy):
@@ -392,7 +393,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             dx, dy = RX[code], RY[code]
             if walls[y + dy, x + dx] or (dx != 0 and dy != 0 and walls[y, x + dx] and walls[y + dy, x]):
                 code = NONE
-        intent[x] = code
+        intent[ux] = code
     if own:
         row_map = maps.intent[y]
         for j in range(runs):
@@ -488,6 +489,16 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
 
 
 @jit(inline=True, counted=False)
+def unsettled(out_color, rest_row, x0, x1):
+    """Whether pixels [x0, x1) of a new row hold a particle that is not resting, without a branch
+    (sand lies at random)."""
+    any_ = False
+    for x in range(x0, x1):
+        any_ |= (out_color[x] >> ALPHA_SHIFT != 0) & (rest_row[x] == 0)
+    return any_
+
+
+@jit(inline=True, counted=False)
 def move_row(y, b, src, dst, maps, rings, busy):
     """The move of row y: what stays (one masked copy), then the arrivals, into the new state; the
     cells with an unsettled particle for the next step into ``busy``, and the row's cost. Returns
@@ -523,23 +534,24 @@ def move_row(y, b, src, dst, maps, rings, busy):
     color32, arrivals, sources = src.color32, rings.arrivals[b, s], rings.source[b, s]
     for j in range(rings.counts[b, 1, s]):
         x = arrivals[j]
-        code = sources[x]
-        fx, fy = x + RX[code], y + RY[code]
-        out_color[x] = color32[fy, fx]
-        out_v[x] = r_pushed_words[fy & 3, fx]
-        out_m[x] = r_move_words[fy & 3, fx]
-    # the cells with an unsettled particle (filled and not resting) for the next step, without a
-    # branch (sand lies at random), and the row's cost for balancing the bands (its particles as
-    # the step found them)
+        ux = np.uint64(x)    # (unsigned indices, as in the finish)
+        code = sources[ux]
+        fx, fy = np.uint64(x + RX[code]), np.uint64(y + RY[code])
+        out_color[ux] = color32[fy, fx]
+        out_v[ux] = r_pushed_words[fy & U3, fx]
+        out_m[ux] = r_move_words[fy & U3, fx]
+    # the cells with an unsettled particle (filled and not resting) for the next step, and the row's
+    # cost for balancing the bands (its particles as the step found them)
     pixels = 0
     for j in range(runs):
         x0, x1 = run_spans[j, 0], run_spans[j, 1]    # (x0 starts a cell)
         pixels += np.int64(x1 - x0)
-        for c in range(x0 // U_CHUNK, (x1 + U_CHUNK - 1) // U_CHUNK):
-            unsettled = False
-            for x in range(c * U_CHUNK, min(c * U_CHUNK + U_CHUNK, x1)):
-                unsettled |= (out_color[x] >> ALPHA_SHIFT != 0) & (rest_row[x] == 0)
-            busy_row[c >> U6] |= np.uint64(unsettled) << (c & U63)
+        whole = x1 // U_CHUNK    # (only the row's last cell can be cut short, by the canvas's width)
+        for c in range(x0 // U_CHUNK, whole):    # CHUNK pixels: unrolled (a loop of any length ran on gathers)
+            busy_row[c >> U6] |= np.uint64(unsettled(out_color, rest_row, c * U_CHUNK, c * U_CHUNK + U_CHUNK)) \
+                << (c & U63)
+        if whole * U_CHUNK < x1:
+            busy_row[whole >> U6] |= np.uint64(unsettled(out_color, rest_row, whole * U_CHUNK, x1)) << (whole & U63)
     cost[y] = pixels + PARTICLE_COST * rings.counts[b, 0, s]
     return gone
 
