@@ -137,25 +137,25 @@ def compile_ahead(cfg: SimConfig) -> None:
     cannot import, say), this returns and the caller compiles it itself."""
     if CACHE.path is None or ready(cfg):
         return
-    children = []
     try:
-        for part in PARTS:
-            children.append(_Child(cfg, part, niceness=0))    # (the caller waits for them)
-        _wait_all(children)
+        _compile_parts(cfg, 0, [])    # (at the caller's priority: it waits for them)
     except (RuntimeError, OSError) as exc:
-        for child in children:
-            child.kill()
         log.info(f"pixelsand: {exc}; compiling in this process instead")
         return
     _touch_mark(variant_key(cfg))
 
 
-def _wait_all(children: list[_Child]) -> None:
-    """Wait for every child; where one fails, end the rest (of no use then) and raise its error."""
+def _compile_parts(cfg: SimConfig, niceness: int, children: list[_Child]) -> None:
+    """Compile each part of ``cfg``'s step (PARTS) in a child process of its own, at once, ``niceness``
+    below this one, and wait for them; ``children`` holds them meanwhile (for whoever may end them).
+    Where one cannot start (OSError) or fails (RuntimeError, its error), the rest are ended, as of no
+    use then, and the error raised."""
     try:
+        for part in PARTS:
+            children.append(_Child(cfg, part, niceness))
         for child in children:
             child.wait()
-    except RuntimeError:
+    except (RuntimeError, OSError):
         for child in children:
             child.kill()
         raise
@@ -264,9 +264,8 @@ class Compilation:
     def _compile_in_children(self) -> None:
         """Each part of the step (PARTS) in a child process of its own, at once (a cold start hands
         over in about the time of the sweep alone)."""
-        self._children = [_Child(self.cfg, part) for part in PARTS]
         try:
-            _wait_all(self._children)
+            _compile_parts(self.cfg, CHILD_NICENESS, self._children)
         except RuntimeError:
             if not self._cancelled:    # (cancelling ends them: that is no failure)
                 raise
