@@ -108,7 +108,7 @@ def watched_node(args: argparse.Namespace, client_name: str, *params: str) -> It
     proc = start_node(*params, *node_params(args))
     client = Client(client_name)
     try:
-        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
+        client.subscribe(Image, "/pixelsand/image", "image", depth=1, keep=1)
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
         client.wait_for(lambda: client.received["image"], 60, "the first frame")
         yield client

@@ -16,7 +16,6 @@ import argparse
 import gc
 import json
 import sys
-from collections import deque
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -36,11 +35,10 @@ def run(scene: str, seconds: float, size: tuple[int, int] | None = None, extra: 
     proc = start_node(*params)
     client = Client("pixelsand_scenes_bench")
     try:
-        client.subscribe(Image, "/pixelsand/image", "image", depth=1)
+        client.subscribe(Image, "/pixelsand/image", "image", depth=1, keep=1)
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=500)
         client.wait_for(lambda: client.received["image"], 60, f"the first frame of {scene}")
         frame = client.received["image"][-1][1]
-        client.received["image"] = deque(maxlen=1)    # the subscriber stays; a minute of full-HD frames would not fit
         client.spin_for(2.0)       # past the first-step compile
         backend = client.received["stats"][-1][1].hardware_id if client.received["stats"] else ""
         return {"scene": scene, "canvas": f"{frame.width}x{frame.height}", "backend": backend,

@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from collections import deque
 from contextlib import contextmanager
 
 import numpy as np
@@ -68,7 +69,7 @@ class Client:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.received: dict[str, list] = {}
+        self.received: dict[str, list | deque] = {}
         self._subs: dict[str, object] = {}
 
     def close(self) -> None:
@@ -89,11 +90,17 @@ class Client:
             self.executor.spin_once(timeout_sec=0.02)
         raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
-    def subscribe(self, msg_type, topic: str, key: str | None = None, reliable: bool = True, depth: int = 5):
-        """Collect (receive time, message) in ``received[key]``; replaces an earlier one of that key."""
+    def subscribe(self, msg_type, topic: str, key: str | None = None, reliable: bool = True, depth: int = 5,
+                  keep: int | None = None):
+        """Collect (receive time, message) in ``received[key]``; replaces an earlier one of that key.
+
+        ``keep``: hold only the newest ``keep`` messages, as a display does (a benchmark's subscriber
+        that kept every full-HD frame would grow by 250 MB a second, and its page faults would take
+        a core from the node it measures).
+        """
         key = key or topic
         self.unsubscribe(key)
-        self.received[key] = []
+        self.received[key] = [] if keep is None else deque(maxlen=keep)
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
                          else ReliabilityPolicy.BEST_EFFORT)
         self._subs[key] = self.node.create_subscription(
