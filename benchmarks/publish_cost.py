@@ -1,15 +1,26 @@
-"""Readback plus message build time per frame, for the node's publishing path.
+"""Readback plus message build time per frame, for the node's publishing path, and what a frame
+costs through DDS.
 
-    .venv/bin/python benchmarks/publish_cost.py [--repeats 50]
+    .venv/bin/python benchmarks/publish_cost.py [--repeats 50] [--dds-frames 150]
 
 "one copy": what the node does — GL writes straight into the reused
 sensor_msgs/Image data array. "after a step": the same right after a step,
 as the node does once per published frame (the GL work of the step is
-finished first, untimed). "baseline": read into a new numpy array, then
+finished first, untimed). "rgb8": the node's rgb8 frame, read and
+written into the message without its alpha. "baseline": read into a new numpy array, then
 bytes, then the message (the obvious path, same run). "compressed": the
 ~/image/compressed PNG of frames of the default scene (what the node's
 encoding thread does per frame), its size and the bandwidth at 30 Hz beside
-the raw topic's. Prints one JSON object with median milliseconds.
+the raw topic's. "dds": 1920×1080 frames published at 30 Hz from this process to a
+subscriber in a child process (the node's QoS: reliable, depth 1), each way
+rclpy offers: the reused Image (what the node does), the same message
+serialised once beforehand and published as bytes, rgb8 (no alpha), and
+the Image to a subscriber whose glibc keeps freed memory
+(``MALLOC_TRIM_THRESHOLD_``); for each the publish call (median), the CPU
+each side spends a frame (the publisher's includes its DDS threads) and
+the frames received. rclpy has no loaned messages, and Fast DDS loans only
+fixed-size types, which Image is not. Prints one JSON object with median
+milliseconds.
 """
 
 from __future__ import annotations
@@ -17,15 +28,32 @@ from __future__ import annotations
 import argparse
 import array
 import json
+import os
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-from sensor_msgs.msg import Image
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from ros_harness import ROS_ENV  # noqa: E402  (this run's DDS domain, kept on this host)
 
-from pixelsand_ros.tools.bench import dense_moving
-from pixelsand_ros.images.codec import encode_png
-from pixelsand_ros.scenes import SceneRunner, load_scene
-from pixelsand_ros.simulation import SimConfig, Simulation
+import rclpy  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+
+from pixelsand_ros.tools.bench import dense_moving  # noqa: E402
+from pixelsand_ros.images.codec import encode_into, encode_png  # noqa: E402
+from pixelsand_ros.scenes import SceneRunner, load_scene  # noqa: E402
+from pixelsand_ros.simulation import SimConfig, Simulation  # noqa: E402
+
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE)
+TOPIC = "/publish_cost/image"
+#: a glibc that keeps what is freed (up to 256 MB) instead of handing it back at once
+KEEPING_MALLOC = {"MALLOC_TRIM_THRESHOLD_": str(256 << 20), "MALLOC_MMAP_THRESHOLD_": str(32 << 20)}
+#: the frames each side skips before counting (discovery, first allocations)
+WARM_FRAMES = 10
 
 
 def _median_ms(fn, repeats: int, before=None) -> float:
@@ -61,6 +89,8 @@ def measure(w: int, h: int, repeats: int) -> dict:
             if name == "image":       # a step, then a GL sync, untimed
                 out["image_after_step_ms"] = _median_ms(one_copy, repeats, before=lambda: (sim.step(1),
                                                                                           sim.particle_count()))
+                rgb = array.array("B", bytes(w * h * 3))    # the node's rgb8: read, then into the message
+                out["image_rgb8_ms"] = _median_ms(lambda: encode_into(sim.read_image(), "rgb8", rgb), repeats)
             out[f"{name}_baseline_ms"] = _median_ms(baseline, repeats)
         return out
 
@@ -88,12 +118,91 @@ def compressed(w: int, h: int, frames: int = 90, rate: float = 30.0) -> dict:
             "raw_MB_per_s_at_30Hz": round(raw * rate / 1e6, 2), "png_MB_per_s_at_30Hz": round(mean * rate / 1e6, 3)}
 
 
+def subscriber(seconds: float, domain: str) -> None:
+    """The child: take frames for ``seconds`` in the parent's DDS ``domain``; print the count and the
+    CPU a frame past the first few."""
+    os.environ["ROS_DOMAIN_ID"] = domain    # (importing ros_harness chose one of this process's own)
+    rclpy.init()
+    node = rclpy.create_node("publish_cost_subscriber")
+    count, since = [0], [0.0]
+
+    def take(_msg: Image) -> None:
+        count[0] += 1
+        if count[0] == WARM_FRAMES:
+            since[0] = time.process_time()
+    node.create_subscription(Image, TOPIC, take, QOS)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    counted = count[0] - WARM_FRAMES
+    cpu = (time.process_time() - since[0]) / counted * 1e3 if counted > 0 else None
+    print(json.dumps({"received": count[0], "cpu_ms_per_frame": cpu and round(cpu, 2)}))
+
+
+def through_dds(node, way: str, msg: Image, frames: int, rate: float = 30.0) -> dict:
+    """Publish ``msg`` (or its serialised bytes) ``frames`` times at ``rate`` to a subscriber child."""
+    env = {**os.environ, **ROS_ENV, **(KEEPING_MALLOC if way == "rgba8, subscriber keeping memory" else {})}
+    seconds = frames / rate + 6.0
+    pub = node.create_publisher(Image, TOPIC, QOS)
+    child = subprocess.Popen([sys.executable, __file__, "--subscriber", str(seconds), ROS_ENV["ROS_DOMAIN_ID"]],
+                             env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        payload = serialize_message(msg) if way == "rgba8, pre-serialised" else msg
+        end = time.monotonic() + 30.0
+        while pub.get_subscription_count() == 0:
+            if time.monotonic() > end:
+                raise RuntimeError("the subscriber child did not connect within 30 s")
+            time.sleep(0.05)
+        times, cpu_from = [], None
+        for i in range(frames):
+            if i == WARM_FRAMES:
+                cpu_from = time.process_time()
+            start = time.perf_counter()
+            pub.publish(payload)
+            times.append(time.perf_counter() - start)
+            time.sleep(max(0.0, 1.0 / rate - (time.perf_counter() - start)))
+        cpu = (time.process_time() - cpu_from) / (frames - WARM_FRAMES) * 1e3
+        sub = json.loads(child.communicate(timeout=seconds + 30)[0])
+    finally:
+        node.destroy_publisher(pub)
+        if child.poll() is None:
+            child.kill()
+    return {"way": way, "bytes": msg.step * msg.height, "publish_ms_median": round(statistics.median(times) * 1e3, 2),
+            "publisher_cpu_ms_per_frame": round(cpu, 2), "subscriber_cpu_ms_per_frame": sub["cpu_ms_per_frame"],
+            "sent": frames, "received": sub["received"]}
+
+
+def dds(frames: int, w: int = 1920, h: int = 1080) -> dict:
+    image, _ = dense_moving(w, h, 240.0)
+    rgba = Image(height=h, width=w, encoding="rgba8", step=w * 4)
+    rgba.data = array.array("B", image.tobytes())
+    rgb = Image(height=h, width=w, encoding="rgb8", step=w * 3)
+    rgb.data = array.array("B", image[..., :3].tobytes())
+    rclpy.init()
+    node = rclpy.create_node("publish_cost")
+    try:
+        serialise_ms = _median_ms(lambda: serialize_message(rgba), 20)
+        ways = [through_dds(node, way, msg, frames) for way, msg in
+                (("rgba8", rgba), ("rgba8, pre-serialised", rgba), ("rgb8", rgb),
+                 ("rgba8, subscriber keeping memory", rgba))]
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+    return {"size": f"{w}x{h}", "serialise_message_ms": serialise_ms, "ways": ways}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=50)
+    parser.add_argument("--dds-frames", type=int, default=150)
+    parser.add_argument("--subscriber", nargs=2, help=argparse.SUPPRESS)    # (the child: seconds, domain)
     args = parser.parse_args()
+    if args.subscriber is not None:
+        subscriber(float(args.subscriber[0]), args.subscriber[1])
+        return
     print(json.dumps({"readback": [measure(640, 480, args.repeats), measure(1920, 1080, args.repeats)],
-                      "compressed": [compressed(320, 240), compressed(640, 480)]}))
+                      "compressed": [compressed(320, 240), compressed(640, 480)],
+                      "dds": dds(args.dds_frames)}))
 
 
 if __name__ == "__main__":

@@ -17,24 +17,54 @@ OUTPUT_ENCODINGS = {"rgba8": 4, "rgb8": 3, "bgr8": 3, "mono8": 1}
 INPUT_ENCODINGS = {"rgba8": 4, "bgra8": 4, "rgb8": 3, "bgr8": 3, "mono8": 1}
 
 
-def encode_frame(rgba: np.ndarray, encoding: str) -> tuple[bytes, int]:
-    """Canvas → (data, step) in ``encoding``; rows top first, no padding.
+#: the RGBA channels the 3-channel encodings carry, in their order
+CHANNELS = {"rgb8": (0, 1, 2), "bgr8": (2, 1, 0)}
+#: mono8's luminance weights of r, g, b (ITU-R BT.601)
+LUMA = np.array([0.299, 0.587, 0.114], np.float32)
 
-    mono8 is the luminance of particles over black (ITU-R BT.601 weights).
+
+def encode_into(rgba: np.ndarray, encoding: str, out) -> None:
+    """Write the canvas (HxWx4) in ``encoding`` into ``out``, a writable buffer of exactly
+    H·W·channels bytes (a message's data array: no copy in between); rows top first, no padding.
+
+    mono8 is the luminance of particles over black.
     """
-    check_rgba("the canvas", rgba)
+    size = frame_bytes(rgba, encoding)
+    try:
+        target = np.frombuffer(out, np.uint8)
+    except (TypeError, ValueError):
+        raise ValueError(f"the frame goes into a writable bytes-like buffer, got {shown(out)}") from None
+    if not target.flags.writeable:
+        raise ValueError("the frame goes into a writable buffer, got a read-only one")
+    if target.size != size:
+        raise ValueError(f"the buffer holds {target.size} bytes, not the {encoding} frame's "
+                         f"{rgba.shape[0]}·{rgba.shape[1]}·{OUTPUT_ENCODINGS[encoding]}")
+    source = rgba.reshape(-1, 4)
     if encoding == "rgba8":
-        out = rgba
-    elif encoding == "rgb8":
-        out = rgba[..., :3]
-    elif encoding == "bgr8":
-        out = rgba[..., 2::-1]
+        target[:] = source.reshape(-1)
     elif encoding == "mono8":
-        lum = rgba[..., :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
-        out = np.where(rgba[..., 3] > 0, np.rint(lum), 0).astype(np.uint8)
+        lum = source[:, :3].astype(np.float32) @ LUMA
+        target[:] = np.where(source[:, 3] > 0, np.rint(lum), 0)
     else:
+        pixels = target.reshape(-1, 3)
+        for i, c in enumerate(CHANNELS[encoding]):    # a channel at a time: numpy copies 3-byte pixels one by
+            pixels[:, i] = source[:, c]               # one (16 ms at 1920×1080), three strided channels in 2 ms
+
+
+def encode_frame(rgba: np.ndarray, encoding: str) -> tuple[bytes, int]:
+    """Canvas → (data, step) in ``encoding``, as :func:`encode_into` writes it."""
+    out = bytearray(frame_bytes(rgba, encoding))
+    encode_into(rgba, encoding, out)
+    return bytes(out), rgba.shape[1] * OUTPUT_ENCODINGS[encoding]
+
+
+def frame_bytes(rgba: np.ndarray, encoding: str) -> int:
+    """The size of the canvas's frame in ``encoding``; ValueError for a canvas that is not HxWx4
+    uint8 or an encoding not published."""
+    check_rgba("the canvas", rgba)
+    if not isinstance(encoding, str) or encoding not in OUTPUT_ENCODINGS:
         raise ValueError(f"encoding must be one of {', '.join(OUTPUT_ENCODINGS)}, got {shown(encoding)}")
-    return np.ascontiguousarray(out).tobytes(), rgba.shape[1] * OUTPUT_ENCODINGS[encoding]
+    return rgba.shape[0] * rgba.shape[1] * OUTPUT_ENCODINGS[encoding]
 
 
 def check_image_fields(encoding: str, width: int, height: int, step: int, data_len: int, max_pixels: int) -> None:

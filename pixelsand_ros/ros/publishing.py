@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import CompressedImage, Image
 
 from ..display import SpeedLines, WallPaint
-from ..images.codec import OUTPUT_ENCODINGS, encode_frame, encode_png
+from ..images.codec import OUTPUT_ENCODINGS, encode_into, encode_png
 from .frames import FrameLoop
 
 #: ~/debug/<name> topics: the map as (bytes, encoding)
@@ -182,8 +182,7 @@ class FramePublisher:
             return msg
         self._current.add((name, encoding))
         if name == "image" and (shown is not None or encoding != "rgba8" or self.lines.fade > 0):
-            data, _ = encode_frame(self._shown() if shown is None else shown, encoding)
-            msg.data = array.array("B", data)
+            encode_into(self._shown() if shown is None else shown, encoding, msg.data)
         else:
             self.counters[f"readback_{name}"] += 1
             self.loop.sim.read_into(name, msg.data)

@@ -233,6 +233,8 @@ PUBLIC_CALLS = {
     "SimConfig precision": lambda v, s, r: SimConfig(precision=v),
     "encode_frame": lambda v, s, r: codec.encode_frame(RGBA, v),
     "encode_frame image": lambda v, s, r: codec.encode_frame(v, "rgba8"),
+    "encode_into encoding": lambda v, s, r: codec.encode_into(RGBA, v, bytearray(64)),
+    "encode_into buffer": lambda v, s, r: codec.encode_into(RGBA, "rgba8", v),
     "decode_image encoding": lambda v, s, r: codec.decode_image(v, 2, 2, 8, bytes(16), 100, (4, 4)),
     "decode_image width": lambda v, s, r: codec.decode_image("rgba8", v, 2, 8, bytes(16), 100, (4, 4)),
     "decode_image data": lambda v, s, r: codec.decode_image("rgba8", 2, 2, 8, v, 100, (4, 4)),
