@@ -49,8 +49,8 @@
     depth: 1
     # simulated seconds per real second; [0, 100]
     time_scale: 1.0
-    # cap on steps per frame; time beyond it is dropped and counted; [1, 1000000]
-    max_substeps_per_frame: 16
+    # cap on steps per frame, time beyond it dropped and counted; 0 = the steps of two frame periods at rate and time_scale; [0, 1000000]
+    max_substeps_per_frame: 0
     # strength of ~/explosion and clicks when z <= 0; [0, 1000000000] px/s
     explosion_strength: 600.0
     # radius of ~/explosion and clicks; [0.1, 1000000] px

@@ -7,6 +7,7 @@ reset; the node's inputs feed it and its timer calls :meth:`FrameLoop.tick`.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -26,6 +27,15 @@ TICK_BUDGET_MAX_S = 0.5
 #: replayed: the rest of it is dropped and counted
 MAX_TICK_S = 1.0
 STALL_PERIODS = 2.0
+#: with max_substeps_per_frame 0 (the default), a tick may run this many frame periods' steps
+AUTO_CAP_PERIODS = 2.0
+
+
+def step_cap(setting: int, max_speed: float, time_scale: float, rate: float) -> int:
+    """The steps a tick may run: ``setting``, or where it is 0, the steps of AUTO_CAP_PERIODS frame
+    periods at ``rate`` and ``time_scale`` (so a scene of any max_speed runs in real time where the
+    machine keeps up, and a late tick makes up at most a period)."""
+    return setting or max(1, math.ceil(AUTO_CAP_PERIODS * max_speed * time_scale / rate))
 
 
 class Loader:
@@ -116,7 +126,9 @@ class FrameLoop:
             self.sim.explode(*self._explosions.popleft())
             self.counters["explosions_applied"] += 1
         budget = min(TICK_BUDGET_SHARE / self.param("rate"), TICK_BUDGET_MAX_S)
-        result = self.runner.advance(seconds, self.param("time_scale"), self.param("max_substeps_per_frame"),
+        cap = step_cap(self.param("max_substeps_per_frame"), self.sim.config.max_speed, self.param("time_scale"),
+                       self.param("rate"))
+        result = self.runner.advance(seconds, self.param("time_scale"), cap,
                                      deadline=time.perf_counter() + budget if budgeted else None)
         self.dropped_s += result.dropped_s
         self.counters["ticks_cut"] += int(result.cut)

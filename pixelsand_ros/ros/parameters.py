@@ -78,8 +78,8 @@ NODE_PARAMS: dict[str, tuple[Setting, Any]] = {p.name: (p, default) for p, defau
              name="reliability"), "reliable"),
     (Setting("int", "QoS history depth of the image topics", live=False, bounds=(1, 100), name="depth"), 1),
     (Setting("double", "simulated seconds per real second", bounds=(0.0, 100.0), name="time_scale"), 1.0),
-    (Setting("int", "cap on steps per frame; time beyond it is dropped and counted", bounds=(1, 1_000_000),
-             name="max_substeps_per_frame"), 16),
+    (Setting("int", "cap on steps per frame, time beyond it dropped and counted; 0 = the steps of two frame "
+                    "periods at rate and time_scale", bounds=(0, 1_000_000), name="max_substeps_per_frame"), 0),
     (Setting("double", "strength of ~/explosion and clicks when z <= 0", "px/s", bounds=(0.0, STRENGTH_LIMIT),
              name="explosion_strength"), 600.0),
     (Setting("double", "radius of ~/explosion and clicks", "px", bounds=(0.1, 1e6), name="explosion_radius"), 40.0),

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.images import builtin
-from pixelsand_ros.ros.frames import MAX_QUEUED_EXPLOSIONS, MAX_TICK_S, FrameLoop
+from pixelsand_ros.ros.frames import MAX_QUEUED_EXPLOSIONS, MAX_TICK_S, FrameLoop, step_cap
 from pixelsand_ros.scenes import load_scene
 from pixelsand_ros.simulation import Simulation
 
@@ -51,6 +51,33 @@ def test_at_a_low_rate_a_frame_period_is_no_stall_and_the_time_adds_up(loop):
     for k in range(1, 5):               # 10 s frames: each one's time is due (some of it dropped by the caps)
         loop.tick(100.0 + 10.0 * k)
         assert loop.sim.sim_time + loop.dropped_s == pytest.approx(2.0 * 10.0 * k, abs=1 / 240)
+
+
+@pytest.mark.parametrize("setting,steps", [(0, 500), (16, 480)])
+def test_by_default_a_tick_may_run_what_its_period_needs_at_any_max_speed(closing, monkeypatch, setting, steps):
+    """At max_speed 500 and 30 Hz a frame is 16.7 steps: the cap of 16 that was the default dropped
+    4 % of the time on every machine (the shipped `original` scene); 0 caps at two periods' steps."""
+    import pixelsand_ros.ros.frames as frames
+    monkeypatch.setattr(frames, "TICK_BUDGET_SHARE", 1e6)    # (a busy machine's budget cuts are not the point)
+    monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 1e6)
+    scene = load_scene("default").with_config(width=24, height=16, backend="numpy", max_speed=500.0)
+    sim = closing(Simulation(scene.config))
+    image = builtin("pour", 24, 16, 1)
+    sim.load_image(image)
+    params = {"rate": 30.0, "time_scale": 1.0, "max_substeps_per_frame": setting}
+    loop = FrameLoop(sim, scene, image, "builtin:pour", dict.fromkeys(COUNTERS, 0), params.__getitem__, now=0.0)
+    try:
+        for k in range(1, 31):
+            loop.tick(k / 30)
+        assert sim.steps == steps and loop.dropped_s == pytest.approx((500 - steps) / 500)
+    finally:
+        loop.close()
+
+
+def test_the_automatic_cap_is_two_frame_periods_of_steps_and_a_setting_is_kept():
+    assert step_cap(0, 500.0, 1.0, 30.0) == 34 and step_cap(0, 240.0, 1.0, 30.0) == 16
+    assert step_cap(0, 240.0, 10.0, 30.0) == 160 and step_cap(0, 240.0, 0.0, 30.0) == 1
+    assert step_cap(7, 500.0, 1.0, 30.0) == 7
 
 
 def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
