@@ -29,6 +29,9 @@ MAX_TICK_S = 1.0
 STALL_PERIODS = 2.0
 #: with max_substeps_per_frame 0 (the default), a tick may run this many frame periods' steps
 AUTO_CAP_PERIODS = 2.0
+#: time a tick's budget left unstepped is owed to the next ticks up to this many frame periods (so a
+#: burst of costly frames is made up by the cheap ones after it); beyond that it is dropped and counted
+CATCH_UP_PERIODS = 1.0
 
 
 def step_cap(setting: int, max_speed: float, time_scale: float, rate: float) -> int:
@@ -106,7 +109,8 @@ class FrameLoop:
         self.on_load = on_load
         self.loader = Loader(counters)
         self.paused = False
-        self.dropped_s = 0.0
+        self.dropped_s = 0.0      # simulated seconds dropped (so simulated + dropped + behind·time_scale = wall·time_scale)
+        self.behind_s = 0.0       # real seconds owed to the next ticks (CATCH_UP_PERIODS)
         self._last_tick = now     # the clock at the last tick, s
         self._explosions: deque[tuple[float, float, float, float]] = deque()
 
@@ -120,17 +124,23 @@ class FrameLoop:
 
     def advance(self, seconds: float, budgeted: bool = True) -> int:
         """One frame of ``seconds``: the queued explosions, then the steps that fit the tick's
-        budget (the rest of the frame's time is dropped and counted), or with ``budgeted=False``
-        all of them (a frame asked for by hand: ~/step). Returns the steps run."""
+        budget, with the time earlier ticks owe (what does not fit is owed to the next ticks, up to
+        CATCH_UP_PERIODS; the rest is dropped and counted), or with ``budgeted=False`` all of the
+        frame's (a frame asked for by hand: ~/step). Returns the steps run."""
         while self._explosions:
             self.sim.explode(*self._explosions.popleft())
             self.counters["explosions_applied"] += 1
-        budget = min(TICK_BUDGET_SHARE / self.param("rate"), TICK_BUDGET_MAX_S)
-        cap = step_cap(self.param("max_substeps_per_frame"), self.sim.config.max_speed, self.param("time_scale"),
-                       self.param("rate"))
-        result = self.runner.advance(seconds, self.param("time_scale"), cap,
-                                     deadline=time.perf_counter() + budget if budgeted else None)
-        self.dropped_s += result.dropped_s
+        rate, time_scale = self.param("rate"), self.param("time_scale")
+        owed, deadline = 0.0, None
+        if budgeted:
+            owed, self.behind_s = self.behind_s, 0.0
+            deadline = time.perf_counter() + min(TICK_BUDGET_SHARE / rate, TICK_BUDGET_MAX_S)
+        cap = step_cap(self.param("max_substeps_per_frame"), self.sim.config.max_speed, time_scale, rate)
+        result = self.runner.advance(seconds + owed, time_scale, cap, deadline=deadline)
+        kept = min(result.dropped_s / time_scale, CATCH_UP_PERIODS / rate) if budgeted and time_scale > 0 else 0.0
+        if budgeted:
+            self.behind_s = kept
+        self.dropped_s += result.dropped_s - kept * time_scale
         self.counters["ticks_cut"] += int(result.cut)
         return result.steps
 
@@ -148,9 +158,15 @@ class FrameLoop:
         return failed
 
     def pause(self, on: bool, now: float) -> None:
-        """Pause or resume at ``now``: the time until the next tick is not stepped."""
+        """Pause or resume at ``now``: the time until the next tick is not stepped, nor what was owed."""
         self.paused = on
         self._last_tick = now
+        self._forgive()
+
+    def _forgive(self) -> None:
+        """What the ticks owe is dropped (counted)."""
+        self.dropped_s += self.behind_s * self.param("time_scale")
+        self.behind_s = 0.0
 
     def _apply_loaded(self) -> tuple[str, str] | None:
         done = self.loader.take()
@@ -183,6 +199,7 @@ class FrameLoop:
         """Go on with another simulation and scene (a scene switch; ``sim`` holds ``initial``
         already): the explosions queued for the old canvas and an image decoding for it are dropped
         (counted), the pause and the clock of the last tick carry over."""
+        self._forgive()    # (owed to the old canvas)
         self.sim, self.initial, self.image_spec = sim, initial, image_spec
         self.runner = SceneRunner(scene, sim)
         self.counters["explosions_dropped"] += len(self._explosions)
@@ -192,6 +209,7 @@ class FrameLoop:
     def values(self) -> dict[str, Any]:
         """Its figures for ~/stats and /diagnostics."""
         return {"steps": self.sim.steps, "sim_time": round(self.sim.sim_time, 6), "dropped_s": round(self.dropped_s, 4),
+                "behind_s": round(self.behind_s, 4),
                 "paused": int(self.paused), "idle": int(self.sim.idle),
                 "active_fraction": round(self.sim.active_fraction(), 4), "emitted": self.runner.emitted,
                 "scene_explosions_dropped": self.runner.explosions_dropped,

@@ -32,8 +32,9 @@ def loop(closing):
 
 
 def _stepped(loop) -> int:
-    """Steps run plus steps dropped (what a tick's wall-time budget left undone is dropped, and counted)."""
-    return loop.sim.steps + round(loop.dropped_s * 240)
+    """Steps run plus steps owed and dropped (what a tick's wall-time budget left undone is owed to the
+    next ticks, up to a frame period, and the rest dropped and counted)."""
+    return loop.sim.steps + round((loop.dropped_s + loop.behind_s * loop.param("time_scale")) * 240)
 
 
 def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped_and_counted(loop):
@@ -50,7 +51,7 @@ def test_at_a_low_rate_a_frame_period_is_no_stall_and_the_time_adds_up(loop):
     loop.param = {"rate": 0.1, "time_scale": 2.0, "max_substeps_per_frame": 1000}.__getitem__
     for k in range(1, 5):               # 10 s frames: each one's time is due (some of it dropped by the caps)
         loop.tick(100.0 + 10.0 * k)
-        assert loop.sim.sim_time + loop.dropped_s == pytest.approx(2.0 * 10.0 * k, abs=1 / 240)
+        assert loop.sim.sim_time + loop.dropped_s + 2.0 * loop.behind_s == pytest.approx(2.0 * 10.0 * k, abs=1 / 240)
 
 
 @pytest.mark.parametrize("setting,steps", [(0, 500), (16, 480)])
@@ -69,7 +70,8 @@ def test_by_default_a_tick_may_run_what_its_period_needs_at_any_max_speed(closin
     try:
         for k in range(1, 31):
             loop.tick(k / 30)
-        assert sim.steps == steps and loop.dropped_s == pytest.approx((500 - steps) / 500)
+        assert sim.steps == steps    # (a capped frame's rest is owed, up to a period, then dropped)
+        assert loop.dropped_s + loop.behind_s == pytest.approx((500 - steps) / 500, abs=1 / 500)
     finally:
         loop.close()
 
@@ -95,8 +97,40 @@ def test_a_frame_asked_for_by_hand_runs_every_step_of_it(loop, monkeypatch):
     import pixelsand_ros.ros.frames as frames
     monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 0.0)
     assert loop.advance(0.125) < 30 and loop.dropped_s > 0
-    before = loop.sim.steps
+    before, owed, dropped = loop.sim.steps, loop.behind_s, loop.dropped_s
     assert loop.advance(0.125, budgeted=False) == 30 and loop.sim.steps - before == 30
+    assert (loop.behind_s, loop.dropped_s) == (owed, dropped)    # (what the ticks owe stays theirs)
+
+
+def test_what_a_costly_tick_leaves_undone_the_next_ticks_make_up_up_to_a_frame_period(loop, monkeypatch):
+    """A burst of costly frames (an explosion) cut at the budget used to drop its time for good, though
+    the cheap frames after it had room to spare: real time fell below 1 on a machine that keeps up."""
+    import pixelsand_ros.ros.frames as frames
+    monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 0.0)      # a tick with no budget at all runs nothing
+    step = 1 / 240                                            # (the timeline keeps a step's fraction)
+    loop.tick(100.0 + 1 / 30)
+    assert loop.sim.steps == 0 and loop.dropped_s == 0 and loop.behind_s == pytest.approx(1 / 30, abs=step)
+    loop.tick(100.0 + 3 / 30)                                 # owed: one period; the rest dropped
+    assert loop.sim.steps == 0 and loop.behind_s == pytest.approx(1 / 30)
+    assert loop.dropped_s == pytest.approx(2 / 30, abs=step)
+    monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 1e6)     # room again: the owed period is made up
+    monkeypatch.setattr(frames, "TICK_BUDGET_SHARE", 1e6)
+    loop.tick(100.0 + 4 / 30)
+    assert 16 <= loop.sim.steps <= 17 and loop.behind_s == 0 and abs(_stepped(loop) - 32) <= 1
+
+
+@pytest.mark.parametrize("leave", ["pause", "switch"])
+def test_what_is_owed_is_dropped_and_counted_on_a_pause_or_a_switch(loop, monkeypatch, closing, leave):
+    import pixelsand_ros.ros.frames as frames
+    monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 0.0)
+    loop.tick(100.0 + 1 / 30)
+    assert loop.behind_s > 0
+    if leave == "pause":
+        loop.pause(True, 100.1)
+    else:
+        scene = load_scene("default").with_config(width=48, height=32, backend="numpy")
+        loop.switch(closing(Simulation(scene.config)), scene, builtin("pour", 48, 32, 1), "builtin:pour")
+    assert loop.behind_s == 0 and loop.dropped_s == pytest.approx(1 / 30, abs=1 / 240)
 
 
 def test_an_explosion_flood_keeps_the_newest_and_counts_the_rest(loop):
