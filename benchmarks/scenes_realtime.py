@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -81,6 +82,13 @@ def canvases(scenes: list[str], scale: int, sizes: list[str]) -> list[tuple[str,
     return runs
 
 
+def warm(scenes: list[str]) -> None:
+    """The scenes' CPU step compiled first, as ``make run`` does (a node that compiles runs on GL until
+    it hands over, and that would be measured instead)."""
+    subprocess.run([sys.executable, "-m", "pixelsand_ros.cli", "warm", "--scenes", ",".join(scenes)],
+                   check=True, capture_output=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0)
@@ -94,6 +102,7 @@ def main() -> int:
     args = parser.parse_args()
     extra = tuple(p.replace("=", ":=", 1) for p in args.param)   # ':=' here would read as a remap to rclpy
     runs = canvases(args.scenes.split(","), args.scale, args.size)
+    warm(sorted({scene for scene, _ in runs}))
     dense = [dense_512()]
     rows = []
     for scene, size in runs:
