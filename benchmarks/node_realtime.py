@@ -101,16 +101,24 @@ def node_params(args: argparse.Namespace) -> list[str]:
     return [f"width:={args.width}", f"height:={args.height}"] + [p.replace("=", ":=", 1) for p in args.param]
 
 
+def wait_compiled(client: Client, timeout: float = 180.0) -> None:
+    """Until the node's ~/stats say no CPU step is compiling: a node that compiles runs on GL until it
+    hands over, and that is not what a real-time figure is about (a cold cache is first_frame.py's)."""
+    client.wait_for(lambda: client.received["stats"] and stats(client.received["stats"][-1][1])["compiling"] == 0,
+                    timeout, "the CPU step compiled")
+
+
 @contextmanager
 def watched_node(args: argparse.Namespace, client_name: str, *params: str) -> Iterator[Client]:
     """A node started with ``node_params(args)`` and ``params``, and a client subscribed to its
-    ~/image and ~/stats that has seen its first frame; both ended on leaving."""
+    ~/image and ~/stats that has seen its first frame and its step compiled; both ended on leaving."""
     proc = start_node(*params, *node_params(args))
     client = Client(client_name)
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1, keep=1)
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
         client.wait_for(lambda: client.received["image"], 60, "the first frame")
+        wait_compiled(client)
         yield client
     finally:
         client.close()

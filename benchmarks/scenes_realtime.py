@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from node_realtime import measure_realtime  # noqa: E402
+from node_realtime import measure_realtime, wait_compiled  # noqa: E402
 from ros_harness import Client, start_node, stop_node  # noqa: E402
 
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -40,7 +40,8 @@ def run(scene: str, seconds: float, size: tuple[int, int] | None = None, extra: 
         client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=500)
         client.wait_for(lambda: client.received["image"], 60, f"the first frame of {scene}")
         frame = client.received["image"][-1][1]
-        client.spin_for(2.0)       # past the first-step compile
+        wait_compiled(client)
+        client.spin_for(2.0)
         backend = client.received["stats"][-1][1].hardware_id if client.received["stats"] else ""
         return {"scene": scene, "canvas": f"{frame.width}x{frame.height}", "backend": backend,
                 **measure_realtime(client, seconds)}
