@@ -30,11 +30,14 @@ from sensor_msgs.msg import Image  # noqa: E402
 
 def measure_realtime(client: Client, seconds: float) -> dict:
     client.received["stats"].clear()
+    cpu0, wall0 = time.process_time(), time.monotonic()
     client.spin_for(seconds)
+    client_cores = (time.process_time() - cpu0) / (time.monotonic() - wall0)
     samples = [stats(m) for _, m in client.received["stats"]]
     first, last = samples[0], samples[-1]
     wall = client.received["stats"][-1][0] - client.received["stats"][0][0]
     rtfs = [s["real_time_factor"] for s in samples if s["real_time_factor"] > 0]
+    cores = [s["cpu_cores"] for s in samples if "cpu_cores" in s]
     ticks = last["frames"] - first["frames"] + last["idle_frames"] - first["idle_frames"]
     return {"seconds": round(wall, 1),
             "real_time_factor": round((last["sim_time"] - first["sim_time"]) / wall, 3),
@@ -43,7 +46,10 @@ def measure_realtime(client: Client, seconds: float) -> dict:
             # ticks in which nothing could change (rest rule): no step ran, nothing was re-read
             "idle_share": round((last["idle_frames"] - first["idle_frames"]) / max(1.0, ticks), 3),
             "dropped_s": round(last["dropped_s"] - first["dropped_s"], 3),
-            "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3)}
+            "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3),
+            # the node's own CPU (an older node has no such figure), and this process's: its subscribers
+            "node_cpu_cores_median": round(statistics.median(cores), 3) if cores else None,
+            "client_cpu_cores": round(client_cores, 3)}
 
 
 def _blown_outward(v: np.ndarray, x: float, y: int) -> bool:

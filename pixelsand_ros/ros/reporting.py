@@ -59,21 +59,24 @@ class Reporter:
         self.pub_stats = node.create_publisher(DiagnosticStatus, "~/stats", 10)
         self.pub_diagnostics = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         now = time.perf_counter()
-        self._window = (now, source.sim_time, source.ticks, source.dropped_s, source.lost)
+        self._window = (now, source.sim_time, source.ticks, source.dropped_s, source.lost, time.process_time())
         self.rtf, self.fps, self.dropping, self.losing = 0.0, 0.0, False, 0
+        self.cpu = 0.0    # the process's CPU seconds (every thread) a wall second, over the last window
         self._last_stats = self._last_diagnostics = 0.0
         self._last_status = now
 
     def report(self) -> None:
         """Whatever is due now."""
         wall, src = time.perf_counter(), self.source
-        t0, sim0, ticks0, dropped0, lost0 = self._window
+        t0, sim0, ticks0, dropped0, lost0, cpu0 = self._window
         if wall - t0 >= WINDOW_S:
+            cpu = time.process_time()
             self.rtf = (src.sim_time - sim0) / (wall - t0)
             self.fps = (src.ticks - ticks0) / (wall - t0)
+            self.cpu = (cpu - cpu0) / (wall - t0)
             self.dropping = src.dropped_s > dropped0
             self.losing = src.lost - lost0
-            self._window = (wall, src.sim_time, src.ticks, src.dropped_s, src.lost)
+            self._window = (wall, src.sim_time, src.ticks, src.dropped_s, src.lost, cpu)
         values = None     # the figures, gathered once for whichever of the two goes out now
         if wall - self._last_stats >= STATS_PERIOD_S:
             self._last_stats = wall
@@ -90,10 +93,11 @@ class Reporter:
             subs = " ".join(f"{name}={n}" for name, n in src.subscribers().items())
             self.node.get_logger().info(
                 f"{self.fps:5.1f} fps | real-time factor {self.rtf:4.2f} | {src.particles()} particles"
-                f" | {src.label} | dropped {src.dropped_s:.2f} s | subscribers {subs}")
+                f" | {src.label}, {self.cpu:.2f} cores | dropped {src.dropped_s:.2f} s | subscribers {subs}")
 
     def values(self) -> dict[str, Any]:
-        return {**self.source.figures(), "real_time_factor": round(self.rtf, 4), "fps": round(self.fps, 2)}
+        return {**self.source.figures(), "real_time_factor": round(self.rtf, 4), "fps": round(self.fps, 2),
+                "cpu_cores": round(self.cpu, 3)}
 
     def stats_message(self, values: dict[str, Any]) -> DiagnosticStatus:
         src = self.source

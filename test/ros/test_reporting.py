@@ -107,3 +107,16 @@ def test_diagnostics_warn_while_the_middleware_loses_messages():
     reporter.report()
     (status,) = node.publishers["/diagnostics"].sent[-1].status
     assert status.level == DiagnosticStatus.OK, status.message
+
+
+def test_the_stats_carry_the_cpu_the_process_took_a_wall_second():
+    """(so a slow real-time factor can be told apart: the node short of CPU, or the machine)"""
+    import time
+    node, source = _Node(), _Source()
+    reporter = Reporter(node, source, {"rate": 30.0, "time_scale": 1.0, "status_period": 0.0}.__getitem__)
+    _, *rest, _ = reporter._window
+    reporter._window = (time.perf_counter() - 2.0, *rest, time.process_time() - 3.0)   # 3 CPU s in 2 wall s
+    reporter._last_stats = 0.0
+    reporter.report()
+    values = {kv.key: kv.value for kv in node.publishers["~/stats"].sent[-1].values}
+    assert float(values["cpu_cores"]) == pytest.approx(1.5, abs=0.1)
