@@ -31,19 +31,25 @@ def loop(closing):
     frames.close()
 
 
-def _stepped(loop) -> int:
+def _stepped(loop) -> float:
     """Steps run plus steps owed and dropped (what a tick's wall-time budget left undone is owed to the
     next ticks, up to a frame period, and the rest dropped and counted)."""
-    return loop.sim.steps + round((loop.dropped_s + loop.behind_s * loop.param("time_scale")) * 240)
+    return loop.sim.steps + (loop.dropped_s + loop.behind_s * loop.param("time_scale")) * 240
+
+
+def _all_of(steps: float, wall_steps: int) -> bool:
+    """Whether ``steps`` account for the wall time's ``wall_steps``: all of them but the fraction of a step
+    the timeline carries to the next frame (under one; owed time, repaid in seconds, can leave 0.99…)."""
+    return wall_steps - 1 < steps <= wall_steps + 1e-6
 
 
 def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped_and_counted(loop):
     loop.tick(100.125)
-    assert loop.sim.steps > 0 and _stepped(loop) == 30          # 240 steps/s × 0.125 s
+    assert loop.sim.steps > 0 and _all_of(_stepped(loop), 30)   # 240 steps/s × 0.125 s
     before = loop.sim.steps
     loop.tick(105.125)                  # a 5 s stall: only MAX_TICK_S of it is stepped, the rest dropped
     assert loop.sim.steps - before <= int(240 * MAX_TICK_S)
-    assert _stepped(loop) == 30 + 5 * 240                       # simulated + dropped = wall time
+    assert _all_of(_stepped(loop), 30 + 5 * 240)                # simulated + owed + dropped = wall
 
 
 def test_at_a_low_rate_a_frame_period_is_no_stall_and_the_time_adds_up(loop):
@@ -51,7 +57,7 @@ def test_at_a_low_rate_a_frame_period_is_no_stall_and_the_time_adds_up(loop):
     loop.param = {"rate": 0.1, "time_scale": 2.0, "max_substeps_per_frame": 1000}.__getitem__
     for k in range(1, 5):               # 10 s frames: each one's time is due (some of it dropped by the caps)
         loop.tick(100.0 + 10.0 * k)
-        assert loop.sim.sim_time + loop.dropped_s + 2.0 * loop.behind_s == pytest.approx(2.0 * 10.0 * k, abs=1 / 240)
+        assert _all_of((loop.sim.sim_time + loop.dropped_s + 2.0 * loop.behind_s) * 240, 240 * 2 * 10 * k)
 
 
 @pytest.mark.parametrize("setting,steps", [(0, 500), (16, 480)])
@@ -88,7 +94,7 @@ def test_paused_it_steps_nothing_and_resumes_from_the_resume(loop):
     assert loop.sim.steps == 0 and loop.values()["paused"] == 1
     loop.pause(False, 102.0)
     loop.tick(102.125)                               # the paused second is not stepped afterwards
-    assert loop.sim.steps > 0 and _stepped(loop) == 30
+    assert loop.sim.steps > 0 and _all_of(_stepped(loop), 30)
 
 
 def test_a_frame_asked_for_by_hand_runs_every_step_of_it(loop, monkeypatch):
@@ -116,7 +122,7 @@ def test_what_a_costly_tick_leaves_undone_the_next_ticks_make_up_up_to_a_frame_p
     monkeypatch.setattr(frames, "TICK_BUDGET_MAX_S", 1e6)     # room again: the owed period is made up
     monkeypatch.setattr(frames, "TICK_BUDGET_SHARE", 1e6)
     loop.tick(100.0 + 4 / 30)
-    assert 16 <= loop.sim.steps <= 17 and loop.behind_s == 0 and abs(_stepped(loop) - 32) <= 1
+    assert 16 <= loop.sim.steps <= 17 and loop.behind_s == 0 and _all_of(_stepped(loop), 32)
 
 
 @pytest.mark.parametrize("leave", ["pause", "switch"])
