@@ -119,7 +119,7 @@ def place(backend: Backend, mask: np.ndarray, box: Box | None = None, speed=(0, 
         return moved
     region, state = _around(backend, mask, box)
     walls = mask[window(region)]
-    state, moved, changed = _displaced(state, walls, speed, ahead)
+    state, moved, changed = _displaced(state, walls, speed, ahead, copy=False)    # (an export: ours to change)
     if moved:    # the sand moved and the cells cleared; the walls, which changed in the box only, below
         backend.import_state(replace(state, walls=None), region, changed)
     backend.set_walls(mask, box)
@@ -165,9 +165,9 @@ def displace(state: State, mask: np.ndarray, speed=(0, 0), ahead=None) -> tuple[
     return state, moved
 
 
-def _displaced(state: State, mask: np.ndarray, speed, ahead) -> tuple[State, int, tuple | None]:
+def _displaced(state: State, mask: np.ndarray, speed, ahead, copy: bool = True) -> tuple[State, int, tuple | None]:
     """:func:`displace`, and the pixels where it changed the state (rows, columns; a pixel may come
-    twice; None where it moved nothing)."""
+    twice; None where it moved nothing); with ``copy`` False the state's own arrays are changed."""
     filled = state.color[..., 3] > 0
     on_wall = filled & mask
     n = int(np.count_nonzero(on_wall))
@@ -180,13 +180,14 @@ def _displaced(state: State, mask: np.ndarray, speed, ahead) -> tuple[State, int
     y0, x0 = window[0].start, window[1].start
     src = tuple(a + o for a, o in zip(np.unravel_index(sources, on_wall[window].shape), (y0, x0)))
     dst = tuple(a + o for a, o in zip(np.unravel_index(targets, on_wall[window].shape), (y0, x0)))
-    color, speed_now, move = state.color.copy(), state.speed.copy(), state.move.copy()
-    filled_before, rest_before = state.filled_before.copy(), state.rest_before.copy()
+    moving = state.color[src]    # (a copy: the cells it leaves are cleared below)
+    color, speed_now, move, filled_before, rest_before = (
+        a.copy() if copy else a for a in (state.color, state.speed, state.move, state.filled_before, state.rest_before))
     # the wall cells cleared: those that hold anything (an empty cell is all zeros once a step has run;
     # by indices, which costs a fraction of a masked assignment over the whole state)
     held = np.nonzero(mask & (filled | filled_before | rest_before))
     color[held], speed_now[held], move[held], filled_before[held], rest_before[held] = 0, 0, 0, False, False
-    color[dst] = state.color[src]
+    color[dst] = moving
     speed_now[dst], move[dst] = np.asarray(speed, speed_now.dtype), 0
     filled_before[dst], rest_before[dst] = True, False
     changed = (np.concatenate([held[0], dst[0]]), np.concatenate([held[1], dst[1]]))
@@ -214,15 +215,18 @@ def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) ->
     each free cell goes to the covered cell it is nearest to, in raster order of those (ties
     broken by raster order, so the result is the same on every machine). With ``ahead``, a cell
     behind its covered cell counts as farther than any other."""
-    distance, nearest = ndimage.distance_transform_edt(~on_wall, return_indices=True)
+    # the nearest covered cell of each cell; distances only where they are needed, at the free cells (the
+    # squares' sum is an integer, so its root is the one scipy's distances would give)
+    nearest = ndimage.distance_transform_edt(~on_wall, return_distances=False, return_indices=True)
     candidates = np.flatnonzero(free)
-    d = distance.reshape(-1)[candidates]
+    ny, nx = nearest[0].reshape(-1)[candidates], nearest[1].reshape(-1)[candidates]
+    dy, dx = np.divmod(candidates, on_wall.shape[1])
+    dy -= ny
+    dx -= nx
+    d = np.sqrt((dy * dy + dx * dx).astype(np.float64))
     if ahead is not None and np.any(ahead):
-        ys, xs = np.unravel_index(candidates, on_wall.shape)
-        behind = ((xs - nearest[1].reshape(-1)[candidates]) * ahead[0]
-                  + (ys - nearest[0].reshape(-1)[candidates]) * ahead[1]) < 0
-        d = d + behind * float(sum(on_wall.shape))
-    chosen = candidates[np.lexsort((candidates, d))[:n]]
-    owner = np.ravel_multi_index((nearest[0].reshape(-1)[chosen], nearest[1].reshape(-1)[chosen]), on_wall.shape)
-    targets = chosen[np.lexsort((d[np.searchsorted(candidates, chosen)], owner))]
+        d = d + ((dx * ahead[0] + dy * ahead[1]) < 0) * float(sum(on_wall.shape))
+    picked = np.lexsort((candidates, d))[:n]
+    owner = ny[picked] * on_wall.shape[1] + nx[picked]
+    targets = candidates[picked[np.lexsort((d[picked], owner))]]
     return np.flatnonzero(on_wall), targets

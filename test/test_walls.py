@@ -7,11 +7,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
 
 from pixelsand_ros.backends import State
 from pixelsand_ros.simulation import SimConfig, Simulation
 from pixelsand_ros.tools.invariants import unique_colours
-from pixelsand_ros.walls import WALL_THRESHOLD, displace, grid, grid_mask, mask_from_image
+from pixelsand_ros.walls import WALL_THRESHOLD, _nearest_cells, displace, grid, grid_mask, mask_from_image
 from pixelsand_ros.world import World
 
 from .scenes_for_tests import wall_cells
@@ -94,6 +97,49 @@ def test_displacing_the_same_state_gives_the_same_bytes():
     assert n == m == int((sand & mask).sum()) > 0
     assert a.color.tobytes() == b.color.tobytes()
     assert not a.rest_before[(a.color[..., 3] > 0) & ~sand].any()
+
+
+def test_displace_leaves_the_state_it_was_given_as_it_was():
+    h, w = 16, 16
+    sand = np.random.default_rng(1).random((h, w)) < 0.5
+    state = State(unique_colours(sand), np.ones((h, w, 2), np.float32), np.ones((h, w, 2), np.float32), sand, sand,
+                  np.full((h, w), 8, np.uint8), np.full((h, w), 8, np.uint8), 0)
+    kept = [a.copy() for a in (state.color, state.speed, state.move, state.filled_before, state.rest_before)]
+    _, n = displace(state, wall_cells(w, h), (3.0, 0.0), ahead=(1.0, 0.0))
+    assert n > 0
+    assert all(np.array_equal(a, b) for a, b in zip(kept, (state.color, state.speed, state.move,
+                                                           state.filled_before, state.rest_before)))
+
+
+def _nearest_by_full_transform(on_wall, free, n, ahead):
+    """The pairing as first written: scipy's distances of the whole window, read at the free cells."""
+    distance, nearest = ndimage.distance_transform_edt(~on_wall, return_indices=True)
+    candidates = np.flatnonzero(free)
+    d = distance.reshape(-1)[candidates]
+    if ahead is not None and np.any(ahead):
+        ys, xs = np.unravel_index(candidates, on_wall.shape)
+        behind = ((xs - nearest[1].reshape(-1)[candidates]) * ahead[0]
+                  + (ys - nearest[0].reshape(-1)[candidates]) * ahead[1]) < 0
+        d = d + behind * float(sum(on_wall.shape))
+    chosen = candidates[np.lexsort((candidates, d))[:n]]
+    owner = np.ravel_multi_index((nearest[0].reshape(-1)[chosen], nearest[1].reshape(-1)[chosen]), on_wall.shape)
+    return np.flatnonzero(on_wall), chosen[np.lexsort((d[np.searchsorted(candidates, chosen)], owner))]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 40), st.integers(2, 40), st.sampled_from([None, (0.0, 0.0), (1.0, 0.0),
+                                                                                         (-0.6, 0.8), (0.3, -2.5)]))
+def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed, h, w, ahead):
+    """Distances are worked out at the free cells only (an integer's root: the same float as scipy's)."""
+    rng = np.random.default_rng(seed)
+    filled = rng.random((h, w)) < rng.random()
+    on_wall = filled & (rng.random((h, w)) < rng.random())
+    free = ~filled
+    n = min(int(on_wall.sum()), int(free.sum()))
+    if n == 0:
+        return
+    got, want = _nearest_cells(on_wall, free, n, ahead), _nearest_by_full_transform(on_wall, free, n, ahead)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
 
 
 @pytest.mark.parametrize("backend", ["gl", "cpu", "numpy"])
