@@ -16,7 +16,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/shaders", glob("shaders/*.glsl")),
         (f"share/{PACKAGE}/shaders/forces", glob("shaders/forces/*.glsl")),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/scenes", glob("config/scenes/*.yaml")),
         (f"share/{PACKAGE}/config/shows", glob("config/shows/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.*")),

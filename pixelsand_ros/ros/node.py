@@ -23,6 +23,7 @@ import sys
 import tempfile
 import threading
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -57,6 +58,7 @@ from .refusals import WARN_THROTTLE_S, Refusals, guarded
 from .reporting import Reporter
 from .scene_switch import SceneSwitch
 from .bodies_input import BodiesInput
+from . import dds_profile
 from .follow_input import Followers
 from .world_topics import WallsInput, WorldPublisher
 
@@ -163,9 +165,10 @@ class Figures:
 
 
 class PixelSandNode(Node):
-    """Steps the simulation on a timer and publishes what is subscribed."""
+    """Steps the simulation on a timer and publishes what is subscribed; ``dds`` says how DDS was
+    configured (dds_profile.choose), for the start line."""
 
-    def __init__(self) -> None:
+    def __init__(self, dds: str = "") -> None:
         try:
             super().__init__("pixelsand")
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:   # use_sim_time:=7
@@ -209,11 +212,13 @@ class PixelSandNode(Node):
         self._make_timer()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        notes = [dds] if dds else []
+        if self.sim.compiling or self.sim.backend_name == "cpu":
+            notes.append(CACHE.note)
         self.get_logger().info(
             f"pixelsand: {self.sim.width}x{self.sim.height} {self.sim.config.precision} on "
             f"{backend_label(self.sim)} ({self.sim.backend_reason}), {self.sim.particle_count()} particles, "
-            f"{self.p('rate'):g} Hz; shaders from {share_dir()}" + (f"; {CACHE.note}" if self.sim.compiling or
-                                                                       self.sim.backend_name == "cpu" else ""))
+            f"{self.p('rate'):g} Hz; shaders from {share_dir()}" + "".join(f"; {note}" for note in notes))
 
     # -- the frame loop ----------------------------------------------------------------
     def _now(self) -> float:
@@ -624,11 +629,11 @@ class PixelSandNode(Node):
         super().destroy_node()
 
 
-def _serve(stop: threading.Event, outcome: dict) -> None:
+def _serve(stop: threading.Event, outcome: dict, dds: str) -> None:
     """Make the node and spin it until ``stop``; its GL context lives on this thread."""
     node = None
     try:
-        node = PixelSandNode()
+        node = PixelSandNode(dds)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
@@ -697,7 +702,7 @@ def main(args: list[str] | None = None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, first_signal)
-    refused = None
+    refused, dds = None, dds_profile.choose(os.environ, Path.cwd())    # (read when rclpy makes the participant)
     with _stderr_kept() as kept:    # rcl logs a line of its own before it raises; ours says it all
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -708,7 +713,7 @@ def main(args: list[str] | None = None) -> int:
         print(f"pixelsand_node: error: the ROS arguments: {refused}", file=sys.stderr)
         return 2
     outcome = {"status": 0}
-    spinner = threading.Thread(target=_serve, args=(stop, outcome), name="pixelsand-spin", daemon=True)
+    spinner = threading.Thread(target=_serve, args=(stop, outcome, dds), name="pixelsand-spin", daemon=True)
     spinner.start()
     while spinner.is_alive() and not stop.wait(0.1):
         pass

@@ -1,0 +1,42 @@
+"""The Fast DDS profile the node's process runs with unless its user chose one.
+
+Fast DDS's shared-memory segment is 512 KB by default, so a large frame goes out in fragments, and a
+subscriber on the same host that is still taking one frame loses the fragments of the next ones
+(KEEP_LAST): at 1920×1080 a plain Python subscriber received 20 of the 28 frames a second the node
+published. ``config/fastdds_frames.xml`` gives the node's participant a segment that holds whole
+frames (its comment has the figures). It is read by Fast DDS when the participant is made, from
+``FASTRTPS_DEFAULT_PROFILES_FILE``, so it is chosen here, before ``rclpy.init``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import MutableMapping
+from pathlib import Path
+
+from ..resources import config_path
+
+PROFILE = "fastdds_frames.xml"
+#: the variable Fast DDS 2 (ROS 2 Jazzy) reads its profiles file from
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+#: what says the user configured Fast DDS themselves (Fast DDS 3 reads the second; the third picks transports)
+CHOSEN_BY_USER = (PROFILES_VARIABLE, "FASTDDS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
+#: the file Fast DDS loads from the working directory by itself
+LOCAL_PROFILE = "DEFAULT_FASTRTPS_PROFILES.xml"
+FAST_DDS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+
+
+def choose(environ: MutableMapping[str, str], cwd: Path) -> str:
+    """Point Fast DDS at the shipped profile in ``environ`` where nothing else configures it: the RMW
+    is Fast DDS (Jazzy's default), no variable of CHOSEN_BY_USER is set (even empty: set one empty to
+    keep Fast DDS's own defaults) and ``cwd`` holds no LOCAL_PROFILE. Returns what was done, for the
+    node's start line."""
+    rmw = environ.get("RMW_IMPLEMENTATION") or FAST_DDS[0]
+    if rmw not in FAST_DDS:
+        return f"DDS: {rmw}, as configured"
+    chosen = [name for name in CHOSEN_BY_USER if name in environ]
+    if chosen:
+        return f"Fast DDS configured by {chosen[0]}"
+    if (cwd / LOCAL_PROFILE).is_file():
+        return f"Fast DDS configured by {cwd / LOCAL_PROFILE}"
+    environ[PROFILES_VARIABLE] = str(config_path(PROFILE))
+    return f"Fast DDS profile {PROFILE} (whole frames in shared memory; set {PROFILES_VARIABLE} to choose another)"
