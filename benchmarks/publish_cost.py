@@ -11,12 +11,14 @@ written into the message without its alpha. "baseline": read into a new numpy ar
 bytes, then the message (the obvious path, same run). "compressed": the
 ~/image/compressed PNG of frames of the default scene (what the node's
 encoding thread does per frame), its size and the bandwidth at 30 Hz beside
-the raw topic's. "dds": 1920×1080 frames published at 30 Hz from this process to a
-subscriber in a child process (the node's QoS: reliable, depth 1), each way
-rclpy offers: the reused Image (what the node does), the same message
+the raw topic's. "dds": 1920×1080 frames published at 30 Hz from a child process to a
+subscriber in a child of its own (the node's QoS: reliable, depth 1), each way
+rclpy offers, with Fast DDS's defaults: the reused Image (what the node does), the same message
 serialised once beforehand and published as bytes, rgb8 (no alpha), and
 the Image to a subscriber whose glibc keeps freed memory
-(``MALLOC_TRIM_THRESHOLD_``); for each the publish call (median), the CPU
+(``MALLOC_TRIM_THRESHOLD_``); then the Image from a publisher with the node's own Fast DDS
+profile (``config/fastdds_frames.xml``: a shared-memory segment that holds whole frames), to
+each of those subscribers (which keep Fast DDS's defaults); for each the publish call (median), the CPU
 each side spends a frame (the publisher's includes its DDS threads) and
 the frames received. rclpy has no loaned messages, and Fast DDS loans only
 fixed-size types, which Image is not. Prints one JSON object with median
@@ -33,6 +35,7 @@ import statistics
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
@@ -43,6 +46,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
+from pixelsand_ros.resources import config_path  # noqa: E402
+from pixelsand_ros.ros import dds_profile  # noqa: E402
 from pixelsand_ros.tools.bench import dense_moving  # noqa: E402
 from pixelsand_ros.images.codec import encode_into, encode_png  # noqa: E402
 from pixelsand_ros.scenes import SceneRunner, load_scene  # noqa: E402
@@ -139,15 +144,63 @@ def subscriber(seconds: float, domain: str) -> None:
     print(json.dumps({"received": count[0], "cpu_ms_per_frame": cpu and round(cpu, 2)}))
 
 
-def through_dds(node, way: str, msg: Image, frames: int, rate: float = 30.0) -> dict:
-    """Publish ``msg`` (or its serialised bytes) ``frames`` times at ``rate`` to a subscriber child."""
-    env = {**os.environ, **ROS_ENV, **(KEEPING_MALLOC if way == "rgba8, subscriber keeping memory" else {})}
-    seconds = frames / rate + 6.0
+@dataclass(frozen=True)
+class Way:
+    """A way to send the frame: its encoding, whether it is serialised once beforehand, and what the
+    publisher's and the subscriber's environments add (each side is a process of its own)."""
+
+    encoding: str = "rgba8"
+    serialised: bool = False
+    publisher_env: dict = field(default_factory=dict)
+    subscriber_env: dict = field(default_factory=dict)
+
+
+#: the node's own Fast DDS profile (ros/dds_profile.py): what its process gets unless the user chose one
+NODE_PROFILE = {dds_profile.PROFILES_VARIABLE: str(config_path(dds_profile.PROFILE))}
+#: Fast DDS's own defaults: no profiles file
+FAST_DDS_DEFAULTS: dict = {}
+
+
+def child_env(*parts: dict) -> dict:
+    """This process's environment and this run's DDS domain, without a Fast DDS profiles file, and ``parts``."""
+    env = {**os.environ, **ROS_ENV}
+    env.pop(dds_profile.PROFILES_VARIABLE, None)
+    for part in parts:
+        env.update(part)
+    return env
+WAYS = {
+    "rgba8, Fast DDS defaults": Way(publisher_env=FAST_DDS_DEFAULTS),
+    "rgba8, pre-serialised, Fast DDS defaults": Way(serialised=True, publisher_env=FAST_DDS_DEFAULTS),
+    "rgb8, Fast DDS defaults": Way(encoding="rgb8", publisher_env=FAST_DDS_DEFAULTS),
+    "rgba8, Fast DDS defaults, subscriber keeping memory": Way(publisher_env=FAST_DDS_DEFAULTS,
+                                                               subscriber_env=KEEPING_MALLOC),
+    "rgba8, the node's Fast DDS profile": Way(publisher_env=NODE_PROFILE),
+    "rgba8, the node's profile, subscriber keeping memory": Way(publisher_env=NODE_PROFILE,
+                                                                subscriber_env=KEEPING_MALLOC),
+}
+
+
+def frame(encoding: str, w: int = 1920, h: int = 1080) -> Image:
+    """A full frame of the dense moving canvas in ``encoding`` (rgba8 or rgb8)."""
+    image, _ = dense_moving(w, h, 240.0)
+    msg = Image(height=h, width=w, encoding=encoding, step=w * (4 if encoding == "rgba8" else 3))
+    msg.data = array.array("B", (image if encoding == "rgba8" else image[..., :3]).tobytes())
+    return msg
+
+
+def publisher(name: str, frames: int, rate: float = 30.0) -> None:
+    """The publisher child of way ``name``: ``frames`` frames at ``rate`` to a subscriber child of its
+    own; prints the figures as JSON."""
+    way, msg = WAYS[name], frame(WAYS[name].encoding)
+    rclpy.init()
+    node = rclpy.create_node("publish_cost")
     pub = node.create_publisher(Image, TOPIC, QOS)
+    seconds = frames / rate + 6.0
     child = subprocess.Popen([sys.executable, __file__, "--subscriber", str(seconds), ROS_ENV["ROS_DOMAIN_ID"]],
-                             env=env, stdout=subprocess.PIPE, text=True)
+                             env=child_env(way.subscriber_env),
+                             stdout=subprocess.PIPE, text=True)
     try:
-        payload = serialize_message(msg) if way == "rgba8, pre-serialised" else msg
+        payload = serialize_message(msg) if way.serialised else msg
         end = time.monotonic() + 30.0
         while pub.get_subscription_count() == 0:
             if time.monotonic() > end:
@@ -164,31 +217,27 @@ def through_dds(node, way: str, msg: Image, frames: int, rate: float = 30.0) -> 
         cpu = (time.process_time() - cpu_from) / (frames - WARM_FRAMES) * 1e3
         sub = json.loads(child.communicate(timeout=seconds + 30)[0])
     finally:
-        node.destroy_publisher(pub)
         if child.poll() is None:
             child.kill()
-    return {"way": way, "bytes": msg.step * msg.height, "publish_ms_median": round(statistics.median(times) * 1e3, 2),
-            "publisher_cpu_ms_per_frame": round(cpu, 2), "subscriber_cpu_ms_per_frame": sub["cpu_ms_per_frame"],
-            "sent": frames, "received": sub["received"]}
-
-
-def dds(frames: int, w: int = 1920, h: int = 1080) -> dict:
-    image, _ = dense_moving(w, h, 240.0)
-    rgba = Image(height=h, width=w, encoding="rgba8", step=w * 4)
-    rgba.data = array.array("B", image.tobytes())
-    rgb = Image(height=h, width=w, encoding="rgb8", step=w * 3)
-    rgb.data = array.array("B", image[..., :3].tobytes())
-    rclpy.init()
-    node = rclpy.create_node("publish_cost")
-    try:
-        serialise_ms = _median_ms(lambda: serialize_message(rgba), 20)
-        ways = [through_dds(node, way, msg, frames) for way, msg in
-                (("rgba8", rgba), ("rgba8, pre-serialised", rgba), ("rgb8", rgb),
-                 ("rgba8, subscriber keeping memory", rgba))]
-    finally:
         node.destroy_node()
         rclpy.shutdown()
-    return {"size": f"{w}x{h}", "serialise_message_ms": serialise_ms, "ways": ways}
+    print(json.dumps({"way": name, "bytes": msg.step * msg.height,
+                      "publish_ms_median": round(statistics.median(times) * 1e3, 2),
+                      "publisher_cpu_ms_per_frame": round(cpu, 2), "subscriber_cpu_ms_per_frame": sub["cpu_ms_per_frame"],
+                      "sent": frames, "received": sub["received"]}))
+
+
+def dds(frames: int) -> dict:
+    """Each way of WAYS through DDS, its publisher in a process of its own (Fast DDS reads its
+    profile once a process)."""
+    ways = []
+    for name, way in WAYS.items():
+        out = subprocess.run([sys.executable, __file__, "--publisher", name, str(frames)], check=True,
+                             env=child_env(way.publisher_env), stdout=subprocess.PIPE, text=True)
+        ways.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    rgba = frame("rgba8")
+    return {"size": f"{rgba.width}x{rgba.height}", "serialise_message_ms": _median_ms(lambda: serialize_message(rgba), 20),
+            "ways": ways}
 
 
 def main() -> None:
@@ -196,9 +245,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=50)
     parser.add_argument("--dds-frames", type=int, default=150)
     parser.add_argument("--subscriber", nargs=2, help=argparse.SUPPRESS)    # (the child: seconds, domain)
+    parser.add_argument("--publisher", nargs=2, help=argparse.SUPPRESS)     # (the child: way, frames)
     args = parser.parse_args()
     if args.subscriber is not None:
         subscriber(float(args.subscriber[0]), args.subscriber[1])
+        return
+    if args.publisher is not None:
+        publisher(args.publisher[0], int(args.publisher[1]))
         return
     print(json.dumps({"readback": [measure(640, 480, args.repeats), measure(1920, 1080, args.repeats)],
                       "compressed": [compressed(320, 240), compressed(640, 480)],

@@ -62,8 +62,9 @@ def test_colcon_build_installs_node_and_share(tmp_path):
     # what `ros2 run pixelsand_ros pixelsand_node` starts: the installed script publishes frames
     from .ros_harness import ROS_ENV, Client, stop_node
     from sensor_msgs.msg import Image
-    proc = subprocess.Popen([str(node), "--ros-args", "-p", "width:=40", "-p", "height:=30"],
-                            env={**run_env, **ROS_ENV, "PYTHONPATH": f"{site}:{os.environ.get('PYTHONPATH', '')}"},
+    node_env = {**run_env, **ROS_ENV, "PYTHONPATH": f"{site}:{os.environ.get('PYTHONPATH', '')}"}
+    node_env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    proc = subprocess.Popen([str(node), "--ros-args", "-p", "width:=40", "-p", "height:=30"], env=node_env,
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     client = Client("colcon_check")
     try:
@@ -74,6 +75,7 @@ def test_colcon_build_installs_node_and_share(tmp_path):
         status, _, log = stop_node(proc)
     assert status == 0, log
     assert f"shaders from {share}" in log    # it ran from the install tree, not the source
+    assert "Fast DDS profile fastdds_frames.xml" in log    # (installed, and found there)
 
 
 @pytest.mark.slow

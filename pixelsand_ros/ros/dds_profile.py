@@ -27,16 +27,23 @@ FAST_DDS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
 def choose(environ: MutableMapping[str, str], cwd: Path) -> str:
     """Point Fast DDS at the shipped profile in ``environ`` where nothing else configures it: the RMW
-    is Fast DDS (Jazzy's default), no variable of CHOSEN_BY_USER is set (even empty: set one empty to
-    keep Fast DDS's own defaults) and ``cwd`` holds no LOCAL_PROFILE. Returns what was done, for the
-    node's start line."""
+    is Fast DDS (Jazzy's default), no variable of CHOSEN_BY_USER is set and ``cwd`` holds no
+    LOCAL_PROFILE. PROFILES_VARIABLE set empty keeps Fast DDS's own defaults (it is removed: Fast DDS
+    would print an error for the empty path). Returns what was done, for the node's start line."""
     rmw = environ.get("RMW_IMPLEMENTATION") or FAST_DDS[0]
     if rmw not in FAST_DDS:
         return f"DDS: {rmw}, as configured"
+    if environ.get(PROFILES_VARIABLE) == "":
+        del environ[PROFILES_VARIABLE]    # (Fast DDS would print an error for the empty path)
+        return f"Fast DDS's own defaults ({PROFILES_VARIABLE} set empty)"
     chosen = [name for name in CHOSEN_BY_USER if name in environ]
     if chosen:
         return f"Fast DDS configured by {chosen[0]}"
     if (cwd / LOCAL_PROFILE).is_file():
         return f"Fast DDS configured by {cwd / LOCAL_PROFILE}"
-    environ[PROFILES_VARIABLE] = str(config_path(PROFILE))
-    return f"Fast DDS profile {PROFILE} (whole frames in shared memory; set {PROFILES_VARIABLE} to choose another)"
+    path = config_path(PROFILE)
+    if not path.is_file():
+        return f"Fast DDS's own defaults ({path} is not installed)"
+    environ[PROFILES_VARIABLE] = str(path)
+    return (f"Fast DDS profile {PROFILE} (whole frames in shared memory; set {PROFILES_VARIABLE} to choose "
+            "another, or empty for Fast DDS's defaults)")

@@ -30,7 +30,6 @@ def test_with_nothing_configured_the_node_points_fast_dds_at_the_shipped_profile
 
 @pytest.mark.parametrize("environ,says", [
     ({"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}, "FASTRTPS_DEFAULT_PROFILES_FILE"),
-    ({"FASTRTPS_DEFAULT_PROFILES_FILE": ""}, "FASTRTPS_DEFAULT_PROFILES_FILE"),    # (empty: Fast DDS's defaults)
     ({"FASTDDS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}, "FASTDDS_DEFAULT_PROFILES_FILE"),
     ({"FASTDDS_BUILTIN_TRANSPORTS": "LARGE_DATA"}, "FASTDDS_BUILTIN_TRANSPORTS"),
     ({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}, "rmw_cyclonedds_cpp"),
@@ -39,6 +38,13 @@ def test_what_the_user_configured_is_left_as_it_is(environ, says, tmp_path):
     before = dict(environ)
     assert says in dds_profile.choose(environ, tmp_path)
     assert environ == before
+
+
+def test_an_empty_profiles_file_means_fast_dds_defaults_and_is_taken_away(tmp_path):
+    """(Fast DDS prints an error line for an empty path, on standard output)"""
+    environ = {dds_profile.PROFILES_VARIABLE: ""}
+    assert "own defaults" in dds_profile.choose(environ, tmp_path)
+    assert environ == {}
 
 
 def test_a_profile_in_the_working_directory_is_left_to_fast_dds(tmp_path):
@@ -88,7 +94,7 @@ def test_the_node_process_runs_with_the_profile_unless_the_user_chose(configured
     whole_frames = [size for size in segments if size >= FULL_HD_SPEED_BYTES]
     if configured:
         assert not whole_frames, segments
-        assert f"Fast DDS configured by {dds_profile.PROFILES_VARIABLE}" in out
+        assert "Fast DDS's own defaults" in out and "XMLPARSER" not in out
     else:
         assert whole_frames, segments
         assert f"Fast DDS profile {dds_profile.PROFILE}" in out
