@@ -8,8 +8,9 @@
   with this profile 111-120, and the node's own CPU a frame fell from 8.0 to 5.3 ms
   (benchmarks/publish_cost.py, docs/ROS.md "Large frames"). Only the publisher needs it.
 
-  The node loads it by itself unless FASTRTPS_DEFAULT_PROFILES_FILE is set (set it, to another file
-  or to nothing, to keep your own configuration). UDPv4 stays on, for subscribers on other hosts.
+  The node loads it by itself unless Fast DDS is configured otherwise or /dev/shm has less than twice
+  the segment free (pixelsand_ros/ros/dds_profile.py; FASTRTPS_DEFAULT_PROFILES_FILE set empty keeps
+  Fast DDS's defaults). UDPv4 stays on, for subscribers on other hosts.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>

@@ -5,11 +5,15 @@ subscriber on the same host that is still taking one frame loses the fragments o
 (KEEP_LAST): at 1920×1080 a plain Python subscriber received 20 of the 28 frames a second the node
 published. ``config/fastdds_frames.xml`` gives the node's participant a segment that holds whole
 frames (its comment has the figures). It is read by Fast DDS when the participant is made, from
-``FASTRTPS_DEFAULT_PROFILES_FILE``, so it is chosen here, before ``rclpy.init``.
+``FASTRTPS_DEFAULT_PROFILES_FILE``, so it is chosen here, before ``rclpy.init``. The segment is a
+file in /dev/shm; where that is too small for it (a container's default is 64 MB) the first frame
+written past the space would end the process (SIGBUS), so there Fast DDS keeps its defaults.
 """
 
 from __future__ import annotations
 
+import os
+import xml.etree.ElementTree as ET
 from collections.abc import MutableMapping
 from pathlib import Path
 
@@ -23,6 +27,27 @@ CHOSEN_BY_USER = (PROFILES_VARIABLE, "FASTDDS_DEFAULT_PROFILES_FILE", "FASTDDS_B
 #: the file Fast DDS loads from the working directory by itself
 LOCAL_PROFILE = "DEFAULT_FASTRTPS_PROFILES.xml"
 FAST_DDS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+#: where Fast DDS keeps its shared-memory segments, and how many of the profile's it must leave room for
+SHM_DIR = Path("/dev/shm")
+SEGMENTS_OF_ROOM = 2
+_NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+
+
+def segment_bytes(profile: Path) -> int:
+    """The size of the shared-memory segment ``profile`` asks for (its SHM transport's segment_size)."""
+    sizes = [int(d.findtext("p:segment_size", namespaces=_NS))
+             for d in ET.parse(profile).getroot().iterfind(".//p:transport_descriptor", _NS)
+             if d.findtext("p:type", namespaces=_NS) == "SHM"]
+    return max(sizes)
+
+
+def shm_free_bytes() -> int:
+    """Free bytes in SHM_DIR (0 where there is none)."""
+    try:
+        stat = os.statvfs(SHM_DIR)
+    except OSError:
+        return 0
+    return stat.f_bavail * stat.f_frsize
 
 
 def choose(environ: MutableMapping[str, str], cwd: Path) -> str:
@@ -44,6 +69,10 @@ def choose(environ: MutableMapping[str, str], cwd: Path) -> str:
     path = config_path(PROFILE)
     if not path.is_file():
         return f"Fast DDS's own defaults ({path} is not installed)"
+    needed, free = SEGMENTS_OF_ROOM * segment_bytes(path), shm_free_bytes()
+    if free < needed:
+        return (f"Fast DDS's own defaults ({SHM_DIR} has {free >> 20} MB free, {PROFILE} wants {needed >> 20}: "
+                "a container wants --shm-size=256m)")
     environ[PROFILES_VARIABLE] = str(path)
     return (f"Fast DDS profile {PROFILE} (whole frames in shared memory; set {PROFILES_VARIABLE} to choose "
             "another, or empty for Fast DDS's defaults)")

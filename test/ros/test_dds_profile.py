@@ -47,6 +47,17 @@ def test_an_empty_profiles_file_means_fast_dds_defaults_and_is_taken_away(tmp_pa
     assert environ == {}
 
 
+def test_where_shared_memory_is_too_small_for_its_segment_fast_dds_keeps_its_defaults(tmp_path, monkeypatch):
+    """(a container's /dev/shm is 64 MB unless it is given more: a frame written past it ends the process)"""
+    segment = dds_profile.segment_bytes(config_path(dds_profile.PROFILE))
+    monkeypatch.setattr(dds_profile, "shm_free_bytes", lambda: 64 << 20)
+    environ: dict[str, str] = {}
+    note = dds_profile.choose(environ, tmp_path)
+    assert environ == {} and "64 MB free" in note and "--shm-size" in note
+    monkeypatch.setattr(dds_profile, "shm_free_bytes", lambda: dds_profile.SEGMENTS_OF_ROOM * segment)
+    assert dds_profile.PROFILE in dds_profile.choose(environ, tmp_path) and environ
+
+
 def test_a_profile_in_the_working_directory_is_left_to_fast_dds(tmp_path):
     (tmp_path / dds_profile.LOCAL_PROFILE).write_text("<profiles/>")
     environ = {"RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}
