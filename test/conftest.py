@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -49,6 +52,16 @@ def pytest_collection_modifyitems(config, items) -> None:
         reasons = [reason for need in sorted(needs) if (reason := missing(need))]
         if reasons:
             item.add_marker(pytest.mark.skip(reason="; ".join(reasons)))
+
+
+def pytest_sessionfinish(session) -> None:
+    """The shared-memory segments of the nodes the suite ended by SIGKILL (Fast DDS leaves them in
+    /dev/shm, up to the node's 64 MB profile segment each) go, by Fast DDS's own tool, which takes only
+    those whose process is gone; once, in the process that ran the session (not an xdist worker)."""
+    tool = Path(sys.executable).with_name("fastdds")
+    if hasattr(session.config, "workerinput") or not tool.is_file():
+        return
+    subprocess.run([str(tool), "shm", "clean"], capture_output=True, timeout=60, check=False)
 
 
 @pytest.fixture
