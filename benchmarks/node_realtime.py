@@ -115,20 +115,26 @@ def wait_compiled(client: Client, timeout: float = 180.0) -> None:
 
 
 @contextmanager
-def watched_node(args: argparse.Namespace, client_name: str, *params: str) -> Iterator[Client]:
-    """A node started with ``node_params(args)`` and ``params``, and a client subscribed to its
-    ~/image and ~/stats that has seen its first frame and its step compiled; both ended on leaving."""
-    proc = start_node(*params, *node_params(args))
+def watched(params: list[str], client_name: str, stats_depth: int = 200) -> Iterator[Client]:
+    """A node started with ``params`` (NAME:=VALUE), and a client subscribed to its ~/image (the newest
+    frame kept, as a display does) and ~/stats that has seen its first frame and its step compiled;
+    both ended on leaving."""
+    proc = start_node(*params)
     client = Client(client_name)
     try:
         client.subscribe(Image, "/pixelsand/image", "image", depth=1, keep=1)
-        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=200)
+        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=stats_depth)
         client.wait_for(lambda: client.received["image"], 60, "the first frame")
         wait_compiled(client)
         yield client
     finally:
         client.close()
         stop_node(proc)
+
+
+def watched_node(args: argparse.Namespace, client_name: str, *params: str):
+    """:func:`watched`, the node started with ``params`` and ``node_params(args)``."""
+    return watched([*params, *node_params(args)], client_name)
 
 
 def main() -> int:

@@ -46,7 +46,6 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
-from pixelsand_ros.resources import config_path  # noqa: E402
 from pixelsand_ros.ros import dds_profile  # noqa: E402
 from pixelsand_ros.tools.bench import dense_moving  # noqa: E402
 from pixelsand_ros.images.codec import encode_into, encode_png  # noqa: E402
@@ -146,38 +145,32 @@ def subscriber(seconds: float, domain: str) -> None:
 
 @dataclass(frozen=True)
 class Way:
-    """A way to send the frame: its encoding, whether it is serialised once beforehand, and what the
-    publisher's and the subscriber's environments add (each side is a process of its own)."""
+    """A way to send the frame: its encoding, whether it is serialised once beforehand, whether the
+    publisher's process gets the node's Fast DDS profile (as ``dds_profile.choose`` gives it to the node;
+    otherwise Fast DDS's defaults) and what the subscriber's environment adds (each side is a process of
+    its own; the subscriber keeps Fast DDS's defaults)."""
 
     encoding: str = "rgba8"
     serialised: bool = False
-    publisher_env: dict = field(default_factory=dict)
+    node_profile: bool = False
     subscriber_env: dict = field(default_factory=dict)
 
 
-#: the node's own Fast DDS profile (ros/dds_profile.py): what its process gets unless the user chose one
-NODE_PROFILE = {dds_profile.PROFILES_VARIABLE: str(config_path(dds_profile.PROFILE))}
-#: Fast DDS's own defaults: no profiles file
-FAST_DDS_DEFAULTS: dict = {}
-
-
-def child_env(*parts: dict) -> dict:
-    """This process's environment and this run's DDS domain, without a Fast DDS profiles file, and ``parts``."""
-    env = {**os.environ, **ROS_ENV}
-    env.pop(dds_profile.PROFILES_VARIABLE, None)
-    for part in parts:
-        env.update(part)
-    return env
 WAYS = {
-    "rgba8, Fast DDS defaults": Way(publisher_env=FAST_DDS_DEFAULTS),
-    "rgba8, pre-serialised, Fast DDS defaults": Way(serialised=True, publisher_env=FAST_DDS_DEFAULTS),
-    "rgb8, Fast DDS defaults": Way(encoding="rgb8", publisher_env=FAST_DDS_DEFAULTS),
-    "rgba8, Fast DDS defaults, subscriber keeping memory": Way(publisher_env=FAST_DDS_DEFAULTS,
-                                                               subscriber_env=KEEPING_MALLOC),
-    "rgba8, the node's Fast DDS profile": Way(publisher_env=NODE_PROFILE),
-    "rgba8, the node's profile, subscriber keeping memory": Way(publisher_env=NODE_PROFILE,
-                                                                subscriber_env=KEEPING_MALLOC),
+    "rgba8, Fast DDS defaults": Way(),
+    "rgba8, pre-serialised, Fast DDS defaults": Way(serialised=True),
+    "rgb8, Fast DDS defaults": Way(encoding="rgb8"),
+    "rgba8, Fast DDS defaults, subscriber keeping memory": Way(subscriber_env=KEEPING_MALLOC),
+    "rgba8, the node's Fast DDS profile": Way(node_profile=True),
+    "rgba8, the node's profile, subscriber keeping memory": Way(node_profile=True, subscriber_env=KEEPING_MALLOC),
 }
+
+
+def child_env(extra: dict | None = None) -> dict:
+    """This process's environment and this run's DDS domain, without a Fast DDS profiles file, and ``extra``."""
+    env = {**os.environ, **ROS_ENV, **(extra or {})}
+    env.pop(dds_profile.PROFILES_VARIABLE, None)
+    return env
 
 
 def frame(encoding: str, w: int = 1920, h: int = 1080) -> Image:
@@ -197,8 +190,7 @@ def publisher(name: str, frames: int, rate: float = 30.0) -> None:
     pub = node.create_publisher(Image, TOPIC, QOS)
     seconds = frames / rate + 6.0
     child = subprocess.Popen([sys.executable, __file__, "--subscriber", str(seconds), ROS_ENV["ROS_DOMAIN_ID"]],
-                             env=child_env(way.subscriber_env),
-                             stdout=subprocess.PIPE, text=True)
+                             env=child_env(way.subscriber_env), stdout=subprocess.PIPE, text=True)
     try:
         payload = serialize_message(msg) if way.serialised else msg
         end = time.monotonic() + 30.0
@@ -232,8 +224,13 @@ def dds(frames: int) -> dict:
     profile once a process)."""
     ways = []
     for name, way in WAYS.items():
-        out = subprocess.run([sys.executable, __file__, "--publisher", name, str(frames)], check=True,
-                             env=child_env(way.publisher_env), stdout=subprocess.PIPE, text=True)
+        env = child_env()
+        if way.node_profile:
+            note = dds_profile.choose(env, Path.cwd())
+            if dds_profile.PROFILES_VARIABLE not in env:
+                raise RuntimeError(f"the node would not get its Fast DDS profile here: {note}")
+        out = subprocess.run([sys.executable, __file__, "--publisher", name, str(frames)], check=True, env=env,
+                             stdout=subprocess.PIPE, text=True)
         ways.append(json.loads(out.stdout.strip().splitlines()[-1]))
     rgba = frame("rgba8")
     return {"size": f"{rgba.width}x{rgba.height}", "serialise_message_ms": _median_ms(lambda: serialize_message(rgba), 20),

@@ -21,11 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from node_realtime import measure_realtime, wait_compiled  # noqa: E402
-from ros_harness import Client, start_node, stop_node  # noqa: E402
-
-from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
-from sensor_msgs.msg import Image  # noqa: E402
+from node_realtime import measure_realtime, watched  # noqa: E402
 
 from pixelsand_ros.scenes import builtin_scenes, load_scene  # noqa: E402
 from pixelsand_ros.tools import bench  # noqa: E402
@@ -33,21 +29,14 @@ from pixelsand_ros.tools import bench  # noqa: E402
 
 def run(scene: str, seconds: float, size: tuple[int, int] | None = None, extra: tuple[str, ...] = ()) -> dict:
     params = [f"scene:={scene}", *extra] + ([f"width:={size[0]}", f"height:={size[1]}"] if size else [])
-    proc = start_node(*params)
-    client = Client("pixelsand_scenes_bench")
     try:
-        client.subscribe(Image, "/pixelsand/image", "image", depth=1, keep=1)
-        client.subscribe(DiagnosticStatus, "/pixelsand/stats", "stats", depth=500)
-        client.wait_for(lambda: client.received["image"], 60, f"the first frame of {scene}")
-        frame = client.received["image"][-1][1]
-        wait_compiled(client)
-        client.spin_for(2.0)
-        backend = client.received["stats"][-1][1].hardware_id if client.received["stats"] else ""
-        return {"scene": scene, "canvas": f"{frame.width}x{frame.height}", "backend": backend,
-                **measure_realtime(client, seconds)}
+        with watched(params, "pixelsand_scenes_bench", stats_depth=500) as client:
+            frame = client.received["image"][-1][1]
+            client.spin_for(2.0)
+            backend = client.received["stats"][-1][1].hardware_id if client.received["stats"] else ""
+            return {"scene": scene, "canvas": f"{frame.width}x{frame.height}", "backend": backend,
+                    **measure_realtime(client, seconds)}
     finally:
-        client.close()
-        stop_node(proc)
         gc.collect()
 
 

@@ -30,14 +30,14 @@ FAST_DDS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 #: where Fast DDS keeps its shared-memory segments, and how many of the profile's it must leave room for
 SHM_DIR = Path("/dev/shm")
 SEGMENTS_OF_ROOM = 2
-_NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+XML_NAMESPACE = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
 def segment_bytes(profile: Path) -> int:
     """The size of the shared-memory segment ``profile`` asks for (its SHM transport's segment_size)."""
-    sizes = [int(d.findtext("p:segment_size", namespaces=_NS))
-             for d in ET.parse(profile).getroot().iterfind(".//p:transport_descriptor", _NS)
-             if d.findtext("p:type", namespaces=_NS) == "SHM"]
+    sizes = [int(d.findtext("p:segment_size", namespaces=XML_NAMESPACE))
+             for d in ET.parse(profile).getroot().iterfind(".//p:transport_descriptor", XML_NAMESPACE)
+             if d.findtext("p:type", namespaces=XML_NAMESPACE) == "SHM"]
     return max(sizes)
 
 

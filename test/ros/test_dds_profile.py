@@ -15,7 +15,7 @@ from pixelsand_ros.ros import dds_profile  # noqa: E402
 
 from ..ros_harness import first_frame, stop_node  # noqa: E402
 
-NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+NS = dds_profile.XML_NAMESPACE
 #: the largest map the node publishes at 1920×1080: ~/speed, 32FC2
 FULL_HD_SPEED_BYTES = 1920 * 1080 * 8
 
@@ -72,7 +72,7 @@ def test_the_profile_holds_a_full_hd_speed_map_whole_and_keeps_udp_for_other_hos
     assert len(shm) == 1
     largest = int(shm[0].findtext("p:maxMessageSize", namespaces=NS))
     assert largest >= FULL_HD_SPEED_BYTES
-    assert int(shm[0].findtext("p:segment_size", namespaces=NS)) >= 2 * largest    # (room for one in flight)
+    assert dds_profile.segment_bytes(config_path(dds_profile.PROFILE)) >= 2 * largest    # (room for one in flight)
     assert any(d.findtext("p:type", namespaces=NS) == "UDPv4" for d in kinds.values())
     participant = root.find(".//p:participant", NS)
     assert participant.get("is_default_profile") == "true"

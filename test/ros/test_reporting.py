@@ -3,6 +3,8 @@ its figures, the status line."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
@@ -111,7 +113,6 @@ def test_diagnostics_warn_while_the_middleware_loses_messages():
 
 def test_the_stats_carry_the_cpu_the_process_took_a_wall_second():
     """(so a slow real-time factor can be told apart: the node short of CPU, or the machine)"""
-    import time
     node, source = _Node(), _Source()
     reporter = Reporter(node, source, {"rate": 30.0, "time_scale": 1.0, "status_period": 0.0}.__getitem__)
     _, *rest, _ = reporter._window
