@@ -30,9 +30,10 @@ from sensor_msgs.msg import Image  # noqa: E402
 
 def measure_realtime(client: Client, seconds: float) -> dict:
     client.received["stats"].clear()
-    cpu0, wall0 = time.process_time(), time.monotonic()
+    cpu0, wall0, images0 = time.process_time(), time.monotonic(), client.counts.get("image", 0)
     client.spin_for(seconds)
-    client_cores = (time.process_time() - cpu0) / (time.monotonic() - wall0)
+    elapsed = time.monotonic() - wall0
+    client_cores, images = (time.process_time() - cpu0) / elapsed, client.counts.get("image", 0) - images0
     samples = [stats(m) for _, m in client.received["stats"]]
     first, last = samples[0], samples[-1]
     wall = client.received["stats"][-1][0] - client.received["stats"][0][0]
@@ -49,7 +50,9 @@ def measure_realtime(client: Client, seconds: float) -> dict:
             "active_fraction_median": round(statistics.median(s["active_fraction"] for s in samples), 3),
             # the node's own CPU (an older node has no such figure), and this process's: its subscribers
             "node_cpu_cores_median": round(statistics.median(cores), 3) if cores else None,
-            "client_cpu_cores": round(client_cores, 3)}
+            "client_cpu_cores": round(client_cores, 3),
+            # frames this process's ~/image subscriber took (against "fps", those the node published)
+            "frames_received_per_s": round(images / elapsed, 2)}
 
 
 def _blown_outward(v: np.ndarray, x: float, y: int) -> bool:

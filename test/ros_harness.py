@@ -70,6 +70,7 @@ class Client:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.received: dict[str, list | deque] = {}
+        self.counts: dict[str, int] = {}    # messages taken by each subscription, kept or not
         self._subs: dict[str, object] = {}
 
     def close(self) -> None:
@@ -103,8 +104,12 @@ class Client:
         self.received[key] = [] if keep is None else deque(maxlen=keep)
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
                          else ReliabilityPolicy.BEST_EFFORT)
-        self._subs[key] = self.node.create_subscription(
-            msg_type, topic, lambda m: self.received[key].append((time.monotonic(), m)), qos)
+        self.counts[key] = 0
+
+        def take(msg) -> None:
+            self.received[key].append((time.monotonic(), msg))
+            self.counts[key] += 1
+        self._subs[key] = self.node.create_subscription(msg_type, topic, take, qos)
 
     def unsubscribe(self, key: str) -> None:
         if key in self._subs:
