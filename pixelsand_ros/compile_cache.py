@@ -169,6 +169,7 @@ def _cache_classes():
         """Every function in the one folder, each source file in a subfolder of its own."""
 
         def __init__(self, py_func, py_file):
+            self._py_file = py_file    # (numba's warning that a function cannot be cached names it)
             self._lineno = py_func.__code__.co_firstlineno
             self._path = str(CACHE.path / self.get_suitable_cache_subpath(py_file))
 

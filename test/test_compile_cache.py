@@ -132,3 +132,19 @@ def test_warming_in_child_processes_at_once_leaves_every_part_for_the_next_start
     done = subprocess.run([sys.executable, "-c", LOADED], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout) == [6, 0]
+
+
+UNCACHEABLE = ("import sys\nimport numpy as np\nfrom pixelsand_ros.compiled import jit\n"
+               "BIG = np.arange(300_000, dtype=np.float64)   # (over numba's 1 MB: read through its address)\n"
+               "@jit\ndef at(i):\n    return BIG[i]\n"
+               "print(at(7))\n")
+
+
+def test_a_function_numba_cannot_cache_warns_and_runs(tmp_path):
+    """numba's own warning names the source file (through the cache's locator): it runs, compiled,
+    and nothing reads as a damaged cache."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", UNCACHEABLE], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "7.0"
+    assert "Cannot cache compiled function" in done.stderr and "damaged" not in done.stderr
