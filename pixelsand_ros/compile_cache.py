@@ -38,7 +38,7 @@ from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: the package's folders and files whose code the compiled step can contain
-COMPILED_SOURCES = ("compiled.py", "model.py", "compile_cache.py", "forces", "backends/cpu")
+COMPILED_SOURCES = ("compiled.py", "link_only.py", "model.py", "compile_cache.py", "forces", "backends/cpu")
 #: the cache folders' prefix; the rest of the name is the stamp
 PREFIX = "compiled-"
 #: another stamp's folder not written to for this long (s) is removed (another version of the

@@ -36,6 +36,8 @@ try:
     from numba import types
     from numba.core import cgutils
     from numba.extending import intrinsic, overload
+
+    from .link_only import LinkOnlyCompiler
 except ImportError:     # the GL and numpy backends run without it
     numba = None
 
@@ -48,7 +50,7 @@ ALPHA_SHIFT = 24 if sys.byteorder == "little" else 0
 
 
 def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False,
-        parallel: bool = False, counted: bool = True) -> Callable:
+        parallel: bool = False, counted: bool = True, addressed: bool = False) -> Callable:
     """``fn`` compiled by numba on first call (cached on disk: compile_cache.py), or ``fn`` itself
     without numba.
 
@@ -61,14 +63,18 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
     ``parallel``: its ``prange`` loops run on numba's threads.
     ``counted=False``: views it makes of the arrays it is given count no references (numba's
     runtime is off in it: it cannot allocate). A view counts its parent's references atomically,
-    which in a loop over rows costs more than a short row's work."""
+    which in a loop over rows costs more than a short row's work.
+    ``addressed``: inner, and called through its address (``backends/cpu/kernels.py``), so it has
+    machine code of its own; any other inner function without ``parallel`` is only linked into its
+    callers and compiled no further than that (link_only.py)."""
     if fn is None:
-        return lambda f: jit(f, inner=inner, inline=inline, parallel=parallel, counted=counted)
+        return lambda f: jit(f, inner=inner, inline=inline, parallel=parallel, counted=counted, addressed=addressed)
     if numba is None:
         return fn
-    inner = inner or inline
+    inner = inner or inline or addressed
+    options = {"pipeline_class": LinkOnlyCompiler} if inner and not (parallel or addressed) else {}
     return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
-                             forceinline=inline, parallel=parallel, _nrt=counted)(fn))
+                             forceinline=inline, parallel=parallel, _nrt=counted, **options)(fn))
 
 
 # -- rules every precision shares --------------------------------------------------------------------
@@ -153,8 +159,8 @@ def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
         return (floats if isinstance(prec, Floats) else rgba8)(prec, *args)
     dispatch.__name__ = dispatch.__qualname__ = name
     if numba is not None:
-        bodies = {Floats: numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True)(floats),
-                  Rgba8: numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True)(rgba8)}
+        body = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=LinkOnlyCompiler)
+        bodies = {Floats: body(floats), Rgba8: body(rgba8)}
 
         @overload(dispatch)
         def _typed(prec, *args):

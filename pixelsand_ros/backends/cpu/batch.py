@@ -61,7 +61,7 @@ def balance(band_rows, cost):
             b += 1
 
 
-@jit(inner=True, parallel=True)
+@jit(addressed=True, parallel=True)
 def sweep_bands(sweep, band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
     """Step k's sweep (``sweep``: sweep.sweep_band's entry, kernels.py) of every band on numba's
     threads (of one band in this thread: a small canvas's step costs a fifth less without the

@@ -20,6 +20,8 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from ...link_only import LinkOnlyLibrary
+
 
 def signature_key(argtypes: tuple) -> int:
     """A key of a signature's argument types (a positive int64)."""
@@ -34,6 +36,9 @@ def entry(function, argtypes: tuple) -> np.ndarray:
     argtypes = tuple(argtypes)
     function.compile(argtypes)
     result = function.overloads[argtypes]
+    if isinstance(result.library, LinkOnlyLibrary):
+        raise ValueError(f"{function.py_func.__qualname__} has no code of its own to call: compile it with "
+                         "compiled.jit(addressed=True)")
     address = result.library.get_pointer_to_function(result.fndesc.mangled_name)
     return np.array([address, signature_key(argtypes)], np.int64)
 

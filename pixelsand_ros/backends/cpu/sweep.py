@@ -231,7 +231,7 @@ def wall_takes(filled, rest, rules, m, x, y, dx, dy):
     return not (rules.sliding and slides_off(filled, rest, walls, rules.walled, rules, m, x, y, dx, dy))
 
 
-@jit(inner=True, counted=False)
+@jit(addressed=True, counted=False)
 def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
     """Step k of the batch for rows [r0, r1) of the canvas (band b, with its rings), after its
     force phase:

@@ -94,7 +94,8 @@ def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_pa
     """A cold cache compiles the batch, and the sweep and its parallel loop that it calls through
     their addresses (kernels.py), once each, and every function they call for one signature (a
     literal or unsigned argument where another call passes int64 compiles a function again: the
-    sweep's 10 s); a second start loads the three from disk. (Each part compiled in this process:
+    sweep's 10 s), without machine code of its own (link_only.py); a second start loads the three
+    from disk. (Each part compiled in this process:
     the whole step, compiled on first use, compiles its parts in child processes.)"""
     code = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
             "from pixelsand_ros.forces import Accelerate\nfrom pixelsand_ros.backends.cpu.warm import PARTS, warm\n"
@@ -107,14 +108,20 @@ def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_pa
             "cells.next_masks, sweep.explode, sweep.finish_row, sweep.gather_row, sweep.move_row)}\n"
             "linked = [fn.name for f in (batch.run_batch, batch.sweep_bands) for r in f.overloads.values() "
             "for fn in r.library.get_defined_functions() if '10sweep_bandB' in fn.name or 'finish_row' in fn.name]\n"
+            "own = {f.__name__: [type(r.library).__name__ != 'LinkOnlyLibrary' "
+            "for r in f.overloads.values()] for f in (sweep.sweep_band, batch.sweep_bands, sweep.finish_row, "
+            "sweep.gather_row, cells.next_masks, batch.balance)}\n"
             "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
-            "sum(sum(s.cache_misses.values()) for s in stats), compiled, linked]))\n")
+            "sum(sum(s.cache_misses.values()) for s in stats), compiled, linked, own]))\n")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                                       check=True).stdout) for _ in range(2)]
     assert runs[0][:2] == [0, 3]      # the batch and its two kernels compiled, and written to the cache
     assert runs[0][2] == dict.fromkeys(runs[0][2], 1)    # each of them once
     assert runs[0][3] == []           # the callers' code holds none of the sweep's
+    # only what is called through its address has machine code of its own (link_only.py)
+    assert runs[0][4] == {"sweep_band": [True], "sweep_bands": [True], "finish_row": [False], "gather_row": [False],
+                          "next_masks": [False], "balance": [False]}
     assert runs[1][:2] == [3, 0]      # loaded
 
 

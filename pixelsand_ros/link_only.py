@@ -1,0 +1,86 @@
+"""numba's pipeline for compiled functions that are only ever linked into their callers.
+
+numba links a compiled function's LLVM module into each caller and optimises and generates the
+caller's code with it; yet it also optimises the function's own module (LLVM's whole module
+pipeline) and generates machine code for it, which nothing runs unless Python calls the function
+or its address is taken. For the per-pixel helpers that was a fifth of what compiling the sweep
+cost (``docs/PERFORMANCE.md``, "No machine code for what is only linked"). A function
+compiled by :data:`LinkOnlyCompiler` keeps its module as numba lowered it (with numba's
+per-function passes, as any function before it is linked) and has no code of its own: its callers
+optimise it in place, as before. It is cached as LLVM bitcode (numba's own kind of cached library
+for that), which numba generates code for when it loads it.
+
+What runs is the callers' code, as before: the same LLVM passes over the same functions, so the
+same results (the scene hashes and the bit-exact tests against the reference check it).
+"""
+
+from __future__ import annotations
+
+from llvmlite import binding as ll
+from numba.core import codegen, compiler, typed_passes
+from numba.core.compiler_machinery import AnalysisPass, register_pass
+
+#: the prefix of numba's names for a function's environment pointer (``BaseContext.get_env_name``)
+ENV_PREFIX = "_ZN08NumbaEnv"
+
+
+class LinkOnlyLibrary(codegen.JITCodeLibrary):
+    """A code library whose module is linked into callers and never made into code of its own.
+
+    Finalising it links what it links (as numba does) and stops there, but for the function's
+    environment pointer: numba sets that in the JIT engine after any compile, so a module of the
+    environment globals alone is added to the engine."""
+
+    def finalize(self) -> None:
+        codegen.require_global_compiler_lock()
+        self._raise_if_finalized()
+        seen = set()
+        for library in self._linking_libraries:
+            if library not in seen:
+                seen.add(library)
+                self._reload_init.update(library._reload_init)
+                self._final_module.link_in(library._get_module_for_linking(), preserve=True)
+        self._final_module.verify()
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        self._codegen._add_module(self._environments())
+        self._codegen._engine.finalize_object()
+        self._finalized = True
+
+    def _environments(self) -> ll.ModuleRef:
+        """A module that defines this library's environment globals, and nothing else."""
+        lines = [f'@"{gv.name}" = common global i8* null' for gv in self._final_module.global_variables
+                 if gv.name.startswith(ENV_PREFIX) and not gv.is_declaration]
+        module = ll.parse_assembly("\n".join(lines))
+        module.triple, module.data_layout = self._final_module.triple, self._final_module.data_layout
+        return module
+
+    def serialize_using_object_code(self) -> tuple:
+        """The cached form: bitcode (there is no object code)."""
+        return self.serialize_using_bitcode()
+
+
+@register_pass(mutates_CFG=False, analysis_only=True)
+class UseLinkOnlyLibrary(AnalysisPass):
+    """Gives the function a :class:`LinkOnlyLibrary` before numba lowers it into one of its own."""
+
+    _name = "use_link_only_library"
+
+    def __init__(self) -> None:
+        AnalysisPass.__init__(self)
+
+    def run_pass(self, state) -> bool:
+        if state.library is None:
+            state.library = LinkOnlyLibrary(state.targetctx.codegen(), state.func_id.func_qualname)
+            state.library.enable_object_caching()
+        return False
+
+
+class LinkOnlyCompiler(compiler.CompilerBase):
+    """numba's nopython pipeline, lowering into a :class:`LinkOnlyLibrary` (``pipeline_class``)."""
+
+    def define_pipelines(self) -> list:
+        pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.add_pass_after(UseLinkOnlyLibrary, typed_passes.IRLegalization)
+        pm.finalize()
+        return [pm]

@@ -1,0 +1,98 @@
+"""Functions compiled only to be linked into their callers (link_only.py): their callers run them as
+ever, they have no machine code of their own, the disk cache keeps them and a caller compiled in a
+later process links the cached copy; a function called through its address cannot be one."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba", reason="numba is not installed")
+
+from pixelsand_ros.backends.cpu.kernels import entry  # noqa: E402
+from pixelsand_ros.link_only import LinkOnlyCompiler  # noqa: E402
+
+
+def _scaled_sum(a, f):
+    total = np.float32(0)
+    for x in a:
+        total += x * f
+    return total
+
+
+_linked = numba.njit(no_cpython_wrapper=True, pipeline_class=LinkOnlyCompiler)(_scaled_sum)
+_own = numba.njit(no_cpython_wrapper=True)(_scaled_sum)
+
+
+@numba.njit
+def _call_linked(a):
+    return _linked(a, np.float32(0.5))
+
+
+@numba.njit
+def _call_own(a):
+    return _own(a, np.float32(0.5))
+
+
+def _address(dispatcher, signature: tuple) -> int:
+    """The address of the function's code in numba's JIT engine, 0 where there is none."""
+    dispatcher.compile(signature)
+    result = dispatcher.overloads[signature]
+    return result.library.get_pointer_to_function(result.fndesc.mangled_name)
+
+
+def test_a_link_only_function_has_no_code_of_its_own_and_runs_in_its_caller():
+    a = np.arange(1, 9, dtype=np.float32) / np.float32(3)
+    signature = (numba.typeof(a), numba.types.float32)
+    # (before any caller is compiled: a caller that does not inline it defines its symbol too)
+    assert _address(_linked, signature) == 0
+    assert _address(_own, signature) != 0    # (what the check sees of a function compiled as numba does)
+    assert _call_linked(a) == _call_own(a) == _scaled_sum(a, np.float32(0.5))
+
+
+def test_a_link_only_function_is_refused_as_a_kernel():
+    types = (numba.typeof(np.zeros(2, np.float32)), numba.types.float32)
+    with pytest.raises(ValueError, match=r"has no code of its own.*addressed=True"):
+        entry(_linked, types)
+
+
+MODULE = textwrap.dedent('''
+    import numpy as np
+    from pixelsand_ros.compiled import jit
+
+    @jit(inner=True)
+    def twice(x):
+        return x * np.int64(2)
+
+    @jit
+    def first(x):
+        return twice(x) + np.int64(1)
+
+    @jit
+    def second(x):
+        return twice(x) - np.int64(1)
+''')
+RUN = ("import json, sys\nsys.path.insert(0, sys.argv[1])\nimport helpers\ncaller = getattr(helpers, sys.argv[2])\n"
+       "value = caller(20)\n"
+       "print(json.dumps([value, sum(helpers.twice.stats.cache_hits.values()), "
+       "sum(helpers.twice.stats.cache_misses.values())]))\n")
+
+
+def test_the_cache_keeps_a_link_only_function_for_a_caller_compiled_later(tmp_path):
+    """The first process compiles ``twice`` (no machine code) and caches it; the second compiles
+    another caller of it and links the copy it loads."""
+    (tmp_path / "helpers.py").write_text(MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run(caller: str) -> list:
+        done = subprocess.run([sys.executable, "-c", RUN, str(tmp_path), caller], env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout)
+
+    assert run("first") == [41, 0, 1]      # compiled, and saved
+    assert run("second") == [39, 1, 0]     # loaded from the cache into a new caller
