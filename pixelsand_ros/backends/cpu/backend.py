@@ -303,12 +303,15 @@ class CompiledBackend(ArrayCanvas):
 
     @property
     def pack_types(self) -> list[type]:
-        """The record types of the forces the force phase is compiled for (forcing.py)."""
-        return [F.Uniform] + [family.Pack for family, _ in self.families]
+        """The record types of the forces the force phase is compiled for (forcing.py): none without
+        force families (the sweep adds gravity, and no force phase is compiled)."""
+        return [F.Uniform] + [family.Pack for family, _ in self.families] if self.families else []
 
     def _forces(self, steps: StepBatch) -> tuple:
         """The forces of the batch's steps as the force phase takes them: the uniform acceleration's
-        pack, then each family's in use (forcing.py)."""
+        pack, then each family's in use (forcing.py); none without families."""
+        if not self.families:
+            return ()
         uniform = F.Uniform(np.ascontiguousarray(steps.gravity, self.vel.dtype))
         return (uniform, *(family.pack(steps.forces[family.name], self.rgba8, self._layers[family.name])
                            for family, _ in self.families))

@@ -107,7 +107,10 @@ def force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, f
 def _force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):
     """The phase for these pack types, written out: each pack's rule for each phase, in order, in a
     parallel function that takes each pack as an argument of its own (numba's parallel loops take
-    records that are arguments, but neither a tuple of them nor one taken out of it)."""
+    records that are arguments, but neither a tuple of them nor one taken out of it). Without
+    packs (no force families: the sweep adds gravity), nothing: no parallel loop to compile."""
+    if not forces.types:
+        return lambda band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans: None
     packs = ", ".join(f"pack_{i}" for i in range(len(forces.types)))
     calls, env = [], {"prange": prange, "list_band": list_band, "Particles": Particles}
     for phase in PHASES:
