@@ -47,6 +47,9 @@ CHILD_NICENESS = 5
 #: longest first: the sweep (shared by every configuration of a precision, as is its parallel loop over
 #: bands) and the batch of the configuration's forces
 PARTS = ("sweep", "bands", "batch")
+#: how much lower the other parts' children run than the sweep's: it takes longest, so the two cores
+#: of these machines finish soonest with one core its own
+BEHIND_THE_SWEEP = 5
 
 
 def _tiny(cfg: SimConfig) -> SimConfig:
@@ -138,21 +141,24 @@ def compile_ahead(cfg: SimConfig) -> None:
     if CACHE.path is None or ready(cfg):
         return
     try:
-        _compile_parts(cfg, 0, [])    # (at the caller's priority: it waits for them)
+        _compile_parts(cfg, 0, [], sweep_first=True)    # (at the caller's priority: it waits for them)
     except (RuntimeError, OSError) as exc:
         log.info(f"pixelsand: {exc}; compiling in this process instead")
         return
     _touch_mark(variant_key(cfg))
 
 
-def _compile_parts(cfg: SimConfig, niceness: int, children: list[_Child]) -> None:
+def _compile_parts(cfg: SimConfig, niceness: int, children: list[_Child], sweep_first: bool = False) -> None:
     """Compile each part of ``cfg``'s step (PARTS) in a child process of its own, at once, ``niceness``
     below this one, and wait for them; ``children`` holds them meanwhile (for whoever may end them).
-    Where one cannot start (OSError) or fails (RuntimeError, its error), the rest are ended, as of no
-    use then, and the error raised."""
+    ``sweep_first`` (where this process only waits): the other parts BEHIND_THE_SWEEP lower still
+    (beside a simulation that runs meanwhile, that would starve them and delay the whole). Where one
+    cannot start (OSError) or fails (RuntimeError, its error), the rest are ended, as of no use then,
+    and the error raised."""
     try:
         for part in PARTS:
-            children.append(_Child(cfg, part, niceness))
+            behind = BEHIND_THE_SWEEP if sweep_first and part != PARTS[0] else 0
+            children.append(_Child(cfg, part, niceness + behind))
         for child in children:
             child.wait()
     except (RuntimeError, OSError):

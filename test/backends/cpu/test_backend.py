@@ -71,8 +71,8 @@ FORCES_ARGUMENT = list(inspect.signature(batch.run_batch.py_func).parameters).in
 
 
 def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
-    """The batch is compiled for the forces a configuration has (the uniform acceleration's pack and
-    one per family it uses, nothing else); nothing else in its arguments depends on the forces, so
+    """The batch is compiled for the forces a configuration has (none without force families; with
+    them the uniform acceleration's pack and one per family it uses, nothing else); nothing else in its arguments depends on the forces, so
     the sweep it calls is the same for configurations of one precision."""
     plain = closing(Simulation(SimConfig(width=32, height=24, backend="cpu")))
     pinned = closing(Simulation(SimConfig(width=32, height=24, backend="cpu", sliding=True, resting=True,
@@ -82,11 +82,35 @@ def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
         sim.step(2)
         (signature,) = [sig for _, sig in sim._backend.entry_points() if sig in batch.run_batch.overloads]
         signatures.append(signature)
-    assert plain._backend.pack_types == [forcing.Uniform]
+    assert plain._backend.pack_types == []    # (no force phase: the sweep adds gravity)
     assert pinned._backend.pack_types == [forcing.Uniform, PinPack]
     forces = FORCES_ARGUMENT
     assert "PinPack" in str(signatures[1][forces]) and "AccelPack" not in str(signatures[1][forces])
     assert signatures[0][:forces] + signatures[0][forces + 1:] == signatures[1][:forces] + signatures[1][forces + 1:]
+
+
+COMPILED_NAMES = ("import json, sys\nfrom numba.core import event\n"
+                  "from pixelsand_ros.simulation import SimConfig\nfrom pixelsand_ros.forces import Pin, Region\n"
+                  "from pixelsand_ros.backends.cpu.warm import warm\n"
+                  "class Names(event.Listener):\n    names = []\n"
+                  "    def on_start(self, e):\n        self.names.append(e.data['dispatcher'].py_func.__name__)\n"
+                  "    def on_end(self, e):\n        pass\n"
+                  "forces = (Pin(region=Region((0.0, 0.5, 1.0, 1.0))),) if sys.argv[1] == 'pinned' else ()\n"
+                  "event.register('numba:compile', Names())\n"
+                  "warm(SimConfig(width=24, height=16, backend='cpu', forces=forces), 'batch')\n"
+                  "print(json.dumps(Names.names))\n")
+
+
+@pytest.mark.slow
+def test_without_force_families_no_force_phase_is_compiled(tmp_path):
+    """Gravity alone is the sweep's (no force families): the batch compiles no parallel force loop
+    (numba's parallel-loop lowering, about a third of the batch's compile); a family compiles one."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    names = {config: json.loads(subprocess.run([sys.executable, "-c", COMPILED_NAMES, config], env=env,
+                                               capture_output=True, text=True, check=True).stdout)
+             for config in ("plain", "pinned")}
+    assert "run_batch" in names["plain"] and "bands" not in names["plain"]
+    assert "bands" in names["pinned"] and "pinned" in names["pinned"]
 
 
 @pytest.mark.slow
@@ -123,6 +147,31 @@ def test_the_step_compiles_each_function_once_and_a_second_start_loads_it(tmp_pa
     assert runs[0][4] == {"sweep_band": [True], "sweep_bands": [True], "finish_row": [False], "gather_row": [False],
                           "next_masks": [False], "balance": [False]}
     assert runs[1][:2] == [3, 0]      # loaded
+
+
+def test_the_sweeps_child_runs_ahead_of_the_other_parts(monkeypatch):
+    """Where the caller only waits (a first step's compile), the parts' children start at once, the
+    sweep's (the longest) at the caller's priority and the others lower, so that on two cores the
+    sweep has one to itself; beside a running simulation (the node's), all alike."""
+    from pixelsand_ros.backends.cpu import warm
+
+    started = []
+
+    class Child:
+        def __init__(self, cfg, part, niceness):
+            started.append((part, niceness))
+
+        def wait(self):
+            pass
+
+    monkeypatch.setattr(warm, "_Child", Child)
+    cfg = SimConfig(width=8, height=8, backend="cpu")
+    warm._compile_parts(cfg, 2, [], sweep_first=True)
+    assert started == [("sweep", 2), ("bands", 2 + warm.BEHIND_THE_SWEEP), ("batch", 2 + warm.BEHIND_THE_SWEEP)]
+    assert warm.BEHIND_THE_SWEEP > 0
+    started.clear()
+    warm._compile_parts(cfg, 5, [])
+    assert started == [("sweep", 5), ("bands", 5), ("batch", 5)]
 
 
 FIRST_USE = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
