@@ -22,7 +22,7 @@ LAYERS = [
     ("backends",),
     ("config",),
     ("forces",),
-    ("compiled", "compile_cache", "images", "materials", "model", "validate", "resources", "user_files", "yaml12"),
+    ("compiled", "link_only", "compile_cache", "images", "materials", "model", "validate", "resources", "user_files", "yaml12"),
 ]
 
 

@@ -39,8 +39,9 @@ def _stepped(loop) -> float:
 
 def _all_of(steps: float, wall_steps: int) -> bool:
     """Whether ``steps`` account for the wall time's ``wall_steps``: all of them but the fraction of a step
-    the timeline carries to the next frame (under one; owed time, repaid in seconds, can leave 0.99…)."""
-    return wall_steps - 1 < steps <= wall_steps + 1e-6
+    the timeline carries to the next frame (under one; owed time, repaid in seconds, can leave 0.99…, and
+    the sum of the other terms, floats, then round to one step short: both ends allow for that)."""
+    return wall_steps - 1 - 1e-6 < steps <= wall_steps + 1e-6
 
 
 def test_a_tick_steps_the_time_since_the_last_and_a_stall_is_dropped_and_counted(loop):
