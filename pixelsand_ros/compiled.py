@@ -37,7 +37,7 @@ try:
     from numba.core import cgutils
     from numba.extending import intrinsic, overload
 
-    from .link_only import LinkOnlyCompiler
+    from . import link_only
 except ImportError:     # the GL and numpy backends run without it
     numba = None
 
@@ -72,7 +72,8 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
     if numba is None:
         return fn
     inner = inner or inline or addressed
-    options = {"pipeline_class": LinkOnlyCompiler} if inner and not (parallel or addressed) else {}
+    linked_only = inner and not (parallel or addressed) and link_only.SUPPORTED
+    options = {"pipeline_class": link_only.LinkOnlyCompiler} if linked_only else {}
     return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
                              forceinline=inline, parallel=parallel, _nrt=counted, **options)(fn))
 
@@ -159,7 +160,8 @@ def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
         return (floats if isinstance(prec, Floats) else rgba8)(prec, *args)
     dispatch.__name__ = dispatch.__qualname__ = name
     if numba is not None:
-        body = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, pipeline_class=LinkOnlyCompiler)
+        linked = {"pipeline_class": link_only.LinkOnlyCompiler} if link_only.SUPPORTED else {}
+        body = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **linked)
         bodies = {Floats: body(floats), Rgba8: body(rgba8)}
 
         @overload(dispatch)

@@ -22,6 +22,11 @@ from numba.core.compiler_machinery import AnalysisPass, register_pass
 
 #: the prefix of numba's names for a function's environment pointer (``BaseContext.get_env_name``)
 ENV_PREFIX = "_ZN08NumbaEnv"
+#: whether this numba has the parts of its code library that :class:`LinkOnlyLibrary` uses (a numba
+#: without them compiles every function as numba does: ``compiled.jit`` asks)
+SUPPORTED = (all(hasattr(codegen.CPUCodeLibrary, name) for name in (
+    "_get_module_for_linking", "_finalize_dynamic_globals", "_verify_declare_only_symbols", "serialize_using_bitcode"))
+    and hasattr(codegen.JITCPUCodegen, "_add_module"))
 
 
 class LinkOnlyLibrary(codegen.JITCodeLibrary):

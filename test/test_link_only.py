@@ -14,7 +14,12 @@ import pytest
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
 from pixelsand_ros.backends.cpu.kernels import entry  # noqa: E402
-from pixelsand_ros.link_only import LinkOnlyCompiler  # noqa: E402
+from pixelsand_ros.link_only import SUPPORTED, LinkOnlyCompiler  # noqa: E402
+
+
+def test_the_installed_numba_has_what_link_only_functions_need():
+    """(without it every function compiles as numba does: slower to compile, the same results)"""
+    assert SUPPORTED
 
 
 def _scaled_sum(a, f):
