@@ -10,8 +10,9 @@ per-function passes, as any function before it is linked) and has no code of its
 optimise it in place, as before. It is cached as LLVM bitcode (numba's own kind of cached library
 for that), which numba generates code for when it loads it.
 
-What runs is the callers' code, as before: the same LLVM passes over the same functions, so the
-same results (the scene hashes and the bit-exact tests against the reference check it).
+What runs is the callers' code, as before, optimised by the callers' passes, none of which may
+change float arithmetic (numba asks for no fast-math here): the same results (the scene hashes and
+the bit-exact tests against the reference check it).
 """
 
 from __future__ import annotations
