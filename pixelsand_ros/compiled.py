@@ -72,8 +72,7 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
     if numba is None:
         return fn
     inner = inner or inline or addressed
-    linked_only = inner and not (parallel or addressed) and link_only.SUPPORTED
-    options = {"pipeline_class": link_only.LinkOnlyCompiler} if linked_only else {}
+    options = link_only.PIPELINE if inner and not (parallel or addressed) else {}
     return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
                              forceinline=inline, parallel=parallel, _nrt=counted, **options)(fn))
 
@@ -160,8 +159,7 @@ def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
         return (floats if isinstance(prec, Floats) else rgba8)(prec, *args)
     dispatch.__name__ = dispatch.__qualname__ = name
     if numba is not None:
-        linked = {"pipeline_class": link_only.LinkOnlyCompiler} if link_only.SUPPORTED else {}
-        body = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **linked)
+        body = numba.njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **link_only.PIPELINE)
         bodies = {Floats: body(floats), Rgba8: body(rgba8)}
 
         @overload(dispatch)

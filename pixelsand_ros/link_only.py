@@ -23,30 +23,25 @@ from numba.core.compiler_machinery import AnalysisPass, register_pass
 
 #: the prefix of numba's names for a function's environment pointer (``BaseContext.get_env_name``)
 ENV_PREFIX = "_ZN08NumbaEnv"
-#: whether this numba has the parts of its code library that :class:`LinkOnlyLibrary` uses (a numba
-#: without them compiles every function as numba does: ``compiled.jit`` asks)
+#: whether this numba's code library finalises through the two steps :class:`LinkOnlyLibrary` leaves out
+#: (a numba without them compiles every function as numba does: ``compiled.jit`` asks, by PIPELINE)
 SUPPORTED = (all(hasattr(codegen.CPUCodeLibrary, name) for name in (
-    "_get_module_for_linking", "_finalize_dynamic_globals", "_verify_declare_only_symbols", "serialize_using_bitcode"))
-    and hasattr(codegen.JITCPUCodegen, "_add_module"))
+    "_optimize_final_module", "_finalize_final_module", "_finalize_dynamic_globals", "_verify_declare_only_symbols",
+    "serialize_using_bitcode")) and hasattr(codegen.JITCPUCodegen, "_add_module"))
 
 
 class LinkOnlyLibrary(codegen.JITCodeLibrary):
     """A code library whose module is linked into callers and never made into code of its own.
 
-    Finalising it links what it links (as numba does) and stops there, but for the function's
-    environment pointer: numba sets that in the JIT engine after any compile, so a module of the
-    environment globals alone is added to the engine."""
+    numba's ``finalize`` links what it links and then runs its two last steps, overridden here: the
+    module pipeline (none) and making the module into code, of which only the function's environment
+    pointer is kept (numba sets that in the JIT engine after any compile, so a module of the
+    environment globals alone is added to the engine)."""
 
-    def finalize(self) -> None:
-        codegen.require_global_compiler_lock()
-        self._raise_if_finalized()
-        seen = set()
-        for library in self._linking_libraries:
-            if library not in seen:
-                seen.add(library)
-                self._reload_init.update(library._reload_init)
-                self._final_module.link_in(library._get_module_for_linking(), preserve=True)
-        self._final_module.verify()
+    def _optimize_final_module(self) -> None:
+        pass
+
+    def _finalize_final_module(self) -> None:
         self._finalize_dynamic_globals()
         self._verify_declare_only_symbols()
         self._codegen._add_module(self._environments())
@@ -90,3 +85,8 @@ class LinkOnlyCompiler(compiler.CompilerBase):
         pm.add_pass_after(UseLinkOnlyLibrary, typed_passes.IRLegalization)
         pm.finalize()
         return [pm]
+
+
+#: the ``numba.njit`` option that compiles a function as one only ever linked into its callers (none
+#: where this numba is not SUPPORTED)
+PIPELINE = {"pipeline_class": LinkOnlyCompiler} if SUPPORTED else {}
