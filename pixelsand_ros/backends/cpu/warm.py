@@ -7,9 +7,10 @@ that :func:`ready` can later tell without compiling; :func:`warm_all` warms
 many, in child processes at once. :class:`Compilation`
 does that in child processes while a simulation runs on another backend,
 then builds the CPU backend on a thread of its own, so that the one taking
-it over (``Simulation``) waits for nothing. ``python -m
-pixelsand_ros.backends.cpu.warm`` is the child: it reads a pickled
-(SimConfig, part, niceness) from stdin.
+it over (``Simulation``) waits for nothing. A child is this process forked
+where no other Python thread runs (it has imported numba and the package
+already), else ``python -m pixelsand_ros.backends.cpu.warm``, which reads a
+pickled (SimConfig, part, niceness) from stdin.
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
+import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NoReturn
 
 from ...compile_cache import CACHE, discard_damaged
 from ...config import SimConfig
@@ -107,7 +110,8 @@ def warm_all(configs: list[SimConfig], workers: int = 0,
     ready. Returns, for each, whether it was ready already. ``progress(done, total)`` is called
     first and as parts finish. numba compiles on one thread, so on a cold cache this is up to
     ``workers`` times as fast as warming one after another (the parts do not link each other's
-    code: kernels.py); a worker that takes several parts imports numba and the package once."""
+    code: kernels.py); a worker that takes several parts imports numba and the package once (forked
+    workers were no faster: docs/PERFORMANCE.md)."""
     was_ready = [ready(cfg) for cfg in configs]
     if CACHE.path is None:    # nothing a child compiles would reach this process
         for cfg in configs:
@@ -158,7 +162,7 @@ def _compile_parts(cfg: SimConfig, niceness: int, children: list[_Child], sweep_
     try:
         for part in PARTS:
             behind = BEHIND_THE_SWEEP if sweep_first and part != PARTS[0] else 0
-            children.append(_Child(cfg, part, niceness + behind))
+            children.append(_start_child(cfg, part, niceness + behind))
         for child in children:
             child.wait()
     except (RuntimeError, OSError):
@@ -181,13 +185,51 @@ def ready(cfg: SimConfig) -> bool:
     return True
 
 
-class _Child:
-    """A child process (``python -m`` this module, ``niceness`` below this one) warming a
-    configuration's part, its errors kept in a temporary file (a pipe that nobody reads while it
-    waits for another child could fill and stop it)."""
+def _start_method() -> str:
+    """How a child process starts: "fork" (this process forked) where no Python thread but this one
+    runs (one could hold a lock the child needs: logging's, say), else "spawn" (a new Python). A forked
+    child does not import numba and the package again (~1 s of CPU each). The native pools of numpy's
+    BLAS fork safely, and the child runs none of numba's threads."""
+    return "fork" if hasattr(os, "fork") and threading.active_count() == 1 else "spawn"
 
-    def __init__(self, cfg: SimConfig, part: str | None, niceness: int = CHILD_NICENESS) -> None:
+
+def _start_child(cfg: SimConfig, part: str | None, niceness: int) -> _Child:
+    """A child process warming ``cfg``'s ``part``, ``niceness`` below this one: this process forked
+    where it can be (:func:`_start_method`), else a new Python (``python -m`` this module)."""
+    return (_Forked if _start_method() == "fork" else _Spawned)(cfg, part, niceness)
+
+
+class _Child:
+    """A child process warming a configuration's part, its errors kept in a temporary file (a pipe
+    that nobody reads while it waits for another child could fill and stop it)."""
+
+    def __init__(self) -> None:
         self._errors = tempfile.TemporaryFile()
+
+    def wait(self) -> None:
+        """Wait for it to end; RuntimeError with its last line of error where it failed."""
+        try:
+            if self._wait() != 0:
+                self._errors.seek(0)
+                lines = self._errors.read().decode(errors="replace").strip().splitlines()
+                raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
+        finally:
+            self._errors.close()
+
+    def _wait(self) -> int:
+        """Its exit status, once it has ended."""
+        raise NotImplementedError
+
+    def kill(self) -> None:
+        """End it (and reap it: it is gone once this returns)."""
+        raise NotImplementedError
+
+
+class _Spawned(_Child):
+    """A child that is a new Python running this module (:func:`main`)."""
+
+    def __init__(self, cfg: SimConfig, part: str | None, niceness: int) -> None:
+        super().__init__()
         self.process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
                                         stdout=subprocess.DEVNULL, stderr=self._errors,
                                         env={**os.environ, PARENT_ENV: str(os.getpid())})
@@ -197,21 +239,59 @@ class _Child:
         except BrokenPipeError:     # it ended at once: wait says how
             pass
 
-    def wait(self) -> None:
-        """Wait for it to end; RuntimeError with its last line of error where it failed."""
-        try:
-            if self.process.wait() != 0:
-                self._errors.seek(0)
-                lines = self._errors.read().decode(errors="replace").strip().splitlines()
-                raise RuntimeError(f"compiling in a child process failed: {lines[-1] if lines else 'no message'}")
-        finally:
-            self._errors.close()
+    def _wait(self) -> int:
+        return self.process.wait()
 
     def kill(self) -> None:
-        """End it (and reap it: it is gone once this returns)."""
         if self.process.poll() is None:
             self.process.kill()
             self.process.wait()
+
+
+class _Forked(_Child):
+    """A child that is this process forked: it has imported what warming needs already."""
+
+    def __init__(self, cfg: SimConfig, part: str | None, niceness: int) -> None:
+        super().__init__()
+        self._status: int | None = None
+        parent = os.getpid()
+        sys.stdout.flush()    # (what is buffered would be written twice)
+        sys.stderr.flush()
+        with warnings.catch_warnings():    # (Python 3.12 warns of numpy's BLAS pools, which fork safely)
+            warnings.filterwarnings("ignore", message=r"This process .* is multi-threaded",
+                                    category=DeprecationWarning)
+            self.pid = os.fork()
+        if self.pid == 0:
+            _forked_main(cfg, part, niceness, parent, self._errors.fileno())
+
+    def _wait(self) -> int:
+        if self._status is None:
+            self._status = os.waitstatus_to_exitcode(os.waitpid(self.pid, 0)[1])
+        return self._status
+
+    def kill(self) -> None:
+        if self._status is None:
+            os.kill(self.pid, signal.SIGKILL)
+            self._wait()
+
+
+def _forked_main(cfg: SimConfig, part: str | None, niceness: int, parent: int, errors: int) -> NoReturn:
+    """The forked child: warm ``cfg``'s ``part`` with its output where a spawned child's goes (standard
+    error into ``errors``), and exit without this process's exit handlers (they are the parent's)."""
+    status = 1
+    try:
+        os.dup2(errors, 2)
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        _end_with_parent(parent)
+        os.nice(niceness)
+        warm(cfg, part)
+        status = 0
+    except BaseException:  # noqa: BLE001 - the child's error, for the parent to report
+        traceback.print_exc()
+    finally:
+        sys.stderr.flush()
+        os._exit(status)
 
 
 class Compilation:

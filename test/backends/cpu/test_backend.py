@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -164,7 +165,7 @@ def test_the_sweeps_child_runs_ahead_of_the_other_parts(monkeypatch):
         def wait(self):
             pass
 
-    monkeypatch.setattr(warm, "_Child", Child)
+    monkeypatch.setattr(warm, "_start_child", Child)
     cfg = SimConfig(width=8, height=8, backend="cpu")
     warm._compile_parts(cfg, 2, [], sweep_first=True)
     assert started == [("sweep", 2), ("bands", 2 + warm.BEHIND_THE_SWEEP), ("batch", 2 + warm.BEHIND_THE_SWEEP)]
@@ -174,34 +175,86 @@ def test_the_sweeps_child_runs_ahead_of_the_other_parts(monkeypatch):
     assert started == [("sweep", 5), ("bands", 5), ("batch", 5)]
 
 
+#: counts the new Pythons the process starts (a forked child is none)
+COUNT_SPAWNED = ("import subprocess\nspawned = []\n_popen = subprocess.Popen\n"
+                 "subprocess.Popen = lambda *a, **k: spawned.append(a) or _popen(*a, **k)\n")
+#: a Python thread beside the main one: the children are then new Pythons, not forks (warm._start_method)
+WITH_A_THREAD = "import threading\nthreading.Thread(target=threading.Event().wait, daemon=True).start()\n"
 FIRST_USE = ("import json\nfrom pixelsand_ros.simulation import Simulation, SimConfig\n"
              "from pixelsand_ros.backends.cpu import batch, sweep\nfrom pixelsand_ros.backends.cpu.warm import ready\n"
              "cfg = SimConfig(width=24, height=16, backend='cpu', seed=3)\nsim = Simulation(cfg)\nsim.step(2)\n"
              "stats = [f.stats for f in (batch.run_batch, batch.sweep_bands, sweep.sweep_band)]\n"
              "print(json.dumps([sum(sum(s.cache_hits.values()) for s in stats), "
-             "sum(sum(s.cache_misses.values()) for s in stats), ready(cfg), sim.particle_count()]))\n")
+             "sum(sum(s.cache_misses.values()) for s in stats), ready(cfg), len(spawned)]))\n")
+
+
+def _first_use(tmp_path, prefix: str) -> list:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", COUNT_SPAWNED + prefix + FIRST_USE], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
 
 
 @pytest.mark.slow
-def test_a_first_step_on_a_cold_cache_compiles_in_children_and_loads_what_they_left(tmp_path):
+@pytest.mark.parametrize("prefix, spawned", [("", 0), (WITH_A_THREAD, 3)], ids=["forked", "spawned"])
+def test_a_first_step_on_a_cold_cache_compiles_in_children_and_loads_what_they_left(tmp_path, prefix, spawned):
     """The first step of a configuration that is not cached compiles its parts in child processes at
     once (warm.compile_ahead): this process compiles nothing, loads the three functions, and the
-    configuration is marked ready for the next start."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    done = subprocess.run([sys.executable, "-c", FIRST_USE], env=env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)[:3] == [3, 0, True]
+    configuration is marked ready for the next start. The children are this process forked; where
+    another Python thread runs, new Pythons."""
+    assert _first_use(tmp_path, prefix) == [3, 0, True, spawned]
+
+
+#: children that fail: a forked one raises, a new Python cannot run
+FAILING = {"forked": "from pixelsand_ros.backends.cpu import warm\nwarm.warm = lambda cfg, part: 1 / 0\n",
+           "spawned": WITH_A_THREAD + "import sys\nsys.executable = '/bin/false'\n"}
 
 
 @pytest.mark.slow
-def test_where_the_children_cannot_compile_the_first_step_compiles_in_this_process(tmp_path):
-    """A child that fails (here: a Python that cannot run them) leaves the compile to the process,
-    as before: it compiles the three functions itself and runs."""
-    code = "import sys\nsys.executable = '/bin/false'\n" + FIRST_USE
+@pytest.mark.parametrize("kind", FAILING)
+def test_where_the_children_cannot_compile_the_first_step_compiles_in_this_process(tmp_path, kind):
+    """A child that fails leaves the compile to the process, as before: it compiles the three
+    functions itself and runs."""
+    assert _first_use(tmp_path, FAILING[kind])[:2] == [0, 3]       # compiled here, after two steps ran
+
+
+#: each kind of child warming a part that does not exist, then one killed at once
+CHILDREN = ("import json, os\nfrom pixelsand_ros.backends.cpu import warm\nfrom pixelsand_ros.config import SimConfig\n"
+            "cfg = SimConfig(width=8, height=8, backend='cpu')\nerrors = []\n"
+            "for kind in (warm._Forked, warm._Spawned):\n"
+            "    try:\n        kind(cfg, 'no such part', 0).wait()\n"
+            "    except RuntimeError as exc:\n        errors.append(str(exc))\n"
+            "child = warm._Forked(cfg, 'sweep', 0)\nchild.kill()\n"
+            "try:\n    os.waitpid(child.pid, os.WNOHANG)\n    reaped = False\n"
+            "except ChildProcessError:\n    reaped = True\n"
+            "print(json.dumps([warm._start_method(), errors, reaped]))\n")
+
+
+def test_a_forked_child_reports_its_error_as_a_new_python_does(tmp_path):
+    """A forked child's error reaches the parent as a spawned child's does (its last line), nothing it
+    writes reaches the parent's output, and a killed one is gone (reaped). A process with no other
+    Python thread forks."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-c", CHILDREN], env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)[:2] == [0, 3]       # compiled here, after two steps ran
+    method, errors, reaped = json.loads(done.stdout)    # (the whole output is this one line)
+    assert method == "fork" and reaped
+    assert errors == ["compiling in a child process failed: KeyError: 'no such part'"] * 2
+
+
+def test_children_start_as_new_pythons_where_another_thread_runs():
+    """A thread of the caller's could hold a lock a forked child needs: then children are new Pythons."""
+    from pixelsand_ros.backends.cpu import warm
+
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()
+    try:
+        assert warm._start_method() == "spawn"
+    finally:
+        stop.set()
+        thread.join()
 
 
 def _steps_in_batches(case, sim: Simulation, steps: int, rng: np.random.Generator) -> None:
