@@ -72,7 +72,7 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
     if numba is None:
         return fn
     inner = inner or inline or addressed
-    options = link_only.PIPELINE if inner and not (parallel or addressed) else {}
+    options = link_only.LOOPS if parallel else link_only.PIPELINE if inner and not addressed else {}
     return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
                              forceinline=inline, parallel=parallel, _nrt=counted, **options)(fn))
 

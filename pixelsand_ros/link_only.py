@@ -87,6 +87,52 @@ class LinkOnlyCompiler(compiler.CompilerBase):
         return [pm]
 
 
+
+
+#: how numba names the libraries of a parallel loop's parts, which only the function with the loop calls
+#: (it links them): the loop's body, its gufunc wrapper and the wrapper that hands it to the threads
+PARALLEL_PARTS = ("__numba_parfor_gufunc_", "<numba.np.ufunc.wrappers._GufuncWrapper", "parallelgufuncwrapper")
+
+
+@register_pass(mutates_CFG=True, analysis_only=False)
+class LinkOnlyParforLowering(typed_passes.NativeParforLowering):
+    """numba's lowering of a function with parallel loops, whose loops' parts get :class:`LinkOnlyLibrary`:
+    numba made each into code of its own before linking it into the function, which alone calls them."""
+
+    _name = "link_only_parfor_lowering"
+
+    def run_pass(self, state) -> bool:
+        codegen = state.targetctx.codegen()
+        if state.library is None:    # (the function's own: made as numba makes it, before the loops' parts)
+            state.library = codegen.create_library(state.func_id.func_qualname)
+            state.library.enable_object_caching()
+        create = codegen.create_library
+
+        def create_library(name: str, **kwargs):
+            if name.startswith(PARALLEL_PARTS):
+                return LinkOnlyLibrary(codegen, name, **kwargs)
+            return create(name, **kwargs)
+
+        codegen.create_library = create_library    # (numba's compiler lock is held: no other compile sees it)
+        try:
+            return super().run_pass(state)
+        finally:
+            del codegen.create_library
+
+
+class LinkOnlyLoopsCompiler(compiler.CompilerBase):
+    """numba's nopython pipeline, its parallel loops' parts lowered into :class:`LinkOnlyLibrary`."""
+
+    def define_pipelines(self) -> list:
+        pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.passes = [(LinkOnlyParforLowering if kind is typed_passes.NativeParforLowering else kind, what)
+                     for kind, what in pm.passes]
+        pm.finalize()
+        return [pm]
+
+
 #: the ``numba.njit`` option that compiles a function as one only ever linked into its callers (none
 #: where this numba is not SUPPORTED)
 PIPELINE = {"pipeline_class": LinkOnlyCompiler} if SUPPORTED else {}
+#: the ``numba.njit`` option for a function with parallel loops, whose loops' parts are only linked
+LOOPS = {"pipeline_class": LinkOnlyLoopsCompiler} if SUPPORTED else {}

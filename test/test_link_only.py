@@ -1,6 +1,7 @@
 """Functions compiled only to be linked into their callers (link_only.py): their callers run them as
 ever, they have no machine code of their own, the disk cache keeps them and a caller compiled in a
-later process links the cached copy; a function called through its address cannot be one."""
+later process links the cached copy; a function called through its address cannot be one. The parts
+numba makes of a parallel loop are compiled the same way."""
 
 import json
 import os
@@ -13,8 +14,9 @@ import pytest
 
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
+from pixelsand_ros import link_only  # noqa: E402
 from pixelsand_ros.backends.cpu.kernels import entry  # noqa: E402
-from pixelsand_ros.link_only import SUPPORTED, LinkOnlyCompiler  # noqa: E402
+from pixelsand_ros.link_only import SUPPORTED, LinkOnlyCompiler, LinkOnlyLoopsCompiler  # noqa: E402
 
 
 def test_the_installed_numba_has_what_link_only_functions_need():
@@ -65,8 +67,40 @@ def test_a_link_only_function_is_refused_as_a_kernel():
         entry(_linked, types)
 
 
+def _rows_scaled(a, f):
+    total = np.float32(0)
+    for y in numba.prange(a.shape[0]):
+        for x in range(a.shape[1]):
+            a[y, x] *= f
+            total += a[y, x]
+    return total
+
+
+def test_a_parallel_loops_parts_have_no_code_of_their_own_and_the_loop_runs(monkeypatch):
+    """The loop's body, its gufunc wrapper and the wrapper that hands it to the threads are only linked
+    into the function with the loop (which has its code, as ever): the same results as numba's own."""
+    made = []
+
+    class Recorded(link_only.LinkOnlyLibrary):
+        def __init__(self, codegen, name, **kwargs):
+            made.append(name)
+            super().__init__(codegen, name, **kwargs)
+
+    monkeypatch.setattr(link_only, "LinkOnlyLibrary", Recorded)
+    linked = numba.njit(parallel=True, pipeline_class=LinkOnlyLoopsCompiler)(_rows_scaled)
+    own = numba.njit(parallel=True)(_rows_scaled)
+    a = np.arange(64, dtype=np.float32).reshape(8, 8) / np.float32(7)
+    b = a.copy()
+    assert linked(a, np.float32(1.5)) == own(b, np.float32(1.5))
+    assert np.array_equal(a, b)
+    assert [next(p for p in link_only.PARALLEL_PARTS if name.startswith(p)) for name in made] == \
+        list(link_only.PARALLEL_PARTS)    # each part once, and nothing else
+    assert _address(linked, (numba.typeof(a), numba.types.float32)) != 0
+
+
 MODULE = textwrap.dedent('''
     import numpy as np
+    from numba import prange
     from pixelsand_ros.compiled import jit
 
     @jit(inner=True)
@@ -80,6 +114,13 @@ MODULE = textwrap.dedent('''
     @jit
     def second(x):
         return twice(x) - np.int64(1)
+
+    @jit(parallel=True)
+    def third(x):
+        total = np.int64(0)
+        for i in prange(x):
+            total += twice(np.int64(i))    # (the loop index is uint64 in the loop numba makes)
+        return total
 ''')
 RUN = ("import json, sys\nsys.path.insert(0, sys.argv[1])\nimport helpers\ncaller = getattr(helpers, sys.argv[2])\n"
        "value = caller(20)\n"
@@ -89,7 +130,7 @@ RUN = ("import json, sys\nsys.path.insert(0, sys.argv[1])\nimport helpers\ncalle
 
 def test_the_cache_keeps_a_link_only_function_for_a_caller_compiled_later(tmp_path):
     """The first process compiles ``twice`` (no machine code) and caches it; the second compiles
-    another caller of it and links the copy it loads."""
+    another caller of it and links the copy it loads, as does a third, whose caller is a parallel loop."""
     (tmp_path / "helpers.py").write_text(MODULE)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
 
@@ -101,3 +142,5 @@ def test_the_cache_keeps_a_link_only_function_for_a_caller_compiled_later(tmp_pa
 
     assert run("first") == [41, 0, 1]      # compiled, and saved
     assert run("second") == [39, 1, 0]     # loaded from the cache into a new caller
+    assert run("third") == [380, 1, 0]     # and into a parallel loop's body
+    assert run("third") == [380, 0, 0]     # the loop loaded whole, its parts in it

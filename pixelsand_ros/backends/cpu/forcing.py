@@ -27,6 +27,7 @@ import numba
 from numba import prange
 from numba.extending import overload
 
+from ... import link_only
 from ...compiled import ALPHA_SHIFT, jit
 from ...forces import FAMILIES, PHASES
 from .cells import row_spans
@@ -128,7 +129,8 @@ def _force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, 
               + "".join(calls))
     exec(source, env)   # noqa: S102 - made above from the registry, no input in it
     # (not cached on its own: the batch that calls it is)
-    bands = numba.njit(nogil=True, error_model="numpy", parallel=True, no_cpython_wrapper=True)(env["bands"])
+    bands = numba.njit(nogil=True, error_model="numpy", parallel=True, no_cpython_wrapper=True,
+                       **link_only.LOOPS)(env["bands"])
     unpacked = ", ".join(f"forces[{i}]" for i in range(len(forces.types)))
     call = {"bands": bands}
     exec("def impl(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, run, spans):\n"
