@@ -1,4 +1,4 @@
-"""numba's pipeline for compiled functions that are only ever linked into their callers.
+"""numba's pipelines for compiled functions that are only ever linked into their callers.
 
 numba links a compiled function's LLVM module into each caller and optimises and generates the
 caller's code with it; yet it also optimises the function's own module (LLVM's whole module
@@ -8,7 +8,9 @@ cost (``docs/PERFORMANCE.md``, "No machine code for what is only linked"). A fun
 compiled by :data:`LinkOnlyCompiler` keeps its module as numba lowered it (with numba's
 per-function passes, as any function before it is linked) and has no code of its own: its callers
 optimise it in place, as before. It is cached as LLVM bitcode (numba's own kind of cached library
-for that), which numba generates code for when it loads it.
+for that), which numba generates code for when it loads it. A parallel loop is three such parts
+(its body and two wrappers), which numba makes into code of their own before linking them into the
+function with the loop: :data:`LinkOnlyLoopsCompiler` lowers that function with them link-only.
 
 What runs is the callers' code, as before, optimised by the callers' passes, none of which may
 change float arithmetic (numba asks for no fast-math here): the same results (the scene hashes and
