@@ -14,6 +14,7 @@ Prints one JSON object. Needs the ROS wheels (make installs them).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import re
@@ -44,14 +45,14 @@ def node_command(old_tree: str | None, scene: str) -> list[str]:
     return [sys.executable, "-c", code, *args]
 
 
-def one_start(command: list[str], cache: str, seconds: float) -> dict:
-    """Start the node with this compile cache; time to the first frame, and frame gaps after it."""
+def one_start(command: list[str], cache: str, seconds: float, cwd: str | None = None) -> dict:
+    """Start the node with this compile cache (in ``cwd``); time to the first frame, and frame gaps after it."""
     client = Client("firstframe_client")
     client.subscribe(Image, "/firstframe/image", "image", depth=50)
     client.subscribe(DiagnosticStatus, "/firstframe/stats", "stats")
     env = {**os.environ, **ROS_ENV, "NUMBA_CACHE_DIR": cache}
     started = time.monotonic()
-    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
     try:
         client.wait_for(lambda: client.received["image"], 120, "the first frame")
         first = client.received["image"][0][0] - started
@@ -79,6 +80,8 @@ def main() -> None:
     parser.add_argument("--old-tree", help="a checkout whose node to run instead")
     args = parser.parse_args()
     command = node_command(args.old_tree, args.scene)
+    # (an older tree's compiling children ran `python -m`, which imports the working directory's package first)
+    start = functools.partial(one_start, command, cwd=args.old_tree)
     if args.old_tree:    # (the node's background compile starts children: they must import that tree too)
         os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (args.old_tree, os.environ.get("PYTHONPATH")) if p)
     result = {"scene": args.scene, "tree": args.old_tree or str(Path(__file__).resolve().parents[1])}
@@ -86,17 +89,17 @@ def main() -> None:
         fill = [sys.executable, "-m", "pixelsand_ros.cli", "warm", "--scenes", args.scene, "--json"]
         subprocess.run(fill, env={**os.environ, "NUMBA_CACHE_DIR": warm_cache,
                                   **({"PYTHONPATH": args.old_tree} if args.old_tree else {})},
-                       capture_output=True, check=args.old_tree is None)
+                       capture_output=True, check=args.old_tree is None, cwd=args.old_tree)
         if args.old_tree:    # (an older tree has no warm command: a start that compiles fills the cache)
-            one_start(command, warm_cache, 30.0)
+            start(warm_cache, 30.0)
         for mode in ("cold", "warm"):
             runs = []
             for _ in range(args.runs):
                 if mode == "cold":
                     with tempfile.TemporaryDirectory() as cold_cache:
-                        runs.append(one_start(command, cold_cache, args.seconds))
+                        runs.append(start(cold_cache, args.seconds))
                 else:
-                    runs.append(one_start(command, warm_cache, args.seconds))
+                    runs.append(start(warm_cache, args.seconds))
                 print(mode, runs[-1], file=sys.stderr, flush=True)
             result[mode] = {"first_frame_s_median": statistics.median(r["first_frame_s"] for r in runs),
                             "max_gap_ms_worst": max(r["max_gap_ms"] for r in runs), "runs": runs}

@@ -9,8 +9,8 @@ does that in child processes while a simulation runs on another backend,
 then builds the CPU backend on a thread of its own, so that the one taking
 it over (``Simulation``) waits for nothing. A child is this process forked
 where no other Python thread runs (it has imported numba and the package
-already), else ``python -m pixelsand_ros.backends.cpu.warm``, which reads a
-pickled (SimConfig, part, niceness) from stdin.
+already), else a new Python running :func:`main`, which reads a pickled
+(SimConfig, part, niceness) from stdin.
 """
 
 from __future__ import annotations
@@ -195,7 +195,7 @@ def _start_method() -> str:
 
 def _start_child(cfg: SimConfig, part: str | None, niceness: int) -> _Child:
     """A child process warming ``cfg``'s ``part``, ``niceness`` below this one: this process forked
-    where it can be (:func:`_start_method`), else a new Python (``python -m`` this module)."""
+    where it can be (:func:`_start_method`), else a new Python (:func:`main`)."""
     return (_Forked if _start_method() == "fork" else _Spawned)(cfg, part, niceness)
 
 
@@ -226,11 +226,14 @@ class _Child:
 
 
 class _Spawned(_Child):
-    """A child that is a new Python running this module (:func:`main`)."""
+    """A child that is a new Python running this module's :func:`main` with this process's module path
+    (``python -m`` would put the working directory first, and a checkout there would be compiled instead
+    of this package: its code would never reach this process)."""
 
     def __init__(self, cfg: SimConfig, part: str | None, niceness: int) -> None:
         super().__init__()
-        self.process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+        start = f"import sys\nsys.path[:] = {sys.path!r}\nfrom {__name__} import main\nsys.exit(main())"
+        self.process = subprocess.Popen([sys.executable, "-c", start], stdin=subprocess.PIPE,
                                         stdout=subprocess.DEVNULL, stderr=self._errors,
                                         env={**os.environ, PARENT_ENV: str(os.getpid())})
         try:
@@ -387,7 +390,3 @@ def main() -> int:
     os.nice(niceness)
     warm(cfg, part)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

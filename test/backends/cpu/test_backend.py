@@ -8,12 +8,14 @@ import os
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
 
+import pixelsand_ros  # noqa: E402
 from pixelsand_ros.backends.cpu import batch, forcing  # noqa: E402
 from pixelsand_ros.config import PRECISIONS, SimConfig  # noqa: E402
 from pixelsand_ros.forces import Accelerate, Pin, Region  # noqa: E402
@@ -241,6 +243,23 @@ def test_a_forked_child_reports_its_error_as_a_new_python_does(tmp_path):
     method, errors, reaped = json.loads(done.stdout)    # (the whole output is this one line)
     assert method == "fork" and reaped
     assert errors == ["compiling in a child process failed: KeyError: 'no such part'"] * 2
+
+
+def test_a_new_python_child_imports_this_package_not_one_in_the_working_directory(tmp_path):
+    """A process started from a directory that holds another checkout (a user in their source tree, a
+    benchmark comparing trees) compiles this package's code in its children: ``python -m`` would have
+    imported that other checkout, whose compiled code never reaches this process."""
+    decoy = tmp_path / "decoy" / "pixelsand_ros"
+    decoy.mkdir(parents=True)
+    (decoy / "__init__.py").write_text("raise ImportError('the checkout in the working directory')\n")
+    script = tmp_path / "start.py"    # (a script's own folder, not the working directory, leads its path)
+    package_root = Path(pixelsand_ros.__file__).resolve().parents[1]
+    script.write_text(f"import sys\nsys.path.insert(0, {str(package_root)!r})\n" + CHILDREN)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, str(script)], cwd=decoy.parent, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)[1] == ["compiling in a child process failed: KeyError: 'no such part'"] * 2
 
 
 def test_children_start_as_new_pythons_where_another_thread_runs():
