@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage
 
 from .backends import Backend, State
 from .backends.interface import Box, window
@@ -217,6 +216,7 @@ def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) ->
     behind its covered cell counts as farther than any other."""
     # the nearest covered cell of each cell; distances only where they are needed, at the free cells (the
     # squares' sum is an integer, so its root is the one scipy's distances would give)
+    from scipy import ndimage    # (here: scipy.ndimage takes a start ~0.1 s to import, and most scenes need none)
     nearest = ndimage.distance_transform_edt(~on_wall, return_distances=False, return_indices=True)
     candidates = np.flatnonzero(free)
     ny, nx = nearest[0].reshape(-1)[candidates], nearest[1].reshape(-1)[candidates]

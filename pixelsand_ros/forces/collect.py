@@ -7,7 +7,6 @@ from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
-from scipy import ndimage
 
 from ..images import resolve_image
 from ..validate import check_finite, check_range
@@ -18,6 +17,7 @@ from .noise_wind import MAX_FIELDS
 def nearest_target(inside: np.ndarray) -> np.ndarray:
     """HxWx2 (x, y) of the nearest pixel of ``inside`` to every pixel, exactly
     (Euclidean; scipy's distance transform). Pixels of ``inside`` are their own."""
+    from scipy import ndimage    # (here: scipy.ndimage takes a start ~0.1 s to import, and most scenes need none)
     _, (ys, xs) = ndimage.distance_transform_edt(~inside, return_indices=True)
     return np.stack([xs, ys], -1)
 

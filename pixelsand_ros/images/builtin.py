@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from scipy import ndimage
 
 from ..validate import check_int, check_size, shown
 
@@ -140,6 +139,7 @@ def hourglass(w: int, h: int, seed: int = 0) -> np.ndarray:
     half = neck + (w * 0.4 - neck) * np.sin(np.pi / 2 * np.clip(np.abs(u), 0, 1)) ** 2
     inside = (np.abs(u) < 1) & (np.abs(x - cx) < half)
     thick = max(1, round(w / 90))
+    from scipy import ndimage    # (here: scipy.ndimage takes a start ~0.1 s to import, and most scenes need none)
     near = ndimage.binary_dilation(inside, np.ones((2 * thick + 1, 2 * thick + 1), bool))
     glass = near & ~inside
     img = sand(h, w, rng, inside & (u > -0.85) & (u < -0.12))

@@ -104,8 +104,8 @@ def run_batch(kernels, src, dst, forced, held, columns, counts, maps, rings, ban
             e += 1
         if not next_masks(cells, side, batch.steady[k], batch.uniform[k], batch.skipping):
             continue
-        if not rules.gravity_in_sweep:    # a force phase: every band's, before any band's sweep reads it
-            force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
+        # every band's forces before any band's sweep reads them (no force families: nothing, the sweep adds gravity)
+        force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
         gone += call_at(kernels[BANDS], kernels[SWEEP], band_rows, k, src, dst, forced, held, maps, rings, steps,
                         prec, rules, cells, cells.busy[1 - side])
         ran += 1
