@@ -89,8 +89,6 @@ class LinkOnlyCompiler(compiler.CompilerBase):
         return [pm]
 
 
-
-
 #: how numba names the libraries of a parallel loop's parts, which only the function with the loop calls
 #: (it links them): the loop's body, its gufunc wrapper and the wrapper that hands it to the threads
 PARALLEL_PARTS = ("__numba_parfor_gufunc_", "<numba.np.ufunc.wrappers._GufuncWrapper", "parallelgufuncwrapper")
@@ -105,10 +103,7 @@ class LinkOnlyParforLowering(typed_passes.NativeParforLowering):
 
     def run_pass(self, state) -> bool:
         codegen = state.targetctx.codegen()
-        if state.library is None:    # (the function's own: made as numba makes it, before the loops' parts)
-            state.library = codegen.create_library(state.func_id.func_qualname)
-            state.library.enable_object_caching()
-        create = codegen.create_library
+        create = codegen.create_library    # (the function's own library too, by its own name)
 
         def create_library(name: str, **kwargs):
             if name.startswith(PARALLEL_PARTS):
