@@ -194,8 +194,12 @@ class SimConfig:
                 "such a particle, nor one that a pixel 45° off its move would not hold (empty, or a particle "
                 "that is not resting: sand beside flowing sand flows), so it does not rest. Only occupancy and "
                 "rest flags are read (model.repose_depths), so the rule is the same integers on every backend. "
-                "It follows the grid's axes: heaps take the angle under gravity along one of them, not under "
-                "gravity turned well off them (30° or 45°: docs/ACCURACY.md, Granular behaviour).")
+                "Under gravity off the grid's axes it reads slopes in gravity's frame (materials.leaning): a "
+                "move along gravity's major axis sheds toward the side gravity leans to past the angle less the "
+                "tilt, toward the other past the angle plus it; a move with gravity does not turn against it; "
+                "only a support along the major axis rests a grain, and lands it. Heaps take the angle while "
+                "gravity is turned off the axes by no more than the angle (docs/ACCURACY.md, Granular "
+                "behaviour).")
     walls: bool = setting(False, "bool", "the wall rule: cells set as walls block sand", live=False, param=False,
                           details="Compiles in the rule for walls inside the canvas (Simulation.set_walls, a "
                                   "scene's walls: image, the node's ~/walls map); a scene with walls: sets it. A "

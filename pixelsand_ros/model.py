@@ -38,8 +38,48 @@ def repose_depths(angle: float) -> tuple[int, ...]:
     the row between free, the pixel d_j deeper along the move is free too (the surface falls there
     by more than d_j = floor(j·tan(angle)) + 1, steeper than the angle). j = 1 is the 45° slide's
     own pixel. Integers worked out once here, so every backend applies the same rule."""
-    slope = math.tan(math.radians(angle))
-    return tuple(math.floor(j * slope + 1e-9) + 1 for j in range(2, REPOSE_WINDOW + 1))
+    return tuple(depth(j, angle) for j in range(2, REPOSE_WINDOW + 1))
+
+
+#: the steepest threshold a tilted side of the angle of repose takes (its tangent stays finite)
+TILTED_MAX = 89.0
+
+
+def depth(j: int, angle: float) -> int:
+    """How much deeper than the row (px) the surface j px to the side must lie for a slope steeper
+    than ``angle`` (degrees, any in (-90, 90)): floor(j·tan(angle)) + 1; j = 1 is the diagonal's, whose
+    own pixel lies 1 deeper (steeper than 45°: more, a pixel free that far below it too)."""
+    slope = math.tan(math.radians(min(angle, TILTED_MAX)))
+    return math.floor(j * slope - 1e-9) + 1 if j == 1 else math.floor(j * slope + 1e-9) + 1
+
+
+@dataclass(frozen=True)
+class Lean:
+    """Gravity off the grid's axes, as the angle of repose reads it: ``major`` its larger component's axis
+    (0: x, 1: y; y where they are equal), ``sign`` the sign of the smaller one (0: along an axis, where
+    nothing of this applies) and ``tilt`` its angle from the major axis (degrees, 0-45)."""
+
+    major: int
+    sign: int
+    tilt: float
+
+
+def lean(gravity) -> Lean:
+    """The :class:`Lean` of a step's gravity increment (gx, gy)."""
+    gx, gy = float(gravity[0]), float(gravity[1])
+    major = 1 if abs(gy) >= abs(gx) else 0
+    minor = gx if major else gy
+    big = abs(gy if major else gx)
+    tilt = math.degrees(math.atan2(abs(minor), big)) if big else 0.0
+    return Lean(major, int(np.sign(minor)) if big else 0, tilt)
+
+
+def tilted_depths(angle: float, tilt: float) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """For a move along gravity's major axis under gravity tilted by ``tilt``: the depths of
+    :func:`repose_depths` for j = 1 .. REPOSE_WINDOW (j = 1: the diagonal's), toward the side gravity
+    leans to (the surface there holds at ``angle`` - tilt) and toward the other (``angle`` + tilt), so
+    that a slope holds at ``angle`` against gravity's own direction on both sides."""
+    return tuple(tuple(depth(j, angle + sign * tilt) for j in range(1, REPOSE_WINDOW + 1)) for sign in (-1, 1))
 
 
 #: Intent / delete-signal codes besides a ring index 0..7.

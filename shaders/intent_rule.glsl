@@ -74,19 +74,62 @@ bool open_step(ivec2 p, ivec2 d) {
 #ifdef REPOSE    // the angle of repose (model.repose_depths): REPOSE_DEPTHS (REPOSE_COUNT a material,
 // REPOSE_MATERIALS rows: materials.depth_table) come as defines
 const int REPOSE_DEPTH[REPOSE_MATERIALS * REPOSE_COUNT] = REPOSE_DEPTHS;
+// gravity off the grid's axes, this step's (materials.leaning): the sign it leans with (0: along an
+// axis, where none of this applies), its major direction's ring index, that axis (0: x, 1: y); the
+// tilted depths of a move that way, toward the side it leans to (table 0) and the other (1), j from 2,
+// and for j = 1 (the 45° turn's)
+uniform ivec3 u_lean;
+uniform int u_tilted[2 * REPOSE_MATERIALS * REPOSE_COUNT];
+uniform int u_first[2 * REPOSE_MATERIALS];
+
+// the depth for j = i + 2 of material m in `table` (-1: the plain one, REPOSE_DEPTH)
+int repose_depth(int table, int m, int i) {
+    return table < 0 ? REPOSE_DEPTH[m * REPOSE_COUNT + i] : u_tilted[(table * REPOSE_MATERIALS + m) * REPOSE_COUNT + i];
+}
 
 // whether a particle of material m at p whose move along the axis RING[k] is blocked steps sideways
 // to RING[k + 2 side]: that pixel and the row beyond it free up to some j, and the pixel
-// REPOSE_DEPTH[m][j - 2] deeper along the move free too (the reference's _sheds)
-bool sheds(ivec2 p, uint k, int side, int m) {
+// repose_depth(table, m, j - 2) deeper along the move free too (the reference's _sheds_now)
+bool sheds_by(ivec2 p, uint k, int side, int m, int table) {
     ivec2 down = RING[k], across = RING[uint(int(k) + 2 * side) & 7u];
     if (!free_at(p + across)) return false;
     for (int i = 0; i < REPOSE_COUNT; ++i) {
         ivec2 q = p + (i + 2) * across;
         if (!free_at(q)) return false;
-        if (free_at(q + REPOSE_DEPTH[m * REPOSE_COUNT + i] * down)) return true;
+        if (free_at(q + repose_depth(table, m, i) * down)) return true;
     }
     return false;
+}
+
+// whether a blocked move RING[k] goes with gravity and its turn RING[t] against it, where gravity
+// leans (then not taken: the reference's _against)
+bool against(uint k, uint t) {
+    if (u_lean.x == 0) return false;
+    SCALAR along = u_gravity.x * SCALAR(RING[k].x) + u_gravity.y * SCALAR(RING[k].y);
+    SCALAR turned = u_gravity.x * SCALAR(RING[t].x) + u_gravity.y * SCALAR(RING[t].y);
+    return along > SCALAR(0) && turned < SCALAR(0);
+}
+
+// which tilted table the side RING[c] of the major move takes: 0 toward where gravity leans
+int tilted_side(uint c) { return (u_lean.z == 0 ? RING[c].y : RING[c].x) == u_lean.x ? 0 : 1; }
+
+// sheds_by as the angle of repose has it this step (the reference's _sheds)
+bool sheds(ivec2 p, uint k, int side, int m) {
+    if (u_lean.x == 0) return sheds_by(p, k, side, m, -1);
+    uint c = uint(int(k) + 2 * side) & 7u;
+    if (int(k) == u_lean.y) return sheds_by(p, k, side, m, tilted_side(c));
+    return !against(k, c) && sheds_by(p, k, side, m, -1);
+}
+
+// whether the blocked move RING[k] of a particle of material m at p may turn 45° to RING[t] (its pixel
+// free) as the angle of repose has it this step (the reference's _turn)
+bool turns(ivec2 p, uint k, uint t, int m) {
+    if (u_lean.x == 0) return true;
+    if (against(k, t)) return false;
+    if (int(k) != u_lean.y) return true;
+    ivec2 d = RING[k], side = RING[t] - d;
+    int first = u_first[tilted_side(MOVE_INDEX[(side.y + 1) * 3 + side.x + 1]) * REPOSE_MATERIALS + m];
+    return first <= 1 || free_at(p + side + first * d);
 }
 #endif
 
@@ -97,7 +140,11 @@ uint slide(ivec2 p, ivec2 step, uint code, int m) {
     int turn = pixel_coin(p) == 1 ? SLIDE_TURN : -SLIDE_TURN;
     for (int i = 0; i < 2; ++i) {
         uint k = uint(int(code) + (i == 0 ? turn : -turn)) & 7u;
+#ifdef REPOSE
+        if (open_step(p, RING[k]) && turns(p, code, k, m)) return k;
+#else
         if (open_step(p, RING[k])) return k;
+#endif
     }
 #ifdef REPOSE
     if ((code & 1u) == 0u) {    // neither: sideways, in the same order
@@ -133,8 +180,10 @@ bool unheld(ivec2 p, ivec2 d) {
 bool slides_off(ivec2 p, ivec2 d, int m) {
     ivec2 across = ivec2(d.y, d.x);
 #ifdef REPOSE
-    if (unheld(p, d + across) || unheld(p, d - across)) return true;
     uint k = MOVE_INDEX[(d.y + 1) * 3 + d.x + 1];
+    ivec2 a = d + across, b = d - across;
+    if ((unheld(p, a) && turns(p, k, MOVE_INDEX[(a.y + 1) * 3 + a.x + 1], m))
+            || (unheld(p, b) && turns(p, k, MOVE_INDEX[(b.y + 1) * 3 + b.x + 1], m))) return true;
     return sheds(p, k, 1, m) || sheds(p, k, -1, m);
 #else
     return open_step(p, d + across) || open_step(p, d - across);
@@ -193,6 +242,7 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     v = v + u_gravity;
     FORCES_ADD
     int m = material(c);     // (the angle of repose's row)
+    SVEC2 forced = v;        // (what a support along gravity's major axis takes: landed)
     bool pushed = false;     // a closed border, a wall cell or (REST) a resting particle took a speed component
     v.x = wall(v.x, p.x == 0 && v.x < SCALAR(0), u_borders.x, pushed);
     v.x = wall(v.x, p.x == u_size.x - 1 && v.x > SCALAR(0), u_borders.y, pushed);
@@ -210,6 +260,15 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     if (sup_y) { v.y = SCALAR(0); pushed = true; }
     if (sup_x) { v.x = SCALAR(0); pushed = true; }
 #endif
+    bool landed = false;
+#ifdef REPOSE
+    if (u_lean.x != 0) {    // gravity off the axes: only a support along its major axis rests a grain, and one
+        // that takes the grain's speed that way lands it (its lateral speed is gravity's own)
+        SCALAR was = u_lean.z == 1 ? forced.y : forced.x, now = u_lean.z == 1 ? v.y : v.x;
+        landed = was != now && now == SCALAR(0);
+        pushed = false;
+    }
+#endif
     v = clamp_speed(v);
 
     SCALAR mx = s.z, my = s.w;
@@ -222,7 +281,7 @@ uint next_intent(ivec2 p, uvec4 c, inout SVEC4 s) {
     }
     bool rests = held;
 #ifdef REST
-    rests = rests || (pushed && slow(v)) || (rested_before(p) && v == SVEC2(0));
+    rests = rests || landed || (pushed && slow(v)) || (rested_before(p) && v == SVEC2(0));
     if (rests) v = SVEC2(0);
 #endif
     ivec2 step = ivec2(0);

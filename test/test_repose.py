@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from pixelsand_ros.config import SimConfig
-from pixelsand_ros.materials import Material, classify
-from pixelsand_ros.model import REPOSE_WINDOW, repose_depths
+from pixelsand_ros.materials import Material, classify, leaning
+from pixelsand_ros.model import REPOSE_WINDOW, RING, repose_depths, tilted_depths
 from pixelsand_ros.scenes import SceneRunner, parse_scene
 from pixelsand_ros.simulation import Simulation
 from pixelsand_ros.tools import granular
@@ -100,6 +100,29 @@ def test_the_tilted_heap_measure_turns_back_what_it_turned():
     for tilt in (0.0, 90.0):
         left, right = granular.flank_angles(granular.tilted_heap(30.0, 0, tilt))
         assert abs(left - 30.0) <= TOLERANCE and abs(right - 30.0) <= TOLERANCE, (tilt, left, right)
+
+
+def test_along_an_axis_the_tilted_rule_is_the_plain_one():
+    """materials.leaning: gravity along an axis (or no angle of repose) leans no way, and leaning by 0°
+    would give the plain depths, with a 45° turn that needs nothing deeper (the rule as before)."""
+    lean, tilted, first = leaning(30.0, (), np.array([[0.0, 300.0], [-300.0, 0.0], [150.0, 260.0]]))
+    assert lean[:2].tolist() == [[0, 0, 0], [0, 0, 0]] and lean[2].tolist() == [1, RING.index((0, 1)), 1]
+    assert not leaning(0.0, (), np.array([[150.0, 260.0]]))[0].any()
+    for angle in ANGLES + (45.0,):
+        for side in tilted_depths(angle, 0.0):
+            assert side == (1, *repose_depths(angle)), angle
+    # turned 30°: toward the side gravity leans to a 30° slope is one of 0° in the grid, the other one of 60°
+    toward, other = tilted_depths(30.0, 30.0)
+    assert toward[1:] == tuple([1] * (REPOSE_WINDOW - 1)) and other[0] == 2 and other[1:] == repose_depths(60.0)
+
+
+@pytest.mark.parametrize("angle, tilt", [(20.0, 15.0), (30.0, -20.0), (40.0, 30.0), (30.0, 70.0)])
+def test_under_gravity_off_the_grid_axes_a_heap_stands_at_the_angle_on_both_flanks(angle, tilt):
+    """Gravity turned off the grid's axes by up to the angle (-20°: leaning the other way; 70°: 20° off
+    "right"): both flanks at the setting in gravity's frame (they ran out to about 4° before the rule
+    read gravity's direction)."""
+    left, right = granular.flank_angles(granular.tilted_heap(angle, 0, tilt))
+    assert abs(left - angle) <= TOLERANCE and abs(right - angle) <= TOLERANCE, (left, right)
 
 
 def test_the_beverloo_fit_recovers_a_known_law():

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import SimConfig
-from ..materials import depth_table, indices as material_indices
+from ..materials import depth_table, indices as material_indices, leaning
 from ..model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, opposite, pixel_coin, scan_ring
 from .canvas import ArrayCanvas, explosion_box
 from .interface import Explosion, StepBatch, StepParams
@@ -27,6 +27,8 @@ def neighbour(a: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
     """b[y, x] = a[y + dy, x + dx], ``fill`` where that lies off the canvas."""
     h, w = a.shape[:2]
     out = np.full_like(a, fill)
+    if abs(dx) >= w or abs(dy) >= h:    # (a tilted threshold may look that far)
+        return out
     ys, yd = (slice(dy, h), slice(0, h - dy)) if dy >= 0 else (slice(0, h + dy), slice(-dy, h))
     xs, xd = (slice(dx, w), slice(0, w - dx)) if dx >= 0 else (slice(0, w + dx), slice(-dx, w))
     out[yd, xd] = a[ys, xs]
@@ -59,6 +61,7 @@ class NumpyBackend(ArrayCanvas):
 
     def _step(self, p: StepParams) -> None:
         self._shed = {}    # _sheds of this step, by (k, side): the walls, the supports and the slide ask alike
+        self._lean(p.gravity)
         filled = self.color[..., 3] > 0
         (v0x, v0y), (vx, vy), rest = self._forces(p, filled)
         mx, my, intent = self._intent(p, filled, v0x, v0y, vx, vy, rest)
@@ -81,6 +84,7 @@ class NumpyBackend(ArrayCanvas):
         vy = vy + p.gravity[1]
         for family, _ in self.families:
             vx, vy = family.reference_add(self, p.forces[family.name], vx, vy, p.salt)
+        fx, fy = vx.copy(), vy.copy()    # (what a support along gravity's major axis takes: landed, below)
         pushed = np.zeros(filled.shape, bool)     # a speed component taken by a wall or a resting particle
         left, right, top, bottom = p.borders
         for kind, axis, edge, outward in ((left, vx, (slice(None), 0), -1),
@@ -99,6 +103,11 @@ class NumpyBackend(ArrayCanvas):
             vx, vy = self._wall_cells(vx, vy, pushed)
         if self.cfg.resting:
             vx, vy = self._support(vx, vy, pushed)
+        landed = np.zeros(filled.shape, bool)
+        if self._leaning:    # gravity off the axes: only a support along its major axis rests a grain, and
+            # one that takes the grain's speed that way lands it (its lateral speed is gravity's own)
+            was, now = (fy, vy) if self._major == 1 else (fx, vx)
+            landed, pushed = (was != now) & (now == 0), np.zeros_like(pushed)
         vx, vy = a.clamp(vx, vy)
         held = None
         for family, _ in self.families:
@@ -111,7 +120,7 @@ class NumpyBackend(ArrayCanvas):
         rest = np.zeros(filled.shape, bool) if held is None else held
         if self.cfg.resting:    # mirrors next_intent in intent_rule.glsl
             still = (vx == 0) & (vy == 0)
-            rest = filled & (rest | (pushed & a.slow(vx, vy)) | (self.prev_rest & still))
+            rest = filled & (rest | landed | (pushed & a.slow(vx, vy)) | (self.prev_rest & still))
             vx, vy = np.where(rest, a.zero, vx), np.where(rest, a.zero, vy)
         return before, (np.where(filled, vx, a.zero), np.where(filled, vy, a.zero)), rest
 
@@ -132,11 +141,49 @@ class NumpyBackend(ArrayCanvas):
         """The pixels empty at the start of the previous step and no wall (what sliding reads)."""
         return ~self.prev_filled if self.walls is None else ~(self.prev_filled | self.walls)
 
+    def _lean(self, gravity) -> None:
+        """This step's gravity as the angle of repose reads it off the grid's axes (materials.leaning):
+        the sign it leans with (0: along an axis), its major direction's ring index and axis, and the
+        tilted thresholds of a move that way."""
+        self._g = (float(gravity[0]), float(gravity[1]))
+        lean, tilted, first = leaning(self.cfg.repose_angle, self.cfg.materials, np.asarray(gravity)[None, :])
+        (self._leaning, self._down, self._major), self._tilted, self._first = lean[0].tolist(), tilted[0], first[0]
+
+    def _against(self, k: int, t: int) -> bool:
+        """Whether a blocked move RING[k] goes with gravity and its turn RING[t] against it: not taken
+        (sand does not climb the heap; only where gravity leans, so that along an axis nothing changes)."""
+        if not self._leaning:
+            return False
+        gx, gy = self._g
+        (mx, my), (tx, ty) = RING[k], RING[t]
+        return gx * mx + gy * my > 0 and gx * tx + gy * ty < 0
+
+    def _side(self, t_side) -> int:
+        """Which tilted threshold a side direction of the major move takes: 0 toward where gravity leans."""
+        return 0 if RING[t_side][1 - self._major] == self._leaning else 1
+
+    def _deep_enough(self, k: int, t: int) -> np.ndarray:
+        """Where the 45° turn RING[t] of the blocked move RING[k] may be taken as the angle of repose has
+        it: always, but for the major move under leaning gravity toward a side whose threshold is steeper
+        than 45° (its depth d_1 > 1), where the pixel d_1 deeper beside it is free too."""
+        if not self._leaning or k != self._down:
+            return np.True_
+        (dx, dy), (tx, ty) = RING[k], RING[t]
+        sx, sy, side = tx - dx, ty - dy, self._side(RING.index((tx - dx, ty - dy)))
+        material = material_indices(self.color[..., 3], len(self.depths))
+        ok = np.ones(material.shape, bool)
+        for m, first in enumerate(self._first[side]):
+            if first > 1:
+                ok &= (material != m) | neighbour(self._free(), sx + first * dx, sy + first * dy, False)
+        return ok
+
     def _sheds(self, k: int, side: int) -> np.ndarray:
         """The angle of repose (model.repose_depths, a row per material): where a particle whose move
         along the axis RING[k] is blocked steps sideways to RING[k + 2·side] (side ±1): its pixel
         and the row beyond it free up to some j, and the pixel d_j (of the particle's material)
-        deeper along the move free too. False without the rule, or for a diagonal move."""
+        deeper along the move free too. False without the rule, or for a diagonal move. Where gravity
+        leans (_lean): a move along its major axis takes the tilted depths of that side, and another
+        move that goes with gravity does not step against it (_against)."""
         if not len(self.depths) or k % 2:
             return np.False_
         if (k, side) not in self._shed:
@@ -146,10 +193,14 @@ class NumpyBackend(ArrayCanvas):
     def _sheds_now(self, k: int, side: int) -> np.ndarray:
         """:meth:`_sheds`, worked out."""
         free = self._free()
-        (dx, dy), (sx, sy) = RING[k], RING[(k + 2 * side) % 8]
+        c = (k + 2 * side) % 8
+        (dx, dy), (sx, sy) = RING[k], RING[c]
+        if self._against(k, c) and k != self._down:
+            return np.zeros(free.shape, bool)
+        tables = self._tilted[self._side(c)] if self._leaning and k == self._down else self.depths
         material = material_indices(self.color[..., 3], len(self.depths))
         sheds = np.zeros(free.shape, bool)
-        for m, depths in enumerate(self.depths):
+        for m, depths in enumerate(tables):
             path = neighbour(free, sx, sy, False)
             mine = np.zeros_like(path)
             for j, depth in enumerate(depths, start=2):
@@ -173,8 +224,16 @@ class NumpyBackend(ArrayCanvas):
         if not len(self.depths):
             return self._open(dx + dy, dy + dx) | self._open(dx - dy, dy - dx)
         k = RING.index((dx, dy))
-        return (self._unheld(dx + dy, dy + dx) | self._unheld(dx - dy, dy - dx)
+        a, b = RING.index((dx + dy, dy + dx)), RING.index((dx - dy, dy - dx))
+        return (self._turn(k, a, self._unheld(*RING[a])) | self._turn(k, b, self._unheld(*RING[b]))
                 | self._sheds(k, 1) | self._sheds(k, -1))
+
+    def _turn(self, k: int, t: int, free: np.ndarray) -> np.ndarray:
+        """Where the blocked move RING[k] may turn 45° to RING[t], ``free`` its pixel: not against
+        gravity where that leans (_against), and deep enough (_deep_enough)."""
+        if not self._leaning:
+            return free
+        return np.False_ if self._against(k, t) else free & self._deep_enough(k, t)
 
     def _wall_cells(self, vx, vy, pushed):
         """Walls inside the canvas: a speed component into a wall cell next to the particle is
@@ -279,8 +338,10 @@ class NumpyBackend(ArrayCanvas):
         for k in range(8):
             blocked = (intent == k) & ~free[k]
             first, second = (k + turn) % 8, (k - turn) % 8
-            free_first = np.where(turn == 1, free[(k + 1) % 8], free[(k - 1) % 8])
-            free_second = np.where(turn == 1, free[(k - 1) % 8], free[(k + 1) % 8])
+            ahead = self._turn(k, (k + 1) % 8, free[(k + 1) % 8])
+            behind = self._turn(k, (k - 1) % 8, free[(k - 1) % 8])
+            free_first = np.where(turn == 1, ahead, behind)
+            free_second = np.where(turn == 1, behind, ahead)
             result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
             if k % 2 == 0 and len(self.depths):    # neither: the angle of repose may step it sideways (same order)
                 stuck = blocked & ~free_first & ~free_second

@@ -33,24 +33,28 @@ def reach(cfg: SimConfig) -> int:
     return REPOSE_WINDOW + 2 if cfg.repose_angle else REACH
 
 
-def forces_key(p: StepParams) -> tuple[tuple, tuple]:
+def forces_key(p: StepParams, reposing: bool = False) -> tuple[tuple, tuple]:
     """What a settled region's fixed point depends on, as (uniform, other): the
     forces of a step's force phase (scan order, salt and transfer ratio only
     matter where something moves). A resting particle has no speed, so of
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
-    increment (8-bit steps between carried codes) changes nothing at all."""
+    increment (8-bit steps between carried codes) changes nothing at all;
+    but with an angle of repose (``reposing``) under gravity off the grid's
+    axes, its direction too (materials.leaning)."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    uniform = (tuple(p.gravity.tolist()), adding) if adding else tuple(np.sign(p.gravity).tolist())
+    leans = reposing and bool(p.gravity[0]) and bool(p.gravity[1])
+    uniform = (tuple(p.gravity.tolist()), adding) if adding else \
+        tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
 
 
-def forces_keys(batch: StepBatch) -> list[tuple[tuple, tuple]]:
+def forces_keys(batch: StepBatch, reposing: bool = False) -> list[tuple[tuple, tuple]]:
     """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
-    if batch.forces:
-        return [forces_key(p) for p in batch]
+    if batch.forces or (reposing and (batch.gravity != 0).all(axis=1).any()):
+        return [forces_key(p, reposing) for p in batch]
     others = ((), tuple(batch.borders), batch.bounce)
     signs = np.sign(batch.gravity)
     if (signs == signs[0]).all():

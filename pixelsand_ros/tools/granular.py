@@ -113,6 +113,13 @@ def tilted_heap(angle: float, seed: int, tilt_deg: float, backend: str = "cpu") 
     return back(filled)[:floor_row]
 
 
+def tilted_flanks(angle: float, tilt_deg: float) -> dict:
+    """The two flanks of :func:`tilted_heap` over TILT_SEEDS seeds: the left one's and the right one's
+    (the side gravity leans to) estimates, degrees."""
+    flanks = [flank_angles(tilted_heap(angle, seed, tilt_deg)) for seed in range(TILT_SEEDS)]
+    return {"left": _estimate_row([left for left, _ in flanks]), "right": _estimate_row([right for _, right in flanks])}
+
+
 def turned_differences(angle: float, seeds: int) -> dict:
     """isotropy.turned_heaps at an angle of repose: per quarter turn, the mean |column height
     difference| between the released block's heap under turned gravity (turned back) and under
@@ -192,13 +199,6 @@ def column_heights(heap: np.ndarray) -> np.ndarray:
     return np.where(filled, h - tops, 0).astype(np.float64)
 
 
-def mean_slope(heap: np.ndarray) -> float:
-    """A heap's mean slope, degrees: its peak height over half its base (the columns holding sand);
-    unlike :func:`flank_angles` it measures a heap that has run out flat too."""
-    heights = column_heights(heap)
-    return math.degrees(math.atan(heights.max() / max(1.0, np.count_nonzero(heights) / 2)))
-
-
 def flank_angles(heap: np.ndarray) -> tuple[float, float]:
     """The left and right flanks' slopes of the highest heap lying on the floor, degrees:
     straight-line fits to the free surface where it lies between 20 % and 80 % of the peak, from
@@ -227,7 +227,7 @@ RAMP_OFFSET = 6.0             # degrees: the ramps are this much steeper and sha
 WALL_STEEPER = 20.0           # degrees: the wall that sheds a layer laid on it is this much steeper
 WALL_FOOT = 70                # px: the column it rises from
 WALL_LAYER = (12, 110)        # px: the layer laid on its face, its thickness across and how high it reaches
-TILTS = (0.0, 30.0, 45.0)     # degrees: gravity turned this far off the grid's axes (the tilted heaps)
+TILTS = (0.0, 15.0, 30.0, 45.0)    # degrees: gravity turned this far off the grid's axes (the tilted heaps)
 TILT_SIZE = 240               # px: their square canvas (room for a heap on a floor across it)
 TILT_SEEDS = 2                # seeds a tilt (what they show does not need more)
 SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-bottomed bin above an open side)
@@ -257,8 +257,7 @@ def heap_figures(angle: float, seeds: int) -> dict:
         out[name] = {**_estimate_row([a for heap, _ in runs for a in flank_angles(heap)]),
                      "seconds": round(float(np.median([t for _, t in runs])), 2)}
     out["shed"] = _estimate_row([shed_angle(*shed_heap(angle, seed)) for seed in range(seeds)])
-    out["tilted"] = {f"{t:g}": _estimate_row([mean_slope(tilted_heap(angle, s, t)) for s in range(TILT_SEEDS)])
-                     for t in TILTS}
+    out["tilted"] = {f"{t:g}": tilted_flanks(angle, t) for t in TILTS}
     out["turned"] = _estimate_row([a for q in (1, 2, 3) for a in flank_angles(block_heap(angle, 0, q))])
     out["turned_differences"] = turned_differences(angle, max(2, seeds // 2))
     out["ramp_steeper_held"] = _estimate_row([ramp(angle, angle + RAMP_OFFSET, s) for s in range(min(seeds, 3))])

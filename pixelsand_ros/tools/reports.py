@@ -157,13 +157,14 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
     lines += [f"| {h['angle_deg']:g}° | " + " | ".join(est(h["turned_differences"][k], 2) for k in (
         "two_seeds_px", "turn_90_px", "turn_180_px", "turn_270_px")) + " |" for h in g["heaps"]]
     lines += ["", "Gravity off the grid's axes (`tilted_heap`: the block released onto a wall floor perpendicular "
-                  "to gravity turned off \"down\", the heap turned back to be measured; its mean slope, the peak "
-                  f"height over half the base, over {G.TILT_SEEDS} seeds; 0° is gravity along the axis, for "
-                  "comparison):", "",
+                  "to gravity turned off \"down\" toward +x, the heap turned back to be measured; its left flank, "
+                  f"then its right one, on the side gravity leans to, over {G.TILT_SEEDS} seeds; 0° is gravity "
+                  "along the axis, for comparison):", "",
               "| setting | " + " | ".join(f"gravity turned {t:g}°" for t in G.TILTS) + " |",
               "| --- |" + " --- |" * len(G.TILTS)]
-    lines += [f"| {h['angle_deg']:g}° | " + " | ".join(f"{est(h['tilted'][f'{t:g}'])}°" for t in G.TILTS) + " |"
-              for h in g["heaps"]]
+    lines += [f"| {h['angle_deg']:g}° | " + " | ".join(
+        f"{est(h['tilted'][f'{t:g}']['left'])}° / {est(h['tilted'][f'{t:g}']['right'])}°" for t in G.TILTS) + " |"
+        for h in g["heaps"]]
     fit = g["beverloo"]
     lines += ["", f"Silo: a flat-bottomed bin {G.SILO[0]} px wide holding about {g['silos'][0]['grains']} grains "
                   f"(repose {g['silo_angle_deg']:g}°) emptying through an orifice in its floor; early flow is "
@@ -188,16 +189,16 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
                   "6 px neck) it ran 285 grains/s for 9 s, then 150 at 14 s and 35 at 60 s, with 2 % still above.", "",
               "What this shows: the setting holds where sand comes to rest slowly (poured, released, turned, "
               "on walls: within 2°); a heap left by an explosion settles 0.5-3° below it, because sand that "
-              "lands moving flows on and flowing sand does not hold the sand beside it. The rule reads the "
-              "grid's axes, so it holds for gravity along one of them only: turned 30° off them the heap runs "
-              "out nearly flat whatever the setting, and at 45° it stands at the 45° of the grid's diagonal "
-              "staircase. Off the axes, gravity's smaller component moves sand along the other axis too, and a "
-              "blocked move of those turns 45° or steps sideways against gravity as readily as with it, so sand "
-              "climbs the heap and spreads along the floor (not solved; without turns against gravity, tried "
-              "on the reference only, the heap of a 30° setting under gravity turned 30° stood at 19°: its "
-              "flank on the side gravity leans to at the setting, the other at 15°, the grid's 45° diagonal "
-              "less the tilt; each side's threshold would also have to turn with gravity, past 45° on one "
-              "side). A funnel-shaped glass "
+              "lands moving flows on and flowing sand does not hold the sand beside it. Under gravity off the "
+              "grid's axes the rule reads them in gravity's frame: a move along gravity's major axis sheds "
+              "toward the side gravity leans to past the setting less the tilt and toward the other past the "
+              "setting plus it (its 45° turn that way, past 45°, only where the pixel that much deeper beside "
+              "it is free too), a move that goes with gravity neither turns nor steps against it, and only a "
+              "support along the major axis rests a grain, landing it (its lateral speed is gravity's own). "
+              "So a heap stands at the setting on both flanks while gravity is turned off the axes by no more "
+              "than the setting; turned further, the flank on the side it leans to stays at the turn (45° at "
+              "45°: to lie lower, sand would have to climb the grid's steps). "
+              "A funnel-shaped glass "
               "empties at a steady rate to the end if its neck lets through no more than the sand "
               "left on its walls brings down at the end (the shipped glass's neck is 4 px wide: at 6 px it "
               "ran 270 grains/s but fell to 200 from 85 % through). A flat-bottomed bin does not follow "

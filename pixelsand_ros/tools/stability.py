@@ -111,6 +111,12 @@ def _quarter_turn(i: int) -> tuple[float, float]:
     """Gravity of 300 px/s² turned by i quarter turns from "down"."""
     return ((0.0, 300.0), (300.0, 0.0), (0.0, -300.0), (-300.0, 0.0))[i % 4]
 
+def _leaning(i: int) -> tuple[float, float]:
+    """Gravity of 300 px/s² turned 20° off "down" and off "right", one way and the other, by turns."""
+    turn = math.radians((-20.0, 20.0, 70.0, 110.0)[i % 4])
+    return (300.0 * math.sin(turn), 300.0 * math.cos(turn))
+
+
 CASES: list[StabilityCase] = [
     # -- stiff ---------------------------------------------------------------------
     StabilityCase("gravity 1e6, max_speed 50", "stiff", "20 000 px/s of gravity per step against a 50 px/s bound",
@@ -158,6 +164,10 @@ CASES: list[StabilityCase] = [
                   "turns a quarter every 24 steps", {"width": 64, "height": 64, "sliding": True, "resting": True,
                                                       "repose_angle": 30.0}, _dense, 480, 120,
                   gravity_at={24 * i: _quarter_turn(i) for i in range(20)}),
+    StabilityCase("repose 30°, gravity turned 20° off the axes every 0.1 s", "stiff", "a heap slumping at 30° "
+                  "while gravity leans 20° one way and the other off \"down\" and \"right\" by turns (the tilted "
+                  "thresholds)", {"width": 64, "height": 64, "sliding": True, "resting": True, "repose_angle": 30.0},
+                  _dense, 480, 120, gravity_at={24 * i: _leaning(i) for i in range(20)}),
     StabilityCase("frame 100x too long", "stiff", "a 3.3 s frame at max_substeps_per_frame 16: capped, time dropped",
                   {"width": 64, "height": 48, "sliding": True}, _dense, 16, 16, frame=100 / 30),
     # -- extreme -----------------------------------------------------------------

@@ -38,3 +38,15 @@ def test_a_settled_region_stays_settled_under_the_same_forces_or_none():
     zero = next(forces_key(p) for p in rgba8 if not np.any(p.gravity))
     assert neutral(zero[0]) and leaves_settled(zero, key)    # a zero increment changes nothing at all
     assert settled_under(zero, key) == (key[0], zero[1])     # and keeps what it was settled under
+
+
+def test_with_an_angle_of_repose_gravity_off_the_axes_counts_by_its_direction():
+    """The angle of repose reads gravity's direction where it is off the grid's axes (materials.leaning):
+    a settled heap under gravity turned another way is not settled under this one. Along an axis, and
+    without the angle, the signs alone still count."""
+    steep, shallow = _batch(gravity=(100.0, 200.0)), _batch(gravity=(100.0, 300.0))
+    assert forces_key(steep[0]) == forces_key(shallow[0])
+    assert forces_key(steep[0], reposing=True) != forces_key(shallow[0], reposing=True)
+    assert forces_keys(steep, reposing=True) == [forces_key(p, reposing=True) for p in steep]
+    weak, strong = _batch(gravity=(0.0, 1.0)), _batch(gravity=(0.0, 900.0))
+    assert forces_key(weak[0], reposing=True) == forces_key(strong[0], reposing=True)

@@ -23,7 +23,7 @@ from ...config import SimConfig
 from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
-from ...materials import depth_table
+from ...materials import depth_table, leaning
 from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under
 from . import batch as B
 from . import cells as C
@@ -276,10 +276,12 @@ class CompiledBackend(ArrayCanvas):
     def _steps(self, steps: StepBatch) -> S.Steps:
         """The inputs of the batch's steps besides the force families (sweep.Steps)."""
         n = len(steps)
-        return S.Steps(gravity=np.ascontiguousarray(steps.gravity, self.vel.dtype), scan=steps.scan_order,
+        gravity = np.ascontiguousarray(steps.gravity, self.vel.dtype)
+        lean, tilted, first = leaning(self.cfg.repose_angle, self.cfg.materials, gravity)
+        return S.Steps(gravity=gravity, scan=steps.scan_order,
                        salt=steps.salt, borders=np.tile(np.array(steps.borders, np.int64), (n, 1)),
                        ratio=np.full(n, steps.transfer_ratio, np.float32),
-                       bounce=np.full(n, steps.bounce, np.float32))
+                       bounce=np.full(n, steps.bounce, np.float32), lean=lean, tilted=tilted, first=first)
 
     def _batch(self, steps: StepBatch) -> B.Batch:
         """The batch's explosions (on its first step, each with the box it reaches) and, for each
@@ -295,7 +297,7 @@ class CompiledBackend(ArrayCanvas):
         n = len(steps)
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
         if self.cfg.skip_idle:
-            for k, key in enumerate(forces_keys(steps)):
+            for k, key in enumerate(forces_keys(steps, bool(self.cfg.repose_angle))):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)

@@ -128,6 +128,12 @@ class Steps(NamedTuple):
     borders: np.ndarray       # Nx4 int64: border codes, left, right, top, bottom
     ratio: np.ndarray         # float32 transfer ratio
     bounce: np.ndarray        # float32 bounce factor
+    #: gravity off the grid's axes, as the angle of repose reads it (model.lean; all 0 where it does not
+    #: lean or there is no angle of repose): Nx3 int64, the sign it leans with, the ring index of its
+    #: major axis's direction, that axis (0: x, 1: y)
+    lean: np.ndarray
+    tilted: np.ndarray        # Nx2xMxK int64: materials.tilted_table of each step, j from 2 (as Rules.depths)
+    first: np.ndarray         # Nx2xM int64: the same for j = 1 (the 45° turn's depth)
 
 
 class Rules(NamedTuple):
@@ -202,7 +208,55 @@ def sheds(filled, walls, walled, depths, m, x, y, k, side):
 
 
 @jit(inline=True, counted=False)
-def slides_off(filled, rest, walls, walled, rules, m, x, y, dx, dy):
+def against(steps, k, move, turn):
+    """Whether, in step k, a blocked move RING[move] goes with gravity and its turn RING[turn] against
+    it, where gravity leans (then not taken): the reference's ``_against``."""
+    if steps.lean[k, 0] == 0:
+        return False
+    gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
+    return gx * RX[move] + gy * RY[move] > 0 and gx * RX[turn] + gy * RY[turn] < 0
+
+
+@jit(inline=True, counted=False)
+def tilted_side(steps, k, c):
+    """Which tilted threshold the side RING[c] of step k's major move takes (0: toward the lean)."""
+    minor = RY[c] if steps.lean[k, 2] == 0 else RX[c]
+    return 0 if minor == steps.lean[k, 0] else 1
+
+
+@jit(inline=True, counted=False)
+def turns(filled, walls, walled, steps, k, m, x, y, move, turn):
+    """Whether the blocked move RING[move] of a particle of material m at (x, y) may turn 45° to
+    RING[turn] (its pixel free) as the angle of repose has it in step k: the reference's ``_turn``."""
+    if steps.lean[k, 0] == 0:
+        return True
+    if against(steps, k, move, turn):
+        return False
+    if move != steps.lean[k, 1]:
+        return True
+    dx, dy = RX[move], RY[move]
+    sx, sy = RX[turn] - dx, RY[turn] - dy
+    first = steps.first[k, tilted_side(steps, k, MOVE_INDEX[(sy + 1) * 3 + (sx + 1)]), m]
+    return first <= 1 or free_at(filled, walls, walled, x + sx + first * dx, y + sy + first * dy)
+
+
+@jit(inline=True, counted=False)
+def sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, side):
+    """:func:`sheds` in step k: toward a side of gravity's major move with its tilted threshold where
+    gravity leans, not at all against gravity from another move that goes with it (the reference's
+    ``_sheds``)."""
+    if steps.lean[k, 0] == 0:
+        return sheds(filled, walls, walled, rules.depths, m, x, y, move, side)
+    c = (move + 2 * side) & 7
+    if move == steps.lean[k, 1]:
+        return sheds(filled, walls, walled, steps.tilted[k, tilted_side(steps, k, c)], m, x, y, move, side)
+    if against(steps, k, move, c):
+        return False
+    return sheds(filled, walls, walled, rules.depths, m, x, y, move, side)
+
+
+@jit(inline=True, counted=False)
+def slides_off(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy):
     """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if
     the pixel there blocked it (a move 45° off it is open; with the angle of repose, a pixel 45° off
     it would not hold it: no wall and no particle that rested in the previous step, ``rest``; or it
@@ -211,16 +265,17 @@ def slides_off(filled, rest, walls, walled, rules, m, x, y, dx, dy):
     if not rules.reposing:
         return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
                                                                                      dx - dy, dy - dx)
-    if open_step(rest, walls, walled, x, y, dx + dy, dy + dx) or open_step(rest, walls, walled, x, y, dx - dy,
-                                                                          dy - dx):
-        return True
-    k = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
-    return (sheds(filled, walls, walled, rules.depths, m, x, y, k, np.int64(1))
-            or sheds(filled, walls, walled, rules.depths, m, x, y, k, np.int64(-1)))
+    move = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
+    for tx, ty in ((dx + dy, dy + dx), (dx - dy, dy - dx)):
+        if open_step(rest, walls, walled, x, y, tx, ty) and turns(filled, walls, walled, steps, k, m, x, y, move,
+                                                                  MOVE_INDEX[(ty + 1) * 3 + (tx + 1)]):
+            return True
+    return (sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(1))
+            or sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(-1)))
 
 
 @jit(inline=True, counted=False)
-def wall_takes(filled, rest, rules, m, x, y, dx, dy):
+def wall_takes(filled, rest, rules, steps, k, m, x, y, dx, dy):
     """Whether a wall cell at (x + dx, y + dy) (d a unit axis step) takes the speed component into
     it: the reference's ``_wall_cells``. With sliding, not where the particle slides off it."""
     walls = rules.walls
@@ -228,7 +283,7 @@ def wall_takes(filled, rest, rules, m, x, y, dx, dy):
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    return not (rules.sliding and slides_off(filled, rest, walls, rules.walled, rules, m, x, y, dx, dy))
+    return not (rules.sliding and slides_off(filled, rest, walls, rules.walled, rules, steps, k, m, x, y, dx, dy))
 
 
 @jit(addressed=True, counted=False)
@@ -321,6 +376,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         else:
             vx, vy = forced[y, ux, 0], forced[y, ux, 1]
         mvx, mvy = move[y, ux, 0], move[y, ux, 1]
+        fx, fy = vx, vy    # (after the forces: what a support along gravity's major axis takes)
         m = 0    # its material (materials.indices): a row of rules.depths
         if rules.reposing:
             m = 255 - np.int64((here[ux] >> ALPHA_SHIFT) & np.uint32(255))
@@ -329,8 +385,10 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
         if walled:
-            wall_x = vx != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, 1 if vx > 0 else -1, zero_i)
-            wall_y = vy != 0 and wall_takes(filled_in, rest_in, rules, m, x, y, zero_i, 1 if vy > 0 else -1)
+            wall_x = vx != 0 and wall_takes(filled_in, rest_in, rules, steps, k, m, x, y, 1 if vx > 0 else -1,
+                                            zero_i)
+            wall_y = vy != 0 and wall_takes(filled_in, rest_in, rules, steps, k, m, x, y, zero_i,
+                                            1 if vy > 0 else -1)
             pushed = pushed or wall_x or wall_y
             if wall_x:    # as a closed border takes it (the same signed zero)
                 vx = reflect(prec, F32(0), vx)
@@ -341,24 +399,30 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
-                                                                   zero_i, dy)
+                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, steps, k,
+                                                                   m, x, y, zero_i, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, m, x, y,
-                                                                   dx, zero_i)
+                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, steps, k,
+                                                                   m, x, y, dx, zero_i)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
             if sup_y:
                 vy = z
+        landed = False
+        if rules.reposing and steps.lean[k, 0] != 0:    # gravity off the axes: only a support along its major
+            # axis rests a grain, and one that takes the grain's speed that way lands it (its lateral speed is
+            # gravity's own)
+            was, now = (fy, vy) if steps.lean[k, 2] == 1 else (fx, vx)
+            landed, pushed = was != now and now == 0, False
         vx, vy = clamp(prec, vx, vy)
         rest = holding and held[y, ux]
         if rest:    # after every other force: it never moves, and still blocks
             vx, vy, mvx, mvy = z, z, z, z
         if resting:
-            if rest or (pushed and slow(prec, vx, vy)) or (rest_in[y, ux] and vx == 0 and vy == 0):
+            if rest or landed or (pushed and slow(prec, vx, vy)) or (rest_in[y, ux] and vx == 0 and vy == 0):
                 rest = True
                 vx, vy = z, z
         if own:
@@ -381,12 +445,13 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             blocked = code
             for t in (turn, -turn):
                 c = (blocked + t) & 7
-                if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]):
+                if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]) and (
+                        not rules.reposing or turns(filled_in, walls, walled, steps, k, m, x, y, blocked, c)):
                     code = c
                     break
             if code == blocked and rules.reposing and blocked % 2 == 0:    # sideways, in the same order
                 for t in (turn, -turn):
-                    if sheds(filled_in, walls, walled, rules.depths, m, x, y, blocked, t):
+                    if sheds_in(filled_in, walls, walled, rules, steps, k, m, x, y, blocked, t):
                         code = (blocked + 2 * t) & 7
                         break
         if walled and code < 8:    # into a wall, or between two: blocked

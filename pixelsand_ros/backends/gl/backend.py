@@ -22,6 +22,7 @@ import numpy as np
 
 from ...config import SimConfig
 from ...forces import active_families
+from ...materials import leaning
 from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
 from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under
@@ -124,6 +125,7 @@ class GLBackend:
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
+        self._leanings: dict[tuple, tuple[tuple, ...]] = {}    # (_leaning)
         self._members: dict[str, set[str]] = {}
         self._families = active_families(cfg.forces)
         #: the images the intent rule reads besides the state, by image unit (passes.image_units): each
@@ -476,7 +478,7 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = forces_keys(steps) if self.tiled else []
+        forces = forces_keys(steps, bool(self.cfg.repose_angle)) if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
@@ -515,9 +517,20 @@ class GLBackend:
         self._set(name, "u_borders", tuple(p.borders))
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
+        if self.cfg.repose_angle:
+            for uniform, value in zip(("u_lean", "u_tilted", "u_first"), self._leaning(gravity)):
+                self._set(name, uniform, value)
         for family, _ in self._families:
             family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
                                 self.rgba8)
+
+    def _leaning(self, gravity: tuple) -> tuple[tuple, ...]:
+        """The angle of repose's uniforms for gravity off the grid's axes (materials.leaning), for a
+        step's gravity increment, worked out once for each."""
+        if gravity not in self._leanings:
+            rows = leaning(self.cfg.repose_angle, self.cfg.materials, np.array([gravity]))
+            self._leanings[gravity] = tuple(tuple(row[0].ravel().tolist()) for row in rows)
+        return self._leanings[gravity]
 
     def prepare(self) -> None:
         """The programs otherwise compiled on first use: explosions, stamps (emitters), shifts and
