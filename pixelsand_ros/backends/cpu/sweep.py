@@ -245,26 +245,35 @@ def sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, side):
     """:func:`sheds` in step k: toward a side of gravity's major move with its tilted threshold where
     gravity leans, not at all against gravity from another move that goes with it (the reference's
     ``_sheds``)."""
-    if steps.lean[k, 0] == 0:
-        return sheds(filled, walls, walled, rules.depths, m, x, y, move, side)
-    c = (move + 2 * side) & 7
-    if move == steps.lean[k, 1]:
-        return sheds(filled, walls, walled, steps.tilted[k, tilted_side(steps, k, c)], m, x, y, move, side)
-    if against(steps, k, move, c):
-        return False
-    return sheds(filled, walls, walled, rules.depths, m, x, y, move, side)
+    depths = rules.depths
+    if steps.lean[k, 0] != 0:
+        c = (move + 2 * side) & 7
+        if move == steps.lean[k, 1]:
+            depths = steps.tilted[k, tilted_side(steps, k, c)]
+        elif against(steps, k, move, c):
+            return False
+    return sheds(filled, walls, walled, depths, m, x, y, move, side)    # (one call: it is inlined where it is)
 
 
 @jit(inline=True, counted=False)
 def slides_off(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy):
     """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if
-    the pixel there blocked it (a move 45° off it is open; with the angle of repose, a pixel 45° off
-    it would not hold it: no wall and no particle that rested in the previous step, ``rest``; or it
-    sheds sideways), so that a wall or a resting particle there leaves the speed component into
-    it: the reference's ``_slides_off`` (and ``_unheld``)."""
+    the pixel there blocked it (a move 45° off it is open; with the angle of repose,
+    :func:`slides_off_reposing`), so that a wall or a resting particle there leaves the speed component
+    into it: the reference's ``_slides_off``."""
     if not rules.reposing:
         return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
                                                                                      dx - dy, dy - dx)
+    return slides_off_reposing(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy)
+
+
+# (called, not inlined: its four callers would each hold a copy of the angle of repose's rules, which made the
+# sweep's compile 0.6 s longer, for the price of a call where the angle of repose is set)
+@jit(inner=True, counted=False)
+def slides_off_reposing(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy):
+    """:func:`slides_off` with the angle of repose: a pixel 45° off the move would not hold the particle
+    (no wall and no particle that rested in the previous step, ``rest``; :func:`turns` lets it turn
+    there), or it sheds sideways (:func:`sheds_in`): the reference's ``_slides_off`` (and ``_unheld``)."""
     move = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
     for tx, ty in ((dx + dy, dy + dx), (dx - dy, dy - dx)):
         if open_step(rest, walls, walled, x, y, tx, ty) and turns(filled, walls, walled, steps, k, m, x, y, move,
