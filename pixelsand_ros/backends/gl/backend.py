@@ -15,6 +15,7 @@ occupancy (0: empty) between passes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Iterator
 
 import moderngl
@@ -55,6 +56,13 @@ def release_shared_context() -> None:
 
 def max_texture_size() -> int:
     return int(shared_context().info["GL_MAX_TEXTURE_SIZE"])
+
+
+@lru_cache(maxsize=64)    # (bounded: an IMU turns gravity a little every frame)
+def _leaning_uniforms(repose_angle: float, materials: tuple, gravity: tuple) -> tuple[tuple, ...]:
+    """The angle of repose's uniforms (u_lean, u_tilted, u_first) for a step's gravity increment off the
+    grid's axes: materials.leaning, flattened."""
+    return tuple(tuple(row[0].ravel().tolist()) for row in leaning(repose_angle, materials, np.array([gravity])))
 
 
 @dataclass
@@ -125,7 +133,6 @@ class GLBackend:
         self._groups = (-(-w // LOCAL_SIZE[0]), -(-h // LOCAL_SIZE[1]))
         self.tiled = cfg.skip_idle
         self._uniform_cache: dict[tuple[str, str], object] = {}
-        self._leanings: dict[tuple, tuple[tuple, ...]] = {}    # (_leaning)
         self._members: dict[str, set[str]] = {}
         self._families = active_families(cfg.forces)
         #: the images the intent rule reads besides the state, by image unit (passes.image_units): each
@@ -518,19 +525,12 @@ class GLBackend:
         self._set(name, "u_bounce", float(np.float32(p.bounce)))
         self._set(name, "u_salt", p.salt)
         if self.cfg.repose_angle:
-            for uniform, value in zip(("u_lean", "u_tilted", "u_first"), self._leaning(gravity)):
+            for uniform, value in zip(("u_lean", "u_tilted", "u_first"),
+                                      _leaning_uniforms(self.cfg.repose_angle, self.cfg.materials, gravity)):
                 self._set(name, uniform, value)
         for family, _ in self._families:
             family.set_uniforms(lambda uniform, value: self._set(name, uniform, value), p.forces[family.name],
                                 self.rgba8)
-
-    def _leaning(self, gravity: tuple) -> tuple[tuple, ...]:
-        """The angle of repose's uniforms for gravity off the grid's axes (materials.leaning), for a
-        step's gravity increment, worked out once for each."""
-        if gravity not in self._leanings:
-            rows = leaning(self.cfg.repose_angle, self.cfg.materials, np.array([gravity]))
-            self._leanings[gravity] = tuple(tuple(row[0].ravel().tolist()) for row in rows)
-        return self._leanings[gravity]
 
     def prepare(self) -> None:
         """The programs otherwise compiled on first use: explosions, stamps (emitters), shifts and
