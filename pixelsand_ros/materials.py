@@ -70,20 +70,12 @@ def indices(alphas: np.ndarray, count: int) -> np.ndarray:
     return np.where(index < count, index, 0)
 
 
-def tilted_table(repose_angle: float, materials: tuple, tilt: float) -> np.ndarray:
-    """model.tilted_depths of the base sand and of each material (int64, M x 2 x REPOSE_WINDOW: the side
-    gravity leans to, then the other; j from 1), or no rows without an angle of repose."""
-    if not repose_angle:
-        return np.zeros((0, 2, 0), np.int64)
-    angles = (repose_angle, *(m.repose_angle for m in materials))
-    return np.array([tilted_depths(a, tilt) for a in angles], np.int64)
-
-
 def leaning(repose_angle: float, materials: tuple, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each step's gravity increment (``gravity``, Nx2), what the angle of repose reads of it off the
     grid's axes, as the compiled step and the shaders take it: (lean, Nx3 int64: the sign gravity leans
     with (0: along an axis, or no angle of repose), the ring index of its major axis's direction, that
-    axis; tilted, Nx2xMxK: :func:`tilted_table` for j from 2; first, Nx2xM: for j = 1)."""
+    axis; tilted, Nx2xMxK: model.tilted_depths of the base sand and of each material for j from 2;
+    first, Nx2xM: for j = 1)."""
     count = 1 + len(materials) if repose_angle else 0
     lean_rows = np.zeros((len(gravity), 3), np.int64)
     tilted = np.zeros((len(gravity), 2, count, REPOSE_WINDOW - 1), np.int64)
@@ -96,7 +88,8 @@ def leaning(repose_angle: float, materials: tuple, gravity: np.ndarray) -> tuple
         if not tilt.sign:
             continue
         down = RING.index((0, int(np.sign(row[1]))) if tilt.major else (int(np.sign(row[0])), 0))
-        table = tilted_table(repose_angle, materials, tilt.tilt).transpose(1, 0, 2)    # 2 x M x REPOSE_WINDOW
+        angles = (repose_angle, *(m.repose_angle for m in materials))
+        table = np.array([tilted_depths(a, tilt.tilt) for a in angles], np.int64).transpose(1, 0, 2)    # 2xMxW
         lean_rows[steps] = (tilt.sign, down, tilt.major)
         tilted[steps], first[steps] = table[..., 1:], table[..., 0]
     return lean_rows, tilted, first

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..config import SimConfig
 from ..forces import FAMILIES
-from ..model import REPOSE_WINDOW
+from ..model import REPOSE_WINDOW, lean
 from .interface import StepBatch, StepParams
 
 FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
@@ -44,7 +44,7 @@ def forces_key(p: StepParams, reposing: bool = False) -> tuple[tuple, tuple]:
     axes, its direction too (materials.leaning)."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    leans = reposing and bool(p.gravity[0]) and bool(p.gravity[1])
+    leans = reposing and lean(p.gravity).sign != 0
     uniform = (tuple(p.gravity.tolist()), adding) if adding else \
         tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
@@ -53,7 +53,7 @@ def forces_key(p: StepParams, reposing: bool = False) -> tuple[tuple, tuple]:
 
 def forces_keys(batch: StepBatch, reposing: bool = False) -> list[tuple[tuple, tuple]]:
     """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
-    if batch.forces or (reposing and (batch.gravity != 0).all(axis=1).any()):
+    if batch.forces or (reposing and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
         return [forces_key(p, reposing) for p in batch]
     others = ((), tuple(batch.borders), batch.bounce)
     signs = np.sign(batch.gravity)

@@ -132,7 +132,7 @@ class Steps(NamedTuple):
     #: lean or there is no angle of repose): Nx3 int64, the sign it leans with, the ring index of its
     #: major axis's direction, that axis (0: x, 1: y)
     lean: np.ndarray
-    tilted: np.ndarray        # Nx2xMxK int64: materials.tilted_table of each step, j from 2 (as Rules.depths)
+    tilted: np.ndarray        # Nx2xMxK int64: model.tilted_depths of each step and material, j from 2 (as Rules.depths)
     first: np.ndarray         # Nx2xM int64: the same for j = 1 (the 45° turn's depth)
 
 

@@ -286,9 +286,7 @@ def _forked_main(cfg: SimConfig, part: str | None, niceness: int, parent: int, e
         os.dup2(errors, 2)
         with open(os.devnull, "wb") as null:
             os.dup2(null.fileno(), 1)
-        _end_with_parent(parent)
-        os.nice(niceness)
-        warm(cfg, part)
+        _warm_as_child(cfg, part, niceness, parent)
         status = 0
     except BaseException:  # noqa: BLE001 - the child's error, for the parent to report
         traceback.print_exc()
@@ -385,8 +383,13 @@ def _end_with_parent(parent: int) -> None:
 def main() -> int:
     """The child: warm the configuration (or its part) pickled on stdin, at the niceness given."""
     parent = int(os.environ.get(PARENT_ENV, os.getppid()))
-    _end_with_parent(parent)
     cfg, part, niceness = pickle.loads(sys.stdin.buffer.read())
+    _warm_as_child(cfg, part, niceness, parent)
+    return 0
+
+
+def _warm_as_child(cfg: SimConfig, part: str | None, niceness: int, parent: int) -> None:
+    """What a child of either kind does: end with ``parent``, run ``niceness`` lower, warm ``cfg``'s ``part``."""
+    _end_with_parent(parent)
     os.nice(niceness)
     warm(cfg, part)
-    return 0
