@@ -71,10 +71,15 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
         return lambda f: jit(f, inner=inner, inline=inline, parallel=parallel, counted=counted, addressed=addressed)
     if numba is None:
         return fn
+    return cached(numba.njit(**_options(inner, inline, parallel, counted, addressed))(fn))
+
+
+def _options(inner: bool, inline: bool, parallel: bool, counted: bool, addressed: bool) -> dict:
+    """numba's options for :func:`jit`'s."""
     inner = inner or inline or addressed
-    options = link_only.LOOPS if parallel else link_only.PIPELINE if inner and not addressed else {}
-    return cached(numba.njit(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
-                             forceinline=inline, parallel=parallel, _nrt=counted, **options)(fn))
+    pipeline = link_only.LOOPS if parallel else link_only.PIPELINE if inner and not addressed else {}
+    return dict(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
+                forceinline=inline, parallel=parallel, _nrt=counted, **pipeline)
 
 
 # -- rules every precision shares --------------------------------------------------------------------
@@ -166,6 +171,25 @@ def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
         def _typed(prec, *args):
             body = bodies[prec.instance_class]
             return lambda prec, *args: body(prec, *args)
+    return dispatch
+
+
+def by_record(name: str, bodies: dict[type, Callable]) -> Callable:
+    """A function whose body is picked by the type of its first argument, a record (a key of
+    ``bodies``: functions of the same parameters, compiled with :func:`jit`), when numba compiles the
+    caller: a caller compiled for one type types and compiles that body alone (a branch on a flag
+    would compile both). Compiled code calls it as ``jit(inline=True, counted=False)`` would have it
+    (inlined by LLVM: inlined into numba's IR instead, it was typed again at every call, which cost
+    more than the body saved). Called from Python it runs the body."""
+    def dispatch(record, *args):
+        return bodies[type(record)](record, *args)
+    dispatch.__name__ = dispatch.__qualname__ = name
+    if numba is not None:
+        @overload(dispatch, jit_options=_options(inner=True, inline=True, parallel=False, counted=False,
+                                                 addressed=False))
+        def _typed(record, *args):
+            body = bodies[record.instance_class]
+            return lambda record, *args: body(record, *args)
     return dispatch
 
 

@@ -1,12 +1,14 @@
 """The compiled per-pixel rules' code (compiled.py): what they compute and how numba generates it
 where that decides what a step costs."""
 
+from typing import NamedTuple
+
 import numpy as np
 import pytest
 
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
-from pixelsand_ros.compiled import Floats, clamp, unlikely  # noqa: E402
+from pixelsand_ros.compiled import Floats, by_record, clamp, unlikely  # noqa: E402
 
 PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
 
@@ -31,3 +33,37 @@ def test_the_clamp_scales_a_speed_over_max_speed_to_the_target_and_leaves_the_re
     assert _clamp(PREC, f32(3.0), f32(4.0)) == (f32(3.0), f32(4.0))
     s = PREC.target / np.sqrt(f32(300.0) * f32(300.0) + f32(400.0) * f32(400.0))
     assert _clamp(PREC, f32(300.0), f32(400.0)) == (f32(300.0) * s, f32(400.0) * s)
+
+
+class _Plain(NamedTuple):
+    table: np.ndarray
+
+
+class _Tabled(_Plain):
+    __slots__ = ()
+
+
+@numba.njit
+def _untabled(rules, x):
+    return x
+
+
+@numba.njit
+def _tabled(rules, x):
+    return rules.table[x]
+
+
+_look_up = by_record("look_up", {_Plain: _untabled, _Tabled: _tabled})
+
+
+@numba.njit
+def _caller(x, rules):
+    return _look_up(rules, x) + 1
+
+
+def test_a_record_type_picks_the_body_and_a_caller_compiles_that_body_alone():
+    """by_record: the caller compiled for one record type types and compiles only the body of that
+    type, so a rule a configuration lacks costs its compile nothing."""
+    table = np.array([10, 20, 30], np.int64)
+    assert _caller(2, _Plain(table)) == 3 and _untabled.signatures and not _tabled.signatures
+    assert _caller(2, _Tabled(table)) == 31 and len(_tabled.signatures) == 1

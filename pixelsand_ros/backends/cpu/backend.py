@@ -87,10 +87,12 @@ class CompiledBackend(ArrayCanvas):
         self.prec = (Rgba8(scale=c.code_scale, push_cap=c.push_cap) if self.rgba8 else
                      Floats(max2=c.max2, target=c.clamp_target, half_dt=c.half_dt, rest2=c.rest2))
         # a configuration with no force family has no force phase: the sweep adds gravity itself
-        self.rules = S.Rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
-                             holding=any("hold" in family.phases for family, _ in self.families),
-                             walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool),
-                             reposing=bool(cfg.repose_angle), depths=depth_table(cfg.repose_angle, cfg.materials))
+        # (with an angle of repose, rules of another type: the sweep is compiled for it, with that rule)
+        rules = S.ReposingRules if cfg.repose_angle else S.Rules
+        self.rules = rules(sliding=cfg.sliding, resting=cfg.resting, gravity_in_sweep=not self.families,
+                           holding=any("hold" in family.phases for family, _ in self.families),
+                           walled=cfg.walls, walls=self.walls if cfg.walls else np.zeros((1, 1), bool),
+                           depths=depth_table(cfg.repose_angle, cfg.materials))
         #: each family's static fields stacked (its pack's layers; none but a layered family's)
         self._layers = {family.name: np.stack(self.layers[family.name]) if family.layered
                         else np.zeros((0, 1, 1, 4), np.float32) for family, members in self.families}

@@ -9,7 +9,8 @@ as a small canvas's step, is paid once a batch; and the threads are handed work 
 few microseconds. (numba's parallel loops take no tuple, not even one made by swapping two
 records: the loop over steps is a plain function, and each parallel phase one of its own.)
 The batch calls the parallel sweep, and that the sweep, through their addresses (kernels.py): each
-is compiled once for a precision, and the batch of each set of forces without their code.
+is compiled once for a precision (and for the rules with an angle of repose, sweep.ReposingRules, if a
+configuration has one), and the batch of each set of forces without their code.
 
 The state is a ping-pong pair (``buffers``): a step reads ``buffers[side]`` and writes the
 other; a step that can change nothing (every cell settled, in both buffers) is left out and

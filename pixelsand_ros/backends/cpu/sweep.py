@@ -31,7 +31,9 @@ held still, what else a step writes (:class:`Maps`), a band's rings, the
 steps' inputs (:class:`Steps`), the precision with its constants
 (``compiled.Floats``/``Rgba8``) and the rules (:class:`Rules`). The sweep
 does not depend on the forces, so numba compiles it once per precision and
-caches it on disk.
+caches it on disk; and once more for the rules with an angle of repose
+(:class:`ReposingRules`), whose functions are picked by that type, so a
+sweep without that rule does not compile them.
 
 The three stages are functions of their own (:func:`finish_row`,
 :func:`gather_row`, :func:`move_row`), inlined into :func:`sweep_band` when
@@ -48,7 +50,8 @@ from typing import NamedTuple
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from ...compiled import ALPHA_SHIFT, F32, accumulate, clamp, jit, pixel_coin, push, reflect, slow, transfer, zero
+from ...compiled import (ALPHA_SHIFT, F32, accumulate, by_record, clamp, jit, pixel_coin, push, reflect, slow,
+                         transfer, zero)
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 
@@ -145,8 +148,16 @@ class Rules(NamedTuple):
     holding: bool             # a force may hold particles: the force phase marked them in ``held``
     walled: bool              # the wall rule (SimConfig.walls)
     walls: np.ndarray         # HxW bool: the wall cells (1x1, never read, without the wall rule)
-    reposing: bool            # the angle of repose (SimConfig.repose_angle)
     depths: np.ndarray        # MxK int64: model.repose_depths of each material (materials.depth_table)
+
+
+class ReposingRules(Rules):
+    """The rules of a configuration with an angle of repose (SimConfig.repose_angle). A type of its own:
+    numba compiles a function for each type of its arguments, and the functions that differ with the angle
+    of repose are picked by this type (``compiled.by_record``), so the sweep of a configuration without one
+    is compiled without that rule's code."""
+
+    __slots__ = ()
 
 
 @jit(inner=True)
@@ -225,9 +236,10 @@ def tilted_side(steps, k, c):
 
 
 @jit(inline=True, counted=False)
-def turns(filled, walls, walled, steps, k, m, x, y, move, turn):
+def turns(rules, filled, walls, walled, steps, k, m, x, y, move, turn):
     """Whether the blocked move RING[move] of a particle of material m at (x, y) may turn 45° to
-    RING[turn] (its pixel free) as the angle of repose has it in step k: the reference's ``_turn``."""
+    RING[turn] (its pixel free) as the angle of repose has it in step k: the reference's ``_turn``
+    (:data:`may_turn`'s body with the angle of repose, hence its ``rules``)."""
     if steps.lean[k, 0] == 0:
         return True
     if against(steps, k, move, turn):
@@ -256,31 +268,96 @@ def sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, side):
 
 
 @jit(inline=True, counted=False)
-def slides_off(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy):
-    """Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if
-    the pixel there blocked it (a move 45° off it is open; with the angle of repose,
-    :func:`slides_off_reposing`), so that a wall or a resting particle there leaves the speed component
-    into it: the reference's ``_slides_off``."""
-    if not rules.reposing:
-        return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
-                                                                                     dx - dy, dy - dx)
-    return slides_off_reposing(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy)
+def _slides_off_plain(rules, filled, rest, walls, walled, steps, k, m, x, y, dx, dy):
+    return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
+                                                                                 dx - dy, dy - dx)
 
 
 # (called, not inlined: its four callers would each hold a copy of the angle of repose's rules, which made the
 # sweep's compile 0.6 s longer, for the price of a call where the angle of repose is set)
 @jit(inner=True, counted=False)
-def slides_off_reposing(filled, rest, walls, walled, rules, steps, k, m, x, y, dx, dy):
-    """:func:`slides_off` with the angle of repose: a pixel 45° off the move would not hold the particle
-    (no wall and no particle that rested in the previous step, ``rest``; :func:`turns` lets it turn
-    there), or it sheds sideways (:func:`sheds_in`): the reference's ``_slides_off`` (and ``_unheld``)."""
+def _slides_off_reposing(rules, filled, rest, walls, walled, steps, k, m, x, y, dx, dy):
     move = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
     for tx, ty in ((dx + dy, dy + dx), (dx - dy, dy - dx)):
-        if open_step(rest, walls, walled, x, y, tx, ty) and turns(filled, walls, walled, steps, k, m, x, y, move,
-                                                                  MOVE_INDEX[(ty + 1) * 3 + (tx + 1)]):
+        if open_step(rest, walls, walled, x, y, tx, ty) and turns(rules, filled, walls, walled, steps, k, m, x, y,
+                                                                  move, MOVE_INDEX[(ty + 1) * 3 + (tx + 1)]):
             return True
     return (sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(1))
             or sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(-1)))
+
+
+#: Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if the pixel
+#: there blocked it, so that a wall or a resting particle there leaves the speed component into it: a move
+#: 45° off it is open; with the angle of repose, a pixel 45° off would not hold it (no wall and no particle
+#: that rested in the previous step, ``rest``; :func:`turns` lets it turn there), or it sheds sideways
+#: (:func:`sheds_in`). The reference's ``_slides_off`` (and ``_unheld``).
+slides_off = by_record("slides_off", {Rules: _slides_off_plain, ReposingRules: _slides_off_reposing})
+
+
+@jit(inline=True, counted=False)
+def _material_plain(rules, word):
+    return np.int64(0)
+
+
+@jit(inline=True, counted=False)
+def _material_reposing(rules, word):
+    m = 255 - np.int64((word >> ALPHA_SHIFT) & np.uint32(255))
+    return m if m < rules.depths.shape[0] else 0
+
+
+#: The material (materials.indices: a row of rules.depths) of the particle whose RGBA8 pixel is ``word``:
+#: 0 where there is no angle of repose (every material's rules are the same then).
+material = by_record("material", {Rules: _material_plain, ReposingRules: _material_reposing})
+
+
+@jit(inline=True, counted=False)
+def _may_turn_plain(rules, filled, walls, walled, steps, k, m, x, y, move, turn):
+    return True
+
+
+#: Whether a blocked move RING[move] may slide 45° to RING[turn] (its pixel free): always, but with the angle
+#: of repose where :func:`turns` says so.
+may_turn = by_record("may_turn", {Rules: _may_turn_plain, ReposingRules: turns})
+
+
+@jit(inline=True, counted=False)
+def _shed_plain(rules, filled, walls, walled, steps, k, m, x, y, blocked, turn):
+    return blocked
+
+
+@jit(inline=True, counted=False)
+def _shed_reposing(rules, filled, walls, walled, steps, k, m, x, y, blocked, turn):
+    if blocked % 2 == 0:    # sideways, in the order the 45° turns were tried
+        for t in (turn, -turn):
+            if sheds_in(filled, walls, walled, rules, steps, k, m, x, y, blocked, t):
+                return (blocked + 2 * t) & 7
+    return blocked
+
+
+#: The move a particle whose move RING[blocked] and both its 45° turns are blocked takes instead: sideways
+#: where the angle of repose sheds it there (:func:`sheds_in`), else ``blocked``.
+shed = by_record("shed", {Rules: _shed_plain, ReposingRules: _shed_reposing})
+
+
+@jit(inline=True, counted=False)
+def _landing_plain(rules, steps, k, fx, fy, vx, vy, pushed):
+    return False, pushed
+
+
+@jit(inline=True, counted=False)
+def _landing_reposing(rules, steps, k, fx, fy, vx, vy, pushed):
+    if steps.lean[k, 0] == 0:
+        return False, pushed
+    was, now = (fy, vy) if steps.lean[k, 2] == 1 else (fx, vx)
+    return was != now and now == 0, False
+
+
+#: Whether a particle whose speed after the forces was (fx, fy) and after its supports is (vx, vy) has
+#: landed, and whether it was pushed (the rest rule's test): where gravity is off the grid's axes with an
+#: angle of repose only a support along gravity's major axis rests a grain, and one that takes the grain's
+#: speed that way lands it (its lateral speed is gravity's own); elsewhere it has not landed and ``pushed``
+#: stands.
+landing = by_record("landing", {Rules: _landing_plain, ReposingRules: _landing_reposing})
 
 
 @jit(inline=True, counted=False)
@@ -292,7 +369,7 @@ def wall_takes(filled, rest, rules, steps, k, m, x, y, dx, dy):
     qx, qy = x + dx, y + dy
     if qx < 0 or qx >= w or qy < 0 or qy >= h or not walls[qy, qx]:
         return False
-    return not (rules.sliding and slides_off(filled, rest, walls, rules.walled, rules, steps, k, m, x, y, dx, dy))
+    return not (rules.sliding and slides_off(rules, filled, rest, walls, rules.walled, steps, k, m, x, y, dx, dy))
 
 
 @jit(addressed=True, counted=False)
@@ -386,10 +463,7 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             vx, vy = forced[y, ux, 0], forced[y, ux, 1]
         mvx, mvy = move[y, ux, 0], move[y, ux, 1]
         fx, fy = vx, vy    # (after the forces: what a support along gravity's major axis takes)
-        m = 0    # its material (materials.indices): a row of rules.depths
-        if rules.reposing:
-            m = 255 - np.int64((here[ux] >> ALPHA_SHIFT) & np.uint32(255))
-            m = m if m < rules.depths.shape[0] else 0
+        m = material(rules, here[ux])
         pushed = False
         if x == 0 or x == w - 1 or y == 0 or y == h - 1:
             vx, vy, pushed = borders(x, y, w, h, vx, vy, prec, left, right, top, bottom, bounce)
@@ -408,24 +482,19 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             sup_y = False
             for dy in (1, -1):
                 if (vy > 0 if dy == 1 else vy < 0) and 0 <= y + dy < h and rest_in[y + dy, x]:
-                    sup_y = sup_y or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, steps, k,
+                    sup_y = sup_y or not sliding or not slides_off(rules, filled_in, rest_in, walls, walled, steps, k,
                                                                    m, x, y, zero_i, dy)
             sup_x = False
             for dx in (1, -1):
                 if (vx > 0 if dx == 1 else vx < 0) and 0 <= x + dx < w and rest_in[y, x + dx]:
-                    sup_x = sup_x or not sliding or not slides_off(filled_in, rest_in, walls, walled, rules, steps, k,
+                    sup_x = sup_x or not sliding or not slides_off(rules, filled_in, rest_in, walls, walled, steps, k,
                                                                    m, x, y, dx, zero_i)
             pushed = pushed or sup_y or sup_x
             if sup_x:
                 vx = z
             if sup_y:
                 vy = z
-        landed = False
-        if rules.reposing and steps.lean[k, 0] != 0:    # gravity off the axes: only a support along its major
-            # axis rests a grain, and one that takes the grain's speed that way lands it (its lateral speed is
-            # gravity's own)
-            was, now = (fy, vy) if steps.lean[k, 2] == 1 else (fx, vx)
-            landed, pushed = was != now and now == 0, False
+        landed, pushed = landing(rules, steps, k, fx, fy, vx, vy, pushed)
         vx, vy = clamp(prec, vx, vy)
         rest = holding and held[y, ux]
         if rest:    # after every other force: it never moves, and still blocks
@@ -454,15 +523,12 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
             blocked = code
             for t in (turn, -turn):
                 c = (blocked + t) & 7
-                if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]) and (
-                        not rules.reposing or turns(filled_in, walls, walled, steps, k, m, x, y, blocked, c)):
+                if open_step(filled_in, walls, walled, x, y, RX[c], RY[c]) and may_turn(
+                        rules, filled_in, walls, walled, steps, k, m, x, y, blocked, c):
                     code = c
                     break
-            if code == blocked and rules.reposing and blocked % 2 == 0:    # sideways, in the same order
-                for t in (turn, -turn):
-                    if sheds_in(filled_in, walls, walled, rules, steps, k, m, x, y, blocked, t):
-                        code = (blocked + 2 * t) & 7
-                        break
+            if code == blocked:
+                code = shed(rules, filled_in, walls, walled, steps, k, m, x, y, blocked, turn)
         if walled and code < 8:    # into a wall, or between two: blocked
             dx, dy = RX[code], RY[code]
             if walls[y + dy, x + dx] or (dx != 0 and dy != 0 and walls[y, x + dx] and walls[y + dy, x]):

@@ -47,8 +47,8 @@ log = logging.getLogger("pixelsand_ros")
 #: (a cold compile takes ~20 s of CPU, and at nice 10 beside two CPU-bound processes it got ~5 % of a core)
 CHILD_NICENESS = 5
 #: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points), the
-#: longest first: the sweep (shared by every configuration of a precision, as is its parallel loop over
-#: bands) and the batch of the configuration's forces
+#: longest first: the sweep (shared by every configuration of a precision and of an angle of repose or none,
+#: as is its parallel loop over bands) and the batch of the configuration's forces
 PARTS = ("sweep", "bands", "batch")
 #: how much lower the other parts' children run than the sweep's: it takes longest, so the two cores
 #: of these machines finish soonest with one core its own
@@ -95,7 +95,8 @@ def _touch_mark(key: str) -> None:
 
 def part_keys(cfg: SimConfig) -> dict[str, str]:
     """The compiled code each part of ``cfg``'s step needs, as a key per part (compiling nothing):
-    configurations of one precision share their sweep and its parallel loop."""
+    configurations of one precision, with an angle of repose or without, share their sweep and its
+    parallel loop."""
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
         return {part: backend.entry_key([entry]) for part, entry in backend.part_entry_points().items()}

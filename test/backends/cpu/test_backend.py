@@ -75,8 +75,9 @@ FORCES_ARGUMENT = list(inspect.signature(batch.run_batch.py_func).parameters).in
 
 def test_a_configuration_compiles_its_forces_only_and_shares_the_sweep(closing):
     """The batch is compiled for the forces a configuration has (none without force families; with
-    them the uniform acceleration's pack and one per family it uses, nothing else); nothing else in its arguments depends on the forces, so
-    the sweep it calls is the same for configurations of one precision."""
+    them the uniform acceleration's pack and one per family it uses, nothing else); nothing else in its
+    arguments depends on the forces, so the sweep it calls is the same for configurations of one
+    precision (and of an angle of repose or none)."""
     plain = closing(Simulation(SimConfig(width=32, height=24, backend="cpu")))
     pinned = closing(Simulation(SimConfig(width=32, height=24, backend="cpu", sliding=True, resting=True,
                                   forces=(Pin(region=Region((0.0, 0.5, 1.0, 1.0))),))))
@@ -114,6 +115,27 @@ def test_without_force_families_no_force_phase_is_compiled(tmp_path):
              for config in ("plain", "pinned")}
     assert "run_batch" in names["plain"] and "bands" not in names["plain"]
     assert "bands" in names["pinned"] and "pinned" in names["pinned"]
+
+
+REPOSE_RULES = ("_slides_off_reposing", "_shed_reposing", "_landing_reposing",
+                "_material_reposing", "turns", "sheds_in")
+COMPILED_SWEEP = COMPILED_NAMES.replace(
+    "forces = (Pin(region=Region((0.0, 0.5, 1.0, 1.0))),) if sys.argv[1] == 'pinned' else ()\n", "").replace(
+    "backend='cpu', forces=forces), 'batch')", "backend='cpu', sliding=True, resting=True, "
+    "repose_angle=float(sys.argv[1])), 'sweep')")
+
+
+@pytest.mark.slow
+def test_without_an_angle_of_repose_the_sweep_compiles_none_of_its_rule(tmp_path):
+    """The sweep of a configuration without an angle of repose types and compiles none of that rule's
+    functions (about a fifth of its compile); with one it compiles each."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    names = {angle: set(json.loads(subprocess.run([sys.executable, "-c", COMPILED_SWEEP, angle], env=env,
+                                                  capture_output=True, text=True, check=True).stdout))
+             for angle in ("0", "30")}
+    assert "sweep_band" in names["0"] and "sweep_band" in names["30"]
+    assert names["0"].isdisjoint(REPOSE_RULES) and names["30"].issuperset(REPOSE_RULES)
+    assert {"_slides_off_plain", "_material_plain"} <= names["0"]
 
 
 @pytest.mark.slow
