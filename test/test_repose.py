@@ -139,6 +139,16 @@ def test_a_silo_counts_every_grain_it_lets_through():
     assert out["early_flow_per_s"] > 0
 
 
+@pytest.mark.parametrize("width", [3, 12])
+def test_a_hopper_empties_at_a_steady_rate_whatever_its_orifice(width):
+    """issue #29: a hopper whose walls are steep enough that all its sand moves (mass flow) passes a
+    flow constant within ±5 % between 10 % and 90 % emptied, at the narrowest and the widest orifice of
+    the report, and loses no grain on the way (what passed never goes back)."""
+    out = granular.silo(width, seconds=90.0, hopper_deg=granular.HOPPER_DEG)
+    assert out["emptied_90_s"] is not None and out["flow_spread"] <= 0.05, out["flow_spread"]
+    assert (np.diff(out["passed"]) >= 0).all() and out["passed"][-1] <= out["grains"]
+
+
 # -- materials ---------------------------------------------------------------------------------
 GRAVEL = Material("gravel", 40.0, ((90, 90, 90), (120, 120, 120)))
 

@@ -8,8 +8,9 @@
 - ``ramp``: a wall sloped at a given angle with a layer of sand on it: how much of the sand it sheds;
 - ``flank_angles``: the two flanks' slopes of a heap (straight-line fits to its free surface).
 
-- ``silo``: a flat-bottomed bin emptying through an orifice, and ``beverloo_fit``, the exponent of
-  its flow against the orifice width (Beverloo's law: 1.5 in 2D).
+- ``silo``: a flat-bottomed bin, or a mass-flow hopper (walls HOPPER_DEG from the horizontal),
+  emptying through an orifice, and ``beverloo_fit``, the exponent of its flow against the orifice
+  width (Beverloo's law: 1.5 in 2D).
 
 The tests bound the angles by the setting (±2°); ``pixelsand accuracy`` reports all of them.
 """
@@ -231,8 +232,12 @@ TILTS = (0.0, 15.0, 30.0, 45.0)    # degrees: gravity turned this far off the gr
 TILT_SIZE = 240               # px: their square canvas (room for a heap on a floor across it)
 TILT_SEEDS = 2                # seeds a tilt (what they show does not need more)
 SILO = (80, 200, 120)         # width, height, the floor's row, px (a flat-bottomed bin above an open side)
-SILO_FILL = (30, 120)         # rows of the bin filled with sand
+SILO_TOP = 30                 # px: the top row of the sand a bin holds (down to its floor)
 SILO_WIDTHS = (3, 4, 6, 8, 12)   # orifice widths, px (a grain is 1 px)
+#: the hopper: walls this far from the horizontal (12° off the vertical, within the half-angles a hopper
+#: empties in mass flow at: all its sand moves, none rests on its walls); a taller bin than the silo's
+HOPPER_DEG = 78.0
+HOPPER = (80, 300, 250)       # width, height, the floor's row, px (the walls meet the sides ~180 px up)
 SILO_CHUNK = 60               # steps between two counts of what has passed (a quarter of a second)
 INITIAL_SECONDS = 5           # the hourglass's initial flow: its mean over these first seconds
 
@@ -265,18 +270,33 @@ def heap_figures(angle: float, seeds: int) -> dict:
     return out
 
 
-def silo(width: int, angle: float = 30.0, seconds: float = 60.0, backend: str = "cpu") -> dict:
-    """A flat-bottomed bin of sand emptying through an orifice ``width`` px wide in its floor (walls)
-    onto an open bottom side: what has passed after each SILO_CHUNK steps, the mean flow (grains/s)
-    between 10 % and 90 % emptied, and how far the flow over each second of that stretch strays
-    from the mean (the largest |rate − mean| / mean); and the early flow, between 10 % and 30 %
-    emptied (what the orifice lets through while the bin above it is full)."""
-    w, h, floor = SILO
+def bin_walls(width: int, hopper_deg: float | None = None) -> np.ndarray:
+    """The walls of a bin with an orifice ``width`` px wide in its floor: flat-bottomed (SILO), or a
+    hopper (HOPPER) whose walls rise from the orifice's edges at ``hopper_deg`` from the horizontal
+    to the canvas's sides; HxW bool."""
+    w, h, floor = SILO if hopper_deg is None else HOPPER
     walls = np.zeros((h, w), bool)
+    if hopper_deg is not None:    # outside the wedge: |x − centre| beyond its half-width at that height
+        half = width / 2 + (floor - np.arange(h)[:, None]) / math.tan(math.radians(hopper_deg))
+        walls[:floor] = (np.abs(np.arange(w) + 0.5 - w / 2) > half)[:floor]
     walls[floor:floor + 2] = True
     walls[floor:floor + 2, w // 2 - width // 2: w // 2 - width // 2 + width] = False
+    return walls
+
+
+def silo(width: int, angle: float = 30.0, seconds: float = 60.0, backend: str = "cpu",
+         hopper_deg: float | None = None) -> dict:
+    """A bin of sand (:func:`bin_walls`: flat-bottomed, or a hopper) emptying through an orifice
+    ``width`` px wide in its floor onto an open bottom side: what has passed after each SILO_CHUNK
+    steps, the mean flow (grains/s) between 10 % and 90 % emptied, and how far the flow over each
+    second of that stretch strays from the mean (the largest |rate − mean| / mean); and the early
+    flow, between 10 % and 30 % emptied (what the orifice lets through while the bin above it is
+    full)."""
+    w, h, floor = SILO if hopper_deg is None else HOPPER
+    walls = bin_walls(width, hopper_deg)
     fill = np.zeros((h, w), bool)
-    fill[SILO_FILL[0]:SILO_FILL[1], 1:w - 1] = True
+    fill[SILO_TOP:floor, 1:w - 1] = True
+    fill &= ~walls
     cfg = SimConfig(width=w, height=h, seed=1, backend=backend, sliding=True, resting=True, gravity=(0.0, GRAVITY),
                     repose_angle=angle, walls=True, borders=("closed", "closed", "closed", "open"))
     with Simulation(cfg) as sim:
@@ -325,18 +345,22 @@ def measure(quick: bool = False) -> dict:
     """Every granular figure, for the accuracy report."""
     seeds = 2 if quick else 8
     widths = SILO_WIDTHS[::2] if quick else SILO_WIDTHS
-    silos = [silo(w, seconds=30.0 if quick else 90.0) for w in widths]
+    seconds = 30.0 if quick else 90.0
+    silos = [silo(w, seconds=seconds) for w in widths]
+    hoppers = [silo(w, seconds=seconds, hopper_deg=HOPPER_DEG) for w in widths]
     return {"heaps": [heap_figures(a, seeds) for a in ANGLES], "silo_angle_deg": 30.0, "silos": silos,
             "beverloo": beverloo_fit([s["width_px"] for s in silos], [s["early_flow_per_s"] for s in silos]),
+            "hopper_deg": HOPPER_DEG, "hoppers": hoppers,
+            "hopper_beverloo": beverloo_fit([s["width_px"] for s in hoppers], [s["flow_per_s"] for s in hoppers]),
             "hourglass": hourglass()}
 
 
 def plot(figures: dict, path) -> None:
-    """Measured angle against the setting, and the silos' discharge over time."""
+    """Measured angle against the setting, and the silos' and hoppers' discharge over time."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (left, right, hoppers) = plt.subplots(1, 3, figsize=(15, 4.2))
     angles = [h["angle_deg"] for h in figures["heaps"]]
     left.plot([15, 45], [15, 45], color="0.7", lw=1, label="setting")
     for name, marker in (("poured", "o"), ("released", "s"), ("blasted", "D"), ("turned", "^"),
@@ -354,6 +378,13 @@ def plot(figures: dict, path) -> None:
               title=f"Discharge (silo: repose {figures['silo_angle_deg']:g}°)", ylim=(0, 1))
     right.axhspan(0.1, 0.9, color="0.93")
     right.legend(fontsize=8)
+    for s in figures["hoppers"]:
+        hoppers.plot(s["time_s"], np.array(s["passed"]) / s["grains"],
+                     label=f"orifice {s['width_px']} px: {s['flow_per_s']:.0f}/s ±{100 * s['flow_spread']:.0f} %")
+    hoppers.set(xlabel="simulated time (s)", ylabel="share of the sand through", ylim=(0, 1),
+                title=f"Discharge (hopper, walls {figures['hopper_deg']:g}°: mass flow)")
+    hoppers.axhspan(0.1, 0.9, color="0.93")
+    hoppers.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

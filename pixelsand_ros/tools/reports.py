@@ -134,8 +134,8 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
     def est(e: dict, digits: int = 1) -> str:
         return f"{e['mean']:.{digits}f} ± {e['stderr']:.{digits}f}"
     lines = ["", "## Granular behaviour", "",
-             "The angle of repose (`repose_angle`) against the setting, and a silo's discharge against "
-             "Beverloo's law (`pixelsand_ros/tools/granular.py`, CPU backend, a canvas of "
+             "The angle of repose (`repose_angle`) against the setting, and a silo's and a hopper's discharge "
+             "against Beverloo's law (`pixelsand_ros/tools/granular.py`, CPU backend, a canvas of "
              f"{G.SIZE}×{G.SIZE} px, gravity {G.GRAVITY:g} px/s², each run stepped until nothing moves; ± is one "
              "standard error over every flank of every seed). Poured: 1200 grains from a point 4 px wide; "
              "released: a block of 1200 grains let go at once; blasted: that heap blown up in its flank "
@@ -179,6 +179,18 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
               f"±{100 * s['flow_spread']:.0f} % | "
               + (f"{s['emptied_90_s']:.1f} s |" if s["emptied_90_s"] is not None else "not within the run |")
               for s in g["silos"]]
+    hop = g["hopper_beverloo"]
+    lines += ["", f"Hopper: a bin {G.HOPPER[0]} px wide whose walls rise at {g['hopper_deg']:g}° from the "
+                  f"horizontal from the orifice's edges to its sides (about {g['hoppers'][0]['grains']} grains, "
+                  "repose 30°): every grain moves while it empties (mass flow, as in a hopper whose walls are "
+                  "this steep), so the orifice alone sets the flow. Flow, spread and 90 % as for the silo; fitted "
+                  f"exponent of the flow: **{hop['exponent']:.2f} ± {hop['stderr']:.2f}** (k = {hop['k']:.2f} px), "
+                  f"against {hop['law']:g}.", "",
+              "| orifice | flow (grains/s) | spread (±5 % asked) | 90 % through after |",
+              "| --- | --- | --- | --- |"]
+    lines += [f"| {s['width_px']} px | {s['flow_per_s']:.0f} | ±{100 * s['flow_spread']:.1f} % | "
+              + (f"{s['emptied_90_s']:.1f} s |" if s["emptied_90_s"] is not None else "not within the run |")
+              for s in g["hoppers"]]
     glass = g["hourglass"]
     lines += ["", f"The shipped hourglass (repose 32°) with its turn taken out: {glass['grains']} grains, "
                   f"{glass['initial_flow_per_s']:.0f} grains/s over its first {G.INITIAL_SECONDS} s; 99 % through "
@@ -201,13 +213,16 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
               "A funnel-shaped glass "
               "empties at a steady rate to the end if its neck lets through no more than the sand "
               "left on its walls brings down at the end (the shipped glass's neck is 4 px wide: at 6 px it "
-              "ran 270 grains/s but fell to 200 from 85 % through). A flat-bottomed bin does not follow "
-              "Beverloo's law: while it is full "
-              "its flow grows with the orifice, more slowly than the law; once the sand right above the "
-              "orifice has gone, the rest comes down the slopes of the funnel it leaves, more slowly, because "
-              "packed sand drains by vacancies climbing it (a particle moves only into a pixel empty at the "
-              "start of the step, and a blocked move is dropped), not as a dilated bulk through the orifice's "
-              "free-fall arch."]
+              "ran 270 grains/s but fell to 200 from 85 % through), and a hopper steep enough that no sand rests "
+              "on its walls empties at a steady rate whatever its orifice. A flat-bottomed bin does not: while "
+              "it is full its flow is about the hopper's; once the sand right above the orifice has gone, the rest "
+              "comes down the slopes of the funnel it leaves, more slowly. In neither does the flow grow as "
+              "Beverloo's law has it: it grows about as W^0.8, so a pixel of orifice passes fewer grains the "
+              "wider the orifice, where the law has more (the grains through a wider orifice fall from a "
+              "higher free-fall arch, faster). Here sand drains by vacancies climbing it (a particle moves "
+              "only into a pixel empty at the start of the step, and a blocked move is dropped), each column "
+              "of the orifice at a rate of its own that a wider orifice does not raise; the narrow ones gain "
+              "the sand their edges feed from beside them."]
     if plot:
         lines += ["", "![angle of repose and silo discharge](accuracy/granular.png)"]
     return lines

@@ -106,6 +106,7 @@ def test_accuracy_command_writes_table_json_and_plot(tmp_path):
     assert "Which setting to pick" in page and "free_fall" in page
     # the granular section: a row per angle, the silo's fit, its plot
     assert "## Granular behaviour" in page and "| 30° |" in page and "Fitted exponent" in page
+    assert "Hopper:" in page and "fitted exponent of the flow" in page
     assert (tmp_path / "accuracy" / "granular.png").stat().st_size > 10_000
     granular = json.loads((tmp_path / "accuracy" / "results.json").read_text())["summary"]["granular"]
     assert [h["angle_deg"] for h in granular["heaps"]] == [20.0, 30.0, 40.0]
