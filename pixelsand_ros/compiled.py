@@ -17,7 +17,8 @@ share.
   is chosen by that record's type when numba compiles, so one rule serves
   both precisions with no branch at run time. Each mirrors the method of the
   same name of ``backends.canvas.FloatArith`` / ``Rgba8Arith`` (the
-  reference's), operation for operation.
+  reference's), operation for operation. :func:`by_record` does the same
+  for any record type (the CPU sweep's rules with an angle of repose).
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def jit(fn: Callable | None = None, *, inner: bool = False, inline: bool = False
 
 
 def _options(inner: bool, inline: bool, parallel: bool, counted: bool, addressed: bool) -> dict:
-    """numba's options for :func:`jit`'s."""
+    """numba's njit options for :func:`jit`'s flags."""
     inner = inner or inline or addressed
     pipeline = link_only.LOOPS if parallel else link_only.PIPELINE if inner and not addressed else {}
     return dict(nogil=True, error_model="numpy", no_cpython_wrapper=inner, no_cfunc_wrapper=inner,
