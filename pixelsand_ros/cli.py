@@ -234,13 +234,24 @@ def _progress_bar(enabled: bool, unit: str = "case"):
     return show
 
 
+#: the accuracy report's sections, each measured on its own (``pixelsand accuracy --measure``)
+ACCURACY_SECTIONS = ("cases", "isotropy", "granular")
+
+
 def _accuracy(args: argparse.Namespace) -> dict:
     from .tools import accuracy, granular, isotropy, reports
-    results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
-                             progress=_progress_bar(not args.json))
-    iso = isotropy.measure(quick=args.quick, backends=args.backends)
-    gran = granular.measure(quick=args.quick)
-    summary = reports.write_accuracy(results, Path(args.out), plot=not args.no_plot, isotropy=iso, granular=gran)
+    out = Path(args.out)
+    if set(args.measure) != set(ACCURACY_SECTIONS):    # the others as they were stored
+        results, stored = reports.read_accuracy(out)
+        iso, gran = stored.get("isotropy"), stored.get("granular")
+    if "cases" in args.measure:
+        results = accuracy.sweep(quick=args.quick, cases=args.cases, backends=args.backends,
+                                 progress=_progress_bar(not args.json))
+    if "isotropy" in args.measure:
+        iso = isotropy.measure(quick=args.quick, backends=args.backends)
+    if "granular" in args.measure:
+        gran = granular.measure(quick=args.quick)
+    summary = reports.write_accuracy(results, out, plot=not args.no_plot, isotropy=iso, granular=gran)
     return {"summary": summary, "results": [r.row() for r in results]}
 
 
@@ -328,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     acc.add_argument("--cases", nargs="+", choices=["free_fall", "projectile", "drift", "explosion", "collision"])
     acc.add_argument("--backends", nargs="+", choices=BACKENDS, default=list(BACKENDS))
     acc.add_argument("--no-plot", action="store_true", help="skip the matplotlib plot")
+    acc.add_argument("--measure", nargs="*", choices=ACCURACY_SECTIONS, default=list(ACCURACY_SECTIONS),
+                     metavar="SECTION", help="measure only these sections (%(choices)s; none: only write the "
+                                             "report again), the others as OUT/accuracy/results.json holds them")
     acc.add_argument("--json", action="store_true", help="no progress; print the results as one JSON object")
 
     stab = sub.add_parser("stability", help="stiff and extreme cases with every invariant checked")

@@ -46,6 +46,21 @@ def write_accuracy(results: list[A.Result], out: Path, plot: bool = True, isotro
     return summary
 
 
+def read_accuracy(out: Path) -> tuple[list[A.Result], dict]:
+    """What :func:`write_accuracy` stored in out/accuracy/results.json: the cases' results and the
+    summary (with its isotropy and granular sections where it had them). ValueError where there is
+    no such file or it is not one."""
+    path = out / "accuracy" / "results.json"
+    try:
+        stored = json.loads(path.read_text())
+        results = [A.Result(**{**row, "setting": A.Setting(**row["setting"])}) for row in stored["results"]]
+        return results, stored["summary"]
+    except FileNotFoundError:
+        raise ValueError(f"{path}: not found (measure every section once first)") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: not a results file of pixelsand accuracy ({exc})") from None
+
+
 def accuracy_summary(results: list[A.Result]) -> dict:
     cases = list(dict.fromkeys(r.case for r in results))
     summary = {"default": A.DEFAULT, "cases": {}}

@@ -110,3 +110,23 @@ def test_accuracy_command_writes_table_json_and_plot(tmp_path):
     assert (tmp_path / "accuracy" / "granular.png").stat().st_size > 10_000
     granular = json.loads((tmp_path / "accuracy" / "results.json").read_text())["summary"]["granular"]
     assert [h["angle_deg"] for h in granular["heaps"]] == [20.0, 30.0, 40.0]
+
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+
+
+def test_the_accuracy_report_in_docs_is_what_its_stored_results_render_to(tmp_path):
+    """`pixelsand accuracy --measure` (no section) writes the report again from OUT/accuracy/results.json:
+    from the repository's own, exactly docs/ACCURACY.md (so the page holds nothing its figures do not)."""
+    (tmp_path / "accuracy").mkdir()
+    (tmp_path / "accuracy" / "results.json").write_bytes((DOCS / "accuracy" / "results.json").read_bytes())
+    res = _pixelsand("accuracy", "--measure", "--json", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "ACCURACY.md").read_text() == (DOCS / "ACCURACY.md").read_text()
+    assert (tmp_path / "accuracy" / "granular.png").stat().st_size > 10_000
+
+
+def test_measuring_one_section_without_stored_results_says_so(tmp_path):
+    res = _pixelsand("accuracy", "--measure", "granular", "--out", str(tmp_path))
+    assert res.returncode == 1 and "results.json: not found" in res.stderr, res.stderr
+    assert not (tmp_path / "ACCURACY.md").exists()
