@@ -14,6 +14,7 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy is not installed (make installs the ROS 2 Jazzy wheels)")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import AccelStamped, PointStamped  # noqa: E402
+from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
@@ -43,6 +44,21 @@ def _publisher(c: Client, msg_type, topic: str, depth: int = 10):
     pub = c.node.create_publisher(msg_type, topic, QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE))
     c.wait_for(lambda: pub.get_subscription_count() > 0, 10, f"a subscriber on {topic}")
     return pub
+
+
+def _publish_waiting(c: Client, pub, msg, timeout: float = 30.0) -> None:
+    """``pub.publish(msg)``, waiting while a reliable KEEP_ALL writer's history is full: Fast DDS blocks
+    a write for 100 ms there, then refuses it ("cannot publish data") until the reader has taken some
+    (on a busy machine a burst can outrun the node); a publisher that floods has to wait as here."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            pub.publish(msg)
+            return
+        except RCLError as exc:
+            if "cannot publish data" not in str(exc) or time.monotonic() > end:
+                raise
+            c.spin_for(0.05)
 
 
 def test_force_and_gravity_are_checked_together():
@@ -132,7 +148,7 @@ def test_every_explosion_is_received_or_counted_lost():
         msg = PointStamped()
         for i in range(10_000):
             msg.point.x, msg.point.y = float(i % W), float(i % H)
-            boom.publish(msg)
+            _publish_waiting(c, boom, msg)
         c.wait_for(lambda: _fresh_stats(c)["explosions_received"] == 10_000, 120, "all 10,000 received")
         assert _stats(c)["explosions_lost"] == 0
         shallow = _publisher(c, PointStamped, "/flood/explosion", depth=5)
