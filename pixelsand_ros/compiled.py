@@ -169,10 +169,21 @@ def by_precision(name: str, floats: Callable, rgba8: Callable) -> Callable:
         bodies = {Floats: body(floats), Rgba8: body(rgba8)}
 
         @overload(dispatch)
-        def _typed(prec, *args):
-            body = bodies[prec.instance_class]
-            return lambda prec, *args: body(prec, *args)
+        def _typed(record, *args):
+            return _named_call(bodies[record.instance_class], f"{name}_{record.instance_class.__name__}")
     return dispatch
+
+
+def _named_call(body: Callable, qualname: str) -> Callable:
+    """``body``'s call, as an @overload's implementation named ``qualname``. numba names a compiled
+    function by its qualified name and a number it counts up in each process, and links the functions
+    a cached library holds by those names: implementations that shared one name (a lambda's) and their
+    argument types could take each other's place in another process (a sweep ran another rule's body).
+    Named by their function and record type, each is its own wherever it was compiled."""
+    def call(record, *args):
+        return body(record, *args)
+    call.__name__ = call.__qualname__ = qualname
+    return call
 
 
 def by_record(name: str, bodies: dict[type, Callable]) -> Callable:
@@ -189,8 +200,7 @@ def by_record(name: str, bodies: dict[type, Callable]) -> Callable:
         @overload(dispatch, jit_options=_options(inner=True, inline=True, parallel=False, counted=False,
                                                  addressed=False))
         def _typed(record, *args):
-            body = bodies[record.instance_class]
-            return lambda record, *args: body(record, *args)
+            return _named_call(bodies[record.instance_class], f"{name}_{record.instance_class.__name__}")
     return dispatch
 
 

@@ -8,7 +8,7 @@ import pytest
 
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
-from pixelsand_ros.compiled import Floats, by_record, clamp, unlikely  # noqa: E402
+from pixelsand_ros.compiled import Floats, by_record, clamp, jit, unlikely  # noqa: E402
 
 PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
 
@@ -67,3 +67,23 @@ def test_a_record_type_picks_the_body_and_a_caller_compiles_that_body_alone():
     table = np.array([10, 20, 30], np.int64)
     assert _caller(2, _Plain(table)) == 3 and _untabled.signatures and not _tabled.signatures
     assert _caller(2, _Tabled(table)) == 31 and len(_tabled.signatures) == 1
+
+
+_look_down = by_record("look_down", {_Plain: _untabled, _Tabled: jit(lambda rules, x: -rules.table[x])})
+
+
+@numba.njit
+def _both(x, rules):
+    return _look_up(rules, x) + _look_down(rules, x)
+
+
+def test_each_picked_body_is_named_by_its_function_and_record_type():
+    """Two by_record functions of the same argument types: the code each calls is named after it and
+    the record type. numba tells functions of one name apart by a number it counts in each process
+    only, and a library loaded from the disk cache is linked by those names: where both were one
+    lambda's, a sweep compiled in one process and linked in another ran the other one's body."""
+    table = np.array([10, 20, 30], np.int64)
+    assert _both(1, _Tabled(table)) == 0
+    (compiled,) = _both.overloads.values()
+    linked = {library.name for library in compiled.library._linking_libraries}    # (numba's: what it links in)
+    assert {"look_up__Tabled", "look_down__Tabled"} <= linked, linked
