@@ -273,9 +273,7 @@ def _slides_off_plain(rules, filled, rest, walls, walled, steps, k, m, x, y, dx,
                                                                                  dx - dy, dy - dx)
 
 
-# (called, not inlined: its four callers would each hold a copy of the angle of repose's rules, which made the
-# sweep's compile 0.6 s longer, for the price of a call where the angle of repose is set)
-@jit(inner=True, counted=False)
+@jit(inline=True, counted=False)
 def _slides_off_reposing(rules, filled, rest, walls, walled, steps, k, m, x, y, dx, dy):
     move = MOVE_INDEX[(dy + 1) * 3 + (dx + 1)]
     for tx, ty in ((dx + dy, dy + dx), (dx - dy, dy - dx)):
