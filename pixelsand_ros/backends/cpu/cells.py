@@ -47,7 +47,8 @@ class Cells(NamedTuple):
     ran: np.ndarray           # cells the last step ran
     held_still: np.ndarray    # cells run since the last step with a nonzero uniform force
     valid: np.ndarray         # N: the bits of a row's words that are cells of the canvas
-    spread: np.ndarray        # scratch: the busy cells spread across (next_masks)
+    spread: np.ndarray        # scratch, 3 x (H + 2·rows) x N: the busy cells spread across (rows ``rows`` on), and
+    #                           the running ORs over it of _spread_over_rows (next_masks)
     rows: int                 # the reach (settling.reach): rows up and down a busy cell's reasons cover
     across: int               # and cells either side (at most 63)
 
@@ -69,8 +70,8 @@ def make_cells(width: int, height: int, reach: int = REACH) -> Cells:
         valid[c // 64] |= np.uint64(1) << np.uint64(c % 64)
     full = np.broadcast_to(valid, (height, n)).copy()
     return Cells(full.copy(), np.zeros_like(full), np.stack([full.copy(), np.zeros_like(full)]),
-                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid, np.zeros_like(full),
-                 reach, -(-reach // CHUNK))
+                 np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid,
+                 np.zeros((3, height + 2 * reach, n), np.uint64), reach, -(-reach // CHUNK))
 
 
 def touch_all(cells: Cells) -> None:
@@ -97,10 +98,11 @@ def mark_pixels(busy: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> None:
 
 
 @jit(inner=True, counted=False)
-def _spread_across(busy, spread, across):
-    """Each row's busy cells and ``across`` cells either side of them, into ``spread``: the dilation's
-    first half (its second, up and down, is an OR over rows; apart, the two cost a few operations a
-    word instead of a few for every row of the reach)."""
+def _spread_across(busy, spread, rows, across):
+    """Each row's busy cells and ``across`` cells either side of them, into ``spread`` from its row ``rows``
+    on (the rows before and after stay empty): the dilation's first half (its second, up and down, is
+    :func:`_spread_over_rows`; apart, the two cost a few operations a word instead of a few for every
+    row of the reach)."""
     h, n = busy.shape
     for y in range(h):
         for i in range(n):
@@ -111,7 +113,24 @@ def _spread_across(busy, spread, across):
             for c in range(1, across + 1):
                 s, back = np.uint64(c), np.uint64(64 - c)
                 out |= (m << s) | (before >> back) | (m >> s) | (after << back)
-            spread[y, i] = out
+            spread[y + rows, i] = out
+
+
+@jit(inner=True, counted=False)
+def _spread_over_rows(spread, up, down, rows):
+    """The OR of every window of 2·rows + 1 rows of ``spread`` at a few operations a word whatever its
+    length (van Herk and Gil-Werman's running maximum): cut into blocks of that many rows, ``up`` holds
+    each row's OR from its block's first row to it, ``down`` from it to its block's last; a window from
+    row a is then down[a] | up[a + 2·rows] (within one block, or across two that meet inside it). Where
+    ``spread`` has ``rows`` empty rows either side, canvas row y's window is the one from row y."""
+    total, n = spread.shape
+    length = 2 * rows + 1
+    for p in range(total):
+        for i in range(n):
+            up[p, i] = spread[p, i] | (up[p - 1, i] if p % length else np.uint64(0))
+    for p in range(total - 1, -1, -1):
+        for i in range(n):
+            down[p, i] = spread[p, i] | (down[p + 1, i] if (p + 1) % length and p + 1 < total else np.uint64(0))
 
 
 @jit(inner=True, counted=False)
@@ -124,9 +143,10 @@ def next_masks(cells, side, steady, uniform, skipping):
         cells.valid
     now, before = cells.reasons[0], cells.reasons[1]
     h, n = run.shape
-    rows, spread = cells.rows, cells.spread
+    rows, up, down = cells.rows, cells.spread[1], cells.spread[2]
     if skipping and steady:
-        _spread_across(busy, spread, cells.across)
+        _spread_across(busy, cells.spread[0], rows, cells.across)
+        _spread_over_rows(cells.spread[0], up, down, rows)
     anything = False
     for y in range(h):
         for i in range(n):
@@ -136,10 +156,7 @@ def next_masks(cells, side, steady, uniform, skipping):
                 continue
             reason = valid[i]
             if steady:    # the busy cells spread across, then ``rows`` rows up and down
-                reason = np.uint64(0)
-                for r in range(max(0, y - rows), min(h, y + rows + 1)):
-                    reason |= spread[r, i]
-                reason &= valid[i]
+                reason = (down[y, i] | up[y + 2 * rows, i]) & valid[i]
             r = reason | now[y, i] | before[y, i] | (held[y, i] if uniform else np.uint64(0))
             held[y, i] = held[y, i] & ~r if uniform else held[y, i] | r
             copy[y, i] = ran[y, i] & ~r
