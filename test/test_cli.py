@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -86,6 +87,7 @@ def test_repose_bench_reports_the_extra_share_against_the_target():
         assert out[workload]["plain_ms"] > 0 and out[workload]["repose_ms"] > 0
         assert out[workload]["extra_share"] == pytest.approx(
             out[workload]["repose_ms"] / out[workload]["plain_ms"] - 1, abs=0.5)    # (a median of ratios)
+        assert np.isfinite(out[workload]["same_state_extra_share"]) and out[workload]["same_state_extra_share"] > -1
 
 
 def test_bad_scene_is_one_clear_line():

@@ -397,7 +397,10 @@ def repose_cost(side: int = 512, steps: int = 20, repeats: int = 7, angle: float
     """What the angle of repose (SimConfig.repose_angle) adds to a step, against the same rules without
     it (sliding, the rest rule), timed in turns in this process, on two workloads: the dense scene
     (every grain moving, side²) and a block of sand collapsing into a heap (most of its grains
-    blocked on a slope, where the rule looks sideways)."""
+    blocked on a slope, where the rule looks sideways). ``extra_share``: each run stepped on from the
+    same start, so the two canvases part as the rules make their sand move (heaps that keep flowing
+    where the rule has them, or that stop at 45° without it); ``same_state_extra_share``: both stepped
+    from the same states (each run's, taken after those pairs), what the rule's code costs alone."""
     dense_image, dense_speed = dense_moving(side, side, 240.0)
     block = np.zeros((side, side), bool)
     block[side // 4:, side * 3 // 8: side * 5 // 8] = True
@@ -412,12 +415,30 @@ def repose_cost(side: int = 512, steps: int = 20, repeats: int = 7, angle: float
                 sim.load_image(image, speed)
                 sim.step(warmup)
             pairs = [(1 / _median_rate(reposing, steps, 1), 1 / _median_rate(plain, steps, 1)) for _ in range(repeats)]
+            same = _same_state_ratios(plain, reposing, steps, repeats)
         extra = float(np.median([x / y for x, y in pairs])) - 1.0
         out[name] = {"plain_ms": round(1e3 * float(np.median([y for _, y in pairs])), 3),
                      "repose_ms": round(1e3 * float(np.median([x for x, _ in pairs])), 3),
-                     "extra_share": round(extra, 4)}
+                     "extra_share": round(extra, 4), "same_state_extra_share": round(float(np.median(same)) - 1.0, 4)}
     out["met"] = out["dense"]["extra_share"] <= REPOSE_TARGET
     return out
+
+
+def _same_state_ratios(plain: Simulation, reposing: Simulation, steps: int, repeats: int) -> list[float]:
+    """The time ``reposing`` takes over ``plain`` to step ``steps`` steps from the same state, both
+    runs' states (taken now) in turn, ``repeats`` times each. (An import wakes every cell: two steps
+    untimed first.)"""
+    states = [plain._backend.export_state(), reposing._backend.export_state()]
+    ratios = []
+    for _ in range(repeats):
+        for state in states:
+            times = []
+            for sim in (reposing, plain):
+                sim._backend.import_state(state)
+                sim.step(2)
+                times.append(1 / _median_rate(sim, steps, 1))
+            ratios.append(times[0] / times[1])
+    return ratios
 
 
 def idle_vs_full(side: int, steps: int, repeats: int, backend: str = "gl") -> dict:
