@@ -17,7 +17,7 @@ import numpy as np
 
 from ..config import SimConfig
 from ..forces import FAMILIES
-from ..model import REPOSE_WINDOW, lean
+from ..model import REPOSE_WINDOW, depth, lean
 from .interface import StepBatch, StepParams
 
 FAMILY_BY_NAME = {family.name: family for family in FAMILIES}
@@ -29,32 +29,50 @@ REACH = 2
 def reach(cfg: SimConfig) -> int:
     """:data:`REACH` for a configuration: with an angle of repose, a resting particle reads the
     occupancy up to REPOSE_WINDOW pixels sideways and the last depth (at most one more) along its
-    move, which a particle a pixel beyond may change."""
+    move, which a particle a pixel beyond may change. (Under gravity off the grid's axes the
+    threshold on the side it does not lean to is steeper and may read deeper: :func:`forces_key`.)"""
     return REPOSE_WINDOW + 2 if cfg.repose_angle else REACH
 
 
-def forces_key(p: StepParams, reposing: bool = False) -> tuple[tuple, tuple]:
+def steepest(cfg: SimConfig) -> float:
+    """The steepest angle of repose of a configuration's sand (degrees; 0 without the rule)."""
+    return max((cfg.repose_angle, *(m.repose_angle for m in cfg.materials))) if cfg.repose_angle else 0.0
+
+
+def within_reach(steepest_angle: float, tilt: float) -> bool:
+    """Whether the angle of repose under gravity tilted ``tilt`` off its major axis reads no deeper than
+    :func:`reach` covers: its steepest tilted threshold (``steepest_angle`` + tilt,
+    model.tilted_depths) at most one row deeper than the window is wide, as every untilted one."""
+    return depth(REPOSE_WINDOW, steepest_angle + tilt) <= REPOSE_WINDOW + 1
+
+
+def forces_key(p: StepParams, steepest_angle: float = 0.0) -> tuple:
     """What a settled region's fixed point depends on, as (uniform, other): the
     forces of a step's force phase (scan order, salt and transfer ratio only
     matter where something moves). A resting particle has no speed, so of
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
     increment (8-bit steps between carried codes) changes nothing at all;
-    but with an angle of repose (``reposing``) under gravity off the grid's
-    axes, its direction too (materials.leaning)."""
+    but with an angle of repose (its steepest, ``steepest_angle``) under gravity
+    off the grid's axes, its direction too (materials.leaning). Where the rule
+    then reads beyond the reach (:func:`within_reach`), a settled region may change
+    whatever moves: the key is one of its own, which leaves nothing settled."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    leans = reposing and lean(p.gravity).sign != 0
+    tilt = lean(p.gravity) if steepest_angle else None
+    leans = tilt is not None and tilt.sign != 0
     uniform = (tuple(p.gravity.tolist()), adding) if adding else \
         tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
+    if leans and not within_reach(steepest_angle, tilt.tilt):
+        uniform = (uniform, object())    # (equal to no other key)
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
 
 
-def forces_keys(batch: StepBatch, reposing: bool = False) -> list[tuple[tuple, tuple]]:
+def forces_keys(batch: StepBatch, steepest_angle: float = 0.0) -> list[tuple]:
     """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
-    if batch.forces or (reposing and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
-        return [forces_key(p, reposing) for p in batch]
+    if batch.forces or (steepest_angle and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
+        return [forces_key(p, steepest_angle) for p in batch]
     others = ((), tuple(batch.borders), batch.bounce)
     signs = np.sign(batch.gravity)
     if (signs == signs[0]).all():

@@ -7,6 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from pixelsand_ros import model
+from pixelsand_ros.backends.settling import reach
 from pixelsand_ros.config import PRECISIONS
 from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, dense_pile, exploded_box, mixed_materials_pile,
                               reposing_pile, resting_pile, run_case, streams, wall_at_max_speed, walled_heap,
@@ -89,6 +91,48 @@ def test_skipping_never_changes_the_result(case, precision, backend, closing):
         assert on.read_speed().tobytes() == off.read_speed().tobytes()
         assert on.read_move().tobytes() == off.read_move().tobytes()
         assert on.particles_gone() == off.particles_gone()
+
+
+def _ledge(backend: str, skip: bool) -> Simulation:
+    """A grain G resting on a wall ledge at the angle of repose's 40° under gravity turned 30° toward -x,
+    so that beside it (+x) the threshold is 70°: with the row beside it free, it sheds there where the
+    pixel j px along it and depth(j, 70°) deeper is free. Every such pixel is wall, but the first more
+    than twice the skipping reach deeper (18 rows; j = 14, 39 rows down: beyond GL's tiles of it too),
+    which a body covers and leaves."""
+    angle, tilt = 40.0, np.radians(30.0)
+    depths = [model.depth(j, angle + 30.0) for j in range(1, model.REPOSE_WINDOW + 1)]
+    rows = reach(SimConfig(sliding=True, resting=True, repose_angle=angle))
+    j = next(j for j in range(2, model.REPOSE_WINDOW + 1) if depths[j - 1] > 2 * rows)
+    gx, gy, hx = 20, 6, 20 + j
+    hy = gy + depths[j - 1]
+    walls = np.ones((64, 64), bool)
+    walls[gy, gx:gx + model.REPOSE_WINDOW + 1] = False    # G and the row beside it
+    walls[hy, hx:hx + 8] = False                          # the deep pixel, and room beside it
+    image = np.zeros((64, 64, 4), np.uint8)
+    image[gy, gx] = (255, 0, 0, 255)
+    image[hy, hx] = (0, 0, 255, 255)
+    sim = Simulation(SimConfig(width=64, height=64, seed=1, sliding=True, resting=True, repose_angle=angle,
+                               walls=True, gravity=(-300 * np.sin(tilt), 300 * np.cos(tilt)), backend=backend,
+                               skip_idle=skip))
+    sim.set_walls(walls)
+    sim.load_image(image)
+    sim.step(60)                                   # everything settles
+    sim.set_body("lid", [(hx, hy), (hx + 1, hy), (hx + 1, hy + 1), (hx, hy + 1)])    # H moves aside, far below G
+    sim.step(20)
+    sim.remove_body("lid")                         # the deep pixel is free: G sheds
+    sim.step(40)
+    return sim
+
+
+@pytest.mark.parametrize("backend", SKIPPING)
+def test_skipping_wakes_sand_whose_angle_of_repose_reads_deeper_than_the_reach(backend):
+    """Under gravity off the grid's axes the angle of repose's threshold on one side is the setting plus
+    the tilt, and may read deeper than the skipping reach: a step of that gravity leaves nothing settled
+    (settling.within_reach), so a grain on a ledge sheds when the pixel far below it is freed, as the
+    reference has it."""
+    with _ledge("numpy", False) as ref, _ledge(backend, True) as sim:
+        assert ref.read_image()[6, 20, 3] == 0, "the grain on the ledge did not shed: the test compares nothing"
+        assert_same_state(sim, ref, exact=backend == "cpu")
 
 
 #: scenes whose sand covers every tile (GL) or cell (CPU), so the skipping path runs but skips nothing

@@ -24,7 +24,7 @@ from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
 from ...materials import depth_table, leaning
-from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under
+from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under, steepest
 from . import batch as B
 from . import cells as C
 from . import forcing as F
@@ -299,7 +299,7 @@ class CompiledBackend(ArrayCanvas):
         n = len(steps)
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
         if self.cfg.skip_idle:
-            for k, key in enumerate(forces_keys(steps, bool(self.cfg.repose_angle))):
+            for k, key in enumerate(forces_keys(steps, steepest(self.cfg))):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)
