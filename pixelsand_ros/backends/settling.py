@@ -59,11 +59,11 @@ def forces_key(p: StepParams, steepest_angle: float = 0.0) -> tuple:
     whatever moves: the key is one of its own, which leaves nothing settled."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    tilt = lean(p.gravity) if steepest_angle else None
-    leans = tilt is not None and tilt.sign != 0
+    off_axis = lean(p.gravity) if steepest_angle else None
+    leans = off_axis is not None and off_axis.sign != 0
     uniform = (tuple(p.gravity.tolist()), adding) if adding else \
         tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
-    if leans and not within_reach(steepest_angle, tilt.tilt):
+    if leans and not within_reach(steepest_angle, off_axis.tilt):
         uniform = (uniform, object())    # (equal to no other key)
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
