@@ -24,7 +24,8 @@ from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
 from ...materials import depth_table, leaning
-from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under, steepest
+from ...model import lean
+from ..settling import forces_keys, leaves_settled, neutral, reach, reach_along, settled_under, steepest
 from . import batch as B
 from . import cells as C
 from . import forcing as F
@@ -298,12 +299,36 @@ class CompiledBackend(ArrayCanvas):
                           box=np.array([explosion_box(e, h, w) for e in explosions], np.int64).reshape(-1, 4))
         n = len(steps)
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
+        reach_now = np.tile(np.array([self.cells.rows, self.cells.across], np.int64), (n, 1))
         if self.cfg.skip_idle:
-            for k, key in enumerate(forces_keys(steps, steepest(self.cfg))):
+            for k, key in enumerate(forces_keys(steps, steepest(self.cfg), reach_follows=True)):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)
-        return B.Batch(explosions=blasts, steady=steady, uniform=uniform, skipping=self.cfg.skip_idle)
+            steady &= self._reach_now(steps.gravity, reach_now)
+        return B.Batch(explosions=blasts, steady=steady, uniform=uniform, reach=reach_now,
+                       skipping=self.cfg.skip_idle)
+
+    def _reach_now(self, gravity: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Each step's reach (rows, cells across) into ``out`` where the angle of repose reads farther along
+        gravity's major axis under gravity off the grid's axes (settling.reach_along); whether the masks can
+        hold it (no farther across than cells.MAX_ACROSS: else the step runs everything)."""
+        fits = np.ones(len(gravity), bool)
+        angle = steepest(self.cfg)
+        if not angle:
+            return fits
+        for row in np.unique(gravity, axis=0):
+            off_axis = lean(row)
+            along = reach_along(angle, off_axis.tilt) if off_axis.sign else 0
+            if along <= self.cells.rows:
+                continue
+            steps = (gravity == row).all(axis=1)
+            if off_axis.major == 1:
+                out[steps, 0] = along
+            else:
+                out[steps, 1] = -(-along // C.CHUNK)
+                fits[steps] = out[steps, 1] <= C.MAX_ACROSS
+        return fits
 
     @property
     def pack_types(self) -> list[type]:

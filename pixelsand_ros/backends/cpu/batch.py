@@ -41,6 +41,7 @@ class Batch(NamedTuple):
     explosions: Blasts        # before the step each names
     steady: np.ndarray        # N bool: the step's forces leave a settled region as it is (settling.py)
     uniform: np.ndarray       # N bool: the step's uniform force is nonzero
+    reach: np.ndarray         # Nx2 int64: the rows and cells across busy cells' reasons cover (cells.next_masks)
     skipping: bool            # leave out what cannot change (SimConfig.skip_idle)
 
 
@@ -103,7 +104,8 @@ def run_batch(kernels, src, dst, forced, held, columns, counts, maps, rings, ban
             box = blasts.box[e]
             mark(cells.busy[side], box[0], box[1], box[2], box[3])    # it wakes what it pushes
             e += 1
-        if not next_masks(cells, side, batch.steady[k], batch.uniform[k], batch.skipping):
+        if not next_masks(cells, side, batch.steady[k], batch.uniform[k], batch.skipping, batch.reach[k, 0],
+                          batch.reach[k, 1]):
             continue
         # every band's forces before any band's sweep reads them (no force families: nothing, the sweep adds gravity)
         force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)

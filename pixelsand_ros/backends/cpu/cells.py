@@ -34,6 +34,8 @@ from ..settling import REACH
 CHUNK = 4
 assert CHUNK >= REACH
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+#: the most cells either side a busy cell's reasons may cover (a shift within a word and its neighbours)
+MAX_ACROSS = 63
 
 
 class Cells(NamedTuple):
@@ -47,10 +49,10 @@ class Cells(NamedTuple):
     ran: np.ndarray           # cells the last step ran
     held_still: np.ndarray    # cells run since the last step with a nonzero uniform force
     valid: np.ndarray         # N: the bits of a row's words that are cells of the canvas
-    spread: np.ndarray        # scratch, 3 x (H + 2·rows) x N: the busy cells spread across (rows ``rows`` on), and
-    #                           the running ORs over it of _spread_over_rows (next_masks)
+    spread: np.ndarray        # scratch, 3 x 3H x N: the busy cells spread across (rows H on), and the running ORs
+    #                           over it of _spread_over_rows (next_masks)
     rows: int                 # the reach (settling.reach): rows up and down a busy cell's reasons cover
-    across: int               # and cells either side (at most 63)
+    across: int               # and cells either side (at most MAX_ACROSS); a step may reach farther (next_masks)
 
 
 def words_per_row(width: int) -> int:
@@ -71,7 +73,7 @@ def make_cells(width: int, height: int, reach: int = REACH) -> Cells:
     full = np.broadcast_to(valid, (height, n)).copy()
     return Cells(full.copy(), np.zeros_like(full), np.stack([full.copy(), np.zeros_like(full)]),
                  np.stack([full.copy(), full.copy()]), full.copy(), np.zeros_like(full), valid,
-                 np.zeros((3, height + 2 * reach, n), np.uint64), reach, -(-reach // CHUNK))
+                 np.zeros((3, 3 * height, n), np.uint64), reach, -(-reach // CHUNK))
 
 
 def touch_all(cells: Cells) -> None:
@@ -98,8 +100,8 @@ def mark_pixels(busy: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> None:
 
 
 @jit(inner=True, counted=False)
-def _spread_across(busy, spread, rows, across):
-    """Each row's busy cells and ``across`` cells either side of them, into ``spread`` from its row ``rows``
+def _spread_across(busy, spread, offset, across):
+    """Each row's busy cells and ``across`` cells either side of them, into ``spread`` from its row ``offset``
     on (the rows before and after stay empty): the dilation's first half (its second, up and down, is
     :func:`_spread_over_rows`; apart, the two cost a few operations a word instead of a few for every
     row of the reach)."""
@@ -113,7 +115,7 @@ def _spread_across(busy, spread, rows, across):
             for c in range(1, across + 1):
                 s, back = np.uint64(c), np.uint64(64 - c)
                 out |= (m << s) | (before >> back) | (m >> s) | (after << back)
-            spread[y + rows, i] = out
+            spread[y + offset, i] = out
 
 
 @jit(inner=True, counted=False)
@@ -134,19 +136,25 @@ def _spread_over_rows(spread, up, down, rows):
 
 
 @jit(inner=True, counted=False)
-def next_masks(cells, side, steady, uniform, skipping):
+def next_masks(cells, side, steady, uniform, skipping, rows, across):
     """The run and copy masks of the next step (see the module's docstring), from the busy cells the
     last step left in ``cells.busy[side]``. ``steady``: the step's forces leave a settled region as
-    it is (settling.leaves_settled); ``uniform``: its uniform force is nonzero. Returns whether
-    the step runs or copies anything at all."""
+    it is (settling.leaves_settled); ``uniform``: its uniform force is nonzero; ``rows`` and ``across``
+    (cells, at most MAX_ACROSS): the step's reach (``cells.rows``,
+    ``cells.across``, or farther: settling.reach_along). Returns whether the step runs or copies
+    anything at all."""
     run, copy, busy, ran, held, valid = cells.run, cells.copy, cells.busy[side], cells.ran, cells.held_still, \
         cells.valid
     now, before = cells.reasons[0], cells.reasons[1]
     h, n = run.shape
-    rows, up, down = cells.rows, cells.spread[1], cells.spread[2]
+    # the spread rows from row h of the scratch on, the running ORs over the rows a window reaches (one of
+    # more than h rows covers them all, as one of h does)
+    rows = min(rows, h)
+    window = (h - rows, 2 * h + rows)
+    up, down = cells.spread[1, window[0]:window[1]], cells.spread[2, window[0]:window[1]]
     if skipping and steady:
-        _spread_across(busy, cells.spread[0], rows, cells.across)
-        _spread_over_rows(cells.spread[0], up, down, rows)
+        _spread_across(busy, cells.spread[0], h, across)
+        _spread_over_rows(cells.spread[0, window[0]:window[1]], up, down, rows)
     anything = False
     for y in range(h):
         for i in range(n):

@@ -6,6 +6,7 @@ import pytest
 
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
 
+from pixelsand_ros.backends.cpu.cells import CHUNK  # noqa: E402
 from pixelsand_ros.config import SimConfig  # noqa: E402
 from pixelsand_ros.simulation import Simulation  # noqa: E402
 from ...scenes_for_tests import dense_pile  # noqa: E402
@@ -30,7 +31,6 @@ def test_a_falling_column_runs_the_cells_near_it_not_its_rows():
     """Skipping is finer than rows: a column 5 % of the width falling through most rows onto a
     settled floor runs about the pixels within reach of unsettled sand (and a cell either side),
     not the rows it crosses, and leaves the floor far from it alone."""
-    from pixelsand_ros.backends.cpu.cells import CHUNK
     from pixelsand_ros.tools.bench import falling_stream, unsettled_share
     w, h = 320, 160
     with Simulation(SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True)) as sim:
@@ -50,24 +50,35 @@ def _cell_bits(words: np.ndarray, cells: int) -> np.ndarray:
     return np.unpackbits(words.view(np.uint8), axis=1, bitorder="little")[:, :cells].astype(bool)
 
 
-@pytest.mark.parametrize("repose_angle", [0.0, 30.0])
-def test_a_step_runs_the_cells_within_reach_of_the_busy_ones(repose_angle):
+@pytest.mark.parametrize("repose_angle, turned", [(0.0, 0.0), (30.0, 0.0), (40.0, 30.0), (40.0, 60.0)])
+def test_a_step_runs_the_cells_within_reach_of_the_busy_ones(repose_angle, turned):
     """The masks' dilation (cells.next_masks): the cells a step is run for are its busy cells spread
     ``across`` cells either side and ``rows`` rows up and down (2 rows; 18 with an angle of repose),
-    the edges clipped, as scipy's binary dilation spreads them."""
+    the edges clipped, as scipy's binary dilation spreads them; under gravity turned off the grid's axes so
+    far that the rule reads deeper (40° + 30°: 45 px, settling.reach_along), that far along gravity's major
+    axis (rows turned 30° from down, cells across turned 60°), and no farther."""
+    import math
     from scipy import ndimage
     from pixelsand_ros.backends.cpu.cells import cells_per_row
+    from pixelsand_ros.backends.settling import reach_along
     from pixelsand_ros.tools.bench import falling_stream
     w, h = 200, 96
-    cfg = SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True, repose_angle=repose_angle)
+    tilt = math.radians(turned)
+    cfg = SimConfig(width=w, height=h, backend="cpu", seed=1, sliding=True, resting=True, repose_angle=repose_angle,
+                    gravity=(-300 * math.sin(tilt), 300 * math.cos(tilt)))
     with Simulation(cfg) as sim:
         sim.load_image(falling_stream(w, h, share=0.05, ground=0.3))
         sim.step(int(h * 0.3) + 60)
         cells = sim._backend.cells
+        rows, across = cells.rows, cells.across
+        if turned:
+            along = reach_along(repose_angle, min(turned, 90 - turned))
+            rows, across = (along, across) if turned < 45 else (rows, -(-along // CHUNK))
+            assert along > cells.rows
         n = cells_per_row(w)
         for _ in range(3):
             busy = _cell_bits(cells.busy[0], n)
             sim.step(1)
-            reach = np.ones((2 * cells.rows + 1, 2 * cells.across + 1), bool)
-            expected = ndimage.binary_dilation(busy, structure=reach)
+            expected = ndimage.binary_dilation(busy, structure=np.ones((2 * rows + 1, 2 * across + 1), bool))
             assert busy.any() and np.array_equal(_cell_bits(cells.reasons[0], n), expected)
+            assert not expected.all()    # (what the step leaves out is left out)
