@@ -119,20 +119,21 @@ def _spread_across(busy, spread, offset, across):
 
 
 @jit(inner=True, counted=False)
-def _spread_over_rows(spread, up, down, rows):
-    """The OR of every window of 2·rows + 1 rows of ``spread`` at a few operations a word whatever its
-    length (van Herk and Gil-Werman's running maximum): cut into blocks of that many rows, ``up`` holds
-    each row's OR from its block's first row to it, ``down`` from it to its block's last; a window from
-    row a is then down[a] | up[a + 2·rows] (within one block, or across two that meet inside it). Where
-    ``spread`` has ``rows`` empty rows either side, canvas row y's window is the one from row y."""
-    total, n = spread.shape
+def _spread_over_rows(spread, up, down, first, end, rows):
+    """The OR of every window of 2·rows + 1 rows of ``spread``'s rows [first, end) at a few operations a
+    word whatever its length (van Herk and Gil-Werman's running maximum): cut into blocks of that many
+    rows from ``first``, ``up`` holds each row's OR from its block's first row to it, ``down`` from it to
+    its block's last; a window from row a is then down[a] | up[a + 2·rows] (within one block, or across
+    two that meet inside it). (The whole planes and where to start, not views of them: a view numba cannot
+    tell is contiguous is read through its strides, slower.)"""
+    n = spread.shape[1]
     length = 2 * rows + 1
-    for p in range(total):
+    for p in range(first, end):
         for i in range(n):
-            up[p, i] = spread[p, i] | (up[p - 1, i] if p % length else np.uint64(0))
-    for p in range(total - 1, -1, -1):
+            up[p, i] = spread[p, i] | (up[p - 1, i] if (p - first) % length else np.uint64(0))
+    for p in range(end - 1, first - 1, -1):
         for i in range(n):
-            down[p, i] = spread[p, i] | (down[p + 1, i] if (p + 1) % length and p + 1 < total else np.uint64(0))
+            down[p, i] = spread[p, i] | (down[p + 1, i] if (p + 1 - first) % length and p + 1 < end else np.uint64(0))
 
 
 @jit(inner=True, counted=False)
@@ -148,13 +149,13 @@ def next_masks(cells, side, steady, uniform, skipping, rows, across):
     now, before = cells.reasons[0], cells.reasons[1]
     h, n = run.shape
     # the spread rows from row h of the scratch on, the running ORs over the rows a window reaches (one of
-    # more than h rows covers them all, as one of h does)
+    # more than h rows covers them all, as one of h does): canvas row y's window starts at its row h - rows + y
     rows = min(rows, h)
-    window = (h - rows, 2 * h + rows)
-    up, down = cells.spread[1, window[0]:window[1]], cells.spread[2, window[0]:window[1]]
+    first = h - rows
+    spread, up, down = cells.spread[0], cells.spread[1], cells.spread[2]
     if skipping and steady:
-        _spread_across(busy, cells.spread[0], h, across)
-        _spread_over_rows(cells.spread[0, window[0]:window[1]], up, down, rows)
+        _spread_across(busy, spread, h, across)
+        _spread_over_rows(spread, up, down, first, 2 * h + rows, rows)
     anything = False
     for y in range(h):
         for i in range(n):
@@ -164,7 +165,7 @@ def next_masks(cells, side, steady, uniform, skipping, rows, across):
                 continue
             reason = valid[i]
             if steady:    # the busy cells spread across, then ``rows`` rows up and down
-                reason = (down[y, i] | up[y + 2 * rows, i]) & valid[i]
+                reason = (down[first + y, i] | up[first + y + 2 * rows, i]) & valid[i]
             r = reason | now[y, i] | before[y, i] | (held[y, i] if uniform else np.uint64(0))
             held[y, i] = held[y, i] & ~r if uniform else held[y, i] | r
             copy[y, i] = ran[y, i] & ~r
