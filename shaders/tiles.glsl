@@ -38,11 +38,14 @@ bool busy_tile(ivec2 q) {
 bool unsettled(uint code) { return code != 0u && (code & REST_BIT) == 0u; }
 bool unsettled_at(ivec2 q) { return unsettled(imageLoad(u_codes, q).r) || unsettled(imageLoad(u_codes_last, q).r); }
 
-#ifdef REACH_TILES_X
+#ifdef REACH_TILES
 // A step that reads farther than a pixel (settling.reach: the angle of repose) runs a tile when any
-// tile within REACH_TILES_X across and REACH_TILES_Y down was stamped busy by either of the last
-// two resolve passes: a particle unsettled in the codes of the last step or of the next within the
-// reach, as the ring finds it below.
+// tile within u_reach_tiles (across, down) was stamped busy by either of the last two resolve passes:
+// a particle unsettled in the codes of the last step or of the next within the reach, as the ring
+// finds it below. (A uniform: under gravity off the grid's axes a step may read farther,
+// settling.reach_along.)
+uniform ivec2 u_reach_tiles;
+
 bool busy_lately(ivec2 q) {
     return all(greaterThanEqual(q, ivec2(0))) && all(lessThan(q, u_tiles))
         && u_generation - busy_tiles[q.y * u_tiles.x + q.x] <= 1u;
@@ -50,8 +53,8 @@ bool busy_lately(ivec2 q) {
 
 bool near_busy(ivec2 t) {
     bool near = false;
-    for (int dy = -REACH_TILES_Y; dy <= REACH_TILES_Y; ++dy)
-        for (int dx = -REACH_TILES_X; dx <= REACH_TILES_X; ++dx) near = near || busy_lately(t + ivec2(dx, dy));
+    for (int dy = -u_reach_tiles.y; dy <= u_reach_tiles.y; ++dy)
+        for (int dx = -u_reach_tiles.x; dx <= u_reach_tiles.x; ++dx) near = near || busy_lately(t + ivec2(dx, dy));
     return near;
 }
 #endif
@@ -60,7 +63,7 @@ void main() {
     int i = int(gl_GlobalInvocationID.x);
     if (i >= u_tiles.x * u_tiles.y) return;
     ivec2 t = ivec2(i % u_tiles.x, i / u_tiles.x);
-#ifdef REACH_TILES_X
+#ifdef REACH_TILES
     bool reason = near_busy(t);
 #else
     bool busy = busy_tile(t);

@@ -135,6 +135,27 @@ def test_skipping_wakes_sand_whose_angle_of_repose_reads_deeper_than_the_reach(b
         assert_same_state(sim, ref, exact=backend == "cpu")
 
 
+@pytest.mark.parametrize("backend", SKIPPING)
+def test_under_gravity_that_reads_deeper_a_step_still_leaves_out_what_is_out_of_reach(backend):
+    """A step whose angle of repose reads deeper than the reach (40° under gravity turned 30°: 45 rows,
+    settling.reach_along) runs that far around unsettled sand, not the whole canvas, and agrees with the
+    reference."""
+    mask = np.zeros((192, 256), bool)
+    mask[150:, :] = True       # a floor of sand
+    mask[20:24, 60:64] = True  # a speck falling onto it
+    case = Case("tilted speck", mask)
+    tilt = np.radians(30.0)
+    config = dict(sliding=True, resting=True, repose_angle=40.0, gravity=(-300 * np.sin(tilt), 300 * np.cos(tilt)))
+    with case.build(backend, "float", **config) as sim, case.build("numpy", "float", **config) as ref:
+        fractions = []
+        for _ in range(12):
+            sim.step(10)
+            ref.step(10)
+            fractions.append(sim.active_fraction())
+        assert min(fractions) < 0.6
+        assert_same_state(sim, ref, exact=backend == "cpu")
+
+
 #: scenes whose sand covers every tile (GL) or cell (CPU), so the skipping path runs but skips nothing
 EVERY_TILE_BUSY = {"gl": {"colorsort"}, "cpu": {"colorsort"}}
 

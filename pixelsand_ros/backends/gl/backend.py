@@ -24,9 +24,10 @@ import numpy as np
 from ...config import SimConfig
 from ...forces import active_families
 from ...materials import leaning
-from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
+from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, lean,
+                     speed_to_codes)
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
-from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under, steepest
+from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, reach_along, settled_under, steepest
 from .context import create_context
 from .passes import Pass
 from .shaders import repose_defines
@@ -172,8 +173,7 @@ class GLBackend:
         self._n_tiles = n
         defines = {"LOCAL_X": 64, "LOCAL_Y": 1, "TILE_X": LOCAL_SIZE[0], "TILE_Y": LOCAL_SIZE[1]}
         if reach(self.cfg) > REACH:    # tiles within the reach, not a ring of pixels
-            defines.update(REACH_TILES_X=-(-reach(self.cfg) // LOCAL_SIZE[0]),
-                           REACH_TILES_Y=-(-reach(self.cfg) // LOCAL_SIZE[1]))
+            defines.update(REACH_TILES=True)
         self._tile_prog = Pass(self.ctx, "tiles", defines)
         self._tile_prog.program["u_tiles"].value = self._groups
         self._busy = self.ctx.buffer(reserve=4 * n)
@@ -208,8 +208,9 @@ class GLBackend:
             self._busy.write(np.full(span, self.tiles.generation, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
             self._recent.write(np.ones(span, np.uint32).tobytes(), offset=4 * (ty * nx + tx0))
 
-    def _list_tiles(self, applied: list[tuple], explosions: tuple[Explosion, ...]) -> None:
-        """List the tiles this step runs; ``applied``: the forces its passes apply."""
+    def _list_tiles(self, applied: list[tuple], explosions: tuple[Explosion, ...], gravities: list) -> None:
+        """List the tiles this step runs; ``applied``: the forces its passes apply, ``gravities``: the
+        gravity of each step whose rules they run."""
         if explosions:
             self._mark_blasted_tiles(explosions)
         changed = False
@@ -217,8 +218,11 @@ class GLBackend:
             last = self.tiles.last_forces
             changed = changed or not leaves_settled(key, last)
             self.tiles.last_forces = settled_under(key, last)
-        if changed:
+        reach_tiles = self._reach_tiles(gravities)
+        if changed or reach_tiles is None:
             self._mark_all_tiles()
+        if reach(self.cfg) > REACH:
+            self._tile_prog.program["u_reach_tiles"].value = reach_tiles or (1, 1)
         self.tiles.marked = False
         self._tile_prog.program["u_generation"].value = self.tiles.generation
         self._tile_prog.program["u_uniform"].value = any(not neutral(key[0]) for key in applied)
@@ -230,6 +234,21 @@ class GLBackend:
                              tile_args=self._tile_args, held=self._held)
         self._tile_prog.program.run(-(-self._n_tiles // 64))
         self.ctx.memory_barrier()
+
+    def _reach_tiles(self, gravities: list) -> tuple[int, int] | None:
+        """The tiles (across, down) a pass's steps may read sand in around a busy one: ``reach``'s, or, with
+        an angle of repose under gravity off the grid's axes, as far along its major axis as the rule then
+        reads (settling.reach_along); None where that is as far as the canvas (every tile runs)."""
+        rows = cols = reach(self.cfg)
+        angle = steepest(self.cfg)
+        for gravity in gravities if angle else ():
+            off_axis = lean(gravity)
+            if off_axis.sign:
+                along = reach_along(angle, off_axis.tilt)
+                rows, cols = (max(rows, along), cols) if off_axis.major == 1 else (rows, max(cols, along))
+        if rows >= self.cfg.height or cols >= self.cfg.width:
+            return None
+        return -(-cols // LOCAL_SIZE[0]), -(-rows // LOCAL_SIZE[1])
 
     def _dispatch(self, pass_: Pass) -> None:
         if self.tiled:
@@ -485,7 +504,7 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = forces_keys(steps, steepest(self.cfg)) if self.tiled else []
+        forces = forces_keys(steps, steepest(self.cfg), reach_follows=True) if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
@@ -493,8 +512,8 @@ class GLBackend:
             nxt = steps[k + 1] if k + 1 < len(steps) else None
             fused = nxt is not None and not nxt.explosions
             if self.tiled:
-                applied = ([forces[k]] if self.pingpong.needs_intent else []) + ([forces[k + 1]] if fused else [])
-                self._list_tiles(applied, p.explosions)
+                runs = ([k] if self.pingpong.needs_intent else []) + ([k + 1] if fused else [])
+                self._list_tiles([forces[i] for i in runs], p.explosions, [steps.gravity[i] for i in runs])
             if self.pingpong.needs_intent:
                 for chunk in _chunks(p.explosions, MAX_EXPLOSIONS):
                     self._run_explosions(chunk)
