@@ -30,7 +30,7 @@ def reach(cfg: SimConfig) -> int:
     """:data:`REACH` for a configuration: with an angle of repose, a resting particle reads the
     occupancy up to REPOSE_WINDOW pixels sideways and the last depth (at most one more) along its
     move, which a particle a pixel beyond may change. (Under gravity off the grid's axes the
-    threshold on the side it does not lean to is steeper and may read deeper: :func:`forces_key`.)"""
+    threshold on the side it does not lean to is steeper and may read deeper: :func:`reach_along`.)"""
     return REPOSE_WINDOW + 2 if cfg.repose_angle else REACH
 
 
@@ -39,20 +39,15 @@ def steepest(cfg: SimConfig) -> float:
     return max((cfg.repose_angle, *(m.repose_angle for m in cfg.materials))) if cfg.repose_angle else 0.0
 
 
-def within_reach(steepest_angle: float, tilt: float) -> bool:
-    """Whether the angle of repose under gravity tilted ``tilt`` off its major axis reads no deeper than
-    :func:`reach` covers: its steepest tilted threshold (``steepest_angle`` + tilt,
-    model.tilted_depths) at most one row deeper than the window is wide, as every untilted one."""
-    return depth(REPOSE_WINDOW, steepest_angle + tilt) <= REPOSE_WINDOW + 1
-
-
 def reach_along(steepest_angle: float, tilt: float) -> int:
     """The reach along gravity's major axis (px) of the angle of repose under gravity tilted ``tilt``:
-    :func:`reach`'s, or as deep as its steepest tilted threshold reads and a pixel more."""
+    :func:`reach`'s, or, where its steepest tilted threshold (``steepest_angle`` + tilt,
+    model.tilted_depths: past about 47°) reads deeper than that covers, as deep and a pixel more. A step
+    under such gravity must reach that far there (the backends' masks and tile lists do)."""
     return max(REPOSE_WINDOW + 2, depth(REPOSE_WINDOW, steepest_angle + tilt) + 1)
 
 
-def forces_key(p: StepParams, steepest_angle: float = 0.0, reach_follows: bool = False) -> tuple:
+def forces_key(p: StepParams, steepest_angle: float = 0.0) -> tuple[tuple, tuple]:
     """What a settled region's fixed point depends on, as (uniform, other): the
     forces of a step's force phase (scan order, salt and transfer ratio only
     matter where something moves). A resting particle has no speed, so of
@@ -60,26 +55,21 @@ def forces_key(p: StepParams, steepest_angle: float = 0.0, reach_follows: bool =
     takes what points into a support, whatever its size, and a zero
     increment (8-bit steps between carried codes) changes nothing at all;
     but with an angle of repose (its steepest, ``steepest_angle``) under gravity
-    off the grid's axes, its direction too (materials.leaning). Where the rule
-    then reads beyond the reach (:func:`within_reach`), a settled region may change
-    whatever moves: the key is one of its own, which leaves nothing settled; unless
-    the backend's reach follows each step's (``reach_follows``: :func:`reach_along`)."""
+    off the grid's axes, its direction too (materials.leaning), which also sets how
+    far the step reaches (:func:`reach_along`)."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    off_axis = lean(p.gravity) if steepest_angle else None
-    leans = off_axis is not None and off_axis.sign != 0
+    leans = bool(steepest_angle) and lean(p.gravity).sign != 0
     uniform = (tuple(p.gravity.tolist()), adding) if adding else \
         tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
-    if leans and not reach_follows and not within_reach(steepest_angle, off_axis.tilt):
-        uniform = (uniform, object())    # (equal to no other key)
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
 
 
-def forces_keys(batch: StepBatch, steepest_angle: float = 0.0, reach_follows: bool = False) -> list[tuple]:
+def forces_keys(batch: StepBatch, steepest_angle: float = 0.0) -> list[tuple[tuple, tuple]]:
     """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
     if batch.forces or (steepest_angle and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
-        return [forces_key(p, steepest_angle, reach_follows) for p in batch]
+        return [forces_key(p, steepest_angle) for p in batch]
     others = ((), tuple(batch.borders), batch.bounce)
     signs = np.sign(batch.gravity)
     if (signs == signs[0]).all():

@@ -127,8 +127,8 @@ def _ledge(backend: str, skip: bool) -> Simulation:
 @pytest.mark.parametrize("backend", SKIPPING)
 def test_skipping_wakes_sand_whose_angle_of_repose_reads_deeper_than_the_reach(backend):
     """Under gravity off the grid's axes the angle of repose's threshold on one side is the setting plus
-    the tilt, and may read deeper than the skipping reach: a step of that gravity leaves nothing settled
-    (settling.within_reach), so a grain on a ledge sheds when the pixel far below it is freed, as the
+    the tilt, and may read deeper than the skipping reach: a step of that gravity reaches as deep
+    (settling.reach_along), so a grain on a ledge sheds when the pixel far below it is freed, as the
     reference has it."""
     with _ledge("numpy", False) as ref, _ledge(backend, True) as sim:
         assert ref.read_image()[6, 20, 3] == 0, "the grain on the ledge did not shed: the test compares nothing"

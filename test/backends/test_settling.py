@@ -3,10 +3,11 @@ step and by batch, and when a change of them wakes it."""
 
 import numpy as np
 
-from pixelsand_ros.backends.settling import (forces_key, forces_keys, leaves_settled, neutral, settled_under,
-                                             within_reach)
+from pixelsand_ros.backends.settling import (forces_key, forces_keys, leaves_settled, neutral, reach, reach_along,
+                                             settled_under)
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.forces import Accelerate, Pin
+from pixelsand_ros.model import REPOSE_WINDOW, depth
 from pixelsand_ros.timeline import Timeline
 
 
@@ -53,13 +54,10 @@ def test_with_an_angle_of_repose_gravity_off_the_axes_counts_by_its_direction():
     assert forces_key(weak[0], 15.0) == forces_key(strong[0], 15.0)
 
 
-def test_the_reach_covers_what_the_angle_of_repose_reads_unless_gravity_tilts_it_past_45_degrees():
+def test_the_reach_covers_what_the_angle_of_repose_reads_and_reaches_farther_where_gravity_tilts_it_past_45():
     """The untilted thresholds (at most 45°) read no deeper than the reach; the steeper side of a tilted
-    one (setting + tilt) may, and a step under that gravity leaves nothing settled: its key equals no
-    other, not even the same step's again."""
-    assert within_reach(45.0, 0.0) and within_reach(30.0, 15.0)
-    assert not within_reach(30.0, 30.0) and not within_reach(45.0, 45.0)
-    tilted = _batch(gravity=(-150.0, 260.0))[0]    # 30° off "down"
-    assert not leaves_settled(forces_key(tilted, 30.0), forces_key(tilted, 30.0))
-    assert leaves_settled(forces_key(tilted, 15.0), forces_key(tilted, 15.0))    # 15° + 30°: within reach
-    assert leaves_settled(forces_key(tilted), forces_key(tilted))    # no angle of repose: only the signs count
+    one (setting + tilt) may, and the reach along gravity's major axis grows with it."""
+    cfg = SimConfig(sliding=True, resting=True, repose_angle=45.0)
+    assert reach_along(45.0, 0.0) == reach(cfg) == reach_along(30.0, 15.0)
+    assert reach_along(30.0, 30.0) == depth(REPOSE_WINDOW, 60.0) + 1 > reach(cfg)
+    assert reach_along(45.0, 45.0) == depth(REPOSE_WINDOW, 89.0) + 1    # (model.TILTED_MAX)

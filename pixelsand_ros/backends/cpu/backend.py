@@ -301,7 +301,7 @@ class CompiledBackend(ArrayCanvas):
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
         reach_now = np.tile(np.array([self.cells.rows, self.cells.across], np.int64), (n, 1))
         if self.cfg.skip_idle:
-            for k, key in enumerate(forces_keys(steps, steepest(self.cfg), reach_follows=True)):
+            for k, key in enumerate(forces_keys(steps, steepest(self.cfg))):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)

@@ -504,7 +504,7 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = forces_keys(steps, steepest(self.cfg), reach_follows=True) if self.tiled else []
+        forces = forces_keys(steps, steepest(self.cfg)) if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
