@@ -238,16 +238,16 @@ class GLBackend:
     def _reach_tiles(self, gravities: list) -> tuple[int, int] | None:
         """The tiles (across, down) a pass's steps may read sand in around a busy one: ``reach``'s, or, with
         an angle of repose under gravity off the grid's axes, as far along its major axis as the rule then
-        reads (settling.reach_along); None where that is as far as the canvas (every tile runs)."""
-        rows = cols = reach(self.cfg)
+        reads (settling.reach_along); None where that makes it as far as the canvas (every tile runs)."""
+        rows = cols = base = reach(self.cfg)
         angle = steepest(self.cfg)
         for gravity in gravities if angle else ():
             off_axis = lean(gravity)
             if off_axis.sign:
                 along = reach_along(angle, off_axis.tilt)
                 rows, cols = (max(rows, along), cols) if off_axis.major == 1 else (rows, max(cols, along))
-        if rows >= self.cfg.height or cols >= self.cfg.width:
-            return None
+        if (rows > base and rows >= self.cfg.height) or (cols > base and cols >= self.cfg.width):
+            return None    # (cheaper than listing tiles around every one of them)
         return -(-cols // LOCAL_SIZE[0]), -(-rows // LOCAL_SIZE[1])
 
     def _dispatch(self, pass_: Pass) -> None:
