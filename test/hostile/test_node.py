@@ -46,6 +46,26 @@ def _publisher(c: Client, msg_type, topic: str, depth: int = 10):
     return pub
 
 
+def _matched(c: Client, pub, msg) -> int:
+    """Wait until the node's ~/explosion has matched ``pub``: a message sent every 0.2 s until one is
+    taken, then until two reports agree (what was sent meanwhile is in); returns the explosions received
+    then. The publisher seeing the subscription is not enough: discovery runs each way on its own, and
+    what a writer sends before the reader has matched it that reader never hears of, neither received
+    nor lost (a burst from a new depth-5 publisher came out short by what it sent first), so only what is
+    sent after this counts."""
+    c.wait_for(lambda: pub.get_subscription_count() > 0, 10, "the node's subscription")
+    before, end = _fresh_stats(c)["explosions_received"], time.monotonic() + 30
+    while _fresh_stats(c)["explosions_received"] == before:
+        if time.monotonic() > end:
+            raise AssertionError("the node took none of the explosions sent over 30 s")
+        pub.publish(msg)
+        c.spin_for(0.2)
+    received, last = _fresh_stats(c)["explosions_received"], None
+    while received != last:
+        last, received = received, _fresh_stats(c)["explosions_received"]
+    return received
+
+
 def _publish_waiting(c: Client, pub, msg, timeout: float = 30.0) -> None:
     """``pub.publish(msg)``, waiting while a reliable KEEP_ALL writer's history is full: Fast DDS blocks
     a write for 100 ms there, then refuses it ("cannot publish data") until the reader has taken some
@@ -144,20 +164,21 @@ def test_every_explosion_is_received_or_counted_lost():
         c.subscribe(DiagnosticStatus, "/flood/stats", "stats")
         every = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         boom = c.node.create_publisher(PointStamped, "/flood/explosion", every)
-        c.wait_for(lambda: boom.get_subscription_count() > 0, 10, "the node's subscription")
         msg = PointStamped()
+        start = _matched(c, boom, msg)
         for i in range(10_000):
             msg.point.x, msg.point.y = float(i % W), float(i % H)
             _publish_waiting(c, boom, msg)
-        c.wait_for(lambda: _fresh_stats(c)["explosions_received"] == 10_000, 120, "all 10,000 received")
+        c.wait_for(lambda: _fresh_stats(c)["explosions_received"] == start + 10_000, 120, "all 10,000 received")
         assert _stats(c)["explosions_lost"] == 0
         shallow = _publisher(c, PointStamped, "/flood/explosion", depth=5)
+        start = _matched(c, shallow, msg)
         for _ in range(5_000):
             shallow.publish(msg)
 
         def accounted() -> bool:
             s = _fresh_stats(c)
-            return s["explosions_received"] + s["explosions_lost"] == 15_000
+            return s["explosions_received"] + s["explosions_lost"] == start + 5_000
         c.wait_for(accounted, 120, "received + lost = sent")
         assert _stats(c)["errors"] == 0
 
