@@ -47,6 +47,19 @@ def reach_along(steepest_angle: float, tilt: float) -> int:
     return max(REPOSE_WINDOW + 2, depth(REPOSE_WINDOW, steepest_angle + tilt) + 1)
 
 
+def step_reach(cfg: SimConfig, gravity) -> tuple[int, int]:
+    """How far (rows, columns: px) a step under ``gravity`` may change sand around a particle that is not
+    resting: :func:`reach` both ways, or farther along gravity's major axis where its angle of repose reads
+    deeper there (:func:`reach_along`). What both skipping backends spread their busy cells and tiles by."""
+    base = reach(cfg)
+    angle = steepest(cfg)
+    off_axis = lean(gravity) if angle else None
+    if off_axis is None or not off_axis.sign:
+        return base, base
+    along = reach_along(angle, off_axis.tilt)
+    return (along, base) if off_axis.major == 1 else (base, along)
+
+
 def forces_key(p: StepParams, steepest_angle: float = 0.0) -> tuple[tuple, tuple]:
     """What a settled region's fixed point depends on, as (uniform, other): the
     forces of a step's force phase (scan order, salt and transfer ratio only

@@ -24,8 +24,7 @@ from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
 from ...materials import depth_table, leaning
-from ...model import lean
-from ..settling import forces_keys, leaves_settled, neutral, reach, reach_along, settled_under, steepest
+from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under, steepest, step_reach
 from . import batch as B
 from . import cells as C
 from . import forcing as F
@@ -310,24 +309,16 @@ class CompiledBackend(ArrayCanvas):
                        skipping=self.cfg.skip_idle)
 
     def _reach_now(self, gravity: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Each step's reach (rows, cells across) into ``out`` where the angle of repose reads farther along
-        gravity's major axis under gravity off the grid's axes (settling.reach_along); whether the masks can
+        """Each step's reach (rows, cells across: settling.step_reach) into ``out``; whether the masks can
         hold it (no farther across than cells.MAX_ACROSS: else the step runs everything)."""
         fits = np.ones(len(gravity), bool)
-        angle = steepest(self.cfg)
-        if not angle:
+        if not self.cfg.repose_angle:    # (the reach is the configuration's)
             return fits
         for row in np.unique(gravity, axis=0):
-            off_axis = lean(row)
-            along = reach_along(angle, off_axis.tilt) if off_axis.sign else 0
-            if along <= self.cells.rows:
-                continue
             steps = (gravity == row).all(axis=1)
-            if off_axis.major == 1:
-                out[steps, 0] = along
-            else:
-                out[steps, 1] = -(-along // C.CHUNK)
-                fits[steps] = out[steps, 1] <= C.MAX_ACROSS
+            rows, cols = step_reach(self.cfg, row)
+            out[steps] = rows, -(-cols // C.CHUNK)
+            fits[steps] = out[steps, 1] <= C.MAX_ACROSS
         return fits
 
     @property

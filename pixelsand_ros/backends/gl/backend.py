@@ -24,10 +24,9 @@ import numpy as np
 from ...config import SimConfig
 from ...forces import active_families
 from ...materials import leaning
-from ...model import (CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, lean,
-                     speed_to_codes)
+from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
-from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, reach_along, settled_under, steepest
+from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under, steepest, step_reach
 from .context import create_context
 from .passes import Pass
 from .shaders import repose_defines
@@ -236,19 +235,14 @@ class GLBackend:
         self.ctx.memory_barrier()
 
     def _reach_tiles(self, gravities: list) -> tuple[int, int] | None:
-        """The tiles (across, down) a pass's steps may read sand in around a busy one: ``reach``'s, or, with
-        an angle of repose under gravity off the grid's axes, as far along its major axis as the rule then
-        reads (settling.reach_along); None where that makes it as far as the canvas (every tile runs)."""
-        rows = cols = base = reach(self.cfg)
-        angle = steepest(self.cfg)
-        for gravity in gravities if angle else ():
-            off_axis = lean(gravity)
-            if off_axis.sign:
-                along = reach_along(angle, off_axis.tilt)
-                rows, cols = (max(rows, along), cols) if off_axis.major == 1 else (rows, max(cols, along))
+        """The tiles (across, down) a pass's steps may change sand in around a busy one (settling.step_reach
+        of each step's gravity); None where a deeper reach than the configuration's makes it as far as the
+        canvas (every tile runs)."""
+        base = reach(self.cfg)
+        rows, cols = np.max([step_reach(self.cfg, gravity) for gravity in gravities] or [(base, base)], axis=0)
         if (rows > base and rows >= self.cfg.height) or (cols > base and cols >= self.cfg.width):
             return None    # (cheaper than listing tiles around every one of them)
-        return -(-cols // LOCAL_SIZE[0]), -(-rows // LOCAL_SIZE[1])
+        return -(-int(cols) // LOCAL_SIZE[0]), -(-int(rows) // LOCAL_SIZE[1])
 
     def _dispatch(self, pass_: Pass) -> None:
         if self.tiled:
