@@ -189,8 +189,10 @@ def _sparse_tables(args: argparse.Namespace, say: Callable[..., None]) -> dict:
             f"{r['dense_ms']} ms); pixels within 2 px of unsettled sand {r['pixel_share']:.3f}; "
             f"target <= {r['target']:.3f} {'met' if r['met'] else 'NOT met'}")
     repose = bench.in_own_process("repose_cost", threads=args.threads)
-    say(f"angle of repose: a dense 512x512 step costs {repose['dense']['extra_share']:.1%} more with it "
-        f"(target <= {repose['target']:.0%}), a collapsing block {repose['collapsing block']['extra_share']:.1%}")
+    dense, block = repose["dense"], repose["collapsing block"]
+    say(f"angle of repose: a dense 512x512 step costs {dense['extra_share']:.1%} more with it (from the same "
+        f"states {dense['same_state_extra_share']:.1%}; target <= {repose['target']:.0%}), a collapsing block "
+        f"{block['extra_share']:.1%} ({block['same_state_extra_share']:.1%})")
     return {"fixed_cost": fixed, "sparse_cpu": sparse, "repose_cost": repose}
 
 
