@@ -171,7 +171,8 @@ class GLBackend:
         n = self._groups[0] * self._groups[1]
         self._n_tiles = n
         defines = {"LOCAL_X": 64, "LOCAL_Y": 1, "TILE_X": LOCAL_SIZE[0], "TILE_Y": LOCAL_SIZE[1]}
-        if reach(self.cfg) > REACH:    # tiles within the reach, not a ring of pixels
+        self._far = reach(self.cfg) > REACH    # tiles within the reach, not a ring of pixels
+        if self._far:
             defines.update(REACH_TILES=True)
         self._tile_prog = Pass(self.ctx, "tiles", defines)
         self._tile_prog.program["u_tiles"].value = self._groups
@@ -217,10 +218,10 @@ class GLBackend:
             last = self.tiles.last_forces
             changed = changed or not leaves_settled(key, last)
             self.tiles.last_forces = settled_under(key, last)
-        reach_tiles = self._reach_tiles(gravities)
+        reach_tiles = self._reach_tiles(gravities) if self._far else ()
         if changed or reach_tiles is None:
             self._mark_all_tiles()
-        if reach(self.cfg) > REACH:
+        if self._far:
             self._tile_prog.program["u_reach_tiles"].value = reach_tiles or (1, 1)
         self.tiles.marked = False
         self._tile_prog.program["u_generation"].value = self.tiles.generation
