@@ -121,6 +121,26 @@ bool sheds(ivec2 p, uint k, int side, int m) {
     return !against(k, c) && sheds_by(p, k, side, m, -1);
 }
 
+// whether, where gravity leans past the angle of material m (its tilted threshold toward RING[k + 2 side]
+// below the grid's axis: d_2 <= 0), a particle at p whose major move RING[k] is blocked climbs the grid's
+// step to RING[k + 3 side]: that pixel open, and the pixel above d_j free up to some j whose d_j lies above
+// the row (d_j < 0) and is free too (the reference's _climbs)
+bool climbs(ivec2 p, uint k, int side, int m) {
+    if (u_lean.x == 0 || int(k) != u_lean.y) return false;
+    uint c = uint(int(k) + 2 * side) & 7u;
+    int table = tilted_side(c);
+    if (repose_depth(table, m, 0) > 0) return false;
+    ivec2 down = RING[k], across = RING[c];
+    if (!open_step(p, across - down)) return false;
+    for (int i = 0; i < REPOSE_COUNT; ++i) {
+        int depth = repose_depth(table, m, i);
+        ivec2 q = p + (i + 2) * across;
+        if (!free_at(q + (depth - 1) * down)) return false;
+        if (depth < 0 && free_at(q + depth * down)) return true;
+    }
+    return false;
+}
+
 // whether the blocked move RING[k] of a particle of material m at p may turn 45° to RING[t] (its pixel
 // free) as the angle of repose has it this step (the reference's _turn)
 bool turns(ivec2 p, uint k, uint t, int m) {
@@ -151,6 +171,10 @@ uint slide(ivec2 p, ivec2 step, uint code, int m) {
         for (int i = 0; i < 2; ++i) {
             int side = i == 0 ? turn : -turn;
             if (sheds(p, code, side, m)) return uint(int(code) + 2 * side) & 7u;
+        }
+        for (int i = 0; i < 2; ++i) {    // neither: up the grid's step (gravity leaning past the angle)
+            int side = i == 0 ? turn : -turn;
+            if (climbs(p, code, side, m)) return uint(int(code) + 3 * side) & 7u;
         }
     }
 #endif
@@ -184,7 +208,7 @@ bool slides_off(ivec2 p, ivec2 d, int m) {
     ivec2 a = d + across, b = d - across;
     if ((unheld(p, a) && turns(p, k, MOVE_INDEX[(a.y + 1) * 3 + a.x + 1], m))
             || (unheld(p, b) && turns(p, k, MOVE_INDEX[(b.y + 1) * 3 + b.x + 1], m))) return true;
-    return sheds(p, k, 1, m) || sheds(p, k, -1, m);
+    return sheds(p, k, 1, m) || sheds(p, k, -1, m) || climbs(p, k, 1, m) || climbs(p, k, -1, m);
 #else
     return open_step(p, d + across) || open_step(p, d - across);
 #endif

@@ -152,6 +152,22 @@ def walled_reposing_heap(w=64, h=48) -> Case:
     return replace(walled_heap(w, h, repose_angle=33.0), name="walled_reposing_heap")
 
 
+#: gravity turned 35° off "down" (toward +x), past the climbing cases' angle of repose
+CLIMB_GRAVITY = (300.0 * float(np.sin(np.radians(35.0))), 300.0 * float(np.cos(np.radians(35.0))))
+
+
+def climbing_pile(w=64, h=40) -> Case:
+    """resting_pile with an angle of repose of 20° under gravity turned 35° off "down": on the side it
+    leans to the threshold lies below the grid's axis, so sand climbs the grid's steps there."""
+    case = resting_pile(w, h)
+    return replace(case, name="climbing_pile", config={**case.config, "repose_angle": 20.0, "gravity": CLIMB_GRAVITY})
+
+
+def walled_climbing_heap(w=64, h=48) -> Case:
+    """walled_heap as climbing_pile has it: sand climbing toward walls and between them."""
+    return replace(walled_heap(w, h, repose_angle=20.0, gravity=CLIMB_GRAVITY), name="walled_climbing_heap")
+
+
 def mixed_materials_pile(w=64, h=40) -> Case:
     """reposing_pile of two materials of opposite angles mixed at random (by colour: about half the
     colours unique_colours gives are in the box), 15° and 45°."""
@@ -163,7 +179,8 @@ def mixed_materials_pile(w=64, h=40) -> Case:
 INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full_canvas(), empty_canvas(),
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
                    borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap(),
-                   reposing_pile(), walled_reposing_heap(), mixed_materials_pile()]
+                   reposing_pile(), walled_reposing_heap(), mixed_materials_pile(), climbing_pile(),
+                   walled_climbing_heap()]
 
 
 class InvariantChecker:

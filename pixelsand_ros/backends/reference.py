@@ -60,7 +60,7 @@ class NumpyBackend(ArrayCanvas):
             self._step(p)
 
     def _step(self, p: StepParams) -> None:
-        self._shed = {}    # _sheds of this step, by (k, side): the walls, the supports and the slide ask alike
+        self._shed = {}    # _sheds (by k, side) and _climbs of this step: the walls, the supports and the slide ask alike
         self._lean(p.gravity)
         filled = self.color[..., 3] > 0
         (v0x, v0y), (vx, vy), rest = self._forces(p, filled)
@@ -209,6 +209,38 @@ class NumpyBackend(ArrayCanvas):
             sheds |= mine & (material == m)
         return sheds
 
+    def _climbs(self, k: int, side: int) -> np.ndarray:
+        """Where gravity leans past a material's angle (the tilted threshold toward RING[k + 2·side] below
+        the grid's axis: its d_2 <= 0), where a particle whose major move RING[k] is blocked climbs the
+        grid's step toward that side, to RING[k + 3·side]: a surface that rises in the grid more slowly
+        than the tilt less the angle falls in gravity's frame more steeply than the angle. That pixel
+        free (not between two walls), and the pixel above d_j (d_j - 1 along the move from j beside) free
+        up to some j whose d_j lies above the row (d_j < 0) and is free too. False elsewhere."""
+        if not self._leaning or k != self._down or not len(self.depths):
+            return np.False_
+        if ("climbs", k, side) not in self._shed:
+            self._shed["climbs", k, side] = self._climbs_now(k, side)
+        return self._shed["climbs", k, side]
+
+    def _climbs_now(self, k: int, side: int) -> np.ndarray:
+        """:meth:`_climbs`, worked out."""
+        free = self._free()
+        c = (k + 2 * side) % 8
+        (dx, dy), (sx, sy) = RING[k], RING[c]
+        material = material_indices(self.color[..., 3], len(self.depths))
+        climbs = np.zeros(free.shape, bool)
+        for m, depths in enumerate(self._tilted[self._side(c)]):
+            if depths[0] > 0:
+                continue
+            path = self._open(sx - dx, sy - dy)
+            mine = np.zeros_like(path)
+            for j, depth in enumerate(depths, start=2):
+                path &= neighbour(free, j * sx + (depth - 1) * dx, j * sy + (depth - 1) * dy, False)
+                if depth < 0:
+                    mine |= path & neighbour(free, j * sx + depth * dx, j * sy + depth * dy, False)
+            climbs |= mine & (material == m)
+        return climbs
+
     def _unheld(self, dx: int, dy: int) -> np.ndarray:
         """Where the pixel of a move (dx, dy) would not hold a particle (the angle of repose): on the
         canvas, no wall, not between two, and no particle that rested in the previous step there
@@ -226,7 +258,7 @@ class NumpyBackend(ArrayCanvas):
         k = RING.index((dx, dy))
         a, b = RING.index((dx + dy, dy + dx)), RING.index((dx - dy, dy - dx))
         return (self._turn(k, a, self._unheld(*RING[a])) | self._turn(k, b, self._unheld(*RING[b]))
-                | self._sheds(k, 1) | self._sheds(k, -1))
+                | self._sheds(k, 1) | self._sheds(k, -1) | self._climbs(k, 1) | self._climbs(k, -1))
 
     def _turn(self, k: int, t: int, free: np.ndarray) -> np.ndarray:
         """Where the blocked move RING[k] may turn 45° to RING[t], ``free`` its pixel: not against
@@ -350,6 +382,12 @@ class NumpyBackend(ArrayCanvas):
                 sheds_second = np.where(turn == 1, behind, ahead)
                 result = np.where(stuck & sheds_first, (k + 2 * turn) % 8,
                                   np.where(stuck & sheds_second, (k - 2 * turn) % 8, result))
+                stuck &= ~sheds_first & ~sheds_second    # neither: up the grid's step (gravity past the angle)
+                ahead, behind = self._climbs(k, 1), self._climbs(k, -1)
+                climbs_first = np.where(turn == 1, ahead, behind)
+                climbs_second = np.where(turn == 1, behind, ahead)
+                result = np.where(stuck & climbs_first, (k + 3 * turn) % 8,
+                                  np.where(stuck & climbs_second, (k - 3 * turn) % 8, result))
         return result
 
     def _move(self, p: StepParams, filled, intent, vx, vy):

@@ -219,6 +219,27 @@ def sheds(filled, walls, walled, depths, m, x, y, k, side):
 
 
 @jit(inline=True, counted=False)
+def climbs(filled, walls, walled, depths, m, x, y, k, side):
+    """Under gravity leaning past the angle (``depths``: a tilted side whose threshold lies below the
+    grid's axis, d_2 <= 0): whether a particle of material m at (x, y) whose move along the axis RING[k]
+    is blocked climbs the grid's step toward RING[k + 2·side], to RING[k + 3·side]: the reference's
+    ``_climbs``."""
+    if depths[m, 0] > 0:
+        return False
+    c = (k + 2 * side) & 7
+    dx, dy, sx, sy = RX[k], RY[k], RX[c], RY[c]
+    if not open_step(filled, walls, walled, x, y, sx - dx, sy - dy):
+        return False
+    for i in range(depths.shape[1]):
+        j, depth = i + 2, depths[m, i]
+        if not free_at(filled, walls, walled, x + j * sx + (depth - 1) * dx, y + j * sy + (depth - 1) * dy):
+            return False
+        if depth < 0 and free_at(filled, walls, walled, x + j * sx + depth * dx, y + j * sy + depth * dy):
+            return True
+    return False
+
+
+@jit(inline=True, counted=False)
 def against(steps, k, move, turn):
     """Whether, in step k, a blocked move RING[move] goes with gravity and its turn RING[turn] against
     it, where gravity leans (then not taken): the reference's ``_against``."""
@@ -268,6 +289,16 @@ def sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, side):
 
 
 @jit(inline=True, counted=False)
+def climbs_in(filled, walls, walled, rules, steps, k, m, x, y, move, side):
+    """:func:`climbs` in step k: only from gravity's major move, with the tilted threshold of that side
+    (the reference's ``_climbs``)."""
+    if steps.lean[k, 0] == 0 or move != steps.lean[k, 1]:
+        return False
+    c = (move + 2 * side) & 7
+    return climbs(filled, walls, walled, steps.tilted[k, tilted_side(steps, k, c)], m, x, y, move, side)
+
+
+@jit(inline=True, counted=False)
 def _slides_off_plain(rules, filled, rest, walls, walled, steps, k, m, x, y, dx, dy):
     return open_step(filled, walls, walled, x, y, dx + dy, dy + dx) or open_step(filled, walls, walled, x, y,
                                                                                  dx - dy, dy - dx)
@@ -281,7 +312,9 @@ def _slides_off_reposing(rules, filled, rest, walls, walled, steps, k, m, x, y, 
                                                                   move, MOVE_INDEX[(ty + 1) * 3 + (tx + 1)]):
             return True
     return (sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(1))
-            or sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(-1)))
+            or sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(-1))
+            or climbs_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(1))
+            or climbs_in(filled, walls, walled, rules, steps, k, m, x, y, move, np.int64(-1)))
 
 
 #: Whether a particle (of material m) moving along the unit axis step (dx, dy) would slide if the pixel
@@ -329,6 +362,9 @@ def _shed_reposing(rules, filled, walls, walled, steps, k, m, x, y, blocked, tur
         for t in (turn, -turn):
             if sheds_in(filled, walls, walled, rules, steps, k, m, x, y, blocked, t):
                 return (blocked + 2 * t) & 7
+        for t in (turn, -turn):    # neither: up the grid's step, where gravity leans past the angle
+            if climbs_in(filled, walls, walled, rules, steps, k, m, x, y, blocked, t):
+                return (blocked + 3 * t) & 7
     return blocked
 
 
