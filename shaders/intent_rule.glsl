@@ -141,6 +141,12 @@ bool climbs(ivec2 p, uint k, int side, int m) {
     return false;
 }
 
+// whether this step's gravity points exactly along the diagonal RING[k] (the reference's _diagonal_major)
+bool along_diagonal(uint k) {
+    return u_lean.x != 0 && abs(u_gravity.x) == abs(u_gravity.y)
+        && SCALAR(RING[k].x) * u_gravity.x > SCALAR(0) && SCALAR(RING[k].y) * u_gravity.y > SCALAR(0);
+}
+
 // whether the blocked move RING[k] of a particle of material m at p may turn 45° to RING[t] (its pixel
 // free) as the angle of repose has it this step (the reference's _turn)
 bool turns(ivec2 p, uint k, uint t, int m) {
@@ -167,14 +173,16 @@ uint slide(ivec2 p, ivec2 step, uint code, int m) {
 #endif
     }
 #ifdef REPOSE
-    if ((code & 1u) == 0u) {    // neither: sideways, in the same order
+    // a diagonal move along gravity itself (|gx| = |gy|) takes the rules of gravity's major move
+    uint move = (code & 1u) == 0u ? code : along_diagonal(code) ? uint(u_lean.y) : 8u;
+    if (move < 8u) {    // neither: sideways, in the same order
         for (int i = 0; i < 2; ++i) {
             int side = i == 0 ? turn : -turn;
-            if (sheds(p, code, side, m)) return uint(int(code) + 2 * side) & 7u;
+            if (sheds(p, move, side, m)) return uint(int(move) + 2 * side) & 7u;
         }
         for (int i = 0; i < 2; ++i) {    // neither: up the grid's step (gravity leaning past the angle)
             int side = i == 0 ? turn : -turn;
-            if (climbs(p, code, side, m)) return uint(int(code) + 3 * side) & 7u;
+            if (climbs(p, move, side, m)) return uint(int(move) + 3 * side) & 7u;
         }
     }
 #endif

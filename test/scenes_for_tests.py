@@ -163,6 +163,14 @@ def climbing_pile(w=64, h=40) -> Case:
     return replace(case, name="climbing_pile", config={**case.config, "repose_angle": 20.0, "gravity": CLIMB_GRAVITY})
 
 
+def diagonal_climbing_pile(w=64, h=40) -> Case:
+    """climbing_pile under gravity along the grid's diagonal (|gx| = |gy|: every move it makes is
+    diagonal, and a blocked one takes the rules of its major move)."""
+    g = 300.0 / float(np.sqrt(2.0))
+    return replace(climbing_pile(w, h), name="diagonal_climbing_pile",
+                   config={**climbing_pile(w, h).config, "gravity": (g, g)})
+
+
 def walled_climbing_heap(w=64, h=48) -> Case:
     """walled_heap as climbing_pile has it: sand climbing toward walls and between them."""
     return replace(walled_heap(w, h, repose_angle=20.0, gravity=CLIMB_GRAVITY), name="walled_climbing_heap")
@@ -180,7 +188,7 @@ INVARIANT_CASES = [dense_pile(), resting_pile(), streams(), exploded_box(), full
                    one_by_one(), one_by_n(), n_by_one(), wall_at_max_speed(),
                    borders_case("closed"), borders_case("bounce"), borders_case("open"), walled_heap(),
                    reposing_pile(), walled_reposing_heap(), mixed_materials_pile(), climbing_pile(),
-                   walled_climbing_heap()]
+                   diagonal_climbing_pile(), walled_climbing_heap()]
 
 
 class InvariantChecker:

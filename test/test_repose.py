@@ -117,13 +117,14 @@ def test_along_an_axis_the_tilted_rule_is_the_plain_one():
 
 
 @pytest.mark.parametrize("angle, tilt", [(20.0, 15.0), (30.0, -20.0), (40.0, 30.0), (30.0, 70.0),
-                                         (20.0, 35.0), (30.0, -40.0), (20.0, 44.0), (30.0, 55.0)])
+                                         (20.0, 35.0), (30.0, -40.0), (20.0, 44.0), (30.0, 55.0), (20.0, 45.0)])
 def test_under_gravity_off_the_grid_axes_a_heap_stands_at_the_angle_on_both_flanks(angle, tilt):
     """Gravity turned off the grid's axes (-20°: leaning the other way; 70°: 20° off "right"): both flanks
     at the setting in gravity's frame (they ran out to about 4° before the rule read gravity's direction).
     Turned further than the angle (35° and 44° at 20°, 40° at 30°; 55°: 35° off "right"), the flank on the
     side gravity leans to lies lower than the grid's axis: sand climbs the grid's steps to it (it stood at
-    the tilt before)."""
+    the tilt before). At 45° gravity points along the grid's diagonal, and every move it makes is diagonal:
+    a blocked one takes its major move's rules (it stood at about 45° before)."""
     left, right = granular.flank_angles(granular.tilted_heap(angle, 0, tilt))
     assert abs(left - angle) <= TOLERANCE and abs(right - angle) <= TOLERANCE, (left, right)
 

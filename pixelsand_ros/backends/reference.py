@@ -375,20 +375,30 @@ class NumpyBackend(ArrayCanvas):
             free_first = np.where(turn == 1, ahead, behind)
             free_second = np.where(turn == 1, behind, ahead)
             result = np.where(blocked & free_first, first, np.where(blocked & free_second, second, result))
-            if k % 2 == 0 and len(self.depths):    # neither: the angle of repose may step it sideways (same order)
-                stuck = blocked & ~free_first & ~free_second
-                ahead, behind = self._sheds(k, 1), self._sheds(k, -1)
-                sheds_first = np.where(turn == 1, ahead, behind)
-                sheds_second = np.where(turn == 1, behind, ahead)
-                result = np.where(stuck & sheds_first, (k + 2 * turn) % 8,
-                                  np.where(stuck & sheds_second, (k - 2 * turn) % 8, result))
-                stuck &= ~sheds_first & ~sheds_second    # neither: up the grid's step (gravity past the angle)
-                ahead, behind = self._climbs(k, 1), self._climbs(k, -1)
-                climbs_first = np.where(turn == 1, ahead, behind)
-                climbs_second = np.where(turn == 1, behind, ahead)
-                result = np.where(stuck & climbs_first, (k + 3 * turn) % 8,
-                                  np.where(stuck & climbs_second, (k - 3 * turn) % 8, result))
+            move = k if k % 2 == 0 else self._diagonal_major(k)
+            if move is not None and len(self.depths):    # neither: the angle of repose may step it sideways
+                result = self._sideways(move, blocked & ~free_first & ~free_second, turn, result)
         return result
+
+    def _sideways(self, k: int, stuck: np.ndarray, turn: np.ndarray, result: np.ndarray) -> np.ndarray:
+        """``result`` where a ``stuck`` particle (its move and both 45° turns blocked) steps sideways off
+        the axis move RING[k] (_sheds), or else climbs the grid's step (_climbs), each side in the order
+        the turns were tried."""
+        for rule, step in ((self._sheds, 2), (self._climbs, 3)):
+            ahead, behind = rule(k, 1), rule(k, -1)
+            first, second = np.where(turn == 1, ahead, behind), np.where(turn == 1, behind, ahead)
+            result = np.where(stuck & first, (k + step * turn) % 8,
+                              np.where(stuck & second, (k - step * turn) % 8, result))
+            stuck = stuck & ~first & ~second
+        return result
+
+    def _diagonal_major(self, k: int) -> int | None:
+        """Gravity's major move where gravity points exactly along the diagonal RING[k] (|gx| = |gy|):
+        every move it makes is then diagonal, and a blocked one takes that move's rules. None elsewhere."""
+        (gx, gy), (dx, dy) = self._g, RING[k]
+        if self._leaning and abs(np.float32(gx)) == abs(np.float32(gy)) and dx * gx > 0 and dy * gy > 0:
+            return self._down
+        return None
 
     def _move(self, p: StepParams, filled, intent, vx, vy):
         """Gather: empty pixels pick a source; filled ones take pushes."""

@@ -10,9 +10,10 @@ import pytest
 from pixelsand_ros import model
 from pixelsand_ros.backends.settling import reach
 from pixelsand_ros.config import PRECISIONS
-from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, climbing_pile, dense_pile, exploded_box,
-                              mixed_materials_pile, reposing_pile, resting_pile, run_case, streams, wall_at_max_speed,
-                              walled_climbing_heap, walled_heap, walled_reposing_heap)
+from ..scenes_for_tests import (INVARIANT_CASES, Case, borders_case, climbing_pile, dense_pile,
+                              diagonal_climbing_pile, exploded_box, mixed_materials_pile, reposing_pile,
+                              resting_pile, run_case, streams, wall_at_max_speed, walled_climbing_heap, walled_heap,
+                              walled_reposing_heap)
 from pixelsand_ros.scenes import SceneRunner, builtin_scenes, load_scene
 from pixelsand_ros.config import SimConfig
 from pixelsand_ros.simulation import Simulation
@@ -22,7 +23,7 @@ from ..marks import fast_only
 CASES = [dense_pile(64, 48), resting_pile(), streams(64, 32), exploded_box(48, 40), wall_at_max_speed(),
          borders_case("bounce"), borders_case("open"), walled_heap(),
          replace(walled_heap(sliding=False), name="walled_heap_unsliding"), reposing_pile(), walled_reposing_heap(),
-         mixed_materials_pile(), climbing_pile(), walled_climbing_heap()]
+         mixed_materials_pile(), climbing_pile(), diagonal_climbing_pile(), walled_climbing_heap()]
 
 
 def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> None:
@@ -43,7 +44,7 @@ def assert_same_state(sim: Simulation, ref: Simulation, exact: bool = True) -> N
 @pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("case", fast_only(CASES, {"dense_pile", "exploded_box", "borders_bounce", "walled_heap",
                                                   "reposing_pile", "walled_reposing_heap", "mixed_materials_pile",
-                                                  "climbing_pile", "walled_climbing_heap"},
+                                                  "climbing_pile", "diagonal_climbing_pile", "walled_climbing_heap"},
                                            key=lambda c: c.name),
                          ids=lambda c: c.name)
 @pytest.mark.parametrize("backend", ["gl", "cpu"])

@@ -357,19 +357,32 @@ def _shed_plain(rules, filled, walls, walled, steps, k, m, x, y, blocked, turn):
 
 
 @jit(inline=True, counted=False)
+def along_diagonal(steps, k, move):
+    """Whether step k's gravity points exactly along the diagonal RING[move] (|gx| = |gy|): every move it
+    makes is then diagonal, and one that is blocked takes the rules of gravity's major move (the
+    reference's ``_diagonal_major``)."""
+    gx, gy = steps.gravity[k, 0], steps.gravity[k, 1]
+    return steps.lean[k, 0] != 0 and abs(gx) == abs(gy) and RX[move] * gx > 0 and RY[move] * gy > 0
+
+
+@jit(inline=True, counted=False)
 def _shed_reposing(rules, filled, walls, walled, steps, k, m, x, y, blocked, turn):
-    if blocked % 2 == 0:    # sideways, in the order the 45° turns were tried
+    move = blocked
+    if blocked % 2 == 1 and along_diagonal(steps, k, blocked):
+        move = steps.lean[k, 1]
+    if move % 2 == 0:    # sideways, in the order the 45° turns were tried
         for t in (turn, -turn):
-            if sheds_in(filled, walls, walled, rules, steps, k, m, x, y, blocked, t):
-                return (blocked + 2 * t) & 7
+            if sheds_in(filled, walls, walled, rules, steps, k, m, x, y, move, t):
+                return (move + 2 * t) & 7
         for t in (turn, -turn):    # neither: up the grid's step, where gravity leans past the angle
-            if climbs_in(filled, walls, walled, rules, steps, k, m, x, y, blocked, t):
-                return (blocked + 3 * t) & 7
+            if climbs_in(filled, walls, walled, rules, steps, k, m, x, y, move, t):
+                return (move + 3 * t) & 7
     return blocked
 
 
 #: The move a particle whose move RING[blocked] and both its 45° turns are blocked takes instead: sideways
-#: where the angle of repose sheds it there (:func:`sheds_in`), else ``blocked``.
+#: where the angle of repose sheds it there (:func:`sheds_in`), else up the grid's step where it climbs
+#: (:func:`climbs_in`), else ``blocked``; a diagonal move along gravity itself as its major move would.
 shed = by_record("shed", {Rules: _shed_plain, ReposingRules: _shed_reposing})
 
 
