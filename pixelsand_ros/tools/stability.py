@@ -111,9 +111,9 @@ def _quarter_turn(i: int) -> tuple[float, float]:
     """Gravity of 300 px/s² turned by i quarter turns from "down"."""
     return ((0.0, 300.0), (300.0, 0.0), (0.0, -300.0), (-300.0, 0.0))[i % 4]
 
-def _leaning(i: int) -> tuple[float, float]:
-    """Gravity of 300 px/s² turned 20° off "down" and off "right", one way and the other, by turns."""
-    turn = math.radians((-20.0, 20.0, 70.0, 110.0)[i % 4])
+def _leaning(i: int, degrees: float = 20.0) -> tuple[float, float]:
+    """Gravity of 300 px/s² turned ``degrees`` off "down" and off "right", one way and the other, by turns."""
+    turn = math.radians((-degrees, degrees, 90.0 - degrees, 90.0 + degrees)[i % 4])
     return (300.0 * math.sin(turn), 300.0 * math.cos(turn))
 
 
@@ -168,6 +168,11 @@ CASES: list[StabilityCase] = [
                   "while gravity leans 20° one way and the other off \"down\" and \"right\" by turns (the tilted "
                   "thresholds)", {"width": 64, "height": 64, "sliding": True, "resting": True, "repose_angle": 30.0},
                   _dense, 480, 120, gravity_at={24 * i: _leaning(i) for i in range(20)}),
+    StabilityCase("repose 15°, gravity turned 40° off the axes every 0.1 s", "stiff", "a heap slumping at 15° "
+                  "while gravity leans 40° one way and the other off \"down\" and \"right\" by turns (past the "
+                  "angle: sand climbs the grid's steps)", {"width": 64, "height": 64, "sliding": True, "resting": True,
+                                                            "repose_angle": REPOSE_RANGE[0]},
+                  _dense, 480, 120, gravity_at={24 * i: _leaning(i, 40.0) for i in range(20)}),
     StabilityCase("frame 100x too long", "stiff", "a 3.3 s frame at max_substeps_per_frame 16: capped, time dropped",
                   {"width": 64, "height": 48, "sliding": True}, _dense, 16, 16, frame=100 / 30),
     # -- extreme -----------------------------------------------------------------
