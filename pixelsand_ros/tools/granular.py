@@ -27,6 +27,7 @@ from scipy import ndimage
 from ..images import sand
 from ..scenes import Emitter, Scene, SceneRunner
 from ..simulation import SimConfig, Simulation
+from .invariants import tracked, unique_colours
 from .isotropy import block_image, estimate, turned
 
 SIZE = 160                 # px: the square canvas of the heaps
@@ -144,15 +145,24 @@ def ramp_walls(slope_deg: float, foot: int = 0) -> np.ndarray:
 
 
 def ramp(angle: float, slope_deg: float, seed: int, depth: int = 3, backend: str = "cpu") -> float:
-    """The share of a layer of sand ``depth`` px thick laid on a wall ramp at ``slope_deg`` that
-    stays where it was laid (1: the ramp holds it; near 0: it sheds it)."""
+    """The share of the grains of a layer of sand ``depth`` px thick laid on the face of a wall ramp at
+    ``slope_deg`` that end within a pixel of where they were laid (1: the ramp holds it; near 0: it sheds
+    it), each grain told by its colour, so that the pile the shed sand makes at the foot is not counted as
+    held."""
     walls = ramp_walls(slope_deg)
     below = np.roll(walls, -depth, axis=0)
     below[-depth:] = True
     layer = below & ~walls
     layer[:, : SIZE // 8] = False    # (the foot: sand there has nowhere to go)
-    stayed = settled_among(walls, layer, config(angle, seed, backend, walls=True))
-    return float((stayed & layer).sum() / layer.sum())
+    layer[:, walls[SIZE // 4 + depth]] = False    # (the ramp's flat top, where it meets the top of the bin)
+    image = unique_colours(layer)
+    with Simulation(config(angle, seed, backend, walls=True)) as sim:
+        sim.load_image(image)
+        sim.set_walls(walls)
+        settle(sim)
+        now = sim.read_image()
+    (_, x0, y0), (_, x1, y1) = tracked(image), tracked(now)
+    return float((np.maximum(np.abs(x1 - x0), np.abs(y1 - y0)) <= 1).mean())
 
 
 def settled_among(walls: np.ndarray, sand_cells: np.ndarray, cfg: SimConfig) -> np.ndarray:

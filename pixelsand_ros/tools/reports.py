@@ -157,8 +157,10 @@ def _granular_section(g: dict, plot: bool) -> list[str]:
              "and settled again; shed from a wall: a layer 12 px thick laid on the face of a wall "
              f"{G.WALL_STEEPER:g}° steeper than the angle, let go, its slope where it piles against the wall "
              "(one sample a seed); turned: the block under gravity turned by 90°, 180° and 270°, turned back; "
-             f"ramps: the share of a 3 px layer a wall {G.RAMP_OFFSET:g}° steeper or shallower than the angle "
-             "keeps (0: all shed, 1: all held).", "",
+             f"ramps: the share of the grains of a 3 px layer on the face of a wall {G.RAMP_OFFSET:g}° steeper "
+             "or shallower than the angle that end within a pixel of where they were laid, each told by its "
+             "colour (0: all shed, 1: all held; what the steeper face keeps is the sand the shed pile buries "
+             "at its foot).", "",
              "| setting | poured | released | blasted | shed from a wall | turned | ramp steeper: held | "
              "ramp shallower: held | wall time of a heap |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     lines += [f"| {h['angle_deg']:g}° | {est(h['poured'])}° | {est(h['released'])}° | {est(h['blasted'])}° | "
