@@ -144,6 +144,9 @@ def main() -> int:
     except (OSError, ValueError) as error:
         print(f"slow_day: {error}", file=sys.stderr)
         return 2
+    except subprocess.CalledProcessError as error:    # the bench itself failed
+        print(f"slow_day: the bench failed (status {error.returncode}):\n{error.stderr[-2000:]}", file=sys.stderr)
+        return 2
     print(json.dumps({"cpus": round(quota.cpus, 3), "period_us": args.period_us, "before": before, "after": after,
                       "calibration": probes, "command": command, "returncode": rc}))
     return rc
