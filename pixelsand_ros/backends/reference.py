@@ -396,7 +396,7 @@ class NumpyBackend(ArrayCanvas):
         """Gravity's major move where gravity points exactly along the diagonal RING[k] (|gx| = |gy|):
         every move it makes is then diagonal, and a blocked one takes that move's rules. None elsewhere."""
         (gx, gy), (dx, dy) = self._g, RING[k]
-        if self._leaning and abs(np.float32(gx)) == abs(np.float32(gy)) and dx * gx > 0 and dy * gy > 0:
+        if self._leaning and abs(gx) == abs(gy) and dx * gx > 0 and dy * gy > 0:
             return self._down
         return None
 

@@ -60,29 +60,29 @@ def step_reach(cfg: SimConfig, gravity) -> tuple[int, int]:
     return (along, base) if off_axis.major == 1 else (base, along)
 
 
-def forces_key(p: StepParams, steepest_angle: float = 0.0) -> tuple[tuple, tuple]:
+def forces_key(p: StepParams, reposing: bool = False) -> tuple[tuple, tuple]:
     """What a settled region's fixed point depends on, as (uniform, other): the
     forces of a step's force phase (scan order, salt and transfer ratio only
     matter where something moves). A resting particle has no speed, so of
     gravity alone only the sign of each component matters: the support rule
     takes what points into a support, whatever its size, and a zero
     increment (8-bit steps between carried codes) changes nothing at all;
-    but with an angle of repose (its steepest, ``steepest_angle``) under gravity
-    off the grid's axes, its direction too (materials.leaning), which also sets how
-    far the step reaches (:func:`reach_along`)."""
+    but with an angle of repose (``reposing``) under gravity off the grid's axes,
+    its direction too (materials.leaning; how far such a step reaches is
+    :func:`step_reach`'s)."""
     keys = {name: FAMILY_BY_NAME[name].settle_key(records, p.salt) for name, records in p.forces.items()}
     adding = tuple(keys[name] for name in keys if FAMILY_BY_NAME[name].adds_to_gravity)
-    leans = bool(steepest_angle) and lean(p.gravity).sign != 0
+    leans = reposing and lean(p.gravity).sign != 0
     uniform = (tuple(p.gravity.tolist()), adding) if adding else \
         tuple(p.gravity.tolist()) if leans else tuple(np.sign(p.gravity).tolist())
     others = tuple((name, key) for name, key in keys.items() if not FAMILY_BY_NAME[name].adds_to_gravity)
     return uniform, (others, tuple(p.borders), p.bounce)
 
 
-def forces_keys(batch: StepBatch, steepest_angle: float = 0.0) -> list[tuple[tuple, tuple]]:
+def forces_keys(batch: StepBatch, reposing: bool = False) -> list[tuple[tuple, tuple]]:
     """:func:`forces_key` of each step of a batch; with gravity alone, without making the steps."""
-    if batch.forces or (steepest_angle and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
-        return [forces_key(p, steepest_angle) for p in batch]
+    if batch.forces or (reposing and (batch.gravity != 0).all(axis=1).any()):    # (model.lean: leaning gravity)
+        return [forces_key(p, reposing) for p in batch]
     others = ((), tuple(batch.borders), batch.bounce)
     signs = np.sign(batch.gravity)
     if (signs == signs[0]).all():

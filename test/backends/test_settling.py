@@ -48,10 +48,10 @@ def test_with_an_angle_of_repose_gravity_off_the_axes_counts_by_its_direction():
     without the angle, the signs alone still count."""
     steep, shallow = _batch(gravity=(100.0, 200.0)), _batch(gravity=(100.0, 300.0))
     assert forces_key(steep[0]) == forces_key(shallow[0])
-    assert forces_key(steep[0], 15.0) != forces_key(shallow[0], 15.0)    # (15° sand: within reach at these tilts)
-    assert forces_keys(steep, 15.0) == [forces_key(p, 15.0) for p in steep]
+    assert forces_key(steep[0], reposing=True) != forces_key(shallow[0], reposing=True)
+    assert forces_keys(steep, reposing=True) == [forces_key(p, reposing=True) for p in steep]
     weak, strong = _batch(gravity=(0.0, 1.0)), _batch(gravity=(0.0, 900.0))
-    assert forces_key(weak[0], 15.0) == forces_key(strong[0], 15.0)
+    assert forces_key(weak[0], reposing=True) == forces_key(strong[0], reposing=True)
 
 
 def test_the_reach_covers_what_the_angle_of_repose_reads_and_reaches_farther_where_gravity_tilts_it_past_45():

@@ -24,7 +24,7 @@ from ...forces import StepClock, active_families
 from ..canvas import ArrayCanvas, explosion_box
 from ..interface import Box, State, StepBatch
 from ...materials import depth_table, leaning
-from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under, steepest, step_reach
+from ..settling import forces_keys, leaves_settled, neutral, reach, settled_under, step_reach
 from . import batch as B
 from . import cells as C
 from . import forcing as F
@@ -300,7 +300,7 @@ class CompiledBackend(ArrayCanvas):
         steady, uniform = np.zeros(n, bool), np.zeros(n, bool)
         reach_now = np.tile(np.array([self.cells.rows, self.cells.across], np.int64), (n, 1))
         if self.cfg.skip_idle:
-            for k, key in enumerate(forces_keys(steps, steepest(self.cfg))):
+            for k, key in enumerate(forces_keys(steps, bool(self.cfg.repose_angle))):
                 steady[k] = leaves_settled(key, self._settled_under)
                 uniform[k] = not neutral(key[0])
                 self._settled_under = settled_under(key, self._settled_under)

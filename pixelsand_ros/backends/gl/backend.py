@@ -26,7 +26,7 @@ from ...forces import active_families
 from ...materials import leaning
 from ...model import CODE_MASK, CODE_OFFSET, INTENT_BIAS, MOVE_CODES_PER_PX, NONE, REST_BIT, codes_to_speed, speed_to_codes
 from ..interface import Box, Explosion, State, StepBatch, StepParams, window
-from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under, steepest, step_reach
+from ..settling import REACH, forces_keys, leaves_settled, neutral, reach, settled_under, step_reach
 from .context import create_context
 from .passes import Pass
 from .shaders import repose_defines
@@ -499,7 +499,7 @@ class GLBackend:
         """Run consecutive steps, folding each step's intent phases into the
         previous step's resolve where no explosion comes between them. Steps
         that can change nothing (:meth:`_quiet`) are left out whole."""
-        forces = forces_keys(steps, steepest(self.cfg)) if self.tiled else []
+        forces = forces_keys(steps, bool(self.cfg.repose_angle)) if self.tiled else []
         self.idle = self._quiet(steps, forces)
         if self.idle:
             return
