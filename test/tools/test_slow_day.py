@@ -16,8 +16,11 @@ _spec = importlib.util.spec_from_file_location(
 slow_day = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(slow_day)
 
-#: a CPU-bound child long enough to use up many periods' quota
-BUSY = [sys.executable, "-c", "import sys\nn = 0\nfor i in range(3_000_000): n += i\nprint(open('/proc/self/cgroup').read())"]
+#: a CPU-bound child that needs several periods' quota of the test's (tens of ms of CPU)
+BUSY = [sys.executable, "-c", "n = 0\nfor i in range(500_000): n += i\nprint(open('/proc/self/cgroup').read())"]
+#: a twentieth of a core, 5 ms each 100 ms: a busy child gets more than that of a loaded machine's cores
+#: (unless more than 20 processes want each one), so it is held back by the quota however busy the machine
+CPUS, PERIOD_US = 0.05, 100_000
 
 
 def _quota_or_refusal(cpus: float, period_us: int = 2000):
@@ -31,7 +34,7 @@ def _quota_or_refusal(cpus: float, period_us: int = 2000):
 
 
 def test_a_command_runs_in_a_cgroup_of_its_own_held_to_its_quota_and_the_cgroup_goes_after():
-    quota = _quota_or_refusal(0.5)
+    quota = _quota_or_refusal(CPUS, PERIOD_US)
     if quota is None:
         return
     with quota:
@@ -39,14 +42,13 @@ def test_a_command_runs_in_a_cgroup_of_its_own_held_to_its_quota_and_the_cgroup_
         out = quota.run(BUSY, capture_output=True, text=True, check=True).stdout
         assert path.name in out    # the child ran inside it
         if quota.v2:
-            assert (path / "cpu.max").read_text().split() == ["1000", "2000"]
-            stat = (path / "cpu.stat").read_text()
+            assert (path / "cpu.max").read_text().split() == ["5000", "100000"]
         else:
-            assert (path / "cpu.cfs_quota_us").read_text().strip() == "1000"
-            assert (path / "cpu.cfs_period_us").read_text().strip() == "2000"
-            stat = (path / "cpu.stat").read_text()
+            assert (path / "cpu.cfs_quota_us").read_text().strip() == "5000"
+            assert (path / "cpu.cfs_period_us").read_text().strip() == "100000"
+        stat = (path / "cpu.stat").read_text()
         throttled = int(next(line.split()[1] for line in stat.splitlines() if line.startswith("nr_throttled")))
-        assert throttled > 0    # it was held back: a busy second of CPU at half a core's quota
+        assert throttled > 0    # it was held back
     assert not path.exists()
 
 
