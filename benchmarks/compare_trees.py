@@ -32,6 +32,8 @@ WORKLOADS = {
     "falling column (cost share)": ("sparse_cost", {"workload": "falling column"}, "cost_share"),
     "scattered blasts (cost share)": ("sparse_cost", {"workload": "scattered blasts"}, "cost_share"),
     "32x32 step (share of dense 512²)": ("fixed_cost", {}, "share"),
+    "display frame, 1 thread (ms)": ("scene_frames", {"scene": "display", "threads": 1}, "mean_ms"),
+    "display frame, 2 threads (ms)": ("scene_frames", {"scene": "display", "threads": 2}, "mean_ms"),
     "first CPU step, cold cache (s)": ("first_steps", {"runs": 1}, "cpu_cold_cache_s"),
 }
 

@@ -140,6 +140,30 @@ if numba is not None:
         return lambda condition: _expect_false(condition)
 
 
+def prefetch(row, x) -> None:
+    """Ask for the cache line that holds ``row[x]`` (a 1-D array) ahead of its use, where numba
+    compiles it; nothing is read, so ``x`` may lie anywhere in ``row``."""
+
+
+if numba is not None:
+    @intrinsic
+    def _prefetch(typingctx, row, x):
+        def codegen(context, builder, signature, args):
+            array = context.make_array(signature.args[0])(context, builder, args[0])
+            index = context.cast(builder, args[1], signature.args[1], types.intp)
+            at = cgutils.get_item_pointer(context, builder, signature.args[0], array, [index])
+            i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+            fetch = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                                   "llvm.prefetch.p0i8")
+            builder.call(fetch, [builder.bitcast(at, i8p), i32(0), i32(3), i32(1)])    # read, keep, data
+            return context.get_dummy_value()
+        return types.none(row, x), codegen
+
+    @overload(prefetch, inline="always")
+    def _prefetch_overload(row, x):
+        return lambda row, x: _prefetch(row, x)
+
+
 # -- the two precisions --------------------------------------------------------------------------------
 class Floats(NamedTuple):
     """float precision: float32 px/s and px, and a step's constants."""

@@ -8,7 +8,7 @@ import pytest
 
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
-from pixelsand_ros.compiled import Floats, by_record, clamp, jit, unlikely  # noqa: E402
+from pixelsand_ros.compiled import Floats, by_record, clamp, jit, prefetch, unlikely  # noqa: E402
 
 PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
 
@@ -19,6 +19,13 @@ def _unlikely(flag):
 
 
 @numba.njit
+def _fetched_sum(row):
+    for x in (0, row.shape[0] - 1):
+        prefetch(row, x)
+    return row.sum()
+
+
+@numba.njit
 def _clamp(prec, vx, vy):
     return clamp(prec, vx, vy)
 
@@ -26,6 +33,14 @@ def _clamp(prec, vx, vy):
 def test_unlikely_is_the_condition_from_python_and_compiled():
     assert [unlikely(c) for c in (True, False)] == [True, False]
     assert [_unlikely(c) for c in (True, False)] == [True, False]
+
+
+def test_prefetch_changes_nothing_from_python_and_compiled():
+    """A hint only: at a row's first and last element, in any dtype the sweep's rows have."""
+    for dtype in (np.uint8, np.bool_, np.uint32, np.uint64):
+        row = np.arange(37).astype(dtype)
+        assert prefetch(row, 36) is None
+        assert _fetched_sum(row) == row.sum()
 
 
 def test_the_clamp_scales_a_speed_over_max_speed_to_the_target_and_leaves_the_rest():

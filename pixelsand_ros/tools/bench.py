@@ -368,6 +368,29 @@ def sparse_cost(workload: str, width: int = 1920, height: int = 1080, steps: int
             "met": cost <= target}
 
 
+def scene_frames(scene: str = "display", seconds: float = 15.0, fps: float = 30.0, threads: int = 0,
+                 backend: str = "cpu") -> dict:
+    """A shipped scene played as the node plays it (its emitters, timed explosions and driven bodies,
+    ``1/fps`` s a frame), timed frame by frame after its first second: the mean and median wall ms of a
+    frame's steps, against the frame period (nothing is read back or published)."""
+    from ..scenes import SceneRunner, load_scene
+    played = load_scene(scene).with_config(threads=threads, backend=backend)
+    times = []
+    with Simulation(played.config) as sim:
+        sim.load_image(played.initial_image())
+        runner = SceneRunner(played, sim)
+        for i in range(round(seconds * fps)):
+            start = time.perf_counter()
+            runner.advance(1.0 / fps)
+            if i >= fps:
+                times.append(time.perf_counter() - start)
+        steps = sim.steps
+    ms = 1e3 * np.array(times)
+    return {"scene": scene, "threads": threads, "frames": len(times), "steps": steps,
+            "mean_ms": round(float(ms.mean()), 3), "median_ms": round(float(np.median(ms)), 3),
+            "share_of_period": round(float(ms.mean()) * fps / 1e3, 4)}
+
+
 def fixed_cost(steps: int = 2000, dense_steps: int = 20, repeats: int = 5, backend: str = "cpu",
                threads: int = 0) -> dict:
     """A step of a 32x32 canvas (its cost is what every step pays, whatever the canvas) against a

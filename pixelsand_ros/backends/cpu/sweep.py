@@ -48,10 +48,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba.cpython.unsafe.numbers import trailing_zeros
+from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
-from ...compiled import (ALPHA_SHIFT, F32, accumulate, by_record, clamp, jit, pixel_coin, push, reflect, slow,
-                         transfer, zero)
+from ...compiled import (ALPHA_SHIFT, F32, accumulate, by_record, clamp, jit, pixel_coin, prefetch, push, reflect,
+                         slow, transfer, zero)
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 
@@ -66,6 +66,12 @@ RY = np.array([d[1] for d in RING], np.int64)
 MOVE_INDEX = np.full(9, NONE, np.int64)
 for _i, (_dx, _dy) in enumerate(RING):
     MOVE_INDEX[(_dy + 1) * 3 + (_dx + 1)] = _i
+#: the gather's movers: bit i of a pixel's movers is BIT[i], set where the neighbour at RING[i] intends
+#: TOWARD[i] (back along RING[i]); bytes, so that their sweep compares bytes
+BIT = np.array([1 << i for i in range(8)], np.uint8)
+TOWARD = np.array([(i + 4) & 7 for i in range(8)], np.uint8)
+#: the row of the intent ring that no row writes (it holds NONE): the rows off the canvas
+OFF_CANVAS = 4
 #: SOURCE[order, movers]: the ring index the gather scan of ``order`` picks among ``movers``
 #: (bit i: the neighbour at RING[i] moves here), NONE if there are none
 SOURCE = np.full((16, 256), NONE, np.uint8)
@@ -106,7 +112,7 @@ class Rings(NamedTuple):
     speed_words: np.ndarray
     move: np.ndarray          # 4xWx2: the move accumulator after the intent
     move_words: np.ndarray
-    intent: np.ndarray        # 4xW uint8
+    intent: np.ndarray        # 5xW uint8, and row OFF_CANVAS, which holds NONE: the rows off the canvas
     pushed: np.ndarray        # 4xWx2: speed after the pushes taken and given (the gather)
     pushed_words: np.ndarray
     source: np.ndarray        # 4xW uint8: each empty pixel's source
@@ -434,6 +440,8 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     h = src.color32.shape[0]
     gone = 0
     for f in range(r0 - 2, r1 + 2):
+        if f + AHEAD < h:
+            fetch_row(f + AHEAD, src, dst, maps, cells)
         if 0 <= f < h:
             finish_row(f, r0 <= f < r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells)
         if max(r0 - 1, 0) <= f - 1 < min(r1 + 1, h):
@@ -441,6 +449,47 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
         if r0 <= f - 2 < r1:
             gone += move_row(f - 2, b, src, dst, maps, rings, busy)
     return gone
+
+
+#: rows ahead of the finish whose cells' state is fetched into the cache (fetch_row)
+AHEAD = 6
+
+
+@jit(inline=True, counted=False)
+def fetch_row(y, src, dst, maps, cells):
+    """Ask for the cache lines of row y's cells that run, in the state a step reads and the one it
+    writes: a row of a few cells is otherwise left waiting on each of its arrays in turn, since no
+    prefetcher foresees the jump from one row to the next."""
+    run = cells.run[y]
+    w = src.color32.shape[1]
+    color_in, color_out = src.color32[y], dst.color32[y]
+    speed_in, speed_out, move_in, move_out = src.speed_words[y], dst.speed_words[y], src.move_words[y], \
+        dst.move_words[y]
+    filled_in, filled_out, rest_in, rest_out = src.filled[y], dst.filled[y], src.rest[y], dst.rest[y]
+    intent, source = maps.intent[y], maps.source[y]
+    for i in range(run.shape[0]):
+        t = run[i]
+        if t == 0:
+            continue
+        first = np.int64(trailing_zeros(t))
+        last = np.int64(63) - np.int64(leading_zeros(t))
+        x0, x1 = (i * 64 + first) * CHUNK, min((i * 64 + last + 1) * CHUNK, w)
+        for x in range(x0, x1 + 7, 8):    # 8 words a line
+            xe = min(x, x1 - 1)
+            prefetch(speed_in, xe)
+            prefetch(speed_out, xe)
+            prefetch(move_in, xe)
+            prefetch(move_out, xe)
+            if (x - x0) % 16 == 0 or xe == x1 - 1:
+                prefetch(color_in, xe)
+                prefetch(color_out, xe)
+            if (x - x0) % 64 == 0 or xe == x1 - 1:
+                prefetch(filled_in, xe)
+                prefetch(filled_out, xe)
+                prefetch(rest_in, xe)
+                prefetch(rest_out, xe)
+                prefetch(intent, xe)
+                prefetch(source, xe)
 
 
 # Spans are unsigned, so that indexing with them needs no check for a negative index (numba wraps
@@ -589,6 +638,34 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
 
 
 @jit(inline=True, counted=False)
+def movers_within(line, above, middle, below, lo, hi):
+    """line[x] for lo <= x < hi (not a row's end): bit i set where the neighbour at RING[i] intends to
+    move onto (x, y), read from the rows above, of and below it. One sweep for all eight, indices from 0
+    up (so that it runs on vectors of bytes, each intent compared with a byte)."""
+    out = line[lo:hi]
+    a_l, a_c, a_r = above[lo - 1:hi - 1], above[lo:hi], above[lo + 1:hi + 1]
+    m_l, m_r = middle[lo - 1:hi - 1], middle[lo + 1:hi + 1]
+    b_l, b_c, b_r = below[lo - 1:hi - 1], below[lo:hi], below[lo + 1:hi + 1]
+    for x in range(hi - lo):
+        out[x] = ((BIT[0] * (m_r[x] == TOWARD[0])) | (BIT[1] * (b_r[x] == TOWARD[1]))
+                  | (BIT[2] * (b_c[x] == TOWARD[2])) | (BIT[3] * (b_l[x] == TOWARD[3]))
+                  | (BIT[4] * (m_l[x] == TOWARD[4])) | (BIT[5] * (a_l[x] == TOWARD[5]))
+                  | (BIT[6] * (a_c[x] == TOWARD[6])) | (BIT[7] * (a_r[x] == TOWARD[7])))
+
+
+@jit(inline=True, counted=False)
+def movers_at(r_intent, above, below, s, x, w):
+    """line[x] at a row's end (x is 0 or w - 1): movers_within's bits, the neighbours off the canvas left out."""
+    m = np.uint8(0)
+    for i in range(8):
+        nx = x + RX[i]
+        if 0 <= nx < w:
+            row = above if RY[i] < 0 else below if RY[i] > 0 else r_intent[s]
+            m |= BIT[i] * (row[nx] == TOWARD[i])
+    return m
+
+
+@jit(inline=True, counted=False)
 def gather_row(y, own, b, k, src, maps, rings, steps, prec):
     """The gather of row y: each empty pixel's source (the scan) and each particle's speed after
     the pushes it takes and gives. Which pixels hold sand is random, so a branch on it is often
@@ -609,22 +686,19 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
         return
     r_intent, r_speed, r_moved = rings.intent[b], rings.speed[b], rings.moved[b]
     source, here_arrivals, line = rings.source[b, s], rings.arrivals[b, s], rings.movers[b]
-    # bit i of line[x]: the neighbour at RING[i] moves onto (x, y). One sweep of each span per
-    # neighbour, indices from 0 up, so that it runs on vectors. (A neighbour outside the cells
-    # that run holds no intent: settled, or reset in the ring.)
+    # bit i of line[x]: the neighbour at RING[i] moves onto (x, y), from the three rows at once (rows off
+    # the canvas read the ring's row of no intents; a neighbour outside the cells that run holds none either:
+    # settled, or reset in the ring)
+    above = r_intent[(y - 1) & 3 if y > 0 else OFF_CANVAS]
+    below = r_intent[(y + 1) & 3 if y + 1 < h else OFF_CANVAS]
     for j in range(runs):
-        for x in range(run_spans[j, 0], run_spans[j, 1]):
-            line[x] = 0
-    for i in range(8):
-        ny = y + RY[i]
-        if 0 <= ny < h:
-            # (opposite a byte, as the intents: compared as int64s, the loop ran on 4 pixels a vector, not 32)
-            dx, opposite, bit = RX[i], np.uint8((i + 4) & 7), np.uint8(1 << i)
-            for j in range(runs):
-                lo, hi = max(np.int64(run_spans[j, 0]), -dx), min(np.int64(run_spans[j, 1]), w - dx)
-                here, there = line[lo:hi], r_intent[ny & 3, lo + dx:hi + dx]
-                for x in range(hi - lo):
-                    here[x] |= bit * (there[x] == opposite)
+        x0, x1 = np.int64(run_spans[j, 0]), np.int64(run_spans[j, 1])
+        lo, hi = max(x0, 1), min(x1, w - 1)
+        if lo < hi:
+            movers_within(line, above, r_intent[s], below, lo, hi)
+        for x in (x0, x1 - 1):    # the row's ends, whose neighbours off the canvas do not move
+            if x == 0 or x == w - 1:
+                line[x] = movers_at(r_intent, above, below, s, x, w)
     # an empty pixel's source: the first mover in scan order; its particle has moved
     alpha, table = color32[y], SOURCE[steps.scan[k]]
     n = U0

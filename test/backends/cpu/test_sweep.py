@@ -43,15 +43,26 @@ SWEEP_CODE = ("from pixelsand_ros.config import SimConfig\nfrom pixelsand_ros.ba
               "print(sweep.sweep_band.inspect_asm(sweep.sweep_band.signatures[0]))\n")
 
 
+@pytest.fixture(scope="module")
+def sweep_code(tmp_path_factory) -> str:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path_factory.mktemp("numba"))}
+    return subprocess.run([sys.executable, "-c", SWEEP_CODE], env=env, capture_output=True, text=True, check=True,
+                          timeout=600).stdout
+
+
 @pytest.mark.slow
-def test_the_sweep_takes_a_square_root_only_for_a_speed_it_clamps(tmp_path):
+def test_the_sweep_takes_a_square_root_only_for_a_speed_it_clamps(sweep_code):
     """In the sweep LLVM computed the clamp's square root and division for every particle and picked
     the result after the comparison (twice a particle, seldom needed): ``compiled.unlikely`` keeps
     them behind the branch. Each square root's block holds no comparison."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    code = subprocess.run([sys.executable, "-c", SWEEP_CODE], env=env, capture_output=True, text=True, check=True,
-                          timeout=600).stdout
-    blocks = re.split(r"\n\.?\w+:", code)
+    blocks = re.split(r"\n\.?\w+:", sweep_code)
     roots = [b for b in blocks if "sqrtss" in b]
     assert len(roots) >= 2    # the finish's clamp and the gather's
     assert not [b for b in roots if "ucomiss" in b.split("sqrtss")[0]]
+
+
+@pytest.mark.slow
+def test_the_sweep_fetches_the_rows_ahead_of_it(sweep_code):
+    """A row of a few cells waited on each array's cache line in turn (sweep.fetch_row): the sweep asks
+    for them rows ahead, with prefetch instructions for the ten arrays of the state and the two maps."""
+    assert len(re.findall(r"\bprefetcht0\b", sweep_code)) >= 12
