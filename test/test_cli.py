@@ -90,6 +90,16 @@ def test_repose_bench_reports_the_extra_share_against_the_target():
         assert np.isfinite(out[workload]["same_state_extra_share"]) and out[workload]["same_state_extra_share"] > -1
 
 
+@pytest.mark.needs_numba
+def test_scene_frames_bench_times_the_frames_after_the_first_second():
+    """bench.scene_frames plays a shipped scene frame by frame (compare_trees' display workloads)."""
+    from pixelsand_ros.tools import bench
+    out = bench.scene_frames("default", seconds=1.5, fps=10.0, threads=1)
+    assert out["scene"] == "default" and out["frames"] == 5 and out["steps"] > 0
+    assert 0 < out["median_ms"] and 0 < out["mean_ms"]
+    assert out["share_of_period"] == pytest.approx(out["mean_ms"] * 10.0 / 1e3, abs=1e-3)
+
+
 def test_bad_scene_is_one_clear_line():
     res = pixelsand("render", "--scene", "nope", "--frames", "1")
     assert res.returncode == 1
