@@ -139,7 +139,8 @@ class CompiledBackend(ArrayCanvas):
         pushed = np.zeros_like(speed)
         rows = (bands, 4, w)
         return S.Rings(speed=speed, speed_words=as_words(speed), move=move, move_words=as_words(move),
-                       intent=np.full((bands, S.OFF_CANVAS + 1, w), S.NONE, np.uint8), pushed=pushed, pushed_words=as_words(pushed),
+                       intent=np.full((bands, S.OFF_CANVAS + 1, w), S.NONE, np.uint8),    # (and the rows off it)
+                       pushed=pushed, pushed_words=as_words(pushed),
                        source=np.zeros(rows, np.uint8), moved=np.zeros(rows, np.uint8),
                        grains=np.zeros(rows, np.int64), arrivals=np.zeros(rows, np.int64),
                        counts=np.zeros((bands, 2, 4), np.int64), movers=np.zeros((bands, w), np.uint8),

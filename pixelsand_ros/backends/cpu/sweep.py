@@ -456,40 +456,35 @@ AHEAD = 6
 
 
 @jit(inline=True, counted=False)
+def fetch_span(row, x0, x1, per_line):
+    """Ask for every cache line of row[x0:x1] (``per_line`` elements a line)."""
+    for x in range(x0, x1, per_line):
+        prefetch(row, x)
+    prefetch(row, x1 - 1)
+
+
+@jit(inline=True, counted=False)
 def fetch_row(y, src, dst, maps, cells):
     """Ask for the cache lines of row y's cells that run, in the state a step reads and the one it
-    writes: a row of a few cells is otherwise left waiting on each of its arrays in turn, since no
-    prefetcher foresees the jump from one row to the next."""
+    writes and in the maps: a row of a few cells is otherwise left waiting on each of its arrays in
+    turn, since no prefetcher foresees the jump from one row to the next. Each word of the row's cells,
+    from its first cell that runs to its last."""
     run = cells.run[y]
     w = src.color32.shape[1]
-    color_in, color_out = src.color32[y], dst.color32[y]
-    speed_in, speed_out, move_in, move_out = src.speed_words[y], dst.speed_words[y], src.move_words[y], \
-        dst.move_words[y]
-    filled_in, filled_out, rest_in, rest_out = src.filled[y], dst.filled[y], src.rest[y], dst.rest[y]
-    intent, source = maps.intent[y], maps.source[y]
     for i in range(run.shape[0]):
         t = run[i]
         if t == 0:
             continue
-        first = np.int64(trailing_zeros(t))
-        last = np.int64(63) - np.int64(leading_zeros(t))
-        x0, x1 = (i * 64 + first) * CHUNK, min((i * 64 + last + 1) * CHUNK, w)
-        for x in range(x0, x1 + 7, 8):    # 8 words a line
-            xe = min(x, x1 - 1)
-            prefetch(speed_in, xe)
-            prefetch(speed_out, xe)
-            prefetch(move_in, xe)
-            prefetch(move_out, xe)
-            if (x - x0) % 16 == 0 or xe == x1 - 1:
-                prefetch(color_in, xe)
-                prefetch(color_out, xe)
-            if (x - x0) % 64 == 0 or xe == x1 - 1:
-                prefetch(filled_in, xe)
-                prefetch(filled_out, xe)
-                prefetch(rest_in, xe)
-                prefetch(rest_out, xe)
-                prefetch(intent, xe)
-                prefetch(source, xe)
+        x0 = (i * 64 + np.int64(trailing_zeros(t))) * CHUNK
+        x1 = min((i * 64 + np.int64(64) - np.int64(leading_zeros(t))) * CHUNK, w)
+        for state in (src, dst):    # 8 words, 16 colours, 64 flags a line
+            fetch_span(state.speed_words[y], x0, x1, 8)
+            fetch_span(state.move_words[y], x0, x1, 8)
+            fetch_span(state.color32[y], x0, x1, 16)
+            fetch_span(state.filled[y], x0, x1, 64)
+            fetch_span(state.rest[y], x0, x1, 64)
+        fetch_span(maps.intent[y], x0, x1, 64)
+        fetch_span(maps.source[y], x0, x1, 64)
 
 
 # Spans are unsigned, so that indexing with them needs no check for a negative index (numba wraps
@@ -654,13 +649,13 @@ def movers_within(line, above, middle, below, lo, hi):
 
 
 @jit(inline=True, counted=False)
-def movers_at(r_intent, above, below, s, x, w):
+def movers_at(above, middle, below, x, w):
     """line[x] at a row's end (x is 0 or w - 1): movers_within's bits, the neighbours off the canvas left out."""
     m = np.uint8(0)
     for i in range(8):
         nx = x + RX[i]
         if 0 <= nx < w:
-            row = above if RY[i] < 0 else below if RY[i] > 0 else r_intent[s]
+            row = above if RY[i] < 0 else below if RY[i] > 0 else middle
             m |= BIT[i] * (row[nx] == TOWARD[i])
     return m
 
@@ -689,16 +684,16 @@ def gather_row(y, own, b, k, src, maps, rings, steps, prec):
     # bit i of line[x]: the neighbour at RING[i] moves onto (x, y), from the three rows at once (rows off
     # the canvas read the ring's row of no intents; a neighbour outside the cells that run holds none either:
     # settled, or reset in the ring)
-    above = r_intent[(y - 1) & 3 if y > 0 else OFF_CANVAS]
+    above, middle = r_intent[(y - 1) & 3 if y > 0 else OFF_CANVAS], r_intent[s]
     below = r_intent[(y + 1) & 3 if y + 1 < h else OFF_CANVAS]
     for j in range(runs):
         x0, x1 = np.int64(run_spans[j, 0]), np.int64(run_spans[j, 1])
         lo, hi = max(x0, 1), min(x1, w - 1)
         if lo < hi:
-            movers_within(line, above, r_intent[s], below, lo, hi)
+            movers_within(line, above, middle, below, lo, hi)
         for x in (x0, x1 - 1):    # the row's ends, whose neighbours off the canvas do not move
             if x == 0 or x == w - 1:
-                line[x] = movers_at(r_intent, above, below, s, x, w)
+                line[x] = movers_at(above, middle, below, x, w)
     # an empty pixel's source: the first mover in scan order; its particle has moved
     alpha, table = color32[y], SOURCE[steps.scan[k]]
     n = U0
