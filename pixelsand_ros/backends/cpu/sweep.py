@@ -437,10 +437,11 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
 
     The pipeline: row f's finish, row f − 1's gather and row f − 2's move, for f from two rows
     above the band to two below it (its halo, which the neighbouring band computes too)."""
-    h = src.color32.shape[0]
+    h, w = src.color32.shape
+    fetching = h * w >= FETCH_PIXELS
     gone = 0
     for f in range(r0 - 2, r1 + 2):
-        if f + AHEAD < h:
+        if fetching and f + AHEAD < h:
             fetch_row(f + AHEAD, src, dst, maps, cells)
         if 0 <= f < h:
             finish_row(f, r0 <= f < r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells)
@@ -453,6 +454,9 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
 
 #: rows ahead of the finish whose cells' state is fetched into the cache (fetch_row)
 AHEAD = 6
+#: the smallest canvas whose rows are fetched ahead: one whose state (about 50 B a pixel) fits in this machine's
+#: 32 MB L3 steps faster without (640×480 0.82 of its frame time with, 1280×720 the same, 1920×1080 fetching)
+FETCH_PIXELS = 1_000_000
 
 
 @jit(inline=True, counted=False)

@@ -1,6 +1,7 @@
 """The sweep (backends/cpu/sweep.py) in bands of rows: each band recomputes its neighbours' edge
 rows, so any number of threads gives the same state bit for bit."""
 
+import math
 import os
 import re
 import subprocess
@@ -10,7 +11,10 @@ import pytest
 
 pytest.importorskip("numba", reason="numba is not installed: no compiled CPU backend to test")
 
-from pixelsand_ros.config import PRECISIONS  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pixelsand_ros.backends.cpu import sweep  # noqa: E402
+from pixelsand_ros.config import PRECISIONS, SimConfig  # noqa: E402
 from pixelsand_ros.simulation import Simulation  # noqa: E402
 from ...scenes_for_tests import exploded_box, run_case  # noqa: E402
 
@@ -33,6 +37,32 @@ def test_threads_never_change_the_result(precision):
             bands.append(sim._backend.bands)
     assert bands == [1, 2, 3]
     assert states[0] == states[1] == states[2]
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_a_canvas_whose_rows_are_fetched_ahead_steps_as_one_whose_rows_are_not(precision):
+    """The sweep fetches rows ahead only on canvases of sweep.FETCH_PIXELS or more: the same sand
+    (a blasted block with a stream above it, sliding and the rest rule) in the top-left corner of
+    a canvas that size and of a small one, far from the small one's other sides, steps to the same
+    bytes there, on two threads."""
+    side = math.isqrt(sweep.FETCH_PIXELS - 1) + 1
+    states = []
+    for w, h in ((side, side), (240, 200)):
+        image = np.zeros((h, w, 4), np.uint8)
+        image[60:100, 20:120] = (200, 160, 90, 255)
+        image[5:40:2, 60:64] = (90, 120, 200, 255)
+        cfg = SimConfig(width=w, height=h, seed=3, backend="cpu", precision=precision, sliding=True, resting=True,
+                        threads=2)
+        with Simulation(cfg) as sim:
+            sim.load_image(image)
+            for k in range(40):
+                if k == 10:
+                    sim.explode(70.0, 80.0, 3000.0, 20.0)
+                sim.step()
+            states.append([np.ascontiguousarray(a[:200, :240]).tobytes()
+                           for a in (sim.read_image(), sim.read_speed(), sim.read_move())])
+    assert side * side >= sweep.FETCH_PIXELS
+    assert states[0] == states[1]
 
 
 #: compiles the float sweep in a process with an empty cache (numba shows no code it loaded) and
