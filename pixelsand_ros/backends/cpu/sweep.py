@@ -454,9 +454,9 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
 
 #: rows ahead of the finish whose cells' state is fetched into the cache (fetch_row)
 AHEAD = 6
-#: the smallest canvas whose rows are fetched ahead: one whose state (about 50 B a pixel) fits in this machine's
-#: 32 MB L3 steps faster without (640×480 0.82 of its frame time with, 1280×720 the same, 1920×1080 fetching)
-FETCH_PIXELS = 1_000_000
+#: the smallest canvas whose rows are fetched ahead: a smaller one's whole state (about 50 B a pixel) stays in
+#: a core's 512 KB L2, where fetching only costs instructions (32×32 and 64×64 steps 0.9 of their time without)
+FETCH_PIXELS = 8192
 
 
 @jit(inline=True, counted=False)

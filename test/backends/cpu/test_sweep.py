@@ -1,7 +1,6 @@
 """The sweep (backends/cpu/sweep.py) in bands of rows: each band recomputes its neighbours' edge
 rows, so any number of threads gives the same state bit for bit."""
 
-import math
 import os
 import re
 import subprocess
@@ -42,26 +41,28 @@ def test_threads_never_change_the_result(precision):
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_a_canvas_whose_rows_are_fetched_ahead_steps_as_one_whose_rows_are_not(precision):
     """The sweep fetches rows ahead only on canvases of sweep.FETCH_PIXELS or more: the same sand
-    (a blasted block with a stream above it, sliding and the rest rule) in the top-left corner of
-    a canvas that size and of a small one, far from the small one's other sides, steps to the same
-    bytes there, on two threads."""
-    side = math.isqrt(sweep.FETCH_PIXELS - 1) + 1
+    (a block blasted apart with a stream above it, sliding and the rest rule) in the top-left corner
+    of a canvas above that size and of one below it, far from the small one's other sides, steps to
+    the same bytes there, on two threads."""
+    small, large = (80, 100), (160, 200)
+    assert small[0] * small[1] < sweep.FETCH_PIXELS <= large[0] * large[1]
     states = []
-    for w, h in ((side, side), (240, 200)):
+    for w, h in (large, small):
         image = np.zeros((h, w, 4), np.uint8)
-        image[60:100, 20:120] = (200, 160, 90, 255)
-        image[5:40:2, 60:64] = (90, 120, 200, 255)
+        image[30:50, 10:50] = (200, 160, 90, 255)
+        image[3:25:2, 30:33] = (90, 120, 200, 255)
         cfg = SimConfig(width=w, height=h, seed=3, backend="cpu", precision=precision, sliding=True, resting=True,
                         threads=2)
         with Simulation(cfg) as sim:
             sim.load_image(image)
-            for k in range(40):
+            for k in range(30):
                 if k == 10:
-                    sim.explode(70.0, 80.0, 3000.0, 20.0)
+                    sim.explode(30.0, 40.0, 2000.0, 10.0)
                 sim.step()
-            states.append([np.ascontiguousarray(a[:200, :240]).tobytes()
+            states.append([np.ascontiguousarray(a[:small[1], :small[0]]).tobytes()
                            for a in (sim.read_image(), sim.read_speed(), sim.read_move())])
-    assert side * side >= sweep.FETCH_PIXELS
+            moved = np.count_nonzero((sim.read_image()[..., 3] > 0) != (image[..., 3] > 0))
+    assert moved > 200    # (the sand fell, and the blast threw it apart)
     assert states[0] == states[1]
 
 
