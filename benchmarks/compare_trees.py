@@ -34,6 +34,8 @@ WORKLOADS = {
     "32x32 step (share of dense 512²)": ("fixed_cost", {}, "share"),
     "display frame, 1 thread (ms)": ("scene_frames", {"scene": "display", "threads": 1}, "mean_ms"),
     "display frame, 2 threads (ms)": ("scene_frames", {"scene": "display", "threads": 2}, "mean_ms"),
+    # a middling canvas (504x304), whose state a step's caches may or may not hold
+    "original frame, 1 thread (ms)": ("scene_frames", {"scene": "original", "threads": 1}, "mean_ms"),
     "first CPU step, cold cache (s)": ("first_steps", {"runs": 1}, "cpu_cold_cache_s"),
 }
 
