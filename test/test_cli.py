@@ -92,7 +92,7 @@ def test_repose_bench_reports_the_extra_share_against_the_target():
 
 @pytest.mark.needs_numba
 def test_scene_frames_bench_times_the_frames_after_the_first_second():
-    """bench.scene_frames plays a shipped scene frame by frame (compare_trees' display workloads)."""
+    """bench.scene_frames plays a shipped scene frame by frame (compare_trees' frame workloads)."""
     from pixelsand_ros.tools import bench
     out = bench.scene_frames("default", seconds=1.5, fps=10.0, threads=1)
     assert out["scene"] == "default" and out["frames"] == 5 and out["steps"] > 0

@@ -393,8 +393,9 @@ def scene_frames(scene: str = "display", seconds: float = 15.0, fps: float = 30.
 
 def fixed_cost(steps: int = 2000, dense_steps: int = 20, repeats: int = 5, backend: str = "cpu",
                threads: int = 0) -> dict:
-    """A step of a 32x32 canvas (its cost is what every step pays, whatever the canvas) against a
-    step of the dense 512² scene, timed in turns in this process; target (issue #20): at most 1 %."""
+    """A step of a 32x32 canvas against a step of the dense 512² scene, timed in turns in this process;
+    target (issue #20): at most 1 %. (Not the step's fixed part alone: without the rest rule the small
+    canvas's sand piles and never settles, so most of its cells run every step, as blocked sand.)"""
     small = SimConfig(width=32, height=32, seed=1, backend=backend, threads=threads)
     big = SimConfig(width=512, height=512, seed=1, backend=backend, threads=threads)
     image, speed = dense_moving(32, 32, 240.0)

@@ -442,7 +442,7 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     gone = 0
     for f in range(r0 - 2, r1 + 2):
         if fetching and f + AHEAD < h:
-            fetch_row(f + AHEAD, src, dst, maps, cells)
+            fetch_row(f + AHEAD, w, src, dst, maps, cells)
         if 0 <= f < h:
             finish_row(f, r0 <= f < r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells)
         if max(r0 - 1, 0) <= f - 1 < min(r1 + 1, h):
@@ -468,13 +468,12 @@ def fetch_span(row, x0, x1, per_line):
 
 
 @jit(inline=True, counted=False)
-def fetch_row(y, src, dst, maps, cells):
-    """Ask for the cache lines of row y's cells that run, in the state a step reads and the one it
-    writes and in the maps: a row of a few cells is otherwise left waiting on each of its arrays in
-    turn, since no prefetcher foresees the jump from one row to the next. Each word of the row's cells,
-    from its first cell that runs to its last."""
+def fetch_row(y, w, src, dst, maps, cells):
+    """Ask for the cache lines of row y's cells that run (of a canvas w wide), in the state a step
+    reads and the one it writes and in the maps: a row of a few cells is otherwise left waiting on each
+    of its arrays in turn, since no prefetcher foresees the jump from one row to the next. Each word of
+    the row's cells, from its first cell that runs to its last."""
     run = cells.run[y]
-    w = src.color32.shape[1]
     for i in range(run.shape[0]):
         t = run[i]
         if t == 0:
