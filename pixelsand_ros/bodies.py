@@ -20,7 +20,7 @@ import numpy as np
 from .backends.interface import Box
 from .model import speed_to_codes
 from .validate import COORD_LIMIT, shown
-from .walls import place
+from .walls import distance_transform, place
 
 #: bodies a simulation takes
 MAX_BODIES = 8
@@ -164,6 +164,7 @@ class Bodies:
         self._solid = walls.copy()      # the walls and the bodies' pixels, kept up to date box by box
         self.changes = 0                # how often that mask changed (its readers redraw it on a change)
         self.wall_changes = 0           # how often the static walls were set (walls_changed)
+        distance_transform()    # (imported now, not in the middle of a run by the first update that needs it)
 
     def footprints(self) -> dict[str, np.ndarray]:
         return {name: body.now.copy() for name, body in self.items.items()}

@@ -24,6 +24,9 @@ from .world import RESOLUTION_RANGE, World
 WALL_THRESHOLD = 65
 #: how far from level (the sine of its tilt) a map may lie and still be read as lying on the canvas
 LEVEL_TOLERANCE = 1e-3
+#: the most (free cells × covered cells) whose distances :func:`_nearest_cells` works out pair by pair;
+#: above it scipy's distance transform of the whole window costs less
+PAIRWISE_LIMIT = 1 << 16
 
 
 def mask_from_image(rgba: np.ndarray) -> np.ndarray:
@@ -97,8 +100,10 @@ def grid_mask(g: Grid, world: World, threshold: int = WALL_THRESHOLD) -> np.ndar
 def check_room(filled: np.ndarray, mask: np.ndarray) -> None:
     """ValueError unless the cells of ``mask`` leave a free cell for every particle of ``filled``
     (HxW bool) they cover."""
-    n = int(np.count_nonzero(filled & mask))
-    free = int(np.count_nonzero(~filled & ~mask))
+    _check_counts(int(np.count_nonzero(filled & mask)), int(np.count_nonzero(~filled & ~mask)))
+
+
+def _check_counts(n: int, free: int) -> None:
     if free < n:
         raise ValueError(f"the walls cover {n} particles and leave {free} free cells: there is nowhere to move "
                          "the sand to; accepted: walls that leave room for the sand they cover")
@@ -127,17 +132,39 @@ def place(backend: Backend, mask: np.ndarray, box: Box | None = None, speed=(0, 
 
 def _around(backend: Backend, mask: np.ndarray, box: Box) -> tuple[Box, State]:
     """A box around ``box`` holding free cells for twice the sand ``mask`` covers in it, or the
-    whole canvas, and the backend's state there."""
+    whole canvas, and the backend's state there. The margins tried grow fourfold from 8 px; the
+    first state exported holds the boxes of the first two (most updates take the second: one
+    export, not two)."""
     h, w = mask.shape
-    margin = 8
+    margin, exported_margin = 8, 0
     while True:
-        region = (max(0, box[0] - margin), max(0, box[1] - margin), min(w, box[2] + margin), min(h, box[3] + margin))
-        state = backend.export_state(region)
+        region = _grown(box, margin, w, h)
+        if margin > exported_margin:
+            exported_margin = max(margin, 32)
+            outer = _grown(box, exported_margin, w, h)
+            exported = backend.export_state(outer)
+        state = _cropped(exported, outer, region)
         filled, walls = state.color[..., 3] > 0, mask[window(region)]
         if (np.count_nonzero(~filled & ~walls) >= 2 * np.count_nonzero(filled & walls)
                 or region == (0, 0, w, h)):
             return region, state
         margin *= 4
+
+
+def _grown(box: Box, margin: int, w: int, h: int) -> Box:
+    return max(0, box[0] - margin), max(0, box[1] - margin), min(w, box[2] + margin), min(h, box[3] + margin)
+
+
+def _cropped(state: State, outer: Box, region: Box) -> State:
+    """The part of ``state`` (of the box ``outer``) in ``region``, a box inside it (views)."""
+    if region == outer:
+        return state
+    x0, y0 = region[0] - outer[0], region[1] - outer[1]
+    win = (slice(y0, y0 + region[3] - region[1]), slice(x0, x0 + region[2] - region[0]))
+    return replace(state, color=state.color[win], speed=state.speed[win], move=state.move[win],
+                   filled_before=state.filled_before[win], rest_before=state.rest_before[win],
+                   intent=state.intent[win], delete=state.delete[win],
+                   walls=None if state.walls is None else state.walls[win])
 
 
 def off_walls(rgba: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
@@ -172,24 +199,26 @@ def _displaced(state: State, mask: np.ndarray, speed, ahead, copy: bool = True) 
     n = int(np.count_nonzero(on_wall))
     if n == 0:
         return state, 0, None
-    check_room(filled, mask)
     free = ~filled & ~mask
+    _check_counts(n, int(np.count_nonzero(free)))
     window = _window(on_wall, free, n)
+    shape, origin = on_wall[window].shape, (window[0].start, window[1].start)
     sources, targets = _nearest_cells(on_wall[window], free[window], n, ahead)
-    y0, x0 = window[0].start, window[1].start
-    src = tuple(a + o for a, o in zip(np.unravel_index(sources, on_wall[window].shape), (y0, x0)))
-    dst = tuple(a + o for a, o in zip(np.unravel_index(targets, on_wall[window].shape), (y0, x0)))
+    src, dst = (tuple(a + o for a, o in zip(np.unravel_index(cells, shape), origin)) for cells in (sources, targets))
     moving = state.color[src]    # (a copy: the cells it leaves are cleared below)
     color, speed_now, move, filled_before, rest_before = (
         a.copy() if copy else a for a in (state.color, state.speed, state.move, state.filled_before, state.rest_before))
     # the wall cells cleared: those that hold anything (an empty cell is all zeros once a step has run;
-    # by indices, which costs a fraction of a masked assignment over the whole state)
-    held = np.nonzero(mask & (filled | filled_before | rest_before))
+    # by indices, which costs a fraction of a masked assignment over the whole state; flat ones, which
+    # numpy finds several times as fast as a 2-D array's)
+    held = np.unravel_index(np.flatnonzero(mask & (filled | filled_before | rest_before)), mask.shape)
     color[held], speed_now[held], move[held], filled_before[held], rest_before[held] = 0, 0, 0, False, False
     color[dst] = moving
     speed_now[dst], move[dst] = np.asarray(speed, speed_now.dtype), 0
     filled_before[dst], rest_before[dst] = True, False
     changed = (np.concatenate([held[0], dst[0]]), np.concatenate([held[1], dst[1]]))
+    if not copy:    # (the arrays are the state's own)
+        return state, n, changed
     return replace(state, color=color, speed=speed_now, move=move, filled_before=filled_before,
                    rest_before=rest_before), n, changed
 
@@ -198,8 +227,8 @@ def _window(on_wall: np.ndarray, free: np.ndarray, n: int) -> tuple[slice, slice
     """A box around the covered sand, grown until it holds at least twice as many free cells as
     there are particles to move, or the whole canvas (so a small change costs a small box)."""
     h, w = on_wall.shape
-    ys, xs = np.nonzero(on_wall)
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    rows, cols = np.flatnonzero(on_wall.any(axis=1)), np.flatnonzero(on_wall.any(axis=0))
+    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
     margin = 4
     while True:
         box = (slice(max(0, y0 - margin), min(h, y1 + margin)), slice(max(0, x0 - margin), min(w, x1 + margin)))
@@ -213,20 +242,73 @@ def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) ->
     """Flat indices of the ``n`` covered cells and of the ``n`` free cells nearest to them, paired:
     each free cell goes to the covered cell it is nearest to, in raster order of those (ties
     broken by raster order, so the result is the same on every machine). With ``ahead``, a cell
-    behind its covered cell counts as farther than any other."""
-    # the nearest covered cell of each cell; distances only where they are needed, at the free cells (the
-    # squares' sum is an integer, so its root is the one scipy's distances would give)
-    from scipy import ndimage    # (here: scipy.ndimage takes a start ~0.1 s to import, and most scenes need none)
-    nearest = ndimage.distance_transform_edt(~on_wall, return_distances=False, return_indices=True)
-    candidates = np.flatnonzero(free)
-    ny, nx = nearest[0].reshape(-1)[candidates], nearest[1].reshape(-1)[candidates]
-    dy, dx = np.divmod(candidates, on_wall.shape[1])
+    behind its covered cell counts as farther than any other. Where two covered cells are equally
+    near a free cell, it is scipy's distance transform that says which is its nearest."""
+    w, span = on_wall.shape[1], float(sum(on_wall.shape))
+    candidates, covered = np.flatnonzero(free), np.flatnonzero(on_wall)
+    if candidates.size * covered.size <= PAIRWISE_LIMIT:
+        nearest = _nearest_pairwise(candidates, covered, w, ahead)
+        targets = None if nearest is None else _pair(candidates, w, span, n, ahead, *nearest)
+        if targets is not None:
+            return covered, targets
+    nearest = distance_transform()(~on_wall, return_distances=False, return_indices=True)
+    return covered, _pair(candidates, w, span, n, ahead, nearest[0].reshape(-1)[candidates],
+                          nearest[1].reshape(-1)[candidates])
+
+
+def _pair(candidates: np.ndarray, w: int, span: float, n: int, ahead, ny: np.ndarray, nx: np.ndarray,
+          tied: np.ndarray | None = None) -> np.ndarray | None:
+    """The ``n`` free cells taken (flat indices, in the order of the covered cells they go to) of the
+    ``candidates``, whose nearest covered cells are at rows ``ny``, columns ``nx``; None where one of
+    those taken is ``tied`` (as near to another covered cell: which one it goes to is scipy's pick)."""
+    dy, dx = np.divmod(candidates, w)
     dy -= ny
     dx -= nx
+    # distances only where they are needed, at the free cells (the squares' sum is an integer, so its root
+    # is the one scipy's distances would give)
     d = np.sqrt((dy * dy + dx * dx).astype(np.float64))
-    if ahead is not None and np.any(ahead):
-        d = d + ((dx * ahead[0] + dy * ahead[1]) < 0) * float(sum(on_wall.shape))
+    if _moving(ahead):
+        d = d + _behind(dx, dy, ahead) * span
     picked = np.lexsort((candidates, d))[:n]
-    owner = ny[picked] * on_wall.shape[1] + nx[picked]
-    targets = candidates[picked[np.lexsort((d[picked], owner))]]
-    return np.flatnonzero(on_wall), targets
+    if tied is not None and tied[picked].any():
+        return None
+    owner = ny[picked] * w + nx[picked]
+    return candidates[picked[np.lexsort((d[picked], owner))]]
+
+
+def distance_transform():
+    """scipy's exact distance transform, imported on first use (scipy.ndimage takes ~0.1 s to import,
+    and most scenes need none)."""
+    from scipy import ndimage
+    return ndimage.distance_transform_edt
+
+
+def _moving(ahead) -> bool:
+    return ahead is not None and bool(ahead[0] or ahead[1])
+
+
+def _behind(dx: np.ndarray, dy: np.ndarray, ahead) -> np.ndarray:
+    """Whether offsets (dx, dy) from a covered cell point behind a wall moving towards ``ahead``."""
+    return (dx * ahead[0] + dy * ahead[1]) < 0
+
+
+def _nearest_pairwise(candidates: np.ndarray, covered: np.ndarray, w: int, ahead):
+    """The nearest covered cell (rows, columns) of each free cell of ``candidates``, and whether
+    another is as near, from the distances of every pair: for a few free cells beside a few covered
+    ones, a fraction of what a distance transform of their window costs. None where a free cell's
+    distance depends on which of its nearest it goes with (behind a moving wall from one, not from
+    another)."""
+    # (int32 halves the work: the squares' sum of offsets on a canvas of MAX_SIDE is under 2**31)
+    ys, xs = (a.astype(np.int32) for a in np.divmod(candidates, w))
+    cy, cx = (a.astype(np.int32) for a in np.divmod(covered, w))
+    oy, ox = np.subtract.outer(ys, cy), np.subtract.outer(xs, cx)
+    d2 = oy * oy
+    d2 += ox * ox
+    nearest = d2.argmin(axis=1)
+    ties = d2 == d2[np.arange(candidates.size), nearest][:, None]
+    tied = ties.sum(axis=1, dtype=np.int32) > 1
+    if tied.any() and _moving(ahead):
+        ties, behind = ties[tied], _behind(ox[tied], oy[tied], ahead)
+        if (np.any(ties & behind, axis=1) & np.any(ties & ~behind, axis=1)).any():
+            return None
+    return cy[nearest].astype(np.int64), cx[nearest].astype(np.int64), tied

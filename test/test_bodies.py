@@ -88,6 +88,28 @@ def test_a_pose_update_wakes_only_what_it_changed_on_the_cpu_backend(closing):
     assert moved > 0 and 0 < woken <= box_cells + moved
 
 
+@pytest.mark.parametrize("backend", ["cpu", "numpy", "gl"])
+def test_an_import_with_its_changed_pixels_is_an_import_of_the_whole_box(backend, closing):
+    """Backend.import_state's ``changed`` lists the pixels of the box whose state differs from the
+    backend's: writing only those (the array backends do) gives what writing the whole box gives."""
+    box = (30, 20, 60, 45)
+    ours, whole = closing(_heap(backend)), closing(_heap(backend))
+    for sim in (ours, whole):
+        sim.step(40)
+    state = ours._backend.export_state(box)
+    changed = (np.array([0, 3, 3, 24]), np.array([0, 7, 8, 29]))
+    state.color[changed] = (9, 8, 7, 255)
+    state.speed[changed] = 0
+    state.move[changed] = 0
+    state.filled_before[changed], state.rest_before[changed] = True, False
+    ours._backend.import_state(state, box, changed)
+    whole._backend.import_state(state, box)
+    for sim in (ours, whole):
+        sim.step(10)
+    for read in ("read_image", "read_speed", "read_move"):
+        assert np.array_equal(getattr(ours, read)(), getattr(whole, read)()), read
+
+
 def test_the_blade_pushes_the_sand_ahead(closing):
     """Driven to x = 70 through a heap centred at 45, the blade ends with a pile in front of it:
     the sand it covered went ahead and aside (up), not into its track."""

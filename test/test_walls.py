@@ -4,6 +4,7 @@ their cells, edits never put sand on a wall, and maps of the robot's world land 
 pixels. (The three backends agree on walls in test/backends/test_agreement.py's walled cases.)"""
 
 import math
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from scipy import ndimage
 from pixelsand_ros.backends import State
 from pixelsand_ros.simulation import SimConfig, Simulation
 from pixelsand_ros.tools.invariants import unique_colours
+from pixelsand_ros import walls
 from pixelsand_ros.walls import WALL_THRESHOLD, _nearest_cells, displace, grid, grid_mask, mask_from_image
 from pixelsand_ros.world import World
 
@@ -126,11 +128,14 @@ def _nearest_by_full_transform(on_wall, free, n, ahead):
     return np.flatnonzero(on_wall), chosen[np.lexsort((d[np.searchsorted(candidates, chosen)], owner))]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 40), st.integers(2, 40), st.sampled_from([None, (0.0, 0.0), (1.0, 0.0),
-                                                                                         (-0.6, 0.8), (0.3, -2.5)]))
-def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed, h, w, ahead):
-    """Distances are worked out at the free cells only (an integer's root: the same float as scipy's)."""
+                                                                                         (-0.6, 0.8), (0.3, -2.5)]),
+       st.sampled_from([0, 2**62]))
+def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed, h, w, ahead, pairwise_limit):
+    """Distances are worked out at the free cells only (an integer's root: the same float as scipy's),
+    from the transform of the window or from the distances of every pair (with the limit 0: never;
+    2**62: wherever no tie that matters leaves it to the transform)."""
     rng = np.random.default_rng(seed)
     filled = rng.random((h, w)) < rng.random()
     on_wall = filled & (rng.random((h, w)) < rng.random())
@@ -138,8 +143,51 @@ def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed,
     n = min(int(on_wall.sum()), int(free.sum()))
     if n == 0:
         return
-    got, want = _nearest_cells(on_wall, free, n, ahead), _nearest_by_full_transform(on_wall, free, n, ahead)
+    with mock.patch.object(walls, "PAIRWISE_LIMIT", pairwise_limit):
+        got = _nearest_cells(on_wall, free, n, ahead)
+    want = _nearest_by_full_transform(on_wall, free, n, ahead)
     assert all(np.array_equal(a, b) for a, b in zip(got, want))
+
+
+def test_pairwise_distances_leave_a_tie_that_matters_to_the_transform():
+    """Two covered cells either side of a free one: without a direction either may own it (the
+    pairwise nearest is kept, and said to be tied); moving right, it lies behind one and ahead of
+    the other, so its distance depends on which: the transform decides."""
+    on_wall = np.array([[True, False, True]])
+    candidates, covered = np.flatnonzero(~on_wall), np.flatnonzero(on_wall)
+    ny, nx, tied = walls._nearest_pairwise(candidates, covered, 3, None)
+    assert ny.tolist() == [0] and nx.tolist() in ([0], [2]) and tied.tolist() == [True]
+    assert walls._nearest_pairwise(candidates, covered, 3, np.array([1.0, 0.0])) is None
+    # a free cell taken while tied goes to the transform as well; one with a single nearest does not
+    assert walls._pair(candidates, 3, 4.0, 1, None, ny, nx, tied) is None
+    assert walls._pair(candidates, 3, 4.0, 1, None, ny, nx, ~tied).tolist() == [1]
+
+
+def test_the_state_around_a_change_is_exported_once_where_the_first_two_margins_do():
+    """_around tries boxes 8, 32, 128… px around the change and takes the first with room for twice
+    the covered sand; the state it gives is the backend's there, and one export holds the first two."""
+    h, w = 300, 300
+    sand = np.zeros((h, w), bool)
+    sand[100:200, 100:200] = True           # a block of sand: a change inside it needs a wide margin
+    with Simulation(SimConfig(width=w, height=h, backend="numpy", walls=True)) as sim:
+        sim.load_image(unique_colours(sand))
+        backend = sim._backend
+        exports = []
+        real = backend.export_state
+        with mock.patch.object(backend, "export_state", lambda box=None: exports.append(box) or real(box)):
+            for box, margin, count in (((140, 97, 150, 103), 8, 1),      # across the block's top: room at 8 px
+                                       ((140, 120, 150, 125), 32, 1),    # 20 px deep: room at 32
+                                       ((145, 145, 155, 155), 128, 2)):  # in the middle: 128, a second export
+                mask = np.zeros((h, w), bool)
+                mask[box[1]:box[3], box[0]:box[2]] = True
+                exports.clear()
+                region, state = walls._around(backend, mask, box)
+                assert region == (max(0, box[0] - margin), max(0, box[1] - margin),
+                                  min(w, box[2] + margin), min(h, box[3] + margin))
+                assert len(exports) == count
+                want = real(region)
+                assert all(np.array_equal(getattr(state, f), getattr(want, f)) for f in
+                           ("color", "speed", "move", "filled_before", "rest_before", "intent", "delete"))
 
 
 @pytest.mark.parametrize("backend", ["gl", "cpu", "numpy"])

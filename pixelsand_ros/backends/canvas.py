@@ -203,12 +203,19 @@ class ArrayCanvas:
                      self.gone, None if self.walls is None else self.walls[win].copy())
 
     def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
-        """Go on from another backend's state (Backend.export_state) as if it had run here (every
-        pixel runs every step here, so ``changed`` says nothing that matters)."""
+        """Go on from another backend's state (Backend.export_state) as if it had run here; of a box
+        whose ``changed`` pixels are listed, only those are written (the rest are as they are here)."""
         win = window(box)
-        self.color[win], self.vel[win], self.move[win] = state.color, state.speed, state.move
-        self.prev_filled[win], self.prev_rest[win] = state.filled_before, state.rest_before
-        self.intent[win], self.delete[win] = state.intent, state.delete
+        pairs = ((self.color, state.color), (self.vel, state.speed), (self.move, state.move),
+                 (self.prev_filled, state.filled_before), (self.prev_rest, state.rest_before),
+                 (self.intent, state.intent), (self.delete, state.delete))
+        if box is None or changed is None:
+            for mine, theirs in pairs:
+                mine[win] = theirs
+        else:    # (a body's update changes a few dozen pixels of a box of thousands)
+            here = (changed[0] + box[1], changed[1] + box[0])
+            for mine, theirs in pairs:
+                mine[here] = theirs[changed]
         self.gone = state.gone
         if self.walls is not None and state.walls is not None:
             self.walls[win] = state.walls

@@ -186,7 +186,7 @@ class CompiledBackend(ArrayCanvas):
         C.touch_all(self.cells)
 
     def import_state(self, state: State, box: Box | None = None, changed: tuple | None = None) -> None:
-        super().import_state(state, box)
+        super().import_state(state, box, changed)
         if box is None or changed is None:
             self._touch(box)    # (it knows nothing of which cells have settled)
         else:                   # only what differs runs: the rest of both buffers still agrees
