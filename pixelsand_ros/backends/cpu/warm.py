@@ -50,6 +50,9 @@ CHILD_NICENESS = 5
 #: longest first: the sweep (shared by every configuration of a precision and of an angle of repose or none,
 #: as is its parallel loop over bands) and the batch of the configuration's forces
 PARTS = ("sweep", "bands", "batch")
+#: the order warm_all hands the parts out in, the longest first, so that the workers end about together
+#: (cold, on these machines: a sweep 7.5-9 s, a batch 2.5-6.5 s by its forces, a parallel loop 2.5-3.5 s)
+LONGEST_FIRST = ("sweep", "batch", "bands")
 #: how much lower the other parts' children run than the sweep's: it takes longest, so the two cores
 #: of these machines finish soonest with one core its own
 BEHIND_THE_SWEEP = 5
@@ -122,7 +125,7 @@ def warm_all(configs: list[SimConfig], workers: int = 0,
     for cfg in (cfg for cfg, done in zip(configs, was_ready) if not done):
         for part, key in part_keys(cfg).items():
             jobs.setdefault((part, key), (cfg, part))
-    ordered = sorted(jobs.values(), key=lambda job: PARTS.index(job[1]))    # the longest, the sweeps, first
+    ordered = sorted(jobs.values(), key=lambda job: LONGEST_FIRST.index(job[1]))
     with ProcessPoolExecutor(max(1, workers or os.cpu_count() or 1), mp_context=get_context("spawn"),
                              initializer=os.nice, initargs=(CHILD_NICENESS,)) as pool:
         futures = [pool.submit(warm, *job) for job in ordered]
