@@ -134,6 +134,40 @@ def test_warming_in_child_processes_at_once_leaves_every_part_for_the_next_start
     assert json.loads(done.stdout) == [6, 0]
 
 
+def test_warm_all_hands_the_parts_out_longest_first(monkeypatch, tmp_path):
+    """The workers take the parts in turn, so they end about together when the longest go first:
+    every sweep, then every batch, then the parallel loops (warm.LONGEST_FIRST), each part that
+    configurations share once (a pool that runs nothing records what it is handed)."""
+    from concurrent.futures import Future
+
+    from pixelsand_ros.backends.cpu import warm
+    from pixelsand_ros.compile_cache import CacheLocation
+    from pixelsand_ros.scenes import load_scene
+    handed = []
+
+    class Pool:
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def submit(self, function, cfg, part):
+            handed.append((part, warm.part_keys(cfg)[part]))
+            done = Future()
+            done.set_result(0.0)
+            return done
+    monkeypatch.setattr(warm, "ProcessPoolExecutor", Pool)
+    monkeypatch.setattr(warm, "CACHE", CacheLocation(tmp_path, "a cache of this test's"))    # (nothing there is ready)
+    warm.warm_all([load_scene(name).config for name in ("default", "original", "fountain", "dune")])
+    parts = [part for part, _ in handed]
+    assert parts == sorted(parts, key=warm.LONGEST_FIRST.index) and set(parts) == set(warm.PARTS)
+    assert len(set(handed)) == len(handed) and parts.count("sweep") == parts.count("bands") < parts.count("batch")
+
+
 UNCACHEABLE = ("import sys\nimport numpy as np\nfrom pixelsand_ros.compiled import jit\n"
                "BIG = np.arange(300_000, dtype=np.float64)   # (over numba's 1 MB: read through its address)\n"
                "@jit\ndef at(i):\n    return BIG[i]\n"
