@@ -13,7 +13,7 @@ pushed ahead and aside, never inside and never lost), as sand under a new wall d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -112,6 +112,10 @@ class Body:
     begin: int
     end: int
     applied: int
+    #: the move's rates, worked out when first asked for (they hold for the whole move): the farthest
+    #: vertex's px a step (due) and the centroid's speed (velocity)
+    _pace: float | None = field(default=None, repr=False, compare=False)
+    _speed: tuple[float, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def at(cls, footprint: np.ndarray, step: int) -> "Body":
@@ -121,6 +125,12 @@ class Body:
     def move(self, target: np.ndarray, step: int, steps: int) -> None:
         """Go from where it is to ``target`` over the ``steps`` steps after ``step`` (0: at once)."""
         self.start, self.target, self.begin, self.end = self.now, target, step, step + steps
+        self._pace = self._speed = None
+
+    def arrive(self) -> None:
+        """It has reached its target: it stands still there."""
+        self.start, self.begin = self.target, self.end
+        self._pace = self._speed = None
 
     @property
     def moving(self) -> bool:
@@ -140,16 +150,20 @@ class Body:
             return None
         if self.start.shape != self.target.shape or self.end <= self.begin:
             return self.begin
-        per_step = float(np.abs(self.target - self.start).max()) / (self.end - self.begin)
+        if self._pace is None:
+            self._pace = float(np.abs(self.target - self.start).max()) / (self.end - self.begin)
+        per_step = self._pace
         return min(self.end, self.applied + max(1, math.ceil(INCREMENT_PX / per_step))) if per_step else self.end
 
     def velocity(self, max_speed: float) -> np.ndarray:
         """Its centroid's speed while it moves (px/s, at most max_speed), given to the sand it pushes."""
         if self.end == self.begin or self.start.shape != self.target.shape:
             return np.zeros(2)
-        v = (self.target.mean(axis=0) - self.start.mean(axis=0)) * max_speed / (self.end - self.begin)
-        size, cap = float(np.hypot(*v)), 0.999 * max_speed    # (|v| <= max_speed after float rounding too)
-        return v if size <= cap else v * (cap / size)
+        if self._speed is None or self._speed[0] != max_speed:
+            v = (self.target.mean(axis=0) - self.start.mean(axis=0)) * max_speed / (self.end - self.begin)
+            size, cap = float(np.hypot(*v)), 0.999 * max_speed    # (|v| <= max_speed after float rounding too)
+            self._speed = max_speed, (v if size <= cap else v * (cap / size))
+        return self._speed[1]
 
 
 class Bodies:
@@ -231,8 +245,8 @@ class Bodies:
             if body.moving:
                 moved += self._pose(backend, name, body.pose(step), body.velocity(self.max_speed))
                 body.applied = step
-                if body.now is body.target:    # arrived: it stands still
-                    body.start, body.begin = body.target, body.end
+                if body.now is body.target:
+                    body.arrive()
         return moved
 
     def _pose(self, backend, name: str, pose: np.ndarray, velocity: np.ndarray) -> int:
