@@ -46,9 +46,9 @@ log = logging.getLogger("pixelsand_ros")
 #: how much lower a compiling child runs: below the node, but not so far that a busy machine starves it
 #: (a cold compile takes ~20 s of CPU, and at nice 10 beside two CPU-bound processes it got ~5 % of a core)
 CHILD_NICENESS = 5
-#: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points), the
-#: longest first: the sweep (shared by every configuration of a precision and of an angle of repose or none,
-#: as is its parallel loop over bands) and the batch of the configuration's forces
+#: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points): the sweep
+#: (shared by every configuration of a precision and of an angle of repose or none, as is its parallel loop
+#: over bands), that loop, and the batch of the configuration's forces
 PARTS = ("sweep", "bands", "batch")
 #: the order warm_all hands the parts out in, the longest first, so that the workers end about together
 #: (cold, on these machines: a sweep 7.5-9 s, a batch 2.5-6.5 s by its forces, a parallel loop 2.5-3.5 s)
