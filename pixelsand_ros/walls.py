@@ -24,9 +24,10 @@ from .world import RESOLUTION_RANGE, World
 WALL_THRESHOLD = 65
 #: how far from level (the sine of its tilt) a map may lie and still be read as lying on the canvas
 LEVEL_TOLERANCE = 1e-3
-#: the most (free cells × covered cells) whose distances :func:`_nearest_cells` works out pair by pair;
-#: above it scipy's distance transform of the whole window costs less
-PAIRWISE_LIMIT = 1 << 16
+#: the most pairs (free cells × covered cells) a cell of the window for which :func:`_nearest_cells` works
+#: out the distances pair by pair rather than by scipy's transform of the window: on 400 recorded pose
+#: updates 1, 2, 4 and 8 took 71, 66, 67 and 69 ms, the faster of the two ways for each 65
+PAIRS_PER_CELL = 2
 
 
 def mask_from_image(rgba: np.ndarray) -> np.ndarray:
@@ -246,7 +247,7 @@ def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) ->
     near a free cell, it is scipy's distance transform that says which is its nearest."""
     w, span = on_wall.shape[1], float(sum(on_wall.shape))
     candidates, covered = np.flatnonzero(free), np.flatnonzero(on_wall)
-    if candidates.size * covered.size <= PAIRWISE_LIMIT:
+    if candidates.size * covered.size <= PAIRS_PER_CELL * on_wall.size:
         nearest = _nearest_pairwise(candidates, covered, w, ahead)
         targets = None if nearest is None else _pair(candidates, w, span, n, ahead, *nearest)
         if targets is not None:

@@ -132,9 +132,9 @@ def _nearest_by_full_transform(on_wall, free, n, ahead):
 @given(st.integers(0, 2**32 - 1), st.integers(2, 40), st.integers(2, 40), st.sampled_from([None, (0.0, 0.0), (1.0, 0.0),
                                                                                          (-0.6, 0.8), (0.3, -2.5)]),
        st.sampled_from([0, 2**62]))
-def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed, h, w, ahead, pairwise_limit):
+def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed, h, w, ahead, pairs_per_cell):
     """Distances are worked out at the free cells only (an integer's root: the same float as scipy's),
-    from the transform of the window or from the distances of every pair (with the limit 0: never;
+    from the transform of the window or from the distances of every pair (with PAIRS_PER_CELL 0: never;
     2**62: wherever no tie that matters leaves it to the transform)."""
     rng = np.random.default_rng(seed)
     filled = rng.random((h, w)) < rng.random()
@@ -143,7 +143,7 @@ def test_the_free_cells_taken_are_those_the_whole_distance_transform_gives(seed,
     n = min(int(on_wall.sum()), int(free.sum()))
     if n == 0:
         return
-    with mock.patch.object(walls, "PAIRWISE_LIMIT", pairwise_limit):
+    with mock.patch.object(walls, "PAIRS_PER_CELL", pairs_per_cell):
         got = _nearest_cells(on_wall, free, n, ahead)
     want = _nearest_by_full_transform(on_wall, free, n, ahead)
     assert all(np.array_equal(a, b) for a, b in zip(got, want))
