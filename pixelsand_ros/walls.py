@@ -11,7 +11,7 @@ itself is each backend's (``_wall_cells`` in the reference, ``wall_takes`` in th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -162,10 +162,8 @@ def _cropped(state: State, outer: Box, region: Box) -> State:
         return state
     x0, y0 = region[0] - outer[0], region[1] - outer[1]
     win = (slice(y0, y0 + region[3] - region[1]), slice(x0, x0 + region[2] - region[0]))
-    return replace(state, color=state.color[win], speed=state.speed[win], move=state.move[win],
-                   filled_before=state.filled_before[win], rest_before=state.rest_before[win],
-                   intent=state.intent[win], delete=state.delete[win],
-                   walls=None if state.walls is None else state.walls[win])
+    return replace(state, **{f.name: getattr(state, f.name)[win] for f in fields(state)
+                             if isinstance(getattr(state, f.name), np.ndarray)})
 
 
 def off_walls(rgba: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
@@ -247,24 +245,24 @@ def _nearest_cells(on_wall: np.ndarray, free: np.ndarray, n: int, ahead=None) ->
     near a free cell, it is scipy's distance transform that says which is its nearest."""
     w, span = on_wall.shape[1], float(sum(on_wall.shape))
     candidates, covered = np.flatnonzero(free), np.flatnonzero(on_wall)
+    at = np.divmod(candidates, w)    # (the free cells' rows and columns)
     if candidates.size * covered.size <= PAIRS_PER_CELL * on_wall.size:
-        nearest = _nearest_pairwise(candidates, covered, w, ahead)
-        targets = None if nearest is None else _pair(candidates, w, span, n, ahead, *nearest)
+        nearest = _nearest_pairwise(at, covered, w, ahead)
+        targets = None if nearest is None else _pair(candidates, at, w, span, n, ahead, *nearest)
         if targets is not None:
             return covered, targets
     nearest = distance_transform()(~on_wall, return_distances=False, return_indices=True)
-    return covered, _pair(candidates, w, span, n, ahead, nearest[0].reshape(-1)[candidates],
+    return covered, _pair(candidates, at, w, span, n, ahead, nearest[0].reshape(-1)[candidates],
                           nearest[1].reshape(-1)[candidates])
 
 
-def _pair(candidates: np.ndarray, w: int, span: float, n: int, ahead, ny: np.ndarray, nx: np.ndarray,
+def _pair(candidates: np.ndarray, at: tuple, w: int, span: float, n: int, ahead, ny: np.ndarray, nx: np.ndarray,
           tied: np.ndarray | None = None) -> np.ndarray | None:
     """The ``n`` free cells taken (flat indices, in the order of the covered cells they go to) of the
-    ``candidates``, whose nearest covered cells are at rows ``ny``, columns ``nx``; None where one of
-    those taken is ``tied`` (as near to another covered cell: which one it goes to is scipy's pick)."""
-    dy, dx = np.divmod(candidates, w)
-    dy -= ny
-    dx -= nx
+    ``candidates`` (at rows and columns ``at``), whose nearest covered cells are at rows ``ny``, columns
+    ``nx``; None where one of those taken is ``tied`` (as near to another covered cell: which one it
+    goes to is scipy's pick)."""
+    dy, dx = at[0] - ny, at[1] - nx
     # distances only where they are needed, at the free cells (the squares' sum is an integer, so its root
     # is the one scipy's distances would give)
     d = np.sqrt((dy * dy + dx * dx).astype(np.float64))
@@ -293,20 +291,20 @@ def _behind(dx: np.ndarray, dy: np.ndarray, ahead) -> np.ndarray:
     return (dx * ahead[0] + dy * ahead[1]) < 0
 
 
-def _nearest_pairwise(candidates: np.ndarray, covered: np.ndarray, w: int, ahead):
-    """The nearest covered cell (rows, columns) of each free cell of ``candidates``, and whether
+def _nearest_pairwise(at: tuple, covered: np.ndarray, w: int, ahead):
+    """The nearest covered cell (rows, columns) of each free cell (at rows and columns ``at``), and whether
     another is as near, from the distances of every pair: for a few free cells beside a few covered
     ones, a fraction of what a distance transform of their window costs. None where a free cell's
     distance depends on which of its nearest it goes with (behind a moving wall from one, not from
     another)."""
     # (int32 halves the work: the squares' sum of offsets on a canvas of MAX_SIDE is under 2**31)
-    ys, xs = (a.astype(np.int32) for a in np.divmod(candidates, w))
+    ys, xs = (a.astype(np.int32) for a in at)
     cy, cx = (a.astype(np.int32) for a in np.divmod(covered, w))
     oy, ox = np.subtract.outer(ys, cy), np.subtract.outer(xs, cx)
     d2 = oy * oy
     d2 += ox * ox
     nearest = d2.argmin(axis=1)
-    ties = d2 == d2[np.arange(candidates.size), nearest][:, None]
+    ties = d2 == d2[np.arange(ys.size), nearest][:, None]
     tied = ties.sum(axis=1, dtype=np.int32) > 1
     if tied.any() and _moving(ahead):
         ties, behind = ties[tied], _behind(ox[tied], oy[tied], ahead)

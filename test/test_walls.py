@@ -155,12 +155,13 @@ def test_pairwise_distances_leave_a_tie_that_matters_to_the_transform():
     the other, so its distance depends on which: the transform decides."""
     on_wall = np.array([[True, False, True]])
     candidates, covered = np.flatnonzero(~on_wall), np.flatnonzero(on_wall)
-    ny, nx, tied = walls._nearest_pairwise(candidates, covered, 3, None)
+    at = np.divmod(candidates, 3)
+    ny, nx, tied = walls._nearest_pairwise(at, covered, 3, None)
     assert ny.tolist() == [0] and nx.tolist() in ([0], [2]) and tied.tolist() == [True]
-    assert walls._nearest_pairwise(candidates, covered, 3, np.array([1.0, 0.0])) is None
+    assert walls._nearest_pairwise(at, covered, 3, np.array([1.0, 0.0])) is None
     # a free cell taken while tied goes to the transform as well; one with a single nearest does not
-    assert walls._pair(candidates, 3, 4.0, 1, None, ny, nx, tied) is None
-    assert walls._pair(candidates, 3, 4.0, 1, None, ny, nx, ~tied).tolist() == [1]
+    assert walls._pair(candidates, at, 3, 4.0, 1, None, ny, nx, tied) is None
+    assert walls._pair(candidates, at, 3, 4.0, 1, None, ny, nx, ~tied).tolist() == [1]
 
 
 def test_the_state_around_a_change_is_exported_once_where_the_first_two_margins_do():
