@@ -122,22 +122,24 @@ LOADED = ("import json\nfrom pixelsand_ros.scenes import load_scene\nfrom pixels
 
 @pytest.mark.slow
 def test_warming_in_child_processes_at_once_leaves_every_part_for_the_next_start(tmp_path):
-    """``pixelsand warm`` compiles the sweep of each precision, its parallel loop, and the batch of
+    """``pixelsand warm`` compiles the sweep of each precision, the parallel loop, and the batch of
     each set of forces in child processes at once; what they leave in the cache is all a start needs: the two
-    configurations (float and rgba8) load their three compiled functions each, compiling nothing."""
+    configurations (float and rgba8) load their sweep and batch each and the one parallel loop they share,
+    compiling nothing."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     first = _warm_cli(env, "default,original")
     assert first["compiled"] == 2 and not any(c["was_cached"] for c in first["configurations"].values())
     assert _warm_cli(env, "default,original")["compiled"] == 0
     done = subprocess.run([sys.executable, "-c", LOADED], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout) == [6, 0]
+    assert json.loads(done.stdout) == [5, 0]
 
 
 def test_warm_all_hands_the_parts_out_longest_first(monkeypatch, tmp_path):
     """The workers take the parts in turn, so they end about together when the longest go first:
-    every sweep, then every batch, then the parallel loops (warm.LONGEST_FIRST), each part that
-    configurations share once (a pool that runs nothing records what it is handed)."""
+    every sweep, then every batch, then the parallel loop (warm.LONGEST_FIRST), each part that
+    configurations share once, the loop once for all (kernels.Packed: float, rgba8 and an angle of repose
+    here), a pool that runs nothing records what it is handed."""
     from concurrent.futures import Future
 
     from pixelsand_ros.backends.cpu import warm
@@ -162,10 +164,10 @@ def test_warm_all_hands_the_parts_out_longest_first(monkeypatch, tmp_path):
             return done
     monkeypatch.setattr(warm, "ProcessPoolExecutor", Pool)
     monkeypatch.setattr(warm, "CACHE", CacheLocation(tmp_path, "a cache of this test's"))    # (nothing there is ready)
-    warm.warm_all([load_scene(name).config for name in ("default", "original", "fountain", "dune")])
+    warm.warm_all([load_scene(name).config for name in ("default", "original", "fountain", "dune", "hourglass")])
     parts = [part for part, _ in handed]
     assert parts == sorted(parts, key=warm.LONGEST_FIRST.index) and set(parts) == set(warm.PARTS)
-    assert len(set(handed)) == len(handed) and parts.count("sweep") == parts.count("bands") < parts.count("batch")
+    assert len(set(handed)) == len(handed) and parts.count("bands") == 1 < parts.count("sweep") == 3
 
 
 UNCACHEABLE = ("import sys\nimport numpy as np\nfrom pixelsand_ros.compiled import jit\n"

@@ -8,9 +8,10 @@ next step. A call unpacks its records once, so the hand-off to compiled code, wh
 as a small canvas's step, is paid once a batch; and the threads are handed work once a phase, a
 few microseconds. (numba's parallel loops take no tuple, not even one made by swapping two
 records: the loop over steps is a plain function, and each parallel phase one of its own.)
-The batch calls the parallel sweep, and that the sweep, through their addresses (kernels.py): each
+The batch calls the parallel sweep, and that the sweep, through their addresses (kernels.py): the sweep
 is compiled once for a precision (and for the rules with an angle of repose, sweep.ReposingRules, if a
-configuration has one), and the batch of each set of forces without their code.
+configuration has one), the parallel loop, which gets the sweep's arguments packed, once for all, and
+the batch of each set of forces without their code.
 
 The state is a ping-pong pair (``buffers``): a step reads ``buffers[side]`` and writes the
 other; a step that can change nothing (every cell settled, in both buffers) is left out and
@@ -28,7 +29,7 @@ from numba import prange
 from ...compiled import jit
 from .cells import mark, next_masks
 from .forcing import force_phase
-from .kernels import call_at
+from .kernels import Packed, call_at, call_packed, pack
 from .sweep import Blasts, explode
 
 #: the rows of run_batch's kernels
@@ -64,18 +65,18 @@ def balance(band_rows, cost):
 
 
 @jit(addressed=True, parallel=True)
-def sweep_bands(sweep, band_rows, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
+def sweep_bands(sweep, band_rows, k, packed):
     """Step k's sweep (``sweep``: sweep.sweep_band's entry, kernels.py) of every band on numba's
     threads (of one band in this thread: a small canvas's step costs a fifth less without the
-    hand-off); the particles that left."""
+    hand-off), with its arguments ``packed`` (kernels.pack); the particles that left. Compiled once
+    for every configuration: it only hands the arguments on."""
+    address, key = packed
     if band_rows.shape[0] == 2:
-        return call_at(sweep, band_rows[0], band_rows[1], np.int64(0), k, src, dst, forced, held, maps, rings,
-                       steps, prec, rules, cells, busy)
+        return call_packed(sweep, band_rows[0], band_rows[1], np.int64(0), k, address, key)
     gone = 0
     for b in prange(band_rows.shape[0] - 1):
         # (b is int64 where numba types this loop but uint64 in the parallel loop made of it)
-        gone += call_at(sweep, band_rows[b], band_rows[b + 1], np.int64(b), k, src, dst, forced, held, maps,
-                        rings, steps, prec, rules, cells, busy)
+        gone += call_packed(sweep, band_rows[b], band_rows[b + 1], np.int64(b), k, address, key)
     return gone
 
 
@@ -83,9 +84,10 @@ def kernel_types(sweep, src, dst, forced, held, maps, rings, band_rows, steps, p
     """The numba types run_batch calls sweep_bands with, and those sweep_bands calls the sweep with,
     for these arguments of theirs."""
     row, index = numba.typeof(band_rows[0]), numba.types.int64
-    shared = tuple(numba.typeof(a) for a in (src, dst, forced, held, maps, rings, steps, prec, rules, cells,
-                                             cells.busy[0]))
-    return (numba.typeof(sweep), numba.typeof(band_rows), index, *shared), (row, row, index, index, *shared)
+    packed = numba.types.Tuple(tuple(numba.typeof(a) for a in (src, dst, forced, held, maps, rings, steps, prec,
+                                                                rules, cells, cells.busy[0])))
+    return (numba.typeof(sweep), numba.typeof(band_rows), index, numba.types.UniTuple(index, 2)), \
+        (row, row, index, index, Packed(packed))
 
 
 @jit
@@ -109,8 +111,8 @@ def run_batch(kernels, src, dst, forced, held, columns, counts, maps, rings, ban
             continue
         # every band's forces before any band's sweep reads them (no force families: nothing, the sweep adds gravity)
         force_phase(band_rows, k, src, forced, held, columns, counts, steps, prec, forces, cells.run, rings.spans)
-        gone += call_at(kernels[BANDS], kernels[SWEEP], band_rows, k, src, dst, forced, held, maps, rings, steps,
-                        prec, rules, cells, cells.busy[1 - side])
+        gone += call_at(kernels[BANDS], kernels[SWEEP], band_rows, k,
+                        pack(src, dst, forced, held, maps, rings, steps, prec, rules, cells, cells.busy[1 - side]))
         ran += 1
         side = 1 - side
         src, dst = dst, src

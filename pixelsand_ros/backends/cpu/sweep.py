@@ -54,6 +54,7 @@ from ...compiled import (ALPHA_SHIFT, F32, accumulate, by_record, clamp, jit, pi
                          slow, transfer, zero)
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
+from .kernels import unpack
 
 CLOSED, OPEN = BORDER_CODES["closed"], BORDER_CODES["open"]
 U0, U1, U3, U_CHUNK, U6, U63 = np.uint64(0), np.uint64(1), np.uint64(3), np.uint64(CHUNK), np.uint64(6), np.uint64(63)
@@ -426,7 +427,7 @@ def wall_takes(filled, rest, rules, steps, k, m, x, y, dx, dy):
 
 
 @jit(addressed=True, counted=False)
-def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy):
+def sweep_band(r0, r1, b, k, packed):
     """Step k of the batch for rows [r0, r1) of the canvas (band b, with its rings), after its
     force phase:
     ``forced``, the speed after the forces (read where there was a force phase: not
@@ -436,7 +437,12 @@ def sweep_band(r0, r1, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     through open sides from the band.
 
     The pipeline: row f's finish, row f − 1's gather and row f − 2's move, for f from two rows
-    above the band to two below it (its halo, which the neighbouring band computes too)."""
+    above the band to two below it (its halo, which the neighbouring band computes too).
+
+    Its arguments after ``k`` come packed (kernels.pack: ``src``, ``dst``, ``forced``, ``held``, ``maps``,
+    ``rings``, ``steps``, ``prec``, ``rules``, ``cells``, ``busy``), so that what calls it through its
+    address, the parallel loop over bands, is compiled once for every configuration."""
+    src, dst, forced, held, maps, rings, steps, prec, rules, cells, busy = unpack(packed)
     h, w = src.color32.shape
     fetching = h * w >= FETCH_PIXELS
     gone = 0

@@ -47,11 +47,11 @@ log = logging.getLogger("pixelsand_ros")
 #: (a cold compile takes ~20 s of CPU, and at nice 10 beside two CPU-bound processes it got ~5 % of a core)
 CHILD_NICENESS = 5
 #: the parts of a configuration's step that compile on their own (CompiledBackend.entry_points): the sweep
-#: (shared by every configuration of a precision and of an angle of repose or none, as is its parallel loop
-#: over bands), that loop, and the batch of the configuration's forces
+#: (shared by every configuration of a precision and of an angle of repose or none), the parallel loop over
+#: bands (one for every configuration: kernels.Packed), and the batch of the configuration's forces
 PARTS = ("sweep", "bands", "batch")
 #: the order warm_all hands the parts out in, the longest first, so that the workers end about together
-#: (cold, on these machines: a sweep 7.5-9 s, a batch 2.5-6.5 s by its forces, a parallel loop 2.5-3.5 s)
+#: (cold, on these machines: a sweep 6-9 s, a batch 2.5-6.5 s by its forces, the parallel loop 0.5 s)
 LONGEST_FIRST = ("sweep", "batch", "bands")
 #: how much lower the other parts' children run than the sweep's: it takes longest, so the two cores
 #: of these machines finish soonest with one core its own
@@ -98,8 +98,8 @@ def _touch_mark(key: str) -> None:
 
 def part_keys(cfg: SimConfig) -> dict[str, str]:
     """The compiled code each part of ``cfg``'s step needs, as a key per part (compiling nothing):
-    configurations of one precision, with an angle of repose or without, share their sweep and its
-    parallel loop."""
+    configurations of one precision, with an angle of repose or without, share their sweep, and every
+    configuration the parallel loop over bands."""
     backend = CompiledBackend(_tiny(cfg), 1)
     try:
         return {part: backend.entry_key([entry]) for part, entry in backend.part_entry_points().items()}
