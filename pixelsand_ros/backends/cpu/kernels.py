@@ -88,6 +88,23 @@ def _star_args(args: tuple) -> types.StarArgTuple:
     return args[0] if len(args) == 1 and isinstance(args[0], types.StarArgTuple) else types.StarArgTuple(args)
 
 
+def _call_entry(context, builder, entry_type, entry, expected, argtypes: tuple, values: list, called_with: str):
+    """The code of a call through ``entry`` (an :func:`entry`'s value) with ``values`` of ``argtypes``:
+    TypeError where the entry's key is not ``expected`` (an LLVM int64), else its int64 result (an
+    error it raises goes on up)."""
+    words = context.make_array(entry_type)(context, builder, entry).data
+    given = builder.load(cgutils.gep(builder, words, 1))
+    with cgutils.if_unlikely(builder, builder.icmp_signed("!=", given, expected)):
+        context.call_conv.return_user_exc(builder, TypeError, (
+            f"a kernel compiled for other argument types was called with {called_with}",))
+    fnty = context.call_conv.get_function_type(types.int64, argtypes)
+    status, result = context.call_conv.call_function(
+        builder, builder.inttoptr(builder.load(words), fnty.as_pointer()), types.int64, argtypes, values)
+    with cgutils.if_unlikely(builder, status.is_error):
+        context.call_conv.return_status_propagate(builder, status)
+    return result
+
+
 @intrinsic
 def call_at(typingctx, where, *args):
     """The function at ``where`` (its :func:`entry`) called with ``args``; returns its int64. Raises
@@ -97,18 +114,9 @@ def call_at(typingctx, where, *args):
     key = signature_key(argtypes)
 
     def codegen(context, builder, signature, values):
-        words = context.make_array(signature.args[0])(context, builder, values[0]).data
-        address, given = builder.load(words), builder.load(cgutils.gep(builder, words, 1))
-        with cgutils.if_unlikely(builder, builder.icmp_signed("!=", given, given.type(key))):
-            context.call_conv.return_user_exc(builder, TypeError, (
-                f"a kernel compiled for other argument types was called with {argtypes}",))
-        fnty = context.call_conv.get_function_type(types.int64, argtypes)
-        status, result = context.call_conv.call_function(
-            builder, builder.inttoptr(address, fnty.as_pointer()), types.int64, argtypes,
-            cgutils.unpack_tuple(builder, values[1], len(argtypes)))
-        with cgutils.if_unlikely(builder, status.is_error):
-            context.call_conv.return_status_propagate(builder, status)
-        return result
+        word = context.get_value_type(types.int64)
+        return _call_entry(context, builder, signature.args[0], values[0], word(key), argtypes,
+                           cgutils.unpack_tuple(builder, values[1], len(argtypes)), str(argtypes))
 
     return types.int64(where, args), codegen
 
@@ -184,20 +192,10 @@ def call_packed(typingctx, where, *args):
     lead_key = _lead_key(lead)
 
     def codegen(context, builder, signature, values):
-        words = context.make_array(signature.args[0])(context, builder, values[0]).data
-        given = builder.load(cgutils.gep(builder, words, 1))
         *firsts, address, key = cgutils.unpack_tuple(builder, values[1], len(args.types))
         expected = builder.and_(builder.xor(key, key.type(lead_key)), key.type(POSITIVE))
-        with cgutils.if_unlikely(builder, builder.icmp_signed("!=", given, expected)):
-            context.call_conv.return_user_exc(builder, TypeError, (
-                f"a kernel compiled for other argument types was called with {lead} and packed arguments",))
-        fnty = context.call_conv.get_function_type(types.int64, (*lead, types.voidptr))
-        callee = builder.inttoptr(builder.load(words), fnty.as_pointer())
         packed = builder.inttoptr(address, context.get_value_type(types.voidptr))
-        status, result = context.call_conv.call_function(builder, callee, types.int64, (*lead, types.voidptr),
-                                                         (*firsts, packed))
-        with cgutils.if_unlikely(builder, status.is_error):
-            context.call_conv.return_status_propagate(builder, status)
-        return result
+        return _call_entry(context, builder, signature.args[0], values[0], expected, (*lead, types.voidptr),
+                           [*firsts, packed], f"{lead} and packed arguments")
 
     return types.int64(where, args), codegen
