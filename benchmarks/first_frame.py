@@ -3,6 +3,15 @@ with an empty compile cache (a new install, every `colcon build`) and with a
 warm one, and the longest gap between frames after the first (the hand-over
 from the backend that runs while the CPU step compiles falls in it).
 
+Three times for each start, from the process's start: ``node_up_s``, when the node
+logs that it runs (it publishes from its next tick to any subscriber it has found);
+``first_stamp_s``, the stamp of the first frame received (when the node published
+it); ``first_frame_s``, when it arrived. The node builds frames only for subscribers
+it knows, so the last two wait for DDS discovery too: with Fast DDS, a participant that
+starts while a subscriber's runs (as here: the subscriber starts just before the node)
+is often found only at the subscriber's next participant announcement, every 3 s by
+default, not at its own announcements (docs/ROS.md "The first frame at a viewer").
+
     .venv/bin/python benchmarks/first_frame.py [--runs 3] [--seconds 20] [--scene default]
                                                [--old-tree /path/to/an/older/checkout]
 
@@ -51,7 +60,7 @@ def one_start(command: list[str], cache: str, seconds: float, cwd: str | None = 
     client.subscribe(Image, "/firstframe/image", "image", depth=50)
     client.subscribe(DiagnosticStatus, "/firstframe/stats", "stats")
     env = {**os.environ, **ROS_ENV, "NUMBA_CACHE_DIR": cache}
-    started = time.monotonic()
+    started, wall_start = time.monotonic(), time.time()
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
     try:
         client.wait_for(lambda: client.received["image"], 120, "the first frame")
@@ -65,7 +74,11 @@ def one_start(command: list[str], cache: str, seconds: float, cwd: str | None = 
     worst = max(range(len(gaps)), key=gaps.__getitem__)
     last = client.received["stats"][-1][1] if client.received["stats"] else None
     handover = next((float(m.group(1)) for m in [re.search(r"on cpu after ([\d.]+) s", log)] if m), None)
-    return {"first_frame_s": round(first, 3), "frames": len(arrivals),
+    up = re.search(r"\[(\d+\.\d+)\] \[firstframe\]: pixelsand: \d+x\d+", log)    # (the start line's wall time)
+    stamp = client.received["image"][0][1].header.stamp
+    return {"node_up_s": round(float(up.group(1)) - wall_start, 3) if up else None,
+            "first_stamp_s": round(stamp.sec + stamp.nanosec * 1e-9 - wall_start, 3),
+            "first_frame_s": round(first, 3), "frames": len(arrivals),
             "fps_after_first": round((len(arrivals) - 1) / (arrivals[-1] - arrivals[0]), 2),
             "max_gap_ms": round(1e3 * gaps[worst], 1), "max_gap_at_s": round(arrivals[worst] - started, 2),
             "handover_after_s": handover, "backend_at_end": last.hardware_id if last else None,
@@ -101,7 +114,8 @@ def main() -> None:
                 else:
                     runs.append(start(warm_cache, args.seconds))
                 print(mode, runs[-1], file=sys.stderr, flush=True)
-            result[mode] = {"first_frame_s_median": statistics.median(r["first_frame_s"] for r in runs),
+            result[mode] = {"node_up_s_median": statistics.median(r["node_up_s"] or float("nan") for r in runs),
+                            "first_frame_s_median": statistics.median(r["first_frame_s"] for r in runs),
                             "max_gap_ms_worst": max(r["max_gap_ms"] for r in runs), "runs": runs}
     result["cold_over_warm"] = round(result["cold"]["first_frame_s_median"] /
                                      result["warm"]["first_frame_s_median"], 2)
