@@ -114,9 +114,12 @@ def test_sigint_at_any_moment_of_a_cold_start_exits_zero_and_leaves_nothing_behi
     while proc.poll() is None and _cpu_seconds(proc.pid) < INTERPRETER_STARTED_CPU_S:
         time.sleep(0.005)
     time.sleep(delay)
-    status, seconds, out = stop_node(proc, signal.SIGINT, timeout=10)
+    # Ended by itself with status 0, not killed at the timeout: the node waits at most SHUTDOWN_GRACE_S for a
+    # start or step in progress (test_node.py's huge step checks that it does not wait longer). No window on
+    # the wall time it takes: under load the process's teardown after the node is done was seen to take 3-6 s
+    # (Mesa's shader-cache thread still writing after the main thread had exited).
+    status, _, out = stop_node(proc, signal.SIGINT, timeout=10)
     assert status == 0 and "Traceback" not in out, out
-    assert seconds < 3.0, seconds            # under a second on a quiet machine
     end = time.monotonic() + 5
     while _compilers(cache) and time.monotonic() < end:
         time.sleep(0.1)
