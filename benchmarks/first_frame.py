@@ -41,10 +41,12 @@ from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
 NODE = Path(sys.executable).with_name("pixelsand_node")
+#: the node's name in these runs (its topics, and its log lines' tag)
+NAME = "firstframe"
 
 
 def node_command(old_tree: str | None, scene: str) -> list[str]:
-    args = ["--ros-args", "-p", f"scene:={scene}", "-r", "__node:=firstframe"]
+    args = ["--ros-args", "-p", f"scene:={scene}", "-r", f"__node:={NAME}"]
     if old_tree is None:
         return [str(NODE), *args]
     code = (f"import sys; sys.path.insert(0, {old_tree!r})\n"
@@ -56,9 +58,9 @@ def node_command(old_tree: str | None, scene: str) -> list[str]:
 
 def one_start(command: list[str], cache: str, seconds: float, cwd: str | None = None) -> dict:
     """Start the node with this compile cache (in ``cwd``); time to the first frame, and frame gaps after it."""
-    client = Client("firstframe_client")
-    client.subscribe(Image, "/firstframe/image", "image", depth=50)
-    client.subscribe(DiagnosticStatus, "/firstframe/stats", "stats")
+    client = Client(f"{NAME}_client")
+    client.subscribe(Image, f"/{NAME}/image", "image", depth=50)
+    client.subscribe(DiagnosticStatus, f"/{NAME}/stats", "stats")
     env = {**os.environ, **ROS_ENV, "NUMBA_CACHE_DIR": cache}
     started, wall_start = time.monotonic(), time.time()
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
@@ -74,7 +76,7 @@ def one_start(command: list[str], cache: str, seconds: float, cwd: str | None = 
     worst = max(range(len(gaps)), key=gaps.__getitem__)
     last = client.received["stats"][-1][1] if client.received["stats"] else None
     handover = next((float(m.group(1)) for m in [re.search(r"on cpu after ([\d.]+) s", log)] if m), None)
-    up = re.search(r"\[(\d+\.\d+)\] \[firstframe\]: pixelsand: \d+x\d+", log)    # (the start line's wall time)
+    up = re.search(rf"\[(\d+\.\d+)\] \[{NAME}\]: pixelsand: \d+x\d+", log)    # (the start line's wall time)
     stamp = client.received["image"][0][1].header.stamp
     return {"node_up_s": round(float(up.group(1)) - wall_start, 3) if up else None,
             "first_stamp_s": round(stamp.sec + stamp.nanosec * 1e-9 - wall_start, 3),
@@ -114,7 +116,8 @@ def main() -> None:
                 else:
                     runs.append(start(warm_cache, args.seconds))
                 print(mode, runs[-1], file=sys.stderr, flush=True)
-            result[mode] = {"node_up_s_median": statistics.median(r["node_up_s"] or float("nan") for r in runs),
+            ups = [r["node_up_s"] for r in runs if r["node_up_s"] is not None]    # (an old tree may log otherwise)
+            result[mode] = {"node_up_s_median": statistics.median(ups) if ups else None,
                             "first_frame_s_median": statistics.median(r["first_frame_s"] for r in runs),
                             "max_gap_ms_worst": max(r["max_gap_ms"] for r in runs), "runs": runs}
     result["cold_over_warm"] = round(result["cold"]["first_frame_s_median"] /
