@@ -106,6 +106,17 @@ def pixel_coin(x, y, salt):
     return (h >> COIN_SHIFTS[2]) & 1
 
 
+@jit(inline=True, counted=False)
+def coin32(x, y, salt):
+    """:func:`pixel_coin` as a bool, in uint32 arithmetic (the same bits: it keeps 32 of them), which a
+    vector loop takes 8 lanes at a time."""
+    h = np.uint32(x) * np.uint32(COIN_X) + np.uint32(y) * np.uint32(COIN_Y) + np.uint32(salt & MASK32)
+    h = np.uint32(h) ^ (np.uint32(h) >> np.uint32(COIN_SHIFTS[0]))
+    h = np.uint32(np.uint32(h) * np.uint32(COIN_MIX))
+    h = h ^ (h >> np.uint32(COIN_SHIFTS[1]))
+    return (h >> np.uint32(COIN_SHIFTS[2])) & np.uint32(1) != np.uint32(0)
+
+
 @jit(inner=True)
 def rect(region):
     """A region's row of 4 (x0, y0, x1, y1) as a tuple: per-pixel tests take scalars, not arrays
@@ -240,6 +251,15 @@ def _zero_c(prec):
 zero = by_precision("zero", _zero_f, _zero_c)
 
 
+def _identity_f(prec):
+    return F32(-0.0)
+
+
+#: the precision's speeds' additive identity: x + it is x for every x (for floats −0, as +0 + −0 is +0 and
+#: −0 + −0 is −0; +0 would turn −0 into +0)
+additive_identity = by_precision("additive_identity", _identity_f, _zero_c)
+
+
 def _as_speed_f(prec, v):
     return v
 
@@ -291,7 +311,8 @@ reflect = by_precision("reflect", _reflect_f, _reflect_c)
 def _clamp_f(prec, vx, vy):
     m2 = vx * vx + vy * vy
     if unlikely(m2 > prec.max2):
-        s = prec.target / np.sqrt(m2)
+        s = np.divide(prec.target, np.sqrt(m2))    # (not /: numba checks that for a zero, an exit that keeps
+        # a loop off vectors)
         return vx * s, vy * s
     return vx, vy
 
@@ -300,7 +321,7 @@ def _clamp_c(prec, vx, vy):
     fx, fy = F32(vx), F32(vy)
     m2 = fx * fx + fy * fy
     if unlikely(m2 > CODE_MAX2):
-        s = F32(SPEED_CODE_MAX) / np.sqrt(m2)
+        s = np.divide(F32(SPEED_CODE_MAX), np.sqrt(m2))
         return np.int32(np.trunc(fx * s)), np.int32(np.trunc(fy * s))
     return np.int32(vx), np.int32(vy)
 

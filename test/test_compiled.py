@@ -8,7 +8,9 @@ import pytest
 
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
-from pixelsand_ros.compiled import Floats, by_record, clamp, jit, prefetch, unlikely  # noqa: E402
+from pixelsand_ros import model  # noqa: E402
+from pixelsand_ros.compiled import (Floats, Rgba8, additive_identity, by_record, clamp, coin32, jit,  # noqa: E402
+                                    pixel_coin, prefetch, unlikely)
 
 PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
 
@@ -30,9 +32,49 @@ def _clamp(prec, vx, vy):
     return clamp(prec, vx, vy)
 
 
+@numba.njit
+def _plus_identity(prec, values):
+    out = np.empty_like(values)
+    for i in range(values.shape[0]):
+        out[i] = values[i] + additive_identity(prec)
+    return out
+
+
+@numba.njit
+def _coins(xs, ys, salt):
+    """Each pixel's coin both ways: pixel_coin's, then coin32's (its uint32 form for vector loops)."""
+    out = np.zeros((2, xs.shape[0]), np.int64)
+    for i in range(xs.shape[0]):
+        out[0, i] = pixel_coin(xs[i], ys[i], salt)
+        out[1, i] = coin32(xs[i], ys[i], salt)
+    return out
+
+
 def test_unlikely_is_the_condition_from_python_and_compiled():
     assert [unlikely(c) for c in (True, False)] == [True, False]
     assert [_unlikely(c) for c in (True, False)] == [True, False]
+
+
+def test_adding_the_additive_identity_changes_no_bit():
+    """sweep.easy_span adds it to the force phase's speeds (one expression with gravity's sum): for floats it
+    must be −0, which keeps −0 (a reflected speed) as it is, where +0 would turn it into +0."""
+    floats = np.array([0.0, -0.0, 1.5, -1.5, 1e-45, -1e-45, 3e38, np.inf, -np.inf, np.nan], np.float32)
+    assert _plus_identity(PREC, floats).tobytes() == floats.tobytes()
+    codes = np.array([0, 1, -1, 127, -127, 2 ** 31 - 1, -2 ** 31], np.int32)
+    assert (_plus_identity(Rgba8(scale=np.float32(1.0), push_cap=np.float32(480.0)), codes) == codes).all()
+
+
+def test_the_coin_in_uint32_arithmetic_is_the_models_coin():
+    """coin32 (sweep.easy_span's) and pixel_coin give model.pixel_coin's bit for pixels across a canvas of
+    the largest size and for salts of every width model.step_salts makes, either side."""
+    rng = np.random.default_rng(4)
+    xs, ys = rng.integers(0, 1 << 14, 4096), rng.integers(0, 1 << 14, 4096)
+    for salt in (0, 1, 0x7FFFFFFF, 0xFFFFFFFF, *model.step_salts(3, np.arange(6))):
+        expected = model.pixel_coin(xs, ys, int(salt))
+        coins = _coins(xs, ys, np.int64(salt))
+        assert 1000 < expected.sum() < 3096    # (both sides come up)
+        np.testing.assert_array_equal(coins[0], expected)
+        np.testing.assert_array_equal(coins[1], expected)
 
 
 def test_prefetch_changes_nothing_from_python_and_compiled():

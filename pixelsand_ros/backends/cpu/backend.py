@@ -144,7 +144,8 @@ class CompiledBackend(ArrayCanvas):
                        source=np.zeros(rows, np.uint8), moved=np.zeros(rows, np.uint8),
                        grains=np.zeros(rows, np.int64), arrivals=np.zeros(rows, np.int64),
                        counts=np.zeros((bands, 2, 4), np.int64), movers=np.zeros((bands, w), np.uint8),
-                       picked=np.zeros((bands, w), np.int64),
+                       picked=np.zeros((bands, w), np.int64), hard=np.zeros((bands, w), np.uint8),
+                       todo=np.zeros((bands, w), np.int64),
                        spans=np.zeros((bands, 4, 2, C.max_spans(w), 2), np.uint64),
                        nspans=np.zeros((bands, 4, 2), np.int64), dirty=np.tile(self.cells.valid, (bands, 4, 1)),
                        either=np.zeros((bands, C.words_per_row(w)), np.uint64))

@@ -10,7 +10,10 @@ finish
     gravity (without a force phase), the borders, wall cells, the rest rule, the clamp,
     holding, the move accumulator (from the speeds before and after the
     forces) and the intent (with sliding) of every particle: the rest of the
-    reference's ``_forces``, its ``_support``, ``_intent`` and ``_slide``;
+    reference's ``_forces``, its ``_support``, ``_intent`` and ``_slide``. In a row dense with sand
+    the common case (a particle that touches no side and no wall, holds no hold and has no sand that
+    rested beside it) runs over whole spans of pixels without a branch, on vectors (:func:`easy_span`),
+    and a loop over the particles that are not finishes those;
 gather
     each particle's speed after the pushes it takes and gives, and each empty
     pixel's source (the scan): ``_move``;
@@ -50,8 +53,8 @@ from typing import NamedTuple
 import numpy as np
 from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
-from ...compiled import (ALPHA_SHIFT, F32, accumulate, by_record, clamp, jit, pixel_coin, prefetch, push, reflect,
-                         slow, transfer, zero)
+from ...compiled import (ALPHA_SHIFT, F32, accumulate, additive_identity, by_record, clamp, coin32, jit, pixel_coin,
+                         prefetch, push, reflect, slow, transfer, zero)
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 from .kernels import unpack
@@ -123,6 +126,8 @@ class Rings(NamedTuple):
     counts: np.ndarray        # 2x4 int64: how many grains, how many arrivals
     movers: np.ndarray        # W uint8: bit i, the neighbour at RING[i] moves onto the pixel
     picked: np.ndarray        # W int64: columns of the particles the gather visits
+    hard: np.ndarray          # W uint8: the particles the finish's loop over spans leaves to its loop over particles
+    todo: np.ndarray          # W int64: their columns
     spans: np.ndarray         # 4x2xKx2 uint64: each ring row's spans of cells that run, and that copy (cells.row_spans)
     nspans: np.ndarray        # 4x2 int64: how many of each
     dirty: np.ndarray         # 4xN uint64: the cells whose intents each ring row holds (the rest: none)
@@ -426,6 +431,114 @@ def wall_takes(filled, rest, rules, steps, k, m, x, y, dx, dy):
     return not (rules.sliding and slides_off(rules, filled, rest, walls, rules.walled, steps, k, m, x, y, dx, dy))
 
 
+#: 3 bits a neighbourhood cell (dy + 1)·3 + dx + 1 of (dx, dy) but the centre (4, no move): its ring index
+#: (model.RING), so that a vector loop looks it up with a shift (a table would take a gather a lane)
+MOVE_CODES = sum(int(MOVE_INDEX[c]) << (3 * c) for c in range(9) if c != 4)
+#: 4 bits a ring index i: the neighbourhood cell of RING[i]
+RING_CELLS = sum(((RY[i] + 1) * 3 + RX[i] + 1) << (4 * i) for i in range(8))
+
+
+#: a row's spans go through easy_span where at least one pixel in this many holds a particle: a pixel
+#: there costs about what a particle does in finish_row's loop over particles
+EASY_DENSITY = 2
+
+
+@jit(inline=True, counted=False)
+def easy_span(lo, hi, y, here, speed, forced, move, filled_in, rest_in, r_speed, r_move, intent, hard, gravity,
+              gx, gy, salt, resting, sliding, prec):
+    """The finish of pixels [lo, hi) of row y (none at the canvas's sides, nor in its top or bottom row), in
+    the common case: a particle that touches no side and no wall, holds no force's hold and has nothing
+    that rested last step next to it or under it. Then the finish is the forces, the clamp, the move
+    accumulator, the intent and sliding of :func:`finish_row`'s loop, the same operations in the same
+    order, and it runs here over every pixel of the span without a branch, on vectors; ``hard[x]`` marks
+    the particles that are not the common case, which that loop then finishes. An empty pixel's intent is
+    NONE (its rings' speed and move are never read)."""
+    # the pairs (speed, move) as runs of 2·(hi - lo) values: indexed so, their addresses step by a constant,
+    # which a vector loop needs (a 2-D index scales by the row's shape, read at run time)
+    w, lo2, hi2 = here.shape[0], 2 * lo, 2 * hi
+    col = here[lo:hi]
+    v0, mv = speed[y].reshape(2 * w)[lo2:hi2], move[y].reshape(2 * w)[lo2:hi2]
+    # after the forces: gravity added (where there was no force phase), or the force phase's speeds plus
+    # nothing (one expression for both: a branch in the loop keeps it off vectors)
+    f = forced[y].reshape(2 * w)[lo2:hi2] if not gravity else v0
+    add_x, add_y = (gx, gy) if gravity else (additive_identity(prec), additive_identity(prec))
+    a_l, a_c, a_r = filled_in[y - 1, lo - 1:hi - 1], filled_in[y - 1, lo:hi], filled_in[y - 1, lo + 1:hi + 1]
+    m_l, m_c, m_r = filled_in[y, lo - 1:hi - 1], filled_in[y, lo:hi], filled_in[y, lo + 1:hi + 1]
+    b_l, b_c, b_r = filled_in[y + 1, lo - 1:hi - 1], filled_in[y + 1, lo:hi], filled_in[y + 1, lo + 1:hi + 1]
+    rest_a, rest_b = rest_in[y - 1, lo:hi], rest_in[y + 1, lo:hi]
+    rest_l, rest_c, rest_r = rest_in[y, lo - 1:hi - 1], rest_in[y, lo:hi], rest_in[y, lo + 1:hi + 1]
+    rs, rm = r_speed.reshape(2 * w)[lo2:hi2], r_move.reshape(2 * w)[lo2:hi2]
+    out, marks = intent[lo:hi], hard[lo:hi]
+    for i in range(hi - lo):    # the speeds, and the neighbourhood cell each moves to (for now in ``out``)
+        v0x, v0y = v0[2 * i], v0[2 * i + 1]
+        vx, vy = f[2 * i] + add_x, f[2 * i + 1] + add_y
+        vx, vy = clamp(prec, vx, vy)
+        ix, mvx = accumulate(prec, mv[2 * i], v0x, vx)
+        iy, mvy = accumulate(prec, mv[2 * i + 1], v0y, vy)
+        rs[2 * i], rs[2 * i + 1], rm[2 * i], rm[2 * i + 1] = vx, vy, mvx, mvy
+        out[i] = np.uint8((iy + 1) * 3 + (ix + 1))
+    for i in range(hi - lo):    # the intents
+        filled = col[i] >> ALPHA_SHIFT != 0
+        near_rest = resting & (rest_a[i] | rest_b[i] | rest_l[i] | rest_c[i] | rest_r[i])
+        cell = np.uint32(out[i])
+        code = np.uint32(8) if cell == 4 else np.uint32(MOVE_CODES) >> (cell * np.uint32(3)) & np.uint32(7)
+        if sliding:    # blocked (its pixel full last step): 45° off by a coin, else blocked (``_slide``)
+            full = (np.uint32(a_l[i]) | np.uint32(a_c[i]) << np.uint32(1) | np.uint32(a_r[i]) << np.uint32(2)
+                    | np.uint32(m_l[i]) << np.uint32(3) | np.uint32(m_r[i]) << np.uint32(5)
+                    | np.uint32(b_l[i]) << np.uint32(6) | np.uint32(b_c[i]) << np.uint32(7)
+                    | np.uint32(b_r[i]) << np.uint32(8))
+            turn = np.uint32(SLIDE_TURN & 7) if coin32(lo + i, y, salt) else np.uint32(-SLIDE_TURN & 7)
+            first, second = (code + turn) & np.uint32(7), (code - turn) & np.uint32(7)
+            first_full = full >> (np.uint32(RING_CELLS) >> (first * np.uint32(4)) & np.uint32(15)) & np.uint32(1)
+            second_full = full >> (np.uint32(RING_CELLS) >> (second * np.uint32(4)) & np.uint32(15)) & np.uint32(1)
+            blocked = (cell != 4) & (full >> cell & np.uint32(1) != np.uint32(0))
+            slid = first if first_full == np.uint32(0) else second if second_full == np.uint32(0) else code
+            code = slid if blocked else code
+        out[i] = np.uint8(code) if filled and not near_rest else U8_NONE
+        marks[i] = filled & near_rest
+
+
+@jit(inline=True, counted=False)
+def _finish_spans_plain(rules, y, runs, run_spans, src, forced, rings, b, s, steps, k, prec, grains, n):
+    h, w = src.color32.shape
+    if rules.walled or rules.holding or y == 0 or y == h - 1:
+        return grains, n
+    pixels = 0
+    for j in range(runs):
+        pixels += np.int64(run_spans[j, 1] - run_spans[j, 0])
+    if np.int64(n) * EASY_DENSITY < pixels:    # sparse sand: a loop over its particles costs less
+        return grains, n
+    here, hard, todo = src.color32[y], rings.hard[b], rings.todo[b]
+    gravity, gx, gy, salt = rules.gravity_in_sweep, steps.gravity[k, 0], steps.gravity[k, 1], steps.salt[k]
+    listed = U0
+    for j in range(runs):
+        x0, x1 = np.int64(run_spans[j, 0]), np.int64(run_spans[j, 1])
+        lo, hi = max(x0, 1), min(x1, w - 1)
+        if lo < hi:
+            easy_span(lo, hi, y, here, src.speed, forced, src.move, src.filled, src.rest, rings.speed[b, s],
+                      rings.move[b, s], rings.intent[b, s], hard, gravity, gx, gy, salt, rules.resting, rules.sliding,
+                      prec)
+        for x in (x0, x1 - 1):    # the canvas's sides
+            if x == 0 or x == w - 1:
+                hard[x] = here[x] >> ALPHA_SHIFT != 0
+        for x in range(x0, x1):    # (listed without a branch)
+            todo[listed] = x
+            listed += np.uint64(hard[x])
+    return todo, listed
+
+
+@jit(inline=True, counted=False)
+def _finish_spans_reposing(rules, y, runs, run_spans, src, forced, rings, b, s, steps, k, prec, grains, n):
+    return grains, n
+
+
+#: The particles of row y that :func:`finish_row`'s loop over particles finishes, and how many: those that
+#: are not the common case, after :func:`easy_span` has finished the rest, or all of them (``grains``,
+#: ``n``) where it does not run: walls, holding forces, the canvas's top or bottom row, a row of sparse sand
+#: (EASY_DENSITY), or an angle of repose (whose sliding has more rules).
+finish_spans = by_record("finish_spans", {Rules: _finish_spans_plain, ReposingRules: _finish_spans_reposing})
+
+
 @jit(addressed=True, counted=False)
 def sweep_band(r0, r1, b, k, packed):
     """Step k of the batch for rows [r0, r1) of the canvas (band b, with its rings), after its
@@ -553,8 +666,10 @@ def finish_row(y, own, b, k, src, dst, forced, held, maps, rings, steps, prec, r
     salt, bounce = steps.salt[k], steps.bounce[k]
     z = zero(prec)
     zero_i = np.int64(0)    # (not a literal 0: each helper it is passed to is compiled once)
-    for j in range(n):    # (the rings' speed and move are read at particles only)
-        x = row_grains[j]
+    # the particles that need more than the common case (finish_spans), or all of them
+    todo, pending = finish_spans(rules, y, runs, run_spans, src, forced, rings, b, s, steps, k, prec, row_grains, n)
+    for j in range(pending):    # (the rings' speed and move are read at particles only)
+        x = todo[j]
         ux = np.uint64(x)    # (to index with: a signed index is checked for being negative at each access)
         v0x, v0y = speed[y, ux, 0], speed[y, ux, 1]    # before the forces (the integrator's)
         if gravity:

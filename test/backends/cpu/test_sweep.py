@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 
 from pixelsand_ros.backends.cpu import sweep  # noqa: E402
 from pixelsand_ros.config import PRECISIONS, SimConfig  # noqa: E402
+from pixelsand_ros.forces import Accelerate  # noqa: E402
 from pixelsand_ros.simulation import Simulation  # noqa: E402
 from ...scenes_for_tests import exploded_box, run_case  # noqa: E402
 
@@ -64,6 +65,43 @@ def test_a_canvas_whose_rows_are_fetched_ahead_steps_as_one_whose_rows_are_not(p
             moved = np.count_nonzero((sim.read_image()[..., 3] > 0) != (image[..., 3] > 0))
     assert moved > 200    # (the sand fell, and the blast threw it apart)
     assert states[0] == states[1]
+
+
+@pytest.mark.parametrize("forced", [False, True], ids=["gravity", "force_phase"])
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_the_finish_of_the_common_case_and_of_the_rest_agree_with_the_reference(precision, forced, closing):
+    """The finish runs the particles of rows dense with sand over whole spans of pixels (sweep.easy_span)
+    and leaves the rest (at the canvas's sides, in its top and bottom rows, beside or on sand that rested
+    last step, in sparse rows) to its loop over particles. A solid block and sand thrown at random, moving,
+    over a heap that rests, against every side, with
+    sliding and the rest rule, under gravity alone (the sweep adds it) and under a force phase (a
+    wind beside gravity): the same state as the reference's bit for bit every 10 steps,
+    with particles of both kinds in every comparison."""
+    w, h = 96, 64
+    rng = np.random.default_rng(7)
+    image = np.zeros((h, w, 4), np.uint8)
+    heap = np.arange(h)[:, None] >= h - 12 - (np.abs(np.arange(w) - w // 2)[None, :] // 6)
+    loose = rng.random((h, w)) < 0.3
+    loose[4:30, 20:60] = True    # a solid block, whose rows are dense enough for easy_span (EASY_DENSITY)
+    image[heap | loose] = (200, 160, 90, 255)
+    speed = np.where(loose[..., None] & ~heap[..., None], rng.uniform(-150, 150, (h, w, 2)), 0).astype(np.float32)
+    forces = (Accelerate(vector=(40.0, 0.0)),) if forced else ()
+    sims = []
+    for backend in ("cpu", "numpy"):
+        cfg = SimConfig(width=w, height=h, seed=5, backend=backend, precision=precision, sliding=True, resting=True,
+                        forces=forces)
+        sim = closing(Simulation(cfg))
+        sim.load_image(image, speed)
+        sims.append(sim)
+    assert bool(sims[0]._backend.families) == forced
+    for _ in range(6):
+        for sim in sims:
+            sim.step(10)
+        cpu, ref = sims
+        assert _state(cpu) == _state(ref)
+        rest = cpu._backend.prev_rest & (cpu.read_image()[..., 3] > 0)
+        moving = (cpu.read_image()[..., 3] > 0) & np.any(cpu.read_speed() != 0, axis=-1)
+        assert rest[1:-1, 1:-1].sum() > 100 and moving[1:-1, 1:-1].sum() > 100
 
 
 #: compiles the float sweep in a process with an empty cache (numba shows no code it loaded) and
