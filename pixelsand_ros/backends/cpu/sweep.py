@@ -438,9 +438,10 @@ MOVE_CODES = sum(int(MOVE_INDEX[c]) << (3 * c) for c in range(9) if c != 4)
 RING_CELLS = sum(((RY[i] + 1) * 3 + RX[i] + 1) << (4 * i) for i in range(8))
 
 
-#: a row's spans go through easy_span where at least one pixel in this many holds a particle: a pixel
-#: there costs about what a particle does in finish_row's loop over particles
-EASY_DENSITY = 2
+#: a row's spans go through easy_span where at least one pixel in this many holds a particle (a pixel
+#: there costs about what a particle does in finish_row's loop over particles) and they hold at least
+#: EASY_PIXELS pixels (on shorter ones the vector loops' set-up costs more than they save)
+EASY_DENSITY, EASY_PIXELS = 2, 64
 
 
 @jit(inline=True, counted=False)
@@ -506,7 +507,7 @@ def _finish_spans_plain(rules, y, runs, run_spans, src, forced, rings, b, s, ste
     pixels = 0
     for j in range(runs):
         pixels += np.int64(run_spans[j, 1] - run_spans[j, 0])
-    if np.int64(n) * EASY_DENSITY < pixels:    # sparse sand: a loop over its particles costs less
+    if pixels < EASY_PIXELS or np.int64(n) * EASY_DENSITY < pixels:    # a loop over its particles costs less
         return grains, n
     here, hard, todo = src.color32[y], rings.hard[b], rings.todo[b]
     gravity, gx, gy, salt = rules.gravity_in_sweep, steps.gravity[k, 0], steps.gravity[k, 1], steps.salt[k]
@@ -535,7 +536,7 @@ def _finish_spans_reposing(rules, y, runs, run_spans, src, forced, rings, b, s, 
 #: The particles of row y that :func:`finish_row`'s loop over particles finishes, and how many: those that
 #: are not the common case, after :func:`easy_span` has finished the rest, or all of them (``grains``,
 #: ``n``) where it does not run: walls, holding forces, the canvas's top or bottom row, a row of sparse sand
-#: (EASY_DENSITY), or an angle of repose (whose sliding has more rules).
+#: or of few pixels (EASY_DENSITY), or an angle of repose (whose sliding has more rules).
 finish_spans = by_record("finish_spans", {Rules: _finish_spans_plain, ReposingRules: _finish_spans_reposing})
 
 
