@@ -448,8 +448,8 @@ EASY_DENSITY, EASY_PIXELS = 2, 64
 def easy_span(lo, hi, y, here, speed, forced, move, filled_in, rest_in, r_speed, r_move, intent, hard, gravity,
               gx, gy, salt, resting, sliding, prec):
     """The finish of pixels [lo, hi) of row y (none at the canvas's sides, nor in its top or bottom row), in
-    the common case: a particle that touches no side and no wall, holds no force's hold and has nothing
-    that rested last step next to it or under it. Then the finish is the forces, the clamp, the move
+    the common case: a particle that touches no side and no wall, holds no force's hold, and did not rest
+    last step, nor did any of its four neighbours on the axes (the rest rule's supports). Then the finish is the forces, the clamp, the move
     accumulator, the intent and sliding of :func:`finish_row`'s loop, the same operations in the same
     order, and it runs here over every pixel of the span without a branch, on vectors; ``hard[x]`` marks
     the particles that are not the common case, which that loop then finishes. An empty pixel's intent is
