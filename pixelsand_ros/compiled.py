@@ -96,25 +96,15 @@ def to_code(x):
     return np.int32(round_half_away(x))
 
 
-@jit(inner=True)
-def pixel_coin(x, y, salt):
-    """model.pixel_coin for one pixel (uint32 arithmetic, wrapped by masking)."""
-    h = (x * COIN_X + y * COIN_Y + salt) & MASK32
-    h = h ^ (h >> COIN_SHIFTS[0])
-    h = (h * COIN_MIX) & MASK32
-    h = h ^ (h >> COIN_SHIFTS[1])
-    return (h >> COIN_SHIFTS[2]) & 1
-
-
 @jit(inline=True, counted=False)
-def coin32(x, y, salt):
-    """:func:`pixel_coin` as a bool, in uint32 arithmetic (the same bits: it keeps 32 of them), which a
-    vector loop takes 8 lanes at a time."""
+def pixel_coin(x, y, salt):
+    """model.pixel_coin for one pixel: 0 or 1, in uint32 arithmetic that wraps, as the model's (so that a
+    vector loop takes 8 lanes at a time, sweep.easy_span's)."""
     h = np.uint32(x) * np.uint32(COIN_X) + np.uint32(y) * np.uint32(COIN_Y) + np.uint32(salt & MASK32)
     h = np.uint32(h) ^ (np.uint32(h) >> np.uint32(COIN_SHIFTS[0]))
     h = np.uint32(np.uint32(h) * np.uint32(COIN_MIX))
     h = h ^ (h >> np.uint32(COIN_SHIFTS[1]))
-    return (h >> np.uint32(COIN_SHIFTS[2])) & np.uint32(1) != np.uint32(0)
+    return np.int64((h >> np.uint32(COIN_SHIFTS[2])) & np.uint32(1))
 
 
 @jit(inner=True)

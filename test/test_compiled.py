@@ -9,8 +9,8 @@ import pytest
 numba = pytest.importorskip("numba", reason="numba is not installed")
 
 from pixelsand_ros import model  # noqa: E402
-from pixelsand_ros.compiled import (Floats, Rgba8, additive_identity, by_record, clamp, coin32, jit,  # noqa: E402
-                                    pixel_coin, prefetch, unlikely)
+from pixelsand_ros.compiled import (Floats, Rgba8, additive_identity, by_record, clamp, jit, pixel_coin,  # noqa: E402
+                                    prefetch, unlikely)
 
 PREC = Floats(max2=np.float32(100.0), target=np.float32(9.999), half_dt=np.float32(0.01), rest2=np.float32(1.0))
 
@@ -42,11 +42,9 @@ def _plus_identity(prec, values):
 
 @numba.njit
 def _coins(xs, ys, salt):
-    """Each pixel's coin both ways: pixel_coin's, then coin32's (its uint32 form for vector loops)."""
-    out = np.zeros((2, xs.shape[0]), np.int64)
+    out = np.zeros(xs.shape[0], np.int64)
     for i in range(xs.shape[0]):
-        out[0, i] = pixel_coin(xs[i], ys[i], salt)
-        out[1, i] = coin32(xs[i], ys[i], salt)
+        out[i] = pixel_coin(xs[i], ys[i], salt)
     return out
 
 
@@ -64,17 +62,16 @@ def test_adding_the_additive_identity_changes_no_bit():
     assert (_plus_identity(Rgba8(scale=np.float32(1.0), push_cap=np.float32(480.0)), codes) == codes).all()
 
 
-def test_the_coin_in_uint32_arithmetic_is_the_models_coin():
-    """coin32 (sweep.easy_span's) and pixel_coin give model.pixel_coin's bit for pixels across a canvas of
-    the largest size and for salts of every width model.step_salts makes, either side."""
+def test_the_compiled_coin_is_the_models_coin():
+    """pixel_coin (uint32 arithmetic, so that sweep.easy_span's loop takes it on vectors) gives
+    model.pixel_coin's bit for pixels across a canvas of the largest size and for salts of every width
+    model.step_salts makes, either side."""
     rng = np.random.default_rng(4)
     xs, ys = rng.integers(0, 1 << 14, 4096), rng.integers(0, 1 << 14, 4096)
     for salt in (0, 1, 0x7FFFFFFF, 0xFFFFFFFF, *model.step_salts(3, np.arange(6))):
         expected = model.pixel_coin(xs, ys, int(salt))
-        coins = _coins(xs, ys, np.int64(salt))
         assert 1000 < expected.sum() < 3096    # (both sides come up)
-        np.testing.assert_array_equal(coins[0], expected)
-        np.testing.assert_array_equal(coins[1], expected)
+        np.testing.assert_array_equal(_coins(xs, ys, np.int64(salt)), expected)
 
 
 def test_prefetch_changes_nothing_from_python_and_compiled():

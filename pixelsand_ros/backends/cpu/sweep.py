@@ -53,8 +53,8 @@ from typing import NamedTuple
 import numpy as np
 from numba.cpython.unsafe.numbers import leading_zeros, trailing_zeros
 
-from ...compiled import (ALPHA_SHIFT, F32, accumulate, additive_identity, by_record, clamp, coin32, jit, pixel_coin,
-                         prefetch, push, reflect, slow, transfer, zero)
+from ...compiled import (ALPHA_SHIFT, F32, accumulate, additive_identity, by_record, clamp, jit, pixel_coin, prefetch,
+                         push, reflect, slow, transfer, zero)
 from ...model import BORDER_CODES, LEAVE, NONE, RING, SLIDE_TURN, scan_ring
 from .cells import CHUNK, row_spans
 from .kernels import unpack
@@ -449,11 +449,11 @@ def easy_span(lo, hi, y, here, speed, forced, move, filled_in, rest_in, r_speed,
               gx, gy, salt, resting, sliding, prec):
     """The finish of pixels [lo, hi) of row y (none at the canvas's sides, nor in its top or bottom row), in
     the common case: a particle that touches no side and no wall, holds no force's hold, and did not rest
-    last step, nor did any of its four neighbours on the axes (the rest rule's supports). Then the finish is the forces, the clamp, the move
-    accumulator, the intent and sliding of :func:`finish_row`'s loop, the same operations in the same
-    order, and it runs here over every pixel of the span without a branch, on vectors; ``hard[x]`` marks
-    the particles that are not the common case, which that loop then finishes. An empty pixel's intent is
-    NONE (its rings' speed and move are never read)."""
+    last step, nor did any of its four neighbours on the axes (the rest rule's supports). Then the finish
+    is the forces, the clamp, the move accumulator, the intent and sliding of :func:`finish_row`'s loop,
+    the same operations in the same order, and it runs here over every pixel of the span without a
+    branch, on vectors; ``hard[x]`` marks the particles that are not the common case, which that loop
+    then finishes. An empty pixel's intent is NONE (its rings' speed and move are never read)."""
     # the pairs (speed, move) as runs of 2·(hi - lo) values: indexed so, their addresses step by a constant,
     # which a vector loop needs (a 2-D index scales by the row's shape, read at run time)
     w, lo2, hi2 = here.shape[0], 2 * lo, 2 * hi
@@ -464,7 +464,7 @@ def easy_span(lo, hi, y, here, speed, forced, move, filled_in, rest_in, r_speed,
     f = forced[y].reshape(2 * w)[lo2:hi2] if not gravity else v0
     add_x, add_y = (gx, gy) if gravity else (additive_identity(prec), additive_identity(prec))
     a_l, a_c, a_r = filled_in[y - 1, lo - 1:hi - 1], filled_in[y - 1, lo:hi], filled_in[y - 1, lo + 1:hi + 1]
-    m_l, m_c, m_r = filled_in[y, lo - 1:hi - 1], filled_in[y, lo:hi], filled_in[y, lo + 1:hi + 1]
+    m_l, m_r = filled_in[y, lo - 1:hi - 1], filled_in[y, lo + 1:hi + 1]    # (the centre: never a move's pixel)
     b_l, b_c, b_r = filled_in[y + 1, lo - 1:hi - 1], filled_in[y + 1, lo:hi], filled_in[y + 1, lo + 1:hi + 1]
     rest_a, rest_b = rest_in[y - 1, lo:hi], rest_in[y + 1, lo:hi]
     rest_l, rest_c, rest_r = rest_in[y, lo - 1:hi - 1], rest_in[y, lo:hi], rest_in[y, lo + 1:hi + 1]
@@ -488,7 +488,7 @@ def easy_span(lo, hi, y, here, speed, forced, move, filled_in, rest_in, r_speed,
                     | np.uint32(m_l[i]) << np.uint32(3) | np.uint32(m_r[i]) << np.uint32(5)
                     | np.uint32(b_l[i]) << np.uint32(6) | np.uint32(b_c[i]) << np.uint32(7)
                     | np.uint32(b_r[i]) << np.uint32(8))
-            turn = np.uint32(SLIDE_TURN & 7) if coin32(lo + i, y, salt) else np.uint32(-SLIDE_TURN & 7)
+            turn = np.uint32(SLIDE_TURN & 7) if pixel_coin(lo + i, y, salt) == 1 else np.uint32(-SLIDE_TURN & 7)
             first, second = (code + turn) & np.uint32(7), (code - turn) & np.uint32(7)
             first_full = full >> (np.uint32(RING_CELLS) >> (first * np.uint32(4)) & np.uint32(15)) & np.uint32(1)
             second_full = full >> (np.uint32(RING_CELLS) >> (second * np.uint32(4)) & np.uint32(15)) & np.uint32(1)
